@@ -1,0 +1,151 @@
+"""The ``fusebot`` command line. Thin over the library; heavy imports happen per command."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    from fusebot.sim.scenario import bundled_scenario_names, load_scenario
+
+    for name in bundled_scenario_names():
+        s = load_scenario(name)
+        print(f"{name:20s} piles={s.piles} distractors={s.distractors} "
+              f"tagged={s.tagged_distractors} target={s.target}")  # fmt: skip
+    return 0
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from fusebot.sim.scenario import load_scenario
+
+    s = load_scenario(args.scenario)
+    print(json.dumps(s.model_dump(mode="json"), indent=2))
+    return 0
+
+
+def _cmd_scene(args: argparse.Namespace) -> int:
+    import time
+
+    import numpy as np
+    from rich.console import Console
+    from rich.table import Table
+
+    from fusebot.geometry import square_scan_poses
+    from fusebot.sim.camera import DepthNoise
+    from fusebot.sim.generate import generate_world
+    from fusebot.sim.scenario import load_scenario
+    from fusebot.sim.truth import covering_objects
+    from fusebot.viz import label_image, save_contact_sheet
+
+    console = Console()
+    scenario = load_scenario(args.scenario, seed=args.seed)
+    t0 = time.perf_counter()
+    with console.status(f"building {scenario.name} (seed {scenario.seed}): drop, settle, verify"):
+        gen = generate_world(scenario, noise=DepthNoise(enabled=not args.no_noise))
+    built_s = time.perf_counter() - t0
+    world, camera = gen.world, gen.camera
+    try:
+        covers = covering_objects(world)
+        table = Table(title=f"{scenario.name}  seed {scenario.seed}  (attempt {gen.attempt})")
+        for col in ("#", "item", "pile", "dims cm", "RF", "tag EPC", "z cm", "covers target"):
+            table.add_column(col)
+        pos = world.positions_m()
+        for o in world.objects:
+            dims = "x".join(f"{d * 100:.0f}" for d in o.kind.dims_m)
+            table.add_row(
+                str(o.index), o.name, str(o.pile), dims, o.kind.rf_material.value,
+                o.tag.epc if o.tag else "", f"{pos[o.index, 2] * 100:.1f}",
+                "yes" if o.index in covers else "",
+            )  # fmt: skip
+        console.print(table)
+        console.print(
+            f"built in {built_s:.1f} s; target visible fraction "
+            f"{gen.target_visible_fraction:.2f}; oracle lower bound {len(covers) + 1} actions"
+        )
+        out = Path(args.out)
+        poses = square_scan_poses(scenario.workspace)
+        rng = np.random.default_rng(np.random.SeedSequence([scenario.seed, 2]))
+        titles = [f"pose {k}: ({T[0, 3]:+.2f}, {T[1, 3]:+.2f}) m" for k, T in enumerate(poses)]
+        with console.status("rendering the scan"):
+            rgb = [camera.rgb(T, rng) for T in poses]
+            depth = [camera.depth(T, rng) for T in poses]
+            seg = [label_image(camera.segmentation(T)) for T in poses]
+        written = [
+            save_contact_sheet(rgb, out / "scan_rgb.png", titles),
+            save_contact_sheet(depth, out / "scan_depth.png", titles, cmap="viridis",
+                               colorbar_label="depth (m); black: no return"),
+            save_contact_sheet(seg, out / "scan_segmentation.png", titles),
+        ]  # fmt: skip
+        summary = {
+            "scenario": scenario.model_dump(mode="json"),
+            "attempt": gen.attempt,
+            "build_time_s": built_s,
+            "target_visible_fraction": gen.target_visible_fraction,
+            "target_covered_by": sorted(covers),
+            "oracle_actions": len(covers) + 1,
+            "objects": [
+                {"index": o.index, "name": o.name, "kind": o.kind.name, "pile": o.pile,
+                 "dims_m": o.kind.dims_m.tolist(), "rf_material": o.kind.rf_material.value,
+                 "epc": o.tag.epc if o.tag else None, "position_m": pos[o.index].tolist()}
+                for o in world.objects
+            ],
+        }  # fmt: skip
+        (out / "scene.json").write_text(json.dumps(summary, indent=2))
+        for p in [*written, out / "scene.json"]:
+            console.print(f"wrote {p}")
+    finally:
+        camera.close()
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="fusebot", description="RF-Visual mechanical search.")
+    p.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    s = sub.add_parser("scenarios", help="list the bundled scenarios")
+    s.set_defaults(func=_cmd_scenarios)
+
+    s = sub.add_parser("validate", help="check a scenario file and print it with defaults")
+    s.add_argument("scenario", help="bundled name or TOML file")
+    s.set_defaults(func=_cmd_validate)
+
+    s = sub.add_parser("scene", help="build a scenario and write pictures of the scan")
+    s.add_argument("--scenario", default="paper-2piles-20", help="bundled name or TOML file")
+    s.add_argument("--seed", type=_non_negative_int, default=None, help="override the seed")
+    s.add_argument("--out", default="out/scene", help="output folder")
+    s.add_argument("--no-noise", action="store_true", help="perfect depth")
+    s.set_defaults(func=_cmd_scene)
+    return p
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")  # fmt: skip
+    try:
+        return args.func(args)
+    except ValueError as err:  # ScenarioError and bad arguments found by the library
+        print(f"fusebot: error: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:
+        print(f"fusebot: error: {err.strerror or err}: {err.filename or ''}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,15 @@
+"""Frames, cameras, workspaces and scan paths shared by the searcher and the world."""
+
+from fusebot.geometry.camera import CameraIntrinsics, D415_640x480, points_from_depth
+from fusebot.geometry.frames import check_pose, pose_look_down
+from fusebot.geometry.workspace import Workspace, square_scan_poses
+
+__all__ = [
+    "D415_640x480",
+    "CameraIntrinsics",
+    "Workspace",
+    "check_pose",
+    "points_from_depth",
+    "pose_look_down",
+    "square_scan_poses",
+]

@@ -1,0 +1,72 @@
+"""The workspace on the table and the paper's square scan path above it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fusebot.geometry.frames import pose_look_down
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """An axis-aligned box on the table, in the world frame.
+
+    Attributes:
+        x_min_m, x_max_m, y_min_m, y_max_m: extent on the table in meters.
+        height_m: height above the table (z = 0) that mapping covers, in meters.
+    """
+
+    x_min_m: float
+    x_max_m: float
+    y_min_m: float
+    y_max_m: float
+    height_m: float = 0.35
+
+    @classmethod
+    def centered(cls, size_x_m: float, size_y_m: float, height_m: float = 0.35) -> Workspace:
+        """A workspace of the given size centered on the world origin."""
+        return cls(-size_x_m / 2, size_x_m / 2, -size_y_m / 2, size_y_m / 2, height_m)
+
+    @property
+    def size_m(self) -> tuple[float, float]:
+        return (self.x_max_m - self.x_min_m, self.y_max_m - self.y_min_m)
+
+    @property
+    def center_m(self) -> np.ndarray:
+        """(3,) center of the workspace footprint on the table."""
+        return np.array([(self.x_min_m + self.x_max_m) / 2, (self.y_min_m + self.y_max_m) / 2, 0])
+
+    def contains_xy(self, xy_m: np.ndarray, margin_m: float = 0.0) -> np.ndarray:
+        """Boolean mask of which (N, 2) points lie inside the footprint shrunk by ``margin_m``."""
+        xy = np.atleast_2d(xy_m)
+        return (
+            (xy[:, 0] >= self.x_min_m + margin_m)
+            & (xy[:, 0] <= self.x_max_m - margin_m)
+            & (xy[:, 1] >= self.y_min_m + margin_m)
+            & (xy[:, 1] <= self.y_max_m - margin_m)
+        )
+
+
+def square_scan_poses(
+    workspace: Workspace, height_m: float = 0.6, inset_m: float = 0.15, per_side: int = 3
+) -> list[np.ndarray]:
+    """The paper's scan (Sec. IV-A): a square path in a plane parallel to the table.
+
+    The wrist camera looks straight down from ``height_m`` above the table while the
+    wrist visits ``4 * (per_side - 1)`` waypoints on a rectangle inset ``inset_m`` from the
+    workspace edges (a square for a square workspace), in path order.
+
+    Returns:
+        list of (4, 4) ``T_world_cam`` poses.
+    """
+    if per_side < 2:
+        raise ValueError(f"per_side: need at least 2 waypoints per side, got {per_side}")
+    sx, sy = workspace.size_m
+    hx, hy = max(sx / 2 - inset_m, 0.0), max(sy / 2 - inset_m, 0.0)
+    cx, cy, _ = workspace.center_m
+    corners = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy], [-hx, -hy]])
+    ts = np.linspace(0.0, 1.0, per_side)[:-1]
+    path = [a + t * (b - a) for a, b in zip(corners[:-1], corners[1:], strict=True) for t in ts]
+    return [pose_look_down(np.array([cx + x, cy + y, height_m])) for x, y in path]

@@ -1,0 +1,1 @@
+"""Perception at the work area: target detection, depth segmentation, grasp quality (paper Sec. V). Searcher code: never imports the world."""

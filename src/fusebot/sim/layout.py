@@ -1,0 +1,243 @@
+"""Planning a scenario's objects before physics: kinds, colors, piles, tags, spawn poses."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from fusebot.sim.catalog import CATALOG, TARGET_RGBA, ItemKind, distractor_rgba
+from fusebot.sim.scenario import (
+    PILE_GAP_M,
+    Scenario,
+    ScenarioError,
+    TagPlacement,
+    Visibility,
+    pile_radius_m,
+)
+
+
+@dataclass(frozen=True)
+class Tag:
+    """An RFID tag stuck on an item.
+
+    Attributes:
+        epc: 96-bit EPC as 24 hex digits.
+        mount_m: (3,) mounting point in the item's body frame, on its surface.
+    """
+
+    epc: str
+    mount_m: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class ObjectSpec:
+    """One item to spawn.
+
+    Attributes:
+        index: position in the world's object list (0 is the target).
+        kind: catalog entry.
+        rgba: color.
+        pile: index of the pile it is dropped on.
+        tag: its RFID tag, if any.
+        drop_xy_m: (2,) where on the table it is dropped, world frame.
+        drop_rank: drop order; lower ranks are dropped first and end up lower in the pile.
+        drop_quat: (4,) orientation it is dropped with, MuJoCo (w, x, y, z).
+        covers_target: dropped to hide the target: aimed at whatever of it still shows.
+    """
+
+    index: int
+    kind: ItemKind
+    rgba: tuple[float, float, float, float]
+    pile: int
+    tag: Tag | None
+    drop_xy_m: tuple[float, float]
+    drop_rank: float
+    drop_quat: tuple[float, float, float, float]
+    covers_target: bool = False
+
+    @property
+    def bounding_radius_m(self) -> float:
+        """Radius of a sphere around the body origin that holds the whole item."""
+        return float(np.max(np.linalg.norm(
+            [self.kind.bbox_min_m, self.kind.bbox_max_m], axis=1)))  # fmt: skip
+
+    @property
+    def is_target(self) -> bool:
+        return self.index == 0
+
+    @property
+    def name(self) -> str:
+        return "target" if self.is_target else f"obj{self.index:02d}_{self.kind.name}"
+
+
+@dataclass(frozen=True)
+class PileLayout:
+    """Where the piles are and what is dropped on them, in drop order."""
+
+    centers_m: np.ndarray  # (P, 2) pile centers on the table
+    radii_m: np.ndarray  # (P,) spawn disc radii
+    objects: tuple[ObjectSpec, ...]  # sorted by index
+
+
+#: Spread of the drop points around a pile's center, in pile radii (a heap, not a disc).
+HEAP_SPREAD = 0.45
+#: Shares of the target pile's items that first wall in an occluded target, then cover it.
+RING_FRACTION = 0.35
+COVER_FRACTION = 0.65
+
+
+def _pile_centers(scenario: Scenario, radii: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Pile centers in a row along the workspace's long axis, jittered within their slots."""
+    ws = scenario.workspace
+    sx, sy = ws.size_m
+    long_axis = 0 if sx >= sy else 1
+    length, width = (sx, sy) if long_axis == 0 else (sy, sx)
+    slot = length / scenario.piles
+    centers = np.zeros((scenario.piles, 2))
+    for i, r in enumerate(radii):
+        free_long = max(slot / 2 - r - PILE_GAP_M, 0.0)
+        free_wide = max(width / 2 - r - PILE_GAP_M, 0.0)
+        along = -length / 2 + slot * (i + 0.5) + rng.uniform(-free_long, free_long)
+        across = rng.uniform(-free_wide, free_wide)
+        centers[i, long_axis], centers[i, 1 - long_axis] = along, across
+    return centers + ws.center_m[:2]
+
+
+def _resting_quat(kind: ItemKind, rng: np.random.Generator) -> tuple[float, float, float, float]:
+    """An orientation with the item's thinnest bounding-box axis roughly vertical (lying on
+    its largest face, either side up), a random yaw and up to 15 degrees of tilt, as an item
+    tossed on a pile lands; MuJoCo (w, x, y, z)."""
+    thin = int(np.argmin(kind.dims_m))
+    to_z = {0: Rotation.from_euler("y", 90, degrees=True),
+            1: Rotation.from_euler("x", 90, degrees=True),
+            2: Rotation.identity()}[thin]  # fmt: skip
+    flip = Rotation.from_euler("x", 180 * rng.integers(2), degrees=True)
+    tilt = Rotation.from_rotvec(np.append(rng.normal(size=2), 0.0) * np.radians(15 / 2))
+    yaw = Rotation.from_euler("z", rng.uniform(0, 360), degrees=True)
+    x, y, z, w = (yaw * tilt * flip * to_z).as_quat()
+    return (float(w), float(x), float(y), float(z))
+
+
+def _epc(rng: np.random.Generator) -> str:
+    return "E200" + rng.bytes(10).hex().upper()
+
+
+def plan_layout(scenario: Scenario, rng: np.random.Generator) -> PileLayout:
+    """Choose the items and where to drop them so the settled pile honours the scenario's
+    tag placement and target visibility (checked later, after physics)."""
+    names = sorted(CATALOG)
+    kinds = [CATALOG[scenario.target]] + [
+        CATALOG[names[i]] for i in rng.integers(len(names), size=scenario.distractors)
+    ]
+    target_pile = int(rng.integers(scenario.piles))
+    # Distractors dealt to piles round-robin, starting after the target's pile so that the
+    # target's pile is never the one left short.
+    order = rng.permutation(scenario.distractors)
+    piles = np.empty(len(kinds), dtype=int)
+    piles[0] = target_pile
+    piles[1 + order] = (target_pile + 1 + np.arange(scenario.distractors)) % scenario.piles
+
+    tagged = _choose_tagged(scenario, piles, target_pile, rng)
+    radii = np.array(
+        [pile_radius_m(sum(k.footprint_area_m2 for k, p in zip(kinds, piles, strict=True)
+                           if p == i)) for i in range(scenario.piles)]
+    )  # fmt: skip
+    centers = _pile_centers(scenario, radii, rng)
+
+    # Where in its pile each object lands (offset from the pile center, in radii) and when it
+    # is dropped (rank; lower drops first and ends up lower).
+    target_dir = rng.normal(size=2)
+    target_dir /= np.linalg.norm(target_dir)
+    offsets = np.zeros((len(kinds), 2))
+    ranks = rng.uniform(1.0, 2.0, size=len(kinds))
+    # A heap: drop points concentrate toward the pile center.
+    offsets[1:] = np.clip(rng.normal(scale=HEAP_SPREAD, size=(len(kinds) - 1, 2)), -0.9, 0.9)
+    vis = scenario.target_visibility
+    offsets[0] = target_dir * {Visibility.OCCLUDED: 0.1, Visibility.PARTIAL: 0.6,
+                               Visibility.VISIBLE: 0.3}[vis]  # fmt: skip
+    ranks[0] = {Visibility.OCCLUDED: 0.0, Visibility.PARTIAL: 1.6, Visibility.VISIBLE: 3.0}[vis]
+    cover: list[int] = []
+    if vis is Visibility.OCCLUDED:
+        cover = _bury_target(kinds, piles, target_pile, radii[target_pile], offsets, ranks, rng)
+    if scenario.tag_placement is TagPlacement.TOUCHING:
+        first = tagged[0]
+        piles[first] = target_pile
+        offsets[first] = offsets[0] + rng.normal(scale=0.05, size=2)
+        ranks[first] = ranks[0] + 0.01
+    elif scenario.tag_placement is TagPlacement.OPPOSITE:
+        offsets[0] = target_dir * 0.45
+        for i in tagged:
+            if piles[i] == target_pile:
+                offsets[i] = -target_dir * rng.uniform(0.4, 0.85) + rng.normal(scale=0.15, size=2)
+
+    objects = []
+    for i, kind in enumerate(kinds):
+        tag = None
+        if i in tagged or (i == 0 and scenario.target_tagged):
+            mount = kind.tag_mounts_m[rng.integers(6)]
+            tag = Tag(_epc(rng), tuple(float(v) for v in mount))
+        xy = centers[piles[i]] + offsets[i] * radii[piles[i]]
+        objects.append(
+            ObjectSpec(
+                index=i, kind=kind, rgba=TARGET_RGBA if i == 0 else distractor_rgba(rng),
+                pile=int(piles[i]), tag=tag, drop_xy_m=(float(xy[0]), float(xy[1])),
+                drop_rank=float(ranks[i]), drop_quat=_resting_quat(kind, rng),
+                covers_target=i in cover,
+            )
+        )  # fmt: skip
+    return PileLayout(centers, radii, tuple(objects))
+
+
+def _bury_target(
+    kinds: list[ItemKind],
+    piles: np.ndarray,
+    target_pile: int,
+    radius_m: float,
+    offsets: np.ndarray,
+    ranks: np.ndarray,
+    rng: np.random.Generator,
+) -> list[int]:
+    """Plan drops that hide the target as a person would: a ring of items around it first,
+    then the largest flat items over its footprint, then the rest. Edits ``offsets`` (in pile
+    radii) and ``ranks`` in place; returns the covering items."""
+    same = [int(i) for i in rng.permutation(len(kinds)) if i != 0 and piles[i] == target_pile]
+    n_ring = int(np.ceil(RING_FRACTION * len(same)))
+    n_cover = int(np.ceil(COVER_FRACTION * len(same)))
+    ring, rest = same[:n_ring], same[n_ring:]
+    cover = sorted(rest, key=lambda i: -kinds[i].footprint_area_m2)[:n_cover]
+    reach = np.max(kinds[0].dims_m[:2]) / 2
+    for k, i in enumerate(ring):
+        ang = 2 * np.pi * k / len(ring) + rng.uniform(-0.3, 0.3)
+        dist = reach + np.min(kinds[i].dims_m[:2]) / 2 + 0.005
+        offsets[i] = offsets[0] + dist / radius_m * np.array([np.cos(ang), np.sin(ang)])
+        ranks[i] = 0.1 + 0.01 * k
+    half = kinds[0].dims_m[:2] / 4 / radius_m
+    for k, i in enumerate(cover):
+        offsets[i] = offsets[0] + rng.uniform(-1, 1, size=2) * half
+        ranks[i] = 0.5 + 0.01 * k
+    return cover
+
+
+def _choose_tagged(
+    scenario: Scenario, piles: np.ndarray, target_pile: int, rng: np.random.Generator
+) -> list[int]:
+    """Indices of the tagged distractors, honouring ``scenario.tag_placement``."""
+    n = scenario.tagged_distractors
+    distractors = np.arange(1, len(piles))
+    if scenario.tag_placement is TagPlacement.OTHER_PILES:
+        pool = distractors[piles[distractors] != target_pile]
+    elif scenario.tag_placement is TagPlacement.OPPOSITE:
+        same = distractors[piles[distractors] == target_pile]
+        pool = np.concatenate([rng.permutation(same), rng.permutation(
+            distractors[piles[distractors] != target_pile])])  # fmt: skip
+        return [int(i) for i in pool[:n]]
+    else:
+        pool = distractors
+    if len(pool) < n:
+        raise ScenarioError(
+            f"tagged_distractors: {n} requested but only {len(pool)} distractors are in piles "
+            f"allowed by tag_placement {scenario.tag_placement.value!r}"
+        )
+    return [int(i) for i in rng.choice(pool, size=n, replace=False)]

@@ -1,0 +1,89 @@
+"""The simulated robot: the MuJoCo world behind the :class:`fusebot.robot.Robot` protocol."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fusebot.geometry import CameraIntrinsics, Workspace, check_pose, pose_look_down
+from fusebot.robot import GraspCommand, GraspFeedback, RGBDFrame
+from fusebot.sim.camera import DepthNoise
+from fusebot.sim.generate import GeneratedWorld, generate_world
+from fusebot.sim.gripper import GraspOutcome, execute_grasp
+from fusebot.sim.motion import MotionModel
+from fusebot.sim.scenario import Scenario
+from fusebot.sim.world import SettleTolerance
+
+
+class SimRobot:
+    """A UR5e with a wrist D415 and a 2F-85, in MuJoCo.
+
+    The searcher may only use the :class:`fusebot.robot.Robot` methods. Ground truth (the
+    world, the grasp outcomes) is here for the benchmark and the oracle.
+
+    Attributes:
+        scenario: what was built.
+        generated: the world and the camera that renders it.
+        outcomes: ground truth of every grasp executed, in order.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        noise: DepthNoise | None = None,
+        motion: MotionModel | None = None,
+        tol: SettleTolerance | None = None,
+    ) -> None:
+        self.scenario = scenario
+        self.generated: GeneratedWorld = generate_world(scenario, noise=noise, tol=tol)
+        self._tol = tol or SettleTolerance()
+        self._motion = motion or MotionModel()
+        seed = np.random.SeedSequence([scenario.seed, self.generated.attempt, 1])
+        self._sensor_rng = np.random.default_rng(seed)
+        self._T_world_cam = pose_look_down(scenario.workspace.center_m + [0.0, 0.0, 0.6])
+        self._tool_m = self._T_world_cam[:3, 3].copy()
+        self._motion_time_s = 0.0
+        self.outcomes: list[GraspOutcome] = []
+
+    def close(self) -> None:
+        self.generated.camera.close()
+
+    def __enter__(self) -> SimRobot:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- the Robot protocol -------------------------------------------------------------------
+    @property
+    def workspace(self) -> Workspace:
+        return self.scenario.workspace
+
+    @property
+    def intrinsics(self) -> CameraIntrinsics:
+        return self.generated.camera.intrinsics
+
+    @property
+    def motion_time_s(self) -> float:
+        return self._motion_time_s
+
+    def move_camera(self, T_world_cam: np.ndarray) -> None:
+        T = check_pose(T_world_cam, "T_world_cam")
+        self._motion_time_s += self._motion.move_s(self._tool_m, T[:3, 3])
+        self._T_world_cam = T
+        self._tool_m = T[:3, 3].copy()
+
+    def capture(self) -> RGBDFrame:
+        cam, T = self.generated.camera, self._T_world_cam
+        return RGBDFrame(
+            rgb=cam.rgb(T, self._sensor_rng),
+            depth_m=cam.depth(T, self._sensor_rng),
+            T_world_cam=T.copy(),
+            intrinsics=cam.intrinsics,
+        )
+
+    def grasp(self, command: GraspCommand) -> GraspFeedback:
+        t, self._tool_m = self._motion.grasp_s(self._tool_m, np.asarray(command.position_m))
+        self._motion_time_s += t
+        outcome = execute_grasp(self.generated.world, command, self._tol)
+        self.outcomes.append(outcome)
+        return outcome.feedback

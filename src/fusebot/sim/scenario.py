@@ -1,0 +1,157 @@
+"""Scenarios: what is on the table, validated at the file boundary.
+
+A scenario is a TOML file (or the same :class:`Scenario` object). Unknown fields, wrong
+types, impossible piles and values out of the paper's ranges are rejected with a
+:class:`ScenarioError` whose one-line message names the field.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from enum import StrEnum
+from importlib import resources
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from fusebot.geometry import Workspace
+from fusebot.sim.catalog import CATALOG
+
+#: A pile of n objects is spawned in a disc of area sum(footprints) / PILE_LAYERS: about
+#: how many layers deep the settled pile ends up.
+PILE_LAYERS = 3.5
+#: Clearance between neighbouring piles and between a pile and the workspace edge, meters.
+PILE_GAP_M = 0.04
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be built; the message names the field to change."""
+
+
+class Visibility(StrEnum):
+    OCCLUDED = "occluded"  # no target pixel from any scan pose
+    PARTIAL = "partial"  # some, but under half of what an unoccluded view shows
+    VISIBLE = "visible"  # at least half of an unoccluded view
+
+
+class TagPlacement(StrEnum):
+    TOUCHING = "touching"  # one tagged item touches the target
+    OPPOSITE = "opposite"  # tagged items in the target's pile, on the far side
+    OTHER_PILES = "other_piles"  # tagged items only in piles without the target
+    RANDOM = "random"
+
+
+_TARGET_KINDS = sorted(k.name for k in CATALOG.values() if k.can_be_target)
+_MEAN_FOOTPRINT_M2 = float(np.mean([k.footprint_area_m2 for k in CATALOG.values()]))
+
+
+class Scenario(BaseModel):
+    """One seeded mechanical-search scenario (paper Sec. VII-A).
+
+    Sizes in meters. ``distractors`` counts every non-target item; ``tagged_distractors``
+    of them carry an RFID tag.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True, use_enum_values=False)
+
+    name: str = "custom"
+    seed: Annotated[int, Field(ge=0)] = 0
+    workspace_size_m: tuple[Annotated[float, Field(gt=0)], Annotated[float, Field(gt=0)]] = (
+        1.0,
+        0.8,
+    )
+    piles: Annotated[int, Field(ge=1, le=3)] = 2
+    distractors: Annotated[int, Field(ge=10, le=45)] = 20
+    tagged_distractors: Annotated[int, Field(ge=0, le=10)] = 3
+    target: str = "stuffed_animal"
+    target_tagged: bool = False
+    target_visibility: Visibility = Visibility.OCCLUDED
+    tag_placement: TagPlacement = TagPlacement.RANDOM
+
+    @model_validator(mode="after")
+    def _check_consistency(self) -> Scenario:
+        if self.target not in _TARGET_KINDS:
+            raise ValueError(f"target: {self.target!r} is not one of {', '.join(_TARGET_KINDS)}")
+        if self.tagged_distractors > self.distractors:
+            raise ValueError("tagged_distractors: more than distractors")
+        needs_tag = self.tag_placement in (TagPlacement.TOUCHING, TagPlacement.OPPOSITE)
+        if needs_tag and self.tagged_distractors == 0:
+            raise ValueError(
+                f"tag_placement: {self.tag_placement.value!r} needs tagged_distractors >= 1"
+            )
+        if self.tag_placement is TagPlacement.OTHER_PILES and self.piles < 2:
+            raise ValueError("tag_placement: 'other_piles' needs piles >= 2")
+        radius = pile_radius_m(self.distractors_per_pile() * _MEAN_FOOTPRINT_M2)
+        sx, sy = self.workspace_size_m
+        slot = max(sx, sy) / self.piles
+        need = 2 * radius + 2 * PILE_GAP_M
+        if need > slot or need > min(sx, sy):
+            raise ValueError(
+                f"workspace_size_m: {self.distractors} distractors in {self.piles} pile(s) need "
+                f"piles {2 * radius:.2f} m wide, which do not fit in {sx:.2f} x {sy:.2f} m; "
+                "enlarge workspace_size_m, add piles or lower distractors"
+            )
+        return self
+
+    def distractors_per_pile(self) -> int:
+        """Objects in the largest pile (the target's pile holds the target too)."""
+        return -(-self.distractors // self.piles) + 1
+
+    @property
+    def workspace(self) -> Workspace:
+        return Workspace.centered(*self.workspace_size_m)
+
+
+def pile_radius_m(total_footprint_m2: float) -> float:
+    """Radius of the disc a pile of items with this total footprint is spawned over."""
+    return max(0.07, float(np.sqrt(total_footprint_m2 / (np.pi * PILE_LAYERS))))
+
+
+def _first_error(err: ValidationError) -> str:
+    e = err.errors()[0]
+    msg = e["msg"].removeprefix("Value error, ")
+    if e["type"] == "extra_forbidden":
+        msg = "unknown field"
+    if not e["loc"]:  # a model-level check: its message already starts with the field
+        return msg
+    return f"{'.'.join(str(p) for p in e['loc'])}: {msg}"
+
+
+def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
+    """Validate ``data``; raise :class:`ScenarioError` with a one-line message on failure."""
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as err:
+        raise ScenarioError(f"{source}: {_first_error(err)}") from None
+
+
+def bundled_scenario_names() -> list[str]:
+    """Names of the scenarios shipped with FuseBot (the paper's settings)."""
+    folder = resources.files("fusebot.sim") / "scenarios"
+    return sorted(
+        p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml")
+    )
+
+
+def load_scenario(name_or_path: str | Path, seed: int | None = None) -> Scenario:
+    """Load a bundled scenario by name or a TOML file by path; ``seed`` overrides its seed."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise ScenarioError(f"scenario: no such file {str(path)!r}")
+        text, source = path.read_text(), str(path)
+    elif str(name_or_path) in bundled_scenario_names():
+        res = resources.files("fusebot.sim") / "scenarios" / f"{name_or_path}.toml"
+        text, source = res.read_text(), str(name_or_path)
+    else:
+        names = ", ".join(bundled_scenario_names())
+        raise ScenarioError(f"scenario: {str(name_or_path)!r} is neither a file nor one of {names}")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{source}: not valid TOML ({err})") from None
+    if seed is not None:
+        data["seed"] = seed
+    return scenario_from_dict(data, source)

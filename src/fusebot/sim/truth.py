@@ -1,0 +1,111 @@
+"""Ground truth for scoring: what covers the target, whether it is visible, the oracle bound.
+
+Only :mod:`fusebot.sim` and :mod:`fusebot.bench` may use this; the searcher never sees it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+
+from fusebot.geometry import points_from_depth, pose_look_down
+from fusebot.sim.camera import WristCamera
+from fusebot.sim.model import GROUP_DISTRACTOR, GROUP_TARGET
+from fusebot.sim.scenario import Visibility
+from fusebot.sim.world import World
+
+#: Spacing of the vertical rays that probe what lies over an object, meters.
+COLUMN_STEP_M = 0.006
+#: :func:`visible_fraction` at or below which the target counts as fully occluded, and at
+#: or above which as visible.
+OCCLUDED_MAX_FRACTION = 0.02
+VISIBLE_MIN_FRACTION = 0.5
+
+
+def column_stack(world: World, x: float, y: float, max_hits: int = 32) -> list[int]:
+    """Objects a vertical ray at (x, y) passes through, top to bottom (no repeats in a row)."""
+    m, d = world.model, world.data
+    groups = np.zeros(6, dtype=np.uint8)
+    groups[[GROUP_DISTRACTOR, GROUP_TARGET]] = 1
+    origin = np.array([x, y, 2.0])
+    down = np.array([0.0, 0.0, -1.0])
+    geom = np.zeros(1, dtype=np.int32)
+    exclude = -1
+    stack: list[int] = []
+    for _ in range(max_hits):
+        dist = mujoco.mj_ray(m, d, origin, down, groups, 0, exclude, geom)
+        if dist < 0:
+            break
+        obj = int(world.object_of_geom[geom[0]])
+        if obj >= 0 and (not stack or stack[-1] != obj):
+            stack.append(obj)
+        exclude = int(m.geom_bodyid[geom[0]])
+        origin = origin + (dist + 1e-6) * down
+    return stack
+
+
+def objects_above(world: World, index: int) -> set[int]:
+    """Objects lying directly over object ``index`` somewhere in its footprint (top-down)."""
+    (x0, y0, _), (x1, y1, _) = world.aabbs_m()[index]
+    above: set[int] = set()
+    for x in np.arange(x0, x1 + 1e-9, COLUMN_STEP_M):
+        for y in np.arange(y0, y1 + 1e-9, COLUMN_STEP_M):
+            stack = column_stack(world, x, y)
+            if index in stack:
+                above.update(stack[: stack.index(index)])
+    return above
+
+
+def covering_objects(world: World, index: int = 0) -> set[int]:
+    """Objects that must go before ``index`` is uncovered: those over it, those over them, and
+    so on (transitive, top-down). Excludes objects already removed."""
+    covers: set[int] = set()
+    frontier = [index]
+    while frontier:
+        new = objects_above(world, frontier.pop()) - covers - {index}
+        covers |= new
+        frontier.extend(new)
+    return covers
+
+
+def oracle_actions(world: World, index: int = 0) -> int:
+    """The oracle's lower bound on grasp actions to retrieve object ``index``: remove every
+    covering object, one grasp each, then grasp it."""
+    return len(covering_objects(world, index)) + 1
+
+
+def visible_fraction(camera: WristCamera, poses: Sequence[np.ndarray], index: int = 0) -> float:
+    """How much of the target the scan shows: the most target pixels any pose sees, over
+    the most pixels the target fills in any pose when rendered alone (0 if it is outside
+    every view). A per-pose ratio would call a target that grazes one image's edge visible.
+    """
+    if index != 0:
+        raise ValueError("index: only the target (0) can be rendered alone")
+    seen = max(int(np.count_nonzero(camera.segmentation(T) == index)) for T in poses)
+    alone = max(
+        int(np.count_nonzero(camera.segmentation(T, target_only=True) == index)) for T in poses
+    )
+    return seen / alone if alone else 0.0
+
+
+def visible_target_xy(camera: WristCamera, height_m: float = 0.6) -> np.ndarray | None:
+    """(2,) world xy centroid of the target pixels seen from straight above the target at
+    ``height_m``, or None if none shows."""
+    world = camera.world
+    T = pose_look_down(np.array([*world.positions_m()[0, :2], height_m]))
+    shows = camera.segmentation(T) == 0
+    if not shows.any():
+        return None
+    depth = np.where(shows, camera.true_depth(T), np.nan)
+    return points_from_depth(depth, camera.intrinsics, T)[:, :2].mean(axis=0)
+
+
+def target_view(fraction: float) -> Visibility:
+    """Classify a :func:`visible_fraction`."""
+    if fraction <= OCCLUDED_MAX_FRACTION:
+        return Visibility.OCCLUDED
+    if fraction >= VISIBLE_MIN_FRACTION:
+        return Visibility.VISIBLE
+    return Visibility.PARTIAL
