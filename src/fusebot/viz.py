@@ -32,9 +32,7 @@ def save_contact_sheet(
         finite = np.concatenate([im[np.isfinite(im)].ravel() for im in images])
         vmin, vmax = np.percentile(finite, [1, 99]) if finite.size else (0.0, 1.0)
     mappable = None
-    colormap = plt.get_cmap(cmap).copy() if cmap else None
-    if colormap is not None:
-        colormap.set_bad("black")
+    colormap = plt.get_cmap(cmap).with_extremes(bad="black") if cmap else None
     for k, ax in enumerate(axes.flat):
         ax.axis("off")
         if k >= len(images):

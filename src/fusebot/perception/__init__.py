@@ -1,1 +1,4 @@
-"""Perception at the work area: target detection, depth segmentation, grasp quality (paper Sec. V). Searcher code: never imports the world."""
+"""Perception at the work area: target detection, depth segmentation, grasp quality.
+
+Paper Sec. V. Searcher code: never imports the world.
+"""

@@ -1,1 +1,4 @@
-"""Extraction policies: FuseBot's RF-Visual extraction (Alg. 1) and the baselines. Searcher code: never imports the world."""
+"""Extraction policies: RF-Visual extraction (paper Alg. 1) and the baselines.
+
+Searcher code: never imports the world.
+"""

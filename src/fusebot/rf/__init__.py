@@ -1,1 +1,4 @@
-"""RFID tag localization from channel measurements (paper Sec. IV-B, VI). Searcher code: never imports the world."""
+"""RFID tag localization from channel measurements (paper Sec. IV-B and VI).
+
+Searcher code: never imports the world.
+"""

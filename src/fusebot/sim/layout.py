@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -105,14 +106,20 @@ def _pile_centers(scenario: Scenario, radii: np.ndarray, rng: np.random.Generato
     return centers + ws.center_m[:2]
 
 
-def _resting_quat(kind: ItemKind, rng: np.random.Generator) -> tuple[float, float, float, float]:
+def _resting_quat(
+    kind: ItemKind, rng: np.random.Generator | None
+) -> tuple[float, float, float, float]:
     """An orientation with the item's thinnest bounding-box axis roughly vertical (lying on
     its largest face, either side up), a random yaw and up to 15 degrees of tilt, as an item
-    tossed on a pile lands; MuJoCo (w, x, y, z)."""
+    tossed on a pile lands; with no ``rng``, exactly flat and unrotated. MuJoCo (w, x, y, z).
+    """
     thin = int(np.argmin(kind.dims_m))
     to_z = {0: Rotation.from_euler("y", 90, degrees=True),
             1: Rotation.from_euler("x", 90, degrees=True),
             2: Rotation.identity()}[thin]  # fmt: skip
+    if rng is None:
+        x, y, z, w = to_z.as_quat()
+        return (float(w), float(x), float(y), float(z))
     flip = Rotation.from_euler("x", 180 * rng.integers(2), degrees=True)
     tilt = Rotation.from_rotvec(np.append(rng.normal(size=2), 0.0) * np.radians(15 / 2))
     yaw = Rotation.from_euler("z", rng.uniform(0, 360), degrees=True)
@@ -241,3 +248,32 @@ def _choose_tagged(
             f"allowed by tag_placement {scenario.tag_placement.value!r}"
         )
     return [int(i) for i in rng.choice(pool, size=n, replace=False)]
+
+
+def handmade_layout(
+    items: Sequence[tuple[str, tuple[float, float]]],
+    tagged: Sequence[int] = (),
+    rng: np.random.Generator | None = None,
+) -> PileLayout:
+    """A tiny scene with a known answer, for tests and examples.
+
+    Args:
+        items: (catalog kind, (x, y) drop point in meters), dropped in this order lying flat;
+            the first is the (red) target.
+        tagged: indices of the items that carry a tag (mounted on the top face).
+        rng: EPCs and distractor colors; a fixed default keeps the scene reproducible.
+    """
+    rng = rng if rng is not None else np.random.default_rng(0)
+    objects = []
+    for i, (name, xy) in enumerate(items):
+        kind = CATALOG[name]
+        tag = Tag(_epc(rng), tuple(float(v) for v in kind.tag_mounts_m[0])) if i in tagged else None
+        objects.append(
+            ObjectSpec(
+                index=i, kind=kind, rgba=TARGET_RGBA if i == 0 else distractor_rgba(rng),
+                pile=0, tag=tag, drop_xy_m=(float(xy[0]), float(xy[1])), drop_rank=float(i),
+                drop_quat=_resting_quat(kind, None),
+            )
+        )  # fmt: skip
+    centers = np.mean([xy for _, xy in items], axis=0, keepdims=True)
+    return PileLayout(centers, np.array([0.1]), tuple(objects))

@@ -1,0 +1,36 @@
+"""Shared fixtures: worlds are expensive (seconds), so build each once per module."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import fusebot.sim  # noqa: F401  (selects the MuJoCo GL backend before mujoco loads)
+from fusebot.geometry import D415_640x480, Workspace
+from fusebot.sim.camera import DepthNoise, WristCamera
+from fusebot.sim.layout import handmade_layout
+from fusebot.sim.world import SettleTolerance, World
+
+SMALL_WORKSPACE = Workspace.centered(0.6, 0.6)
+
+
+def build_handmade(items, tagged=(), workspace: Workspace = SMALL_WORKSPACE) -> World:
+    """A settled world with the given (kind, (x, y)) items dropped in order."""
+    world = World(handmade_layout(items, tagged), workspace, D415_640x480)
+    if not world.build_piles(np.random.default_rng(0), SettleTolerance()):
+        raise RuntimeError("hand-made scene did not settle")
+    return world
+
+
+@pytest.fixture
+def perfect_camera():
+    """A factory for noise-free cameras over a world, closed after the test."""
+    cams = []
+
+    def make(world: World) -> WristCamera:
+        cams.append(WristCamera(world, D415_640x480, DepthNoise(enabled=False)))
+        return cams[-1]
+
+    yield make
+    for c in cams:
+        c.close()

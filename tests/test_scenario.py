@@ -1,0 +1,84 @@
+import subprocess
+import sys
+
+import pytest
+
+from fusebot.cli import main
+from fusebot.sim.scenario import (
+    Scenario,
+    ScenarioError,
+    bundled_scenario_names,
+    load_scenario,
+    scenario_from_dict,
+)
+
+
+def test_bundled_scenarios_cover_the_paper_settings():
+    names = bundled_scenario_names()
+    settings = {(s.piles, s.distractors) for s in map(load_scenario, names)}
+    assert {(2, 20), (3, 25), (3, 42)} <= settings
+    assert any(p == 1 for p, _ in settings)
+
+
+def test_seed_override():
+    assert load_scenario("paper-1pile", seed=7).seed == 7
+
+
+def _write(tmp_path, text):
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize(
+    ("text", "field"),
+    [
+        ("piles = 2\ncolour = 'red'\n", "colour: unknown field"),
+        ("piles = 'two'\n", "piles:"),
+        ("piles = [\n", "not valid TOML"),
+        ("workspace_size_m = [0.3, 0.3]\npiles = 1\ndistractors = 45\n", "workspace_size_m:"),
+        ("workspace_size_m = [-1.0, 0.8]\n", "workspace_size_m.0:"),
+        ("distractors = 50\n", "distractors:"),
+        ("target = 'soda_can'\n", "target:"),
+        ("piles = 1\ntag_placement = 'other_piles'\n", "tag_placement:"),
+        ("tagged_distractors = 0\ntag_placement = 'touching'\n", "tag_placement:"),
+    ],
+)
+def test_bad_scenario_file_names_the_field(tmp_path, text, field):
+    path = _write(tmp_path, text)
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(path)
+    message = str(err.value)
+    assert field in message
+    assert "\n" not in message
+    assert message.startswith(str(path))
+
+
+def test_unknown_name_lists_the_bundled_ones():
+    with pytest.raises(ScenarioError, match="paper-2piles-20"):
+        load_scenario("no-such-scenario")
+
+
+def test_scenario_object_equals_file(tmp_path):
+    path = _write(tmp_path, "piles = 3\ndistractors = 25\nseed = 4\n")
+    assert load_scenario(path) == Scenario(piles=3, distractors=25, seed=4)
+    assert scenario_from_dict({"piles": 3, "distractors": 25, "seed": 4}) == load_scenario(path)
+
+
+def test_cli_reports_bad_file_in_one_line_without_traceback(tmp_path, capsys):
+    path = _write(tmp_path, "piles = 2\ncolour = 'red'\n")
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0
+    assert "colour: unknown field" in err
+
+
+def test_cli_process_exits_non_zero(tmp_path):
+    path = _write(tmp_path, "distractors = -3\n")
+    proc = subprocess.run(
+        [sys.executable, "-m", "fusebot.cli", "validate", str(path)],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert "distractors:" in proc.stderr
