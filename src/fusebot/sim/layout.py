@@ -90,17 +90,20 @@ COVER_FRACTION = 0.65
 
 
 def _pile_centers(scenario: Scenario, radii: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """Pile centers in a row along the workspace's long axis, jittered within their slots."""
+    """Pile centers in a row along the workspace's long axis, each in a slot as wide as the
+    pile needs (plus the free space shared out), jittered within its slot."""
     ws = scenario.workspace
     sx, sy = ws.size_m
     long_axis = 0 if sx >= sy else 1
     length, width = (sx, sy) if long_axis == 0 else (sy, sx)
-    slot = length / scenario.piles
-    centers = np.zeros((scenario.piles, 2))
+    need = 2 * radii + 2 * PILE_GAP_M
+    slots = need + max(length - need.sum(), 0.0) / len(radii)
+    starts = -length / 2 + np.concatenate([[0.0], np.cumsum(slots)[:-1]])
+    centers = np.zeros((len(radii), 2))
     for i, r in enumerate(radii):
-        free_long = max(slot / 2 - r - PILE_GAP_M, 0.0)
+        free_long = max(slots[i] / 2 - r - PILE_GAP_M, 0.0)
         free_wide = max(width / 2 - r - PILE_GAP_M, 0.0)
-        along = -length / 2 + slot * (i + 0.5) + rng.uniform(-free_long, free_long)
+        along = starts[i] + slots[i] / 2 + rng.uniform(-free_long, free_long)
         across = rng.uniform(-free_wide, free_wide)
         centers[i, long_axis], centers[i, 1 - long_axis] = along, across
     return centers + ws.center_m[:2]
@@ -139,12 +142,13 @@ def plan_layout(scenario: Scenario, rng: np.random.Generator) -> PileLayout:
         CATALOG[names[i]] for i in rng.integers(len(names), size=scenario.distractors)
     ]
     target_pile = int(rng.integers(scenario.piles))
-    # Distractors dealt to piles round-robin, starting after the target's pile so that the
-    # target's pile is never the one left short.
-    order = rng.permutation(scenario.distractors)
+    # Distractors dealt to piles in the sizes the scenario prescribes (target's pile first).
+    sizes = scenario.pile_sizes()
+    sizes[0] -= 1  # the target itself
+    pile_of = [(target_pile + k) % scenario.piles for k, n in enumerate(sizes) for _ in range(n)]
     piles = np.empty(len(kinds), dtype=int)
     piles[0] = target_pile
-    piles[1 + order] = (target_pile + 1 + np.arange(scenario.distractors)) % scenario.piles
+    piles[1 + rng.permutation(scenario.distractors)] = pile_of
 
     tagged = _choose_tagged(scenario, piles, target_pile, rng)
     radii = np.array(

@@ -22,6 +22,9 @@ from fusebot.sim.catalog import CATALOG
 #: A pile of n objects is spawned in a disc of area sum(footprints) / PILE_LAYERS: about
 #: how many layers deep the settled pile ends up.
 PILE_LAYERS = 3.5
+#: Share of the distractors in the target's pile: a person hiding an item under a pile
+#: makes that pile a big one, and rigid items bury a target only in numbers.
+TARGET_PILE_SHARE = 0.5
 #: Clearance between neighbouring piles and between a pile and the workspace edge, meters.
 PILE_GAP_M = 0.04
 
@@ -83,21 +86,31 @@ class Scenario(BaseModel):
             )
         if self.tag_placement is TagPlacement.OTHER_PILES and self.piles < 2:
             raise ValueError("tag_placement: 'other_piles' needs piles >= 2")
-        radius = pile_radius_m(self.distractors_per_pile() * _MEAN_FOOTPRINT_M2)
+        widths = [
+            2 * pile_radius_m(n * _MEAN_FOOTPRINT_M2) + 2 * PILE_GAP_M for n in self.pile_sizes()
+        ]
         sx, sy = self.workspace_size_m
-        slot = max(sx, sy) / self.piles
-        need = 2 * radius + 2 * PILE_GAP_M
-        if need > slot or need > min(sx, sy):
+        if sum(widths) > max(sx, sy) or max(widths) > min(sx, sy):
             raise ValueError(
                 f"workspace_size_m: {self.distractors} distractors in {self.piles} pile(s) need "
-                f"piles {2 * radius:.2f} m wide, which do not fit in {sx:.2f} x {sy:.2f} m; "
-                "enlarge workspace_size_m, add piles or lower distractors"
+                f"{sum(widths):.2f} x {max(widths):.2f} m, more than {sx:.2f} x {sy:.2f} m; "
+                "enlarge workspace_size_m or lower distractors"
             )
         return self
 
-    def distractors_per_pile(self) -> int:
-        """Objects in the largest pile (the target's pile holds the target too)."""
-        return -(-self.distractors // self.piles) + 1
+    def pile_sizes(self) -> list[int]:
+        """Objects per pile, the target's pile first (it holds the target too): at least
+        :data:`TARGET_PILE_SHARE` of the distractors, the rest dealt evenly to the others."""
+        if self.piles == 1:
+            return [self.distractors + 1]
+        own = max(
+            -(-self.distractors // self.piles), int(np.ceil(TARGET_PILE_SHARE * self.distractors))
+        )
+        rest = self.distractors - own
+        others = [
+            rest // (self.piles - 1) + (k < rest % (self.piles - 1)) for k in range(self.piles - 1)
+        ]
+        return [own + 1, *others]
 
     @property
     def workspace(self) -> Workspace:
