@@ -7,6 +7,7 @@ from fusebot.geometry import (
     check_pose,
     points_from_depth,
     pose_look_down,
+    sample_polyline,
     square_scan_poses,
 )
 
@@ -62,3 +63,12 @@ def test_square_scan_covers_the_workspace_corners():
     for corner in [(-0.5, -0.4), (0.5, -0.4), (0.5, 0.4), (-0.5, 0.4)]:
         seen = (np.abs(xy[:, 0] - corner[0]) <= half_w) & (np.abs(xy[:, 1] - corner[1]) <= half_h)
         assert seen.any(), corner
+
+
+def test_sample_polyline_spacing_and_ends():
+    pts = sample_polyline(np.array([[0, 0, 0], [1.0, 0, 0], [1.0, 0.5, 0]]), 0.1)
+    assert len(pts) == 15
+    np.testing.assert_allclose(pts[-1], [1.0, 0.5, 0])
+    assert np.max(np.linalg.norm(np.diff(pts, axis=0), axis=1)) <= 0.1 + 1e-12
+    with pytest.raises(ValueError, match="spacing_m"):
+        sample_polyline(np.zeros((2, 3)), 0.0)

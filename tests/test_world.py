@@ -103,3 +103,18 @@ def test_cli_scene_writes_pictures(tmp_path):
     assert main(["scene", "--scenario", "paper-1pile", "--seed", "3", "--out", str(tmp_path)]) == 0
     for name in ("scan_rgb.png", "scan_depth.png", "scan_segmentation.png", "scene.json"):
         assert (tmp_path / name).stat().st_size > 1000
+
+
+def test_sim_robot_collects_rfid_reads_along_its_motion(occluded_pair):
+    robot = occluded_pair[0]
+    robot.read_rfid()
+    poses = square_scan_poses(robot.workspace)
+    for T in [*poses, poses[0]]:
+        robot.move_camera(T)
+    reads = robot.read_rfid()
+    database = robot.tag_database()
+    assert len(database) == robot.scenario.tagged_distractors + robot.scenario.target_tagged
+    assert set(reads.epc.tolist()) <= {item.epc for item in database}
+    # Reads come from many antenna positions along the path, not only the waypoints.
+    assert len(np.unique(reads.antenna_m, axis=0)) > 4 * len(poses)
+    assert len(robot.read_rfid()) == 0  # the buffer empties on read

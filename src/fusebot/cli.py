@@ -102,6 +102,45 @@ def _cmd_scene(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_rfid_bench(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from fusebot.bench.rfid import run_rfid_bench
+
+    console = Console()
+    with Progress(TextColumn("localizing tags"), BarColumn(), TextColumn("{task.completed}/"
+                  "{task.total}"), TimeRemainingColumn(), console=console) as bar:  # fmt: skip
+        task = bar.add_task("tags", total=args.tags)
+        summary = run_rfid_bench(args.tags, args.seed, Path(args.out),
+                                 lambda done, total: bar.update(task, completed=done))  # fmt: skip
+
+    def cm(v):
+        return "n/a" if v is None else f"{v * 100:.2f} cm"
+
+    console.print(
+        f"{summary['n_tags']} tags in {summary['worlds']} pile sets: read fraction "
+        f"{summary['read_fraction']:.2f}; error median {cm(summary['median_error_m'])}, "
+        f"p90 {cm(summary['p90_error_m'])}; occluded ({summary['n_occluded']}) median "
+        f"{cm(summary['median_error_occluded_m'])}; {summary['mean_time_per_tag_s']:.3f} s/tag"
+    )
+    for level in summary["noise_levels"]:
+        console.print(f"  phase noise floor {level['phase_noise_floor_rad']:.2f} rad: median "
+                      f"{cm(level['median_error_m'])}, p90 {cm(level['p90_error_m'])}")  # fmt: skip
+    for level in summary["occluder_index"]:
+        console.print(f"  occluder index {level['occluder_index']:.2f}: median "
+                      f"{cm(level['median_error_m'])}, p90 {cm(level['p90_error_m'])}")  # fmt: skip
+    console.print(f"wrote {Path(args.out) / 'summary.json'}, tags.jsonl, error_cdf.png")
+    return 0
+
+
+def _positive_int(text: str) -> int:
+    value = _non_negative_int(text)
+    if value == 0:
+        raise argparse.ArgumentTypeError("must be >= 1, got 0")
+    return value
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="fusebot", description="RF-Visual mechanical search.")
     p.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
@@ -120,6 +159,12 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="out/scene", help="output folder")
     s.add_argument("--no-noise", action="store_true", help="perfect depth")
     s.set_defaults(func=_cmd_scene)
+
+    s = sub.add_parser("rfid-bench", help="RFID localization accuracy in random piles")
+    s.add_argument("--tags", type=_positive_int, default=50, help="tags to localize at least")
+    s.add_argument("--seed", type=_non_negative_int, default=0)
+    s.add_argument("--out", default="out/rfid-bench", help="output folder")
+    s.set_defaults(func=_cmd_rfid_bench)
     return p
 
 

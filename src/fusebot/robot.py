@@ -7,6 +7,7 @@ so nothing it receives can carry ground truth.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -71,6 +72,48 @@ class GraspFeedback:
     holding: bool
 
 
+@dataclass(frozen=True)
+class RFIDReads:
+    """A batch of RFID reads, one row per read, as a reader reports them.
+
+    Attributes:
+        epc: (N,) str EPC of the tag that answered.
+        antenna_m: (N, 3) world position of the reader antenna at the read.
+        frequency_hz: (N,) carrier frequency of the read.
+        phase_rad: (N,) backscatter phase in [0, 2 pi); grows with distance
+            (theta = 4 pi f d / c + an unknown offset per channel).
+        rssi_dbm: (N,) received signal strength.
+    """
+
+    epc: np.ndarray
+    antenna_m: np.ndarray
+    frequency_hz: np.ndarray
+    phase_rad: np.ndarray
+    rssi_dbm: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.epc)
+
+    def select(self, mask: np.ndarray) -> RFIDReads:
+        """The reads where the boolean (N,) ``mask`` is true."""
+        return RFIDReads(*(getattr(self, f)[mask] for f in _READ_FIELDS))
+
+    @staticmethod
+    def concatenate(batches: Sequence[RFIDReads]) -> RFIDReads:
+        """All reads of ``batches``, in order."""
+        if not batches:
+            return RFIDReads.empty()
+        return RFIDReads(*(np.concatenate([getattr(b, f) for b in batches]) for f in _READ_FIELDS))
+
+    @staticmethod
+    def empty() -> RFIDReads:
+        return RFIDReads(np.array([], dtype=str), np.zeros((0, 3)), np.zeros(0), np.zeros(0),
+                         np.zeros(0))  # fmt: skip
+
+
+_READ_FIELDS = ("epc", "antenna_m", "frequency_hz", "phase_rad", "rssi_dbm")
+
+
 @runtime_checkable
 class Robot(Protocol):
     """A robot with a wrist RGB-D camera, a wrist RFID antenna and a parallel-jaw gripper."""
@@ -91,6 +134,11 @@ class Robot(Protocol):
 
     def capture(self) -> RGBDFrame:
         """Take one RGB-D frame at the current wrist pose."""
+        ...
+
+    def read_rfid(self) -> RFIDReads:
+        """Every read the wrist antenna collected since the last call (the reader runs
+        continuously while the arm moves)."""
         ...
 
     def grasp(self, command: GraspCommand) -> GraspFeedback:

@@ -2,7 +2,7 @@
 
 from fusebot.geometry.camera import CameraIntrinsics, D415_640x480, points_from_depth
 from fusebot.geometry.frames import check_pose, pose_look_down
-from fusebot.geometry.workspace import Workspace, square_scan_poses
+from fusebot.geometry.workspace import Workspace, sample_polyline, square_scan_poses
 
 __all__ = [
     "D415_640x480",
@@ -11,5 +11,6 @@ __all__ = [
     "check_pose",
     "points_from_depth",
     "pose_look_down",
+    "sample_polyline",
     "square_scan_poses",
 ]

@@ -70,3 +70,23 @@ def square_scan_poses(
     ts = np.linspace(0.0, 1.0, per_side)[:-1]
     path = [a + t * (b - a) for a, b in zip(corners[:-1], corners[1:], strict=True) for t in ts]
     return [pose_look_down(np.array([cx + x, cy + y, height_m])) for x, y in path]
+
+
+def sample_polyline(points_m: np.ndarray, spacing_m: float) -> np.ndarray:
+    """Points every ``spacing_m`` (at most) along the polyline through ``points_m`` (K, 3),
+    each segment's end included and the very first point left out: where a moving antenna
+    is when it reads.
+
+    Returns:
+        (M, 3) points in path order.
+    """
+    pts = np.asarray(points_m, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 2:
+        raise ValueError(f"points_m: expected shape (K >= 2, 3), got {pts.shape}")
+    if not spacing_m > 0:
+        raise ValueError(f"spacing_m: must be positive, got {spacing_m}")
+    out = []
+    for a, b in zip(pts[:-1], pts[1:], strict=True):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing_m)))
+        out.append(a + np.linspace(1.0 / n, 1.0, n)[:, None] * (b - a))
+    return np.concatenate(out)

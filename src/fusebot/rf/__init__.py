@@ -2,3 +2,26 @@
 
 Searcher code: never imports the world.
 """
+
+from fusebot.rf.database import TagDatabase, TaggedItem
+from fusebot.rf.localize import (
+    Localization,
+    LocalizerConfig,
+    Quality,
+    SearchVolume,
+    TagEstimate,
+    localize_tag,
+    localize_tags,
+)
+
+__all__ = [
+    "Localization",
+    "LocalizerConfig",
+    "Quality",
+    "SearchVolume",
+    "TagDatabase",
+    "TagEstimate",
+    "TaggedItem",
+    "localize_tag",
+    "localize_tags",
+]

@@ -4,14 +4,27 @@ from __future__ import annotations
 
 import numpy as np
 
-from fusebot.geometry import CameraIntrinsics, Workspace, check_pose, pose_look_down
-from fusebot.robot import GraspCommand, GraspFeedback, RGBDFrame
+from fusebot.geometry import (
+    CameraIntrinsics,
+    Workspace,
+    check_pose,
+    pose_look_down,
+    sample_polyline,
+)
+from fusebot.rf import TagDatabase, TaggedItem
+from fusebot.robot import GraspCommand, GraspFeedback, RFIDReads, RGBDFrame
 from fusebot.sim.camera import DepthNoise
 from fusebot.sim.generate import GeneratedWorld, generate_world
 from fusebot.sim.gripper import GraspOutcome, execute_grasp
 from fusebot.sim.motion import MotionModel
+from fusebot.sim.rf_channel import ChannelConfig, RFChannel
 from fusebot.sim.scenario import Scenario
 from fusebot.sim.world import SettleTolerance
+
+#: The wrist antenna's phase center in the camera frame, meters.
+ANTENNA_IN_CAMERA_M = np.array([0.06, 0.0, 0.0])
+#: Spacing of the RF reads collected along a wrist motion, meters.
+RF_SAMPLE_SPACING_M = 0.02
 
 
 class SimRobot:
@@ -32,6 +45,7 @@ class SimRobot:
         noise: DepthNoise | None = None,
         motion: MotionModel | None = None,
         tol: SettleTolerance | None = None,
+        channel: ChannelConfig | None = None,
     ) -> None:
         self.scenario = scenario
         self.generated: GeneratedWorld = generate_world(scenario, noise=noise, tol=tol)
@@ -39,6 +53,11 @@ class SimRobot:
         self._motion = motion or MotionModel()
         seed = np.random.SeedSequence([scenario.seed, self.generated.attempt, 1])
         self._sensor_rng = np.random.default_rng(seed)
+        rf_seed = np.random.SeedSequence([scenario.seed, self.generated.attempt, 2])
+        self.channel = RFChannel(
+            self.generated.world, channel or ChannelConfig(), np.random.default_rng(rf_seed)
+        )
+        self._reads: list[RFIDReads] = []
         self._T_world_cam = pose_look_down(scenario.workspace.center_m + [0.0, 0.0, 0.6])
         self._tool_m = self._T_world_cam[:3, 3].copy()
         self._motion_time_s = 0.0
@@ -69,8 +88,30 @@ class SimRobot:
     def move_camera(self, T_world_cam: np.ndarray) -> None:
         T = check_pose(T_world_cam, "T_world_cam")
         self._motion_time_s += self._motion.move_s(self._tool_m, T[:3, 3])
+        ends = [self.antenna_position_m(self._T_world_cam), self.antenna_position_m(T)]
+        along = sample_polyline(np.array(ends), RF_SAMPLE_SPACING_M)
+        polarization = np.repeat(T[None, :3, 1], len(along), axis=0)
+        self._reads.append(self.channel.reads(along, polarization))
         self._T_world_cam = T
         self._tool_m = T[:3, 3].copy()
+
+    def read_rfid(self) -> RFIDReads:
+        reads, self._reads = RFIDReads.concatenate(self._reads), []
+        return reads
+
+    @staticmethod
+    def antenna_position_m(T_world_cam: np.ndarray) -> np.ndarray:
+        """(3,) world position of the wrist antenna when the camera is at ``T_world_cam``."""
+        return T_world_cam[:3, :3] @ ANTENNA_IN_CAMERA_M + T_world_cam[:3, 3]
+
+    def tag_database(self) -> TagDatabase:
+        """The manufacturer's records of every tagged item in the scenario (EPC, kind,
+        bounding box): an input to the searcher, as in the paper, not a measurement."""
+        return TagDatabase(
+            TaggedItem(o.tag.epc, o.kind.name, tuple(float(v) for v in o.kind.dims_m))
+            for o in self.generated.world.objects
+            if o.tag is not None
+        )
 
     def capture(self) -> RGBDFrame:
         cam, T = self.generated.camera, self._T_world_cam

@@ -68,7 +68,7 @@ class Scenario(BaseModel):
     piles: Annotated[int, Field(ge=1, le=3)] = 2
     distractors: Annotated[int, Field(ge=10, le=45)] = 20
     tagged_distractors: Annotated[int, Field(ge=0, le=10)] = 3
-    target: str = "stuffed_animal"
+    target: str = "toy_car"
     target_tagged: bool = False
     target_visibility: Visibility = Visibility.OCCLUDED
     tag_placement: TagPlacement = TagPlacement.RANDOM

@@ -1,0 +1,188 @@
+"""The RFID localization benchmark: random piles, the paper's scan, error against truth.
+
+Every tag placed counts in ``read_fraction``; errors are over tags that gave an estimate
+(quality ok or ambiguous). A tag is *occluded* when the straight path from it to the
+antenna crosses an item at every scan waypoint.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import platform
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from fusebot.geometry import square_scan_poses
+from fusebot.rf import LocalizerConfig, Quality, SearchVolume, localize_tags
+from fusebot.sim.rf_channel import ChannelConfig, RFChannel, tag_pose_m
+from fusebot.sim.robot import SimRobot
+from fusebot.sim.scenario import Scenario
+
+#: Phase-noise floors (rad) and occluder refractive indices the sensitivity runs use.
+NOISE_LEVELS_RAD = (0.01, 0.05, 0.1, 0.2)
+OCCLUDER_INDICES = (1.0, 1.15, 1.5)
+
+
+def _scan(robot: SimRobot):
+    poses = square_scan_poses(robot.workspace)
+    robot.read_rfid()  # drop anything gathered before the scan
+    for T in [*poses, poses[0]]:
+        robot.move_camera(T)
+    return robot.read_rfid(), poses
+
+
+def _volume(robot: SimRobot) -> SearchVolume:
+    ws = robot.workspace
+    return SearchVolume((ws.x_min_m, ws.y_min_m, 0.0), (ws.x_max_m, ws.y_max_m, ws.height_m))
+
+
+def _rows(robot: SimRobot, channel: ChannelConfig, seed: int, label: dict) -> list[dict]:
+    """Scan, localize, compare: one row per tag placed."""
+    robot.channel = RFChannel(robot.generated.world, channel, np.random.default_rng(seed))
+    reads, poses = _scan(robot)
+    t0 = time.process_time()
+    loc = localize_tags(reads, _volume(robot), robot.tag_database(), LocalizerConfig())
+    cpu_s = time.process_time() - t0
+    world = robot.generated.world
+    rows = []
+    for index in robot.channel.tagged_objects():
+        obj = world.objects[index]
+        truth, _ = tag_pose_m(world, index)
+        est = loc.estimates.get(obj.tag.epc)
+        paths = [robot.channel.path_materials(truth, robot.antenna_position_m(T)) for T in poses]
+        occluded = all(thickness > 0 or blocked for thickness, blocked in paths)
+        row = {**label, "epc": obj.tag.epc, "item": obj.kind.name,
+               "material": obj.kind.rf_material.value, "occluded": bool(occluded),
+               "truth_m": truth.tolist(), "n_reads": 0, "quality": "not_read",
+               "error_m": None, "error_xy_m": None, "error_z_m": None, "std_max_m": None,
+               "cpu_s": cpu_s / max(len(loc.estimates), 1)}  # fmt: skip
+        if est is not None:
+            row.update(n_reads=est.n_reads, quality=est.quality.value)
+            if est.position_m is not None:
+                d = est.position_m - truth
+                row.update(error_m=float(np.linalg.norm(d)),
+                           error_xy_m=float(np.linalg.norm(d[:2])), error_z_m=float(d[2]),
+                           std_max_m=float(est.std_m[-1]))  # fmt: skip
+        rows.append(row)
+    return rows
+
+
+def _stats(rows: list[dict]) -> dict:
+    errs = np.array([r["error_m"] for r in rows if r["error_m"] is not None])
+    occ = np.array([r["error_m"] for r in rows if r["error_m"] is not None and r["occluded"]])
+
+    def pct(a, q):
+        return float(np.percentile(a, q)) if len(a) else None
+
+    return {
+        "n_tags": len(rows),
+        "n_localized": len(errs),
+        "median_error_m": pct(errs, 50),
+        "p90_error_m": pct(errs, 90),
+        "median_error_occluded_m": pct(occ, 50),
+        "p90_error_occluded_m": pct(occ, 90),
+        "n_occluded": len(occ),
+        "read_fraction": float(np.mean([r["n_reads"] > 0 for r in rows])) if rows else None,
+        "quality_counts": {
+            q: sum(r["quality"] == q for r in rows)
+            for q in [*(x.value for x in Quality), "not_read"]
+        },  # fmt: skip
+    }
+
+
+def run_rfid_bench(
+    n_tags: int, seed: int, out: Path, progress: Callable[[int, int], None] | None = None
+) -> dict:
+    """Localize at least ``n_tags`` tags (10 per pile set) and write ``out/summary.json``,
+    ``out/tags.jsonl`` (one row per tag and setting, appended as it is measured) and
+    ``out/error_cdf.png``. Returns the summary."""
+    if n_tags < 1:
+        raise ValueError(f"tags: must be >= 1, got {n_tags}")
+    out.mkdir(parents=True, exist_ok=True)
+    rows_path = out / "tags.jsonl"
+    rows_path.write_text("")
+    default = ChannelConfig()
+    settings = [("default", default)]
+    settings += [(f"noise_{n}", dataclasses.replace(default, phase_noise_floor_rad=n))
+                 for n in NOISE_LEVELS_RAD if n != default.phase_noise_floor_rad]  # fmt: skip
+    settings += [(f"occluder_{n}", dataclasses.replace(default, occluder_index=n))
+                 for n in OCCLUDER_INDICES if n != default.occluder_index]  # fmt: skip
+    rows: dict[str, list[dict]] = {name: [] for name, _ in settings}
+    t_start = time.perf_counter()
+    world_index = 0
+    while len(rows["default"]) < n_tags:
+        scenario = Scenario(name="rfid-bench", piles=3, distractors=30, tagged_distractors=10,
+                            seed=seed * 1000 + world_index)  # fmt: skip
+        with SimRobot(scenario) as robot:
+            for name, cfg in settings:
+                label = {"setting": name, "world_seed": scenario.seed}
+                new = _rows(robot, cfg, scenario.seed, label)
+                rows[name].extend(new)
+                with rows_path.open("a") as fh:
+                    fh.writelines(json.dumps(r) + "\n" for r in new)
+        world_index += 1
+        if progress is not None:
+            progress(min(len(rows["default"]), n_tags), n_tags)
+    default_rows = rows["default"]
+    cpu = [r["cpu_s"] for r in default_rows if r["n_reads"] > 0]
+    summary = {
+        **_stats(default_rows),
+        "mean_time_per_tag_s": float(np.mean(cpu)) if cpu else None,
+        "noise_levels": [
+            {
+                "phase_noise_floor_rad": n,
+                **_stats(rows["default" if n == default.phase_noise_floor_rad else f"noise_{n}"]),
+            }
+            for n in NOISE_LEVELS_RAD
+        ],
+        "occluder_index": [
+            {
+                "occluder_index": n,
+                **_stats(rows["default" if n == default.occluder_index else f"occluder_{n}"]),
+            }
+            for n in OCCLUDER_INDICES
+        ],
+        "channel": {k: v for k, v in dataclasses.asdict(default).items() if k != "frequencies_hz"}
+        | {
+            "frequencies_hz": [
+                min(default.frequencies_hz),
+                max(default.frequencies_hz),
+                len(default.frequencies_hz),
+            ]
+        },  # fmt: skip
+        "worlds": world_index,
+        "seed": seed,
+        "wall_time_s": time.perf_counter() - t_start,
+        "machine": f"{platform.machine()} {platform.system()}, {platform.python_version()}",
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    _plot_cdf(rows, out / "error_cdf.png")
+    return summary
+
+
+def _plot_cdf(rows: dict[str, list[dict]], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for name, rs in rows.items():
+        e = np.sort([r["error_m"] for r in rs if r["error_m"] is not None]) * 100
+        if len(e):
+            ax.plot(
+                e, np.arange(1, len(e) + 1) / len(e), label=name, lw=2 if name == "default" else 1
+            )
+    ax.axvline(1.5, color="gray", ls=":", lw=1)
+    ax.axvline(3.0, color="gray", ls="--", lw=1)
+    ax.set_xlabel("3D localization error (cm)")
+    ax.set_ylabel("fraction of tags")
+    ax.set_xlim(0, 10)
+    ax.legend(fontsize=7)
+    ax.set_title("RFID localization error (dotted: 1.5 cm, dashed: 3 cm)")
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)

@@ -1,0 +1,319 @@
+"""Localizing an RFID tag from backscatter phase measured along the antenna's path.
+
+Model (paper Sec. IV-B and VI; Tagoram, RFind): a read at antenna position ``a_n`` and
+frequency ``f_n`` has phase ``theta_n = 4 pi f_n |p - a_n| / c + o_k`` where ``o_k`` is an
+unknown offset of channel ``k`` (reader chain and tag chip). Two steps:
+
+1. **Coarse search**: a synthetic-aperture hologram over a grid of the search volume,
+   coherent within each channel and incoherent across channels (the offsets are unknown):
+   ``H(p) = sum_k |sum_{n in k} exp(j (theta_n - 4 pi f_n |p - a_n| / c))|^2``, normalised
+   to [0, 1]. The mirror image of a planar scan is excluded by the volume (tags lie below).
+2. **Refinement**: robust nonlinear least squares (soft-L1) on the chordal phase residual
+   ``exp(j theta_n) - exp(j (4 pi f_n d_n / c + o_k))`` with the offsets ``o_k`` projected
+   out in closed form (variable projection), from the best few hologram peaks; then the
+   same with a two-ray channel (line of sight plus the table's mirror image, reflection
+   coefficient estimated), since the searcher knows where the table is. The fit with the
+   lowest cost wins.
+
+The covariance comes from the Jacobian at the solution: a direction the scan cannot
+observe (along a line scan's normal plane) gets a large variance, and the estimate is
+flagged ambiguous instead of being reported as confident.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+from scipy import ndimage
+from scipy.optimize import least_squares
+
+from fusebot.rf.database import TagDatabase
+from fusebot.robot import RFIDReads
+
+#: Speed of light, m/s.
+C_M_S = 299_792_458.0
+#: Below this many reads, or antenna positions spread less than MIN_APERTURE_M, no estimate.
+MIN_READS = 12
+MIN_APERTURE_M = 0.05
+#: The phase noise the covariance assumes at least (phase quantization and thermal noise of
+#: real readers), radians; keeps unobservable directions visible on noise-free data.
+PHASE_NOISE_FLOOR_RAD = 0.01
+#: An estimate whose largest standard deviation exceeds this is ambiguous, meters.
+AMBIGUOUS_STD_M = 0.03
+#: A refined hologram peak whose fit cost is within this factor of the best one, farther
+#: than PEAK_SEPARATION_M from it, makes the estimate ambiguous.
+RIVAL_COST_RATIO = 1.1
+PEAK_SEPARATION_M = 0.05
+
+
+class Quality(StrEnum):
+    OK = "ok"
+    AMBIGUOUS = "ambiguous"
+    TOO_FEW_READS = "too_few_reads"
+
+
+@dataclass(frozen=True)
+class SearchVolume:
+    """Axis-aligned box that must contain the tag, world frame, meters."""
+
+    lower_m: tuple[float, float, float]
+    upper_m: tuple[float, float, float]
+
+    def __post_init__(self) -> None:
+        lo, hi = np.asarray(self.lower_m, float), np.asarray(self.upper_m, float)
+        if lo.shape != (3,) or hi.shape != (3,) or not np.all(np.isfinite([lo, hi])):
+            raise ValueError("volume: lower_m and upper_m must be 3 finite numbers each")
+        if np.any(hi <= lo):
+            raise ValueError(f"volume: upper_m {tuple(hi)} must exceed lower_m {tuple(lo)}")
+
+
+@dataclass(frozen=True)
+class TagEstimate:
+    """Where one tag is.
+
+    Attributes:
+        epc: the tag.
+        position_m: (3,) estimate in the world frame; None when ``quality`` is too_few_reads.
+        covariance_m2: (3, 3) covariance of ``position_m`` (None with no estimate).
+        residual_rad: RMS phase residual at the estimate.
+        n_reads: reads used.
+        quality: ok, ambiguous (an unobservable direction or a rival peak) or too_few_reads.
+        hologram_peak: normalised hologram value at the estimate, in [0, 1].
+    """
+
+    epc: str
+    position_m: np.ndarray | None
+    covariance_m2: np.ndarray | None
+    residual_rad: float
+    n_reads: int
+    quality: Quality
+    hologram_peak: float = 0.0
+
+    @property
+    def std_m(self) -> np.ndarray | None:
+        """(3,) standard deviations along the covariance's principal axes, largest last."""
+        if self.covariance_m2 is None:
+            return None
+        return np.sqrt(np.clip(np.linalg.eigvalsh(self.covariance_m2), 0.0, None))
+
+
+@dataclass(frozen=True)
+class LocalizerConfig:
+    """Tuning of :func:`localize_tag`.
+
+    Attributes:
+        coarse_step_m: hologram grid spacing (keep below a quarter wavelength, ~8 cm at UHF).
+        coarse_max_reads: reads used for the hologram (evenly subsampled), for speed.
+        n_peaks: hologram peaks refined.
+        soft_l1_scale: residual scale where the robust loss turns linear (chordal units).
+        table_z_m: height of the flat table the tags lie on; the refinement then fits a
+            two-ray channel (line of sight plus the table's image) and estimates the
+            table's reflection coefficient. None: free space.
+        table_reflection, table_reflection_tolerance: the coefficient is estimated within
+            this range only (a calibration of the table; -0.3 +- 0.1 for wood or laminate,
+            whose reflection is negative near normal incidence). Left free, the tag's height
+            and the coefficient trade off and the fit is flat over several cm of height;
+            multipath residuals are too correlated for a soft prior to break the tie.
+    """
+
+    coarse_step_m: float = 0.04
+    coarse_max_reads: int = 256
+    n_peaks: int = 3
+    soft_l1_scale: float = 0.3
+    table_z_m: float | None = 0.0
+    table_reflection: float = -0.3
+    table_reflection_tolerance: float = 0.1
+
+
+def _check_reads(antenna_m, frequency_hz, phase_rad):
+    a = np.asarray(antenna_m, dtype=float)
+    f = np.asarray(frequency_hz, dtype=float)
+    th = np.asarray(phase_rad, dtype=float)
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise ValueError(f"antenna_m: expected shape (N, 3), got {a.shape}")
+    if len(a) == 0:
+        raise ValueError("antenna_m: no reads")
+    for name, v in (("frequency_hz", f), ("phase_rad", th)):
+        if v.shape != (len(a),):
+            raise ValueError(f"{name}: expected shape ({len(a)},), got {v.shape}")
+    for name, v in (("antenna_m", a), ("frequency_hz", f), ("phase_rad", th)):
+        if not np.all(np.isfinite(v)):
+            raise ValueError(f"{name}: contains NaN or inf")
+    if np.any(f <= 0):
+        raise ValueError("frequency_hz: must be positive")
+    return a, f, th
+
+
+def hologram(
+    points_m: np.ndarray, antenna_m: np.ndarray, wavenumber: np.ndarray, phasor: np.ndarray,
+    channel: np.ndarray, n_channels: int,
+) -> np.ndarray:  # fmt: skip
+    """Normalised hologram ``H`` (see module doc) at (G, 3) ``points_m``.
+
+    Args:
+        antenna_m: (N, 3) antenna positions.
+        wavenumber: (N,) round-trip wavenumbers 4 pi f / c, rad/m.
+        phasor: (N,) measured unit phasors exp(j theta).
+        channel: (N,) int channel index of each read in [0, n_channels).
+    Returns:
+        (G,) values in [0, 1].
+    """
+    counts = np.bincount(channel, minlength=n_channels).astype(float)
+    onehot = np.zeros((len(channel), n_channels), dtype=np.complex64)
+    onehot[np.arange(len(channel)), channel] = 1.0
+    weights = (phasor[:, None] * onehot).astype(np.complex64)  # (N, K)
+    out = np.zeros(len(points_m))
+    for start in range(0, len(points_m), 1024):
+        p = points_m[start : start + 1024]
+        diff = p[:, None, :] - antenna_m[None, :, :]
+        d = np.sqrt(np.einsum("gnc,gnc->gn", diff, diff))
+        steer = np.exp((-1j * wavenumber[None, :] * d).astype(np.complex64))
+        sums = steer @ weights  # (G, K): per-channel coherent sums
+        out[start : start + 1024] = (sums.real**2 + sums.imag**2).sum(axis=1)
+    return out / float((counts**2).sum())
+
+
+def _model_phasor(x, antenna_m, frequency_hz, table_z_m):
+    """Unit phasors exp(j theta) the channel model predicts, offsets excluded.
+
+    ``x`` is (3,) a position, or (4,) a position and the table's one-way reflection
+    coefficient when ``table_z_m`` is set (two-ray channel: line of sight plus the image in
+    the plane z = table_z_m; round trip = one way squared).
+    """
+    k1 = 2 * np.pi * frequency_hz / C_M_S
+    d = np.linalg.norm(antenna_m - x[:3], axis=1)
+    if table_z_m is None:
+        return np.exp(2j * k1 * d)
+    image = np.array([x[0], x[1], 2 * table_z_m - x[2]])
+    d_img = np.linalg.norm(antenna_m - image, axis=1)
+    one_way = np.exp(-1j * k1 * d) / d + x[3] * np.exp(-1j * k1 * d_img) / d_img
+    h = one_way**2
+    return np.conj(h) / np.abs(h)
+
+
+def _residuals(x, antenna_m, frequency_hz, phasor, channel, n_channels, table_z_m):
+    """Stacked real and imaginary chordal residuals of the reads at ``x``."""
+    model = _model_phasor(x, antenna_m, frequency_hz, table_z_m)
+    # Closed-form offsets: o_k = angle(sum_{n in k} phasor_n conj(model_n)).
+    prod = phasor * model.conj()
+    corr = np.bincount(channel, weights=prod.real, minlength=n_channels) + 1j * np.bincount(
+        channel, weights=prod.imag, minlength=n_channels
+    )
+    r = phasor - model * np.exp(1j * np.angle(corr))[channel]
+    return np.concatenate([r.real, r.imag])
+
+
+def _refine(args, x0, lower, upper, cfg):
+    return least_squares(_residuals, x0, args=args, bounds=(lower, upper), loss="soft_l1",
+                         f_scale=cfg.soft_l1_scale, x_scale=0.01)  # fmt: skip
+
+
+def localize_tag(
+    antenna_m: np.ndarray,
+    frequency_hz: np.ndarray,
+    phase_rad: np.ndarray,
+    volume: SearchVolume,
+    epc: str = "",
+    config: LocalizerConfig | None = None,
+) -> TagEstimate:
+    """Localize one tag from its reads.
+
+    Args:
+        antenna_m: (N, 3) antenna positions in the world frame, meters.
+        frequency_hz: (N,) carrier frequency of each read.
+        phase_rad: (N,) reported phase of each read (see module doc for the convention).
+        volume: where the tag may be.
+        epc: carried into the result.
+
+    Raises:
+        ValueError: malformed input (wrong shapes, NaN or inf, no reads), naming the argument.
+    """
+    cfg = config or LocalizerConfig()
+    a, f, th = _check_reads(antenna_m, frequency_hz, phase_rad)
+    aperture = float(np.linalg.norm(a.max(axis=0) - a.min(axis=0)))
+    if len(a) < MIN_READS or aperture < MIN_APERTURE_M:
+        return TagEstimate(epc, None, None, float("nan"), len(a), Quality.TOO_FEW_READS)
+    freqs, channel = np.unique(f, return_inverse=True)
+    k = 4 * np.pi * f / C_M_S
+    phasor = np.exp(1j * th)
+
+    lo, hi = np.asarray(volume.lower_m), np.asarray(volume.upper_m)
+    axes = [np.arange(lo[i], hi[i] + 1e-9, cfg.coarse_step_m) for i in range(3)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
+    sub = np.linspace(0, len(a) - 1, min(len(a), cfg.coarse_max_reads)).astype(int)
+    holo = hologram(grid.reshape(-1, 3), a[sub], k[sub], phasor[sub], channel[sub], len(freqs))
+    holo = holo.reshape(grid.shape[:3])
+    peaks = np.flatnonzero((holo == ndimage.maximum_filter(holo, size=3)).ravel())
+    peaks = peaks[np.argsort(holo.ravel()[peaks])[::-1][: cfg.n_peaks]]
+
+    free = (a, f, phasor, channel, len(freqs), None)
+    args = (a, f, phasor, channel, len(freqs), cfg.table_z_m)
+    fits = sorted((_refine(free, grid.reshape(-1, 3)[idx], lo, hi, cfg) for idx in peaks),
+                  key=lambda ft: ft.cost)[:2]  # fmt: skip
+    if cfg.table_z_m is not None:
+        # Two-ray fits from the two best free-space fits, the coefficient in its range.
+        g0, dg = cfg.table_reflection, cfg.table_reflection_tolerance
+        fits = [_refine(args, np.append(ft.x, g0), np.append(lo, g0 - dg),
+                        np.append(hi, g0 + dg), cfg) for ft in fits]  # fmt: skip
+    fits.sort(key=lambda ft: ft.cost)
+    best = fits[0]
+    rival = any(
+        fit.cost <= RIVAL_COST_RATIO * best.cost
+        and np.linalg.norm(fit.x[:3] - best.x[:3]) > PEAK_SEPARATION_M
+        for fit in fits[1:]
+    )
+    score = float(hologram(best.x[None, :3], a, k, phasor, channel, len(freqs))[0])
+    r = _residuals(best.x, *args)
+    dof = max(len(r) - len(best.x) - len(freqs), 1)
+    sigma2 = max(float(r @ r) / dof, PHASE_NOISE_FLOOR_RAD**2)
+    # Multipath residuals are correlated over about half a wavelength of antenna motion:
+    # count independent reads as channels x (path length / (lambda / 2)), not N.
+    path_m = float(np.linalg.norm(np.diff(a, axis=0), axis=1).sum())
+    n_eff = len(freqs) * max(path_m / (C_M_S / f.max() / 2), 1.0)
+    sigma2 *= max(len(a) / n_eff, 1.0)
+    # Position covariance, the reflection coefficient marginalised out.
+    w, V = np.linalg.eigh(best.jac.T @ best.jac)
+    full = (V / np.maximum(w, 1e-12)) @ V.T * sigma2
+    span2 = float(((hi - lo) ** 2).sum())
+    w3, V3 = np.linalg.eigh(full[:3, :3])
+    var = np.clip(w3, 0.0, span2)
+    cov = (V3 * var) @ V3.T
+    chordal = np.sqrt(r[: len(a)] ** 2 + r[len(a) :] ** 2)
+    residual = float(np.sqrt(np.mean((2 * np.arcsin(np.clip(chordal / 2, 0, 1))) ** 2)))
+    ambiguous = rival or float(np.sqrt(var.max())) > AMBIGUOUS_STD_M
+    return TagEstimate(
+        epc, best.x[:3].copy(), cov, residual, len(a),
+        Quality.AMBIGUOUS if ambiguous else Quality.OK, score,
+    )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Localization:
+    """Every tag heard in a batch of reads.
+
+    Attributes:
+        estimates: EPC -> estimate, for every EPC that answered.
+        unknown_epcs: EPCs that answered but are not in the tag database (still localized).
+    """
+
+    estimates: dict[str, TagEstimate]
+    unknown_epcs: tuple[str, ...]
+
+
+def localize_tags(
+    reads: RFIDReads,
+    volume: SearchVolume,
+    database: TagDatabase | None = None,
+    config: LocalizerConfig | None = None,
+) -> Localization:
+    """Localize every tag in ``reads`` (see :func:`localize_tag`)."""
+    estimates = {}
+    for epc in sorted(set(reads.epc.tolist())):
+        mine = reads.select(reads.epc == epc)
+        estimates[epc] = localize_tag(
+            mine.antenna_m, mine.frequency_hz, mine.phase_rad, volume, epc, config
+        )
+    unknown = tuple(e for e in estimates if database is not None and e not in database)
+    return Localization(estimates, unknown)

@@ -1,0 +1,134 @@
+"""The localizer on synthetic measurements with a known answer."""
+
+import numpy as np
+import pytest
+
+from fusebot.geometry import sample_polyline
+from fusebot.rf import (
+    LocalizerConfig,
+    Quality,
+    SearchVolume,
+    TagDatabase,
+    TaggedItem,
+    localize_tag,
+    localize_tags,
+)
+from fusebot.rf.localize import C_M_S
+from fusebot.robot import RFIDReads
+
+VOLUME = SearchVolume((-0.5, -0.4, 0.0), (0.5, 0.4, 0.35))
+FREQS = np.linspace(860e6, 960e6, 16)
+FREE_SPACE = LocalizerConfig(table_z_m=None)
+
+
+def square_path(half=(0.35, 0.25), z=0.6, step=0.02):
+    corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1], [-1, -1]]) * half
+    return sample_polyline(np.column_stack([corners, np.full(5, z)]), step)
+
+
+def measure(path, tag, rng, noise_rad=0.0):
+    """(antenna, freq, phase) of an ideal free-space channel with random channel offsets."""
+    a = np.repeat(path, len(FREQS), axis=0)
+    f = np.tile(FREQS, len(path))
+    offsets = np.tile(rng.uniform(0, 2 * np.pi, len(FREQS)), len(path))
+    d = np.linalg.norm(a - tag, axis=1)
+    phase = 4 * np.pi * f * d / C_M_S + offsets + rng.normal(scale=noise_rad, size=len(f))
+    return a, f, np.mod(phase, 2 * np.pi)
+
+
+@pytest.mark.parametrize("tag", [(0.1, -0.05, 0.05), (-0.4, 0.3, 0.2), (0.0, 0.0, 0.0)])
+def test_noise_free_recovers_position_within_1mm(tag):
+    a, f, th = measure(square_path(), np.array(tag), np.random.default_rng(0))
+    est = localize_tag(a, f, th, VOLUME, "E2", FREE_SPACE)
+    assert est.quality is Quality.OK
+    assert np.linalg.norm(est.position_m - tag) < 1e-3
+    assert est.n_reads == len(a)
+
+
+def test_error_grows_smoothly_with_noise():
+    rng = np.random.default_rng(1)
+    tags = rng.uniform([-0.4, -0.3, 0.0], [0.4, 0.3, 0.25], size=(6, 3))
+    medians = []
+    for noise in (0.02, 0.1, 0.3):
+        errs = []
+        for tag in tags:
+            a, f, th = measure(square_path(), tag, rng, noise)
+            errs.append(
+                np.linalg.norm(localize_tag(a, f, th, VOLUME, config=FREE_SPACE).position_m - tag)
+            )
+        medians.append(np.median(errs))
+    assert medians[0] < medians[1] < medians[2] < 0.02
+    # Sub-linear steps: no cliff between neighbouring noise levels.
+    assert medians[2] / medians[1] < 6 and medians[1] / medians[0] < 8
+
+
+def test_line_scan_reports_its_ambiguity():
+    line = np.column_stack([np.linspace(-0.35, 0.35, 36), np.zeros(36), np.full(36, 0.6)])
+    a, f, th = measure(line, np.array([0.1, 0.1, 0.1]), np.random.default_rng(2), 0.02)
+    est = localize_tag(a, f, th, VOLUME, config=FREE_SPACE)
+    assert est.quality is Quality.AMBIGUOUS
+    assert est.std_m[-1] > 0.05  # the rotation about the scan line is not observed
+    # The direction it is unsure about is perpendicular to the line.
+    w, V = np.linalg.eigh(est.covariance_m2)
+    assert abs(V[0, -1]) < 0.2
+
+
+def test_too_few_reads_is_flagged_not_a_number():
+    a, f, th = measure(square_path()[:2], np.array([0.0, 0.0, 0.1]), np.random.default_rng(3))
+    est = localize_tag(a[:6], f[:6], th[:6], VOLUME)
+    assert est.quality is Quality.TOO_FEW_READS
+    assert est.position_m is None and est.covariance_m2 is None
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"antenna_m": np.zeros((0, 3)), "frequency_hz": np.zeros(0), "phase_rad": np.zeros(0)},
+         "antenna_m"),
+        ({"antenna_m": np.full((20, 3), np.nan)}, "antenna_m"),
+        ({"frequency_hz": np.full(20, np.inf)}, "frequency_hz"),
+        ({"phase_rad": np.zeros(19)}, "phase_rad"),
+        ({"antenna_m": np.zeros((20, 2))}, "antenna_m"),
+    ],
+)  # fmt: skip
+def test_bad_input_names_the_argument(kwargs, name):
+    args = {"antenna_m": np.random.default_rng(0).uniform(size=(20, 3)),
+            "frequency_hz": np.full(20, 915e6), "phase_rad": np.zeros(20)} | kwargs  # fmt: skip
+    with pytest.raises(ValueError, match=name):
+        localize_tag(volume=VOLUME, **args)
+
+
+def test_bad_volume_is_rejected():
+    with pytest.raises(ValueError, match="volume"):
+        SearchVolume((0, 0, 0), (1, 1, 0))
+
+
+def test_several_tags_and_an_unknown_epc():
+    rng = np.random.default_rng(4)
+    batches = []
+    truth = {"E2A": np.array([0.1, 0.1, 0.05]), "E2B": np.array([-0.2, 0.05, 0.1])}
+    for epc, tag in truth.items():
+        a, f, th = measure(square_path(), tag, rng)
+        batches.append(RFIDReads(np.full(len(a), epc), a, f, th, np.full(len(a), -50.0)))
+    db = TagDatabase([TaggedItem("E2A", "toy_block", (0.05, 0.05, 0.05))])
+    loc = localize_tags(RFIDReads.concatenate(batches), VOLUME, db, FREE_SPACE)
+    assert loc.unknown_epcs == ("E2B",)
+    for epc, tag in truth.items():
+        assert np.linalg.norm(loc.estimates[epc].position_m - tag) < 1e-3
+
+
+def test_two_ray_model_removes_the_table_bias():
+    """A table reflection biases a free-space fit; the two-ray refinement removes it."""
+    from fusebot.rf.localize import _model_phasor
+
+    rng = np.random.default_rng(5)
+    path = square_path()
+    a = np.repeat(path, len(FREQS), axis=0)
+    f = np.tile(FREQS, len(path))
+    tag = np.array([0.12, -0.08, 0.10])
+    offsets = np.tile(rng.uniform(0, 2 * np.pi, len(FREQS)), len(path))
+    th = np.mod(np.angle(_model_phasor(np.append(tag, -0.3), a, f, 0.0)) + offsets, 2 * np.pi)
+    free = localize_tag(a, f, th, VOLUME, config=FREE_SPACE)
+    two_ray = localize_tag(a, f, th, VOLUME)
+    assert np.linalg.norm(free.position_m - tag) > 0.01
+    assert np.linalg.norm(two_ray.position_m - tag) < 1e-3
