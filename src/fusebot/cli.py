@@ -102,6 +102,48 @@ def _cmd_scene(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_map(args: argparse.Namespace) -> int:
+    import time
+
+    import numpy as np
+    from rich.console import Console
+
+    from fusebot.mapping import candidate_areas
+    from fusebot.search import map_scan, run_scan
+    from fusebot.sim.robot import SimRobot
+    from fusebot.sim.scenario import load_scenario
+    from fusebot.viz import save_map_figure
+
+    console = Console()
+    scenario = load_scenario(args.scenario, seed=args.seed)
+    with console.status(f"building {scenario.name} (seed {scenario.seed})"):
+        robot = SimRobot(scenario)
+    with robot:
+        target = robot.target_description()
+        t0 = time.perf_counter()
+        with console.status("scanning: 9 RGB-D frames, RFID reads along the path"):
+            scan = run_scan(robot)
+        with console.status("RF-Visual mapping"):
+            mapping = map_scan(scan, robot.workspace, robot.tag_database(), target,
+                               voxel_size_m=args.voxel)  # fmt: skip
+        elapsed = time.perf_counter() - t0
+        areas = candidate_areas(mapping.occupancy)
+        tags = [mapping.localization.estimates[e].position_m for e in mapping.kernel_tags]
+        truth = robot.generated.world.positions_m()[0]  # ground truth, for the picture only
+        out = Path(args.out)
+        path = save_map_figure(mapping.occupancy, out / "rf_visual_map.png", tags, truth, areas)
+    console.print(f"{len(scan.reads)} RF reads, {len(mapping.localization.estimates)} tags "
+                  f"heard, {len(tags)} kernels; scan + map in {elapsed:.2f} s")  # fmt: skip
+    for rank, a in enumerate(areas[:5], start=1):
+        d = float(np.hypot(*(a.center_m[:2] - truth[:2])))
+        x, y, z = a.center_m
+        console.print(f"  area {rank}: center ({x:+.3f}, {y:+.3f}, {z:.3f}) m, {a.n_voxels} "
+                      f"voxels, mean p {a.mean_probability:.2e}, share "
+                      f"{a.total_probability:.2f}, {d:.2f} m from the target (truth)")  # fmt: skip
+    console.print(f"wrote {path}")
+    return 0
+
+
 def _cmd_rfid_bench(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
@@ -134,6 +176,16 @@ def _cmd_rfid_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
 def _positive_int(text: str) -> int:
     value = _non_negative_int(text)
     if value == 0:
@@ -159,6 +211,13 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="out/scene", help="output folder")
     s.add_argument("--no-noise", action="store_true", help="perfect depth")
     s.set_defaults(func=_cmd_scene)
+
+    s = sub.add_parser("map", help="scan a scenario and write its RF-Visual map (Fig. 3)")
+    s.add_argument("--scenario", default="paper-2piles-20", help="bundled name or TOML file")
+    s.add_argument("--seed", type=_non_negative_int, default=None, help="override the seed")
+    s.add_argument("--voxel", type=_positive_float, default=0.025, help="voxel size (m)")
+    s.add_argument("--out", default="out/map", help="output folder")
+    s.set_defaults(func=_cmd_map)
 
     s = sub.add_parser("rfid-bench", help="RFID localization accuracy in random piles")
     s.add_argument("--tags", type=_positive_int, default=50, help="tags to localize at least")

@@ -56,3 +56,54 @@ def label_image(labels: np.ndarray) -> np.ndarray:
     out = palette[labels + 1]
     out[labels < 0] = 0.0
     return out
+
+
+def save_map_figure(
+    occupancy,
+    path: Path,
+    tags_m: Sequence[np.ndarray] = (),
+    truth_m: np.ndarray | None = None,
+    areas: Sequence = (),
+) -> Path:
+    """Paper Fig. 3 (a)-(d) for an :class:`fusebot.mapping.OccupancyMap`: visual
+    uncertainty, RF kernels, fused map and occupancy distribution as top-down projections
+    (mean over height; the distribution summed), plus a side (x-z) slice of the
+    distribution through its most likely voxel. Localized tags are drawn as white
+    crosses, candidate areas as numbered circles (best first), and ``truth_m`` (the
+    target, ground truth, when known) as a green star.
+    """
+    g = occupancy.grid
+    x0, y0, z0 = g.origin_m
+    x1, y1, z1 = np.asarray(g.origin_m) + np.asarray(g.shape) * g.voxel_size_m
+    P = occupancy.probability
+    top = [("a) visual uncertainty C (mean over z)", occupancy.visual.mean(axis=2), "magma"),
+           ("b) RF kernels R (min over z)", occupancy.rf.min(axis=2), "Blues_r"),
+           ("c) RF-Visual C + R (mean over z)", occupancy.fused.mean(axis=2), "magma"),
+           ("d) occupancy distribution (sum over z)", P.sum(axis=2), "jet")]  # fmt: skip
+    fig, axes = plt.subplots(1, 5, figsize=(24, 4.4))
+    for ax, (title, img, cmap) in zip(axes[:4], top, strict=True):
+        im = ax.imshow(img.T, origin="lower", extent=(x0, x1, y0, y1), cmap=cmap)
+        fig.colorbar(im, ax=ax, shrink=0.8)
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        for t in tags_m:
+            ax.plot(t[0], t[1], "wx", ms=8, mew=2)
+        for rank, a in enumerate(areas[:5], start=1):
+            ax.plot(a.center_m[0], a.center_m[1], "o", mfc="none", mec="cyan", ms=14)
+            ax.text(a.center_m[0], a.center_m[1], str(rank), color="cyan", ha="center",
+                    va="center", fontsize=8)  # fmt: skip
+        if truth_m is not None:
+            ax.plot(truth_m[0], truth_m[1], "*", color="lime", ms=14, mec="black")
+    iy = int(np.unravel_index(np.argmax(P), P.shape)[1])
+    ax = axes[4]
+    im = ax.imshow(P[:, iy, :].T, origin="lower", extent=(x0, x1, z0, z1), cmap="jet",
+                   aspect="auto")  # fmt: skip
+    fig.colorbar(im, ax=ax, shrink=0.8)
+    ax.set_title(f"side slice y = {y0 + (iy + 0.5) * g.voxel_size_m:+.3f} m", fontsize=9)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("z (m)")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100, bbox_inches="tight")
+    plt.close(fig)
+    return path

@@ -2,11 +2,14 @@
 
 from fusebot.geometry.camera import CameraIntrinsics, D415_640x480, points_from_depth
 from fusebot.geometry.frames import check_pose, pose_look_down
-from fusebot.geometry.workspace import Workspace, sample_polyline, square_scan_poses
+from fusebot.geometry.voxels import VoxelGrid
+from fusebot.geometry.workspace import SCAN_HEIGHT_M, Workspace, sample_polyline, square_scan_poses
 
 __all__ = [
+    "SCAN_HEIGHT_M",
     "D415_640x480",
     "CameraIntrinsics",
+    "VoxelGrid",
     "Workspace",
     "check_pose",
     "points_from_depth",

@@ -8,6 +8,12 @@ import numpy as np
 
 from fusebot.geometry.frames import pose_look_down
 
+#: Height of the scan plane above the table, meters. Higher sees more of the workspace's
+#: top (at 0.6 m the square's eight views miss a quarter of the volume above 20 cm, at
+#: 0.75 m 1 %) but localizes tags worse (median 1.42 cm at 0.6 m, 1.80 cm at 0.75 m): the
+#: scan stays at 0.6 m and starts with one overview from higher up (fusebot.search).
+SCAN_HEIGHT_M = 0.6
+
 
 @dataclass(frozen=True)
 class Workspace:
@@ -22,10 +28,10 @@ class Workspace:
     x_max_m: float
     y_min_m: float
     y_max_m: float
-    height_m: float = 0.35
+    height_m: float = 0.30
 
     @classmethod
-    def centered(cls, size_x_m: float, size_y_m: float, height_m: float = 0.35) -> Workspace:
+    def centered(cls, size_x_m: float, size_y_m: float, height_m: float = 0.30) -> Workspace:
         """A workspace of the given size centered on the world origin."""
         return cls(-size_x_m / 2, size_x_m / 2, -size_y_m / 2, size_y_m / 2, height_m)
 
@@ -50,7 +56,10 @@ class Workspace:
 
 
 def square_scan_poses(
-    workspace: Workspace, height_m: float = 0.6, inset_m: float = 0.15, per_side: int = 3
+    workspace: Workspace,
+    height_m: float = SCAN_HEIGHT_M,
+    inset_m: float = 0.15,
+    per_side: int = 3,
 ) -> list[np.ndarray]:
     """The paper's scan (Sec. IV-A): a square path in a plane parallel to the table.
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from fusebot.geometry import (
+    SCAN_HEIGHT_M,
     CameraIntrinsics,
     Workspace,
     check_pose,
@@ -20,6 +21,7 @@ from fusebot.sim.motion import MotionModel
 from fusebot.sim.rf_channel import ChannelConfig, RFChannel
 from fusebot.sim.scenario import Scenario
 from fusebot.sim.world import SettleTolerance
+from fusebot.task import TargetDescription
 
 #: The wrist antenna's phase center in the camera frame, meters.
 ANTENNA_IN_CAMERA_M = np.array([0.06, 0.0, 0.0])
@@ -58,7 +60,7 @@ class SimRobot:
             self.generated.world, channel or ChannelConfig(), np.random.default_rng(rf_seed)
         )
         self._reads: list[RFIDReads] = []
-        self._T_world_cam = pose_look_down(scenario.workspace.center_m + [0.0, 0.0, 0.6])
+        self._T_world_cam = pose_look_down(scenario.workspace.center_m + [0.0, 0.0, SCAN_HEIGHT_M])
         self._tool_m = self._T_world_cam[:3, 3].copy()
         self._motion_time_s = 0.0
         self.outcomes: list[GraspOutcome] = []
@@ -103,6 +105,12 @@ class SimRobot:
     def antenna_position_m(T_world_cam: np.ndarray) -> np.ndarray:
         """(3,) world position of the wrist antenna when the camera is at ``T_world_cam``."""
         return T_world_cam[:3, :3] @ ANTENNA_IN_CAMERA_M + T_world_cam[:3, 3]
+
+    def target_description(self) -> TargetDescription:
+        """What the searcher is told about the target: its size and, if tagged, its EPC."""
+        target = self.generated.world.objects[0]
+        dims = tuple(float(v) for v in target.kind.dims_m)
+        return TargetDescription(dims, target.tag.epc if target.tag else None)
 
     def tag_database(self) -> TagDatabase:
         """The manufacturer's records of every tagged item in the scenario (EPC, kind,

@@ -1,0 +1,56 @@
+"""A regular voxel grid over an axis-aligned box: index <-> world conversions in one place."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class VoxelGrid:
+    """``shape`` voxels of edge ``voxel_size_m`` starting at ``origin_m``.
+
+    Voxel (i, j, k) spans ``origin_m + [i, j, k] * voxel_size_m`` to one voxel more; arrays
+    over the grid have shape ``shape`` and index order (x, y, z).
+    """
+
+    origin_m: tuple[float, float, float]
+    voxel_size_m: float
+    shape: tuple[int, int, int]
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.voxel_size_m) and self.voxel_size_m > 0):
+            raise ValueError(f"voxel_size_m: must be positive, got {self.voxel_size_m}")
+        if len(self.shape) != 3 or min(self.shape) < 1:
+            raise ValueError(f"shape: expected 3 positive sizes, got {self.shape}")
+        if len(self.origin_m) != 3 or not np.all(np.isfinite(self.origin_m)):
+            raise ValueError(f"origin_m: expected 3 finite numbers, got {self.origin_m}")
+
+    @classmethod
+    def covering(cls, lower_m, upper_m, voxel_size_m: float) -> VoxelGrid:
+        """The grid of ``voxel_size_m`` voxels that covers the box [lower_m, upper_m]."""
+        if not (np.isfinite(voxel_size_m) and voxel_size_m > 0):
+            raise ValueError(f"voxel_size_m: must be positive, got {voxel_size_m}")
+        lo, hi = np.asarray(lower_m, float), np.asarray(upper_m, float)
+        if np.any(hi <= lo):
+            raise ValueError(f"upper_m {tuple(hi)} must exceed lower_m {tuple(lo)}")
+        shape = np.maximum(np.ceil((hi - lo) / voxel_size_m - 1e-9).astype(int), 1)
+        return cls(tuple(float(v) for v in lo), float(voxel_size_m), tuple(int(n) for n in shape))
+
+    def centers_m(self) -> np.ndarray:
+        """(X, Y, Z, 3) world centers of every voxel."""
+        axes = [self.origin_m[a] + (np.arange(n) + 0.5) * self.voxel_size_m
+                for a, n in enumerate(self.shape)]  # fmt: skip
+        return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
+
+    def indices_from_points(self, points_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N, 3) int voxel indices of (N, 3) world points and an (N,) mask of which points
+        fall inside the grid."""
+        idx = np.floor((np.asarray(points_m) - self.origin_m) / self.voxel_size_m).astype(int)
+        inside = np.all((idx >= 0) & (idx < self.shape), axis=1)
+        return idx, inside
+
+    def points_from_indices(self, indices: np.ndarray) -> np.ndarray:
+        """(N, 3) world centers of (N, 3) voxel indices."""
+        return self.origin_m + (np.asarray(indices) + 0.5) * self.voxel_size_m

@@ -1,0 +1,117 @@
+"""The RF-Visual occupancy distribution (paper Sec. IV-C) and its candidate areas (Sec. V)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage, signal
+
+from fusebot.geometry import VoxelGrid
+from fusebot.mapping.kernels import rf_certainty, rf_kernel, target_kernel
+from fusebot.task import TargetDescription
+
+
+@dataclass(frozen=True)
+class OccupancyMap:
+    """The stages of RF-Visual mapping over one grid (arrays (X, Y, Z) float32).
+
+    Attributes:
+        grid: the voxels.
+        visual: C, 1 unknown / 0 observed.
+        rf: R, the summed RF kernels (<= 0), or the positive kernel of a tagged target.
+        fused: C + R clipped at 0 (untagged target), or the positive target kernel.
+        probability: the occupancy distribution; sums to 1 unless nothing is uncertain.
+    """
+
+    grid: VoxelGrid
+    visual: np.ndarray
+    rf: np.ndarray
+    fused: np.ndarray
+    probability: np.ndarray
+
+
+def occupancy_distribution(
+    grid: VoxelGrid,
+    visual: np.ndarray,
+    tags: list[tuple[np.ndarray, np.ndarray]],
+    target: TargetDescription,
+    target_tag_m: np.ndarray | None = None,
+) -> OccupancyMap:
+    """Fuse the visual uncertainty with the RF kernels and the target's size.
+
+    Untagged target: ``P ~ ((C + R)_+ * k)`` (3D FFT convolution with the target kernel),
+    zero in observed voxels (the target cannot be where the camera saw free space or
+    another surface). Tagged target localized at ``target_tag_m``: a positive RF kernel
+    there, visual uncertainty ignored (paper Sec. IV, "Generalizing").
+
+    Args:
+        visual: C from :class:`fusebot.mapping.visual.VisualMap`, shape ``grid.shape``.
+        tags: [(position (3,), item dims (3,)), ...] of the other tagged items.
+        target: the target's description.
+        target_tag_m: (3,) the target's localized tag, if it is tagged and was heard.
+    """
+    C = np.asarray(visual, dtype=np.float32)
+    if C.shape != grid.shape:
+        raise ValueError(f"visual: expected shape {grid.shape}, got {C.shape}")
+    if not np.all(np.isfinite(C)):
+        raise ValueError("visual: contains NaN or inf")
+    k = target_kernel(grid.voxel_size_m, np.asarray(target.dims_m))
+    if target_tag_m is not None:
+        R = -rf_kernel(grid, np.asarray(target_tag_m), np.asarray(target.dims_m))
+        fused = R
+        spread = signal.fftconvolve(fused, k, mode="same")
+    else:
+        R = rf_certainty(grid, tags)
+        fused = np.clip(C + R, 0.0, None)
+        spread = signal.fftconvolve(fused, k, mode="same") * (C > 0)
+    spread = np.clip(spread, 0.0, None).astype(np.float32)  # FFT round-off
+    total = float(spread.sum())
+    probability = spread / total if total > 0 else spread
+    return OccupancyMap(grid, C, R.astype(np.float32), fused.astype(np.float32), probability)
+
+
+@dataclass(frozen=True)
+class CandidateArea:
+    """A connected region of likely target positions.
+
+    Attributes:
+        center_m: (3,) probability-weighted centroid, world.
+        n_voxels: size.
+        mean_probability: average probability of its voxels (the paper's choice criterion).
+        total_probability: its share of the distribution.
+    """
+
+    center_m: np.ndarray
+    n_voxels: int
+    mean_probability: float
+    total_probability: float
+
+
+def candidate_areas(
+    occupancy: OccupancyMap, level: float = 0.25, min_voxels: int = 2
+) -> list[CandidateArea]:
+    """Cluster the distribution (26-connected voxels at or above ``level`` times its
+    maximum) and sort the clusters by mean probability, best first (paper Sec. V)."""
+    P = occupancy.probability
+    if not 0.0 < level < 1.0:
+        raise ValueError(f"level: must be in (0, 1), got {level}")
+    if P.max() <= 0:
+        return []
+    labels, n = ndimage.label(level * P.max() <= P, structure=np.ones((3, 3, 3)))
+    index = np.arange(1, n + 1)
+    sizes = ndimage.sum_labels(np.ones_like(P), labels, index)
+    totals = ndimage.sum_labels(P, labels, index)
+    centers = occupancy.grid.centers_m()
+    weighted = [ndimage.sum_labels(P * centers[..., a], labels, index) for a in range(3)]
+    areas = [
+        CandidateArea(
+            np.array([w[i] for w in weighted]) / totals[i],
+            int(sizes[i]),
+            float(totals[i] / sizes[i]),
+            float(totals[i]),
+        )  # fmt: skip
+        for i in range(n)
+        if sizes[i] >= min_voxels and totals[i] > 0
+    ]
+    return sorted(areas, key=lambda a: -a.mean_probability)

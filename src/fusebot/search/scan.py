@@ -1,0 +1,98 @@
+"""The paper's scan and RF-Visual mapping, driven through the Robot protocol only."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fusebot.geometry import (
+    SCAN_HEIGHT_M,
+    VoxelGrid,
+    Workspace,
+    pose_look_down,
+    square_scan_poses,
+)
+from fusebot.mapping import OccupancyMap, VisualMap, occupancy_distribution
+from fusebot.rf import Localization, Quality, SearchVolume, TagDatabase, localize_tags
+from fusebot.robot import RFIDReads, RGBDFrame, Robot
+from fusebot.task import TargetDescription
+
+
+@dataclass(frozen=True)
+class Scan:
+    """What one scan gathered: a frame per waypoint and every RF read along the path."""
+
+    frames: tuple[RGBDFrame, ...]
+    reads: RFIDReads
+
+
+#: Height of the first, central view above the table, meters.
+OVERVIEW_HEIGHT_M = 0.75
+
+
+def run_scan(robot: Robot, height_m: float = SCAN_HEIGHT_M) -> Scan:
+    """Look down from above the workspace center, then move the wrist around the square path
+    (back to its start), capturing an RGB-D frame at each stop; the reader runs all along
+    (paper Sec. IV-A). The first view, from :data:`OVERVIEW_HEIGHT_M`, covers the middle of
+    the workspace near its top, which the square's own views miss."""
+    ws = robot.workspace
+    poses = [pose_look_down(ws.center_m + [0.0, 0.0, OVERVIEW_HEIGHT_M])]
+    poses += square_scan_poses(ws, height_m=height_m)
+    robot.read_rfid()  # discard reads from before the scan
+    frames = []
+    for T in poses:
+        robot.move_camera(T)
+        frames.append(robot.capture())
+    robot.move_camera(poses[1])
+    return Scan(tuple(frames), robot.read_rfid())
+
+
+def workspace_grid(workspace: Workspace, voxel_size_m: float = 0.025) -> VoxelGrid:
+    """Voxels over the workspace from the table (z = 0) to its height."""
+    return VoxelGrid.covering(
+        (workspace.x_min_m, workspace.y_min_m, 0.0),
+        (workspace.x_max_m, workspace.y_max_m, workspace.height_m),
+        voxel_size_m,
+    )
+
+
+@dataclass(frozen=True)
+class RFVisualMapping:
+    """Everything RF-Visual mapping produced."""
+
+    visual: VisualMap
+    localization: Localization
+    occupancy: OccupancyMap
+    kernel_tags: tuple[str, ...]  # EPCs whose kernels went into R
+
+
+def map_scan(
+    scan: Scan,
+    workspace: Workspace,
+    database: TagDatabase,
+    target: TargetDescription,
+    voxel_size_m: float = 0.025,
+) -> RFVisualMapping:
+    """Localize the tags, integrate the frames, and build the occupancy distribution.
+
+    Tags that gave a position (ok or ambiguous) and are in the database get a kernel; the
+    target's own tag, if heard, gives the positive kernel instead.
+    """
+    grid = workspace_grid(workspace, voxel_size_m)
+    visual = VisualMap(grid)
+    visual.integrate(scan.frames)
+    upper = np.asarray(grid.origin_m) + np.asarray(grid.shape) * voxel_size_m
+    volume = SearchVolume(grid.origin_m, tuple(float(v) for v in upper))
+    localization = localize_tags(scan.reads, volume, database)
+    tags, used, target_tag = [], [], None
+    for epc, est in localization.estimates.items():
+        if est.position_m is None or est.quality is Quality.TOO_FEW_READS:
+            continue
+        if epc == target.epc:
+            target_tag = est.position_m
+        elif (item := database.get(epc)) is not None:
+            tags.append((est.position_m, np.asarray(item.dims_m)))
+            used.append(epc)
+    occupancy = occupancy_distribution(grid, visual.uncertainty(), tags, target, target_tag)
+    return RFVisualMapping(visual, localization, occupancy, tuple(used))

@@ -1,0 +1,182 @@
+"""RF-Visual mapping on tiny scenes with a known answer."""
+
+import numpy as np
+import pytest
+from conftest import build_handmade
+from scipy import ndimage
+
+from fusebot.geometry import VoxelGrid, pose_look_down
+from fusebot.mapping import (
+    VisualMap,
+    candidate_areas,
+    occupancy_distribution,
+    rf_certainty,
+    rf_kernel,
+    target_kernel,
+)
+from fusebot.mapping.visual import FREE, OCCUPIED, UNKNOWN
+from fusebot.robot import RGBDFrame
+from fusebot.task import TargetDescription
+
+GRID = VoxelGrid.covering((-0.3, -0.3, 0.0), (0.3, 0.3, 0.3), 0.01)
+TOP = pose_look_down(np.array([0.0, 0.0, 0.75]))
+
+
+def frame(camera, T):
+    return RGBDFrame(np.zeros((1, 1, 3), np.uint8), camera.true_depth(T), T, camera.intrinsics)
+
+
+@pytest.fixture(scope="module")
+def box_world():
+    return build_handmade([("toy_block", (0.2, 0.2)), ("small_box", (0.0, 0.0))])
+
+
+def test_box_hides_exactly_its_underside(box_world, perfect_camera):
+    camera = perfect_camera(box_world)
+    vm = VisualMap(GRID)
+    vm.integrate([frame(camera, TOP)])
+    lo, hi = box_world.aabbs_m()[1]
+    c = GRID.centers_m()
+    under = np.all((c[..., :2] > lo[:2] + 0.01) & (c[..., :2] < hi[:2] - 0.01), axis=-1) & (
+        c[..., 2] < hi[2] - 0.01
+    )
+    assert np.all(vm.state[under] == UNKNOWN)  # the box's inside and underside
+    in_view = np.all(np.abs(c[..., :2]) < 0.15, axis=-1)  # in the view up to z = 0.3 m
+    assert np.all(vm.state[in_view & (c[..., 2] > hi[2] + 0.02)] == FREE)  # above the box
+    open_table = (np.abs(c[..., 0]) > 0.12) & (np.abs(c[..., 1]) > 0.12) & (c[..., 2] < 0.01)
+    open_table &= np.linalg.norm(c[..., :2] - [0.2, 0.2], axis=-1) > 0.06
+    assert np.mean(vm.state[open_table] == OCCUPIED) > 0.9  # the table top is seen
+    # Hidden volume in view is the items' columns, not more: a view from straight above
+    # casts no shadow beyond the footprint.
+    assert np.mean(vm.state[in_view] == UNKNOWN) < 0.05
+
+
+def test_oblique_view_adds_the_shadow(box_world, perfect_camera):
+    camera = perfect_camera(box_world)
+    side = pose_look_down(np.array([-0.25, 0.0, 0.75]))
+    side_only, with_side = VisualMap(GRID), VisualMap(GRID)
+    side_only.integrate([frame(camera, side)])
+    with_side.integrate([frame(camera, TOP), frame(camera, side)])
+    c = GRID.centers_m()
+    # Seen from x = -0.25 m, 0.75 m up, the 6 cm box hides the table to x = 0.087 m.
+    shadow = (c[..., 0] > 0.062) & (c[..., 0] < 0.08) & (np.abs(c[..., 1]) < 0.02)
+    shadow &= c[..., 2] < 0.01
+    assert np.mean(side_only.state[shadow] == UNKNOWN) > 0.9  # behind the box, seen from -x
+    assert np.mean(with_side.state[shadow] == UNKNOWN) < 0.1  # the top view fills it in
+
+
+def test_local_update_frees_a_removed_surface(box_world, perfect_camera):
+    camera = perfect_camera(box_world)
+    vm = VisualMap(GRID)
+    vm.integrate([frame(camera, TOP)])
+    lo, hi = box_world.aabbs_m()[1]
+    surface = GRID.indices_from_points(np.array([[0.0, 0.0, hi[2] - 0.005]]))[0][0]
+    assert vm.state[tuple(surface)] == OCCUPIED
+    box_world.move_to_bin(1)
+    cube = vm.local_update([frame(camera, TOP)], np.array([0.0, 0.0, 0.05]))
+    assert cube.sum() == 10**3  # a 10 cm cube of 1 cm voxels
+    assert vm.state[tuple(surface)] == FREE
+    table = GRID.indices_from_points(np.array([[0.0, 0.0, 0.005]]))[0][0]
+    assert vm.state[tuple(table)] == OCCUPIED  # the table under the box is now seen
+    far = GRID.indices_from_points(np.array([[-0.15, -0.15, 0.005]]))[0][0]
+    assert vm.state[tuple(far)] != UNKNOWN  # outside the cube nothing was forgotten
+
+
+def test_rf_kernel_matches_a_naive_loop():
+    grid = VoxelGrid.covering((0, 0, 0), (0.2, 0.15, 0.1), 0.025)
+    tag, dims = np.array([0.08, 0.07, 0.03]), np.array([0.12, 0.04, 0.06])
+    fast = rf_kernel(grid, tag, dims)
+    slow = np.zeros(grid.shape)
+    for idx in np.ndindex(*grid.shape):
+        r = np.linalg.norm(grid.points_from_indices(np.array(idx)) - tag)
+        slow[idx] = -np.exp(-(r**2) / (2 * 0.04**2)) if r <= 0.12 else 0.0
+    np.testing.assert_allclose(fast, slow, atol=1e-6)
+    assert fast.min() >= -1 and fast.max() == 0
+
+
+def test_fft_convolution_matches_direct():
+    grid = VoxelGrid.covering((0, 0, 0), (0.3, 0.3, 0.15), 0.025)
+    rng = np.random.default_rng(0)
+    C = (rng.random(grid.shape) > 0.5).astype(np.float32)
+    target = TargetDescription((0.1, 0.05, 0.05))
+    occ = occupancy_distribution(grid, C, [], target)
+    direct = ndimage.convolve(C, target_kernel(0.025, np.array(target.dims_m)), mode="constant")
+    expected = direct * (C > 0)
+    np.testing.assert_allclose(occ.probability, expected / expected.sum(), atol=1e-6)
+
+
+def test_target_kernel_support_follows_its_dimensions():
+    for dims in ((0.1, 0.05, 0.05), (0.2, 0.05, 0.02)):
+        k = target_kernel(0.01, np.array(dims))
+        assert k.sum() == pytest.approx(1.0)
+        half = k.shape[0] // 2
+        assert half == int(np.ceil(max(dims) / 2 / 0.01))
+        axis = (np.arange(k.shape[0]) - half) * 0.01
+        r = np.linalg.norm(np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), -1), axis=-1)
+        assert np.all(k[r > max(dims) / 2 + 1e-9] == 0)
+        assert np.all(k[r <= max(dims) / 2] > 0)
+    narrow = target_kernel(0.01, np.array((0.1, 0.02, 0.02)))
+    wide = target_kernel(0.01, np.array((0.1, 0.08, 0.08)))
+    assert narrow[5, 5, 5] > wide[5, 5, 5]  # sigma = shortest side: a thin item is peakier
+
+
+def _two_region_grid():
+    grid = VoxelGrid.covering((0, 0, 0), (0.6, 0.3, 0.15), 0.01)
+    C = np.zeros(grid.shape, np.float32)
+    C[5:25, 5:25, 0:10] = 1  # a 20 x 20 x 10 cm hollow
+    C[40:42, 5:25, 0:10] = 1  # a 2 cm slot
+    return grid, C
+
+
+def test_probability_zero_in_free_space_and_lower_in_narrow_regions():
+    grid, C = _two_region_grid()
+    occ = occupancy_distribution(grid, C, [], TargetDescription((0.1, 0.06, 0.06)))
+    assert occ.probability.sum() == pytest.approx(1.0, rel=1e-5)
+    assert np.all(occ.probability[C == 0] == 0)
+    assert occ.probability[5:25].max() > 3 * occ.probability[40:42].max()
+
+
+def test_a_tag_lowers_probability_around_it_within_reach():
+    grid, C = _two_region_grid()
+    target = TargetDescription((0.1, 0.06, 0.06))
+    tag = np.array([0.1, 0.1, 0.05])
+    dims = np.array([0.06, 0.04, 0.03])
+    without = occupancy_distribution(grid, C, [], target).probability
+    with_tag = occupancy_distribution(grid, C, [(tag, dims)], target).probability
+    near = grid.indices_from_points(tag[None])[0][0]
+    assert with_tag[tuple(near)] < 0.75 * without[tuple(near)]
+    far = grid.indices_from_points(np.array([[0.22, 0.22, 0.05]]))[0][0]  # out of reach
+    assert with_tag[tuple(far)] >= without[tuple(far)]
+    R = rf_certainty(grid, [(tag, dims)])
+    assert R[tuple(near)] == pytest.approx(-1.0, abs=0.05)
+
+
+def test_tagged_target_gets_a_positive_kernel():
+    grid, C = _two_region_grid()
+    tag = np.array([0.45, 0.15, 0.05])  # in observed free space: visual uncertainty ignored
+    occ = occupancy_distribution(grid, C, [], TargetDescription((0.1, 0.06, 0.06), "E2"), tag)
+    peak = np.unravel_index(np.argmax(occ.probability), grid.shape)
+    assert np.linalg.norm(grid.points_from_indices(np.array(peak)) - tag) < 0.02
+
+
+def test_candidate_areas_choose_the_highest_mean():
+    grid, C = _two_region_grid()
+    occ = occupancy_distribution(grid, C, [], TargetDescription((0.1, 0.06, 0.06)))
+    areas = candidate_areas(occ, level=0.05)
+    assert len(areas) == 2
+    assert areas[0].center_m[0] < 0.3  # the big hollow wins
+    assert areas[0].mean_probability > areas[1].mean_probability
+
+
+def test_bad_input_names_the_argument():
+    grid, C = _two_region_grid()
+    target = TargetDescription((0.1, 0.06, 0.06))
+    with pytest.raises(ValueError, match="visual"):
+        occupancy_distribution(grid, C[:-1], [], target)
+    with pytest.raises(ValueError, match="voxel_size_m"):
+        VoxelGrid.covering((0, 0, 0), (1, 1, 1), 0.0)
+    with pytest.raises(ValueError, match="T_world_cam"):
+        VisualMap(grid).integrate([RGBDFrame(np.zeros((1, 1, 3)), np.zeros((480, 640)),
+                                             np.full((4, 4), np.nan), None)])  # fmt: skip
+    with pytest.raises(ValueError, match="dims_m"):
+        TargetDescription((0.1, 0.0, 0.05))
