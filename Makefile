@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/fusebot scene --scenario paper-2piles-20 --seed 0 --out out/demo
+	$(BIN)/fusebot demo --scenario paper-2piles-20 --seed 3 --out out/demo
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks

@@ -102,6 +102,46 @@ def _cmd_scene(args: argparse.Namespace) -> int:
     return 0
 
 
+POLICIES = ("fusebot",)
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    import json
+
+    from rich.console import Console
+
+    from fusebot.bench.episode import run_sim_episode
+    from fusebot.policy import FuseBotPolicy
+    from fusebot.sim.scenario import load_scenario
+    from fusebot.viz import save_step_figure
+
+    console = Console()
+    scenario = load_scenario(args.scenario, seed=args.seed)
+    policy = {"fusebot": FuseBotPolicy()}[args.policy]
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    truth: dict = {}
+
+    def remember_truth(robot):
+        truth["xy"] = robot.generated.world.positions_m()[0, :2].copy()
+
+    def on_step(index, view, choice, mapping):
+        kind = "the target" if choice.mask == -1 else f"mask {choice.mask}"
+        console.print(f"step {index + 1}: grasp {kind}, score {choice.score:.4f}, "
+                      f"quality {choice.grasp_quality:.2f}")  # fmt: skip
+        save_step_figure(index, view, choice, out / f"step_{index + 1:02d}.png", truth.get("xy"))
+
+    with console.status(f"{scenario.name} seed {scenario.seed}: build, scan, map, search"):
+        result = run_sim_episode(scenario, policy, on_step=on_step, truth_hook=remember_truth)
+    (out / "episode.json").write_text(json.dumps(result.to_json(), indent=2))
+    verdict = "retrieved the target" if result.success else f"failed: {result.failure_reason}"
+    console.print(f"{verdict} in {result.n_actions} actions (oracle bound "
+                  f"{result.oracle_actions}); motion {result.motion_time_s:.0f} s, planning "
+                  f"{result.planning_time_s:.1f} s")  # fmt: skip
+    console.print(f"wrote {out / 'episode.json'} and {result.n_actions} step pictures")
+    return 0
+
+
 def _cmd_map(args: argparse.Namespace) -> int:
     import time
 
@@ -211,6 +251,13 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="out/scene", help="output folder")
     s.add_argument("--no-noise", action="store_true", help="perfect depth")
     s.set_defaults(func=_cmd_scene)
+
+    s = sub.add_parser("demo", help="run one search episode and write a picture per step")
+    s.add_argument("--scenario", default="paper-2piles-20", help="bundled name or TOML file")
+    s.add_argument("--seed", type=_non_negative_int, default=None, help="override the seed")
+    s.add_argument("--policy", choices=POLICIES, default="fusebot")
+    s.add_argument("--out", default="out/demo", help="output folder")
+    s.set_defaults(func=_cmd_demo)
 
     s = sub.add_parser("map", help="scan a scenario and write its RF-Visual map (Fig. 3)")
     s.add_argument("--scenario", default="paper-2piles-20", help="bundled name or TOML file")

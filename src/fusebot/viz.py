@@ -107,3 +107,59 @@ def save_map_figure(
     fig.savefig(path, dpi=100, bbox_inches="tight")
     plt.close(fig)
     return path
+
+
+def save_step_figure(index: int, view, choice, path: Path, truth_xy_m=None) -> Path:
+    """One extraction step (paper Fig. 2 and 4): the work-area view with its masks and the
+    chosen grasp, the occupancy distribution summed over height over the same area, and
+    every mask's score (the chosen one highlighted)."""
+    hm = view.heightmap
+    H, W = hm.height_m.shape
+    extent = (hm.origin_m[0], hm.origin_m[0] + W * hm.cell_m,
+              hm.origin_m[1], hm.origin_m[1] + H * hm.cell_m)  # fmt: skip
+    fig, axes = plt.subplots(1, 3, figsize=(17, 4.8), gridspec_kw={"width_ratios": [1, 1, 0.8]})
+    ax = axes[0]
+    ax.imshow(hm.rgb, origin="lower", extent=extent)
+    labels_img = view.labels
+    edges = (np.diff(labels_img, axis=0, prepend=0) != 0) | (
+        np.diff(labels_img, axis=1, prepend=0) != 0
+    )
+    overlay = np.zeros((H, W, 4))
+    overlay[edges & (view.labels > 0)] = (1, 1, 1, 0.9)
+    ax.imshow(overlay, origin="lower", extent=extent)
+    x, y, _ = choice.command.position_m
+    dx = np.cos(choice.command.yaw_rad) * choice.command.opening_m / 2
+    dy = np.sin(choice.command.yaw_rad) * choice.command.opening_m / 2
+    ax.plot([x - dx, x + dx], [y - dy, y + dy], "-", color="yellow", lw=3)
+    ax.plot([x - dx, x + dx], [y - dy, y + dy], "o", color="yellow", ms=6)
+    kind = "target" if choice.mask == -1 else f"mask {choice.mask}"
+    ax.set_title(f"step {index + 1}: grasp {kind} (quality {choice.grasp_quality:.2f})", fontsize=9)
+    ax = axes[1]
+    occ = view.occupancy
+    g = occ.grid
+    gx1 = g.origin_m[0] + g.shape[0] * g.voxel_size_m
+    gy1 = g.origin_m[1] + g.shape[1] * g.voxel_size_m
+    im = ax.imshow(occ.probability.sum(axis=2).T, origin="lower", cmap="jet",
+                   extent=(g.origin_m[0], gx1, g.origin_m[1], gy1))  # fmt: skip
+    fig.colorbar(im, ax=ax, shrink=0.8)
+    ax.plot([extent[0], extent[1], extent[1], extent[0], extent[0]],
+            [extent[2], extent[2], extent[3], extent[3], extent[2]], "w--", lw=1)  # fmt: skip
+    ax.plot(x, y, "x", color="yellow", ms=10, mew=3)
+    if truth_xy_m is not None:
+        ax.plot(*truth_xy_m, "*", color="lime", ms=14, mec="black")
+    ax.set_title("occupancy distribution (sum over z); star: target (truth)", fontsize=9)
+    ax = axes[2]
+    labels = sorted(choice.scores)
+    values = [choice.scores[m] for m in labels]
+    colors = ["tab:orange" if m == choice.mask else "tab:blue" for m in labels]
+    ax.bar([str(m) for m in labels], values, color=colors)
+    ax.set_xlabel("mask")
+    ax.set_ylabel("score s_i (Eq. 1)")
+    ax.set_title("mask scores" if labels else "target visible: no scoring", fontsize=9)
+    for a in axes[:2]:
+        a.set_xlabel("x (m)")
+        a.set_ylabel("y (m)")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90, bbox_inches="tight")
+    plt.close(fig)
+    return path

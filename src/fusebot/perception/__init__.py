@@ -2,3 +2,19 @@
 
 Paper Sec. V. Searcher code: never imports the world.
 """
+
+from fusebot.perception.grasp import AnalyticGrasps, GraspMap, GraspPredictor
+from fusebot.perception.heightmap import HeightMap, heightmap_from_frame
+from fusebot.perception.segmentation import DepthSegmenter, Segmenter
+from fusebot.perception.target import RedDetector
+
+__all__ = [
+    "AnalyticGrasps",
+    "DepthSegmenter",
+    "GraspMap",
+    "GraspPredictor",
+    "HeightMap",
+    "RedDetector",
+    "Segmenter",
+    "heightmap_from_frame",
+]

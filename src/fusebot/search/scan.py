@@ -85,6 +85,14 @@ def map_scan(
     upper = np.asarray(grid.origin_m) + np.asarray(grid.shape) * voxel_size_m
     volume = SearchVolume(grid.origin_m, tuple(float(v) for v in upper))
     localization = localize_tags(scan.reads, volume, database)
+    tags, used, target_tag = kernel_inputs(localization, database, target)
+    occupancy = occupancy_distribution(grid, visual.uncertainty(), tags, target, target_tag)
+    return RFVisualMapping(visual, localization, occupancy, used)
+
+
+def kernel_inputs(localization: Localization, database: TagDatabase, target: TargetDescription):
+    """([(position, dims)] of the other tagged items, their EPCs, the target's tag position
+    or None): every tag with a position whose EPC the database knows."""
     tags, used, target_tag = [], [], None
     for epc, est in localization.estimates.items():
         if est.position_m is None or est.quality is Quality.TOO_FEW_READS:
@@ -94,5 +102,14 @@ def map_scan(
         elif (item := database.get(epc)) is not None:
             tags.append((est.position_m, np.asarray(item.dims_m)))
             used.append(epc)
-    occupancy = occupancy_distribution(grid, visual.uncertainty(), tags, target, target_tag)
-    return RFVisualMapping(visual, localization, occupancy, tuple(used))
+    return tags, tuple(used), target_tag
+
+
+def remap(mapping: RFVisualMapping, database: TagDatabase, target: TargetDescription):
+    """The distribution rebuilt from the (locally updated) visual map; tags stay where they
+    were localized."""
+    tags, used, target_tag = kernel_inputs(mapping.localization, database, target)
+    occ = mapping.occupancy
+    occupancy = occupancy_distribution(occ.grid, mapping.visual.uncertainty(), tags, target,
+                                       target_tag)  # fmt: skip
+    return RFVisualMapping(mapping.visual, mapping.localization, occupancy, used)

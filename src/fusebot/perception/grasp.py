@@ -1,0 +1,101 @@
+"""Grasp quality per cell in GG-CNN's output format (quality in [0, 1], angle, opening
+width), computed analytically from the height map for a top-down parallel-jaw gripper
+with an 85 mm stroke, in the style of Domae et al. (ICRA 2014): a grasp at a cell is
+possible when something stands there above the grasp height, both finger footprints
+beside it are clear below the grasp height, and it fits the opening; the binary
+graspability is then smoothed so the middle of a graspable region scores highest.
+Replaceable by a learned network through :class:`GraspPredictor`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from scipy import ndimage
+
+from fusebot.perception.heightmap import HeightMap
+from fusebot.robot import MAX_OPENING_M
+
+
+@dataclass(frozen=True)
+class GraspMap:
+    """Per-cell best grasp: ``quality`` (H, W) in [0, 1], ``angle_rad`` (H, W) of the
+    closing axis in the world xy plane, ``width_m`` (H, W) opening, ``depth_m`` how far
+    below the local top the finger tips go."""
+
+    quality: np.ndarray
+    angle_rad: np.ndarray
+    width_m: np.ndarray
+    depth_m: float
+
+    def grasp_height_m(self, heightmap: HeightMap, row: int, col: int) -> float:
+        """Finger-tip height of the grasp at cell (row, col)."""
+        return max(float(heightmap.height_m[row, col]) - self.depth_m, MIN_GRASP_HEIGHT_M)
+
+
+#: Finger tips never aim lower than this above the table, meters.
+MIN_GRASP_HEIGHT_M = 0.006
+
+
+class GraspPredictor(Protocol):
+    def predict(self, heightmap: HeightMap) -> GraspMap: ...
+
+
+@dataclass(frozen=True)
+class AnalyticGrasps:
+    """Attributes: ``n_angles`` closing directions over 180 deg; ``openings_m`` tried
+    (smallest that works wins); ``depth_m`` finger tips below the local top;
+    ``finger_radius_m`` a finger pad's footprint as a disk (2F-85 pad: 22 x 12 mm);
+    ``smooth_m`` the Gaussian that turns graspability into quality."""
+
+    n_angles: int = 12
+    openings_m: tuple[float, ...] = (0.055, MAX_OPENING_M)
+    depth_m: float = 0.015
+    finger_radius_m: float = 0.008
+    smooth_m: float = 0.006
+
+    def predict(self, heightmap: HeightMap) -> GraspMap:
+        cell = heightmap.cell_m
+        h = heightmap.height_m.astype(float)
+        seen = np.isfinite(h)
+        z_grasp = np.maximum(np.where(seen, h, 0.0) - self.depth_m, MIN_GRASP_HEIGHT_M)
+        present = seen & (np.where(seen, h, 0.0) >= z_grasp + 0.005)
+        r = max(1, int(round(self.finger_radius_m / cell)))
+        yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
+        # The highest point under a finger placed at each cell; unseen cells block.
+        finger_top = ndimage.maximum_filter(
+            np.where(seen, h, 1.0), footprint=xx**2 + yy**2 <= r * r
+        )
+        best_q = np.zeros_like(h)
+        best_angle = np.zeros_like(h)
+        best_width = np.full_like(h, self.openings_m[-1])
+        for angle in np.arange(self.n_angles) * np.pi / self.n_angles:
+            chosen = np.zeros_like(present)
+            width = np.full_like(h, self.openings_m[-1])
+            for opening in sorted(self.openings_m, reverse=True):
+                off = (opening / 2 + self.finger_radius_m) / cell
+                dr, dc = int(round(off * np.sin(angle))), int(round(off * np.cos(angle)))
+                clear = (_shift(finger_top, dr, dc) < z_grasp) & (
+                    _shift(finger_top, -dr, -dc) < z_grasp
+                )
+                ok = present & clear
+                width[ok] = opening  # smaller openings overwrite larger ones
+                chosen |= ok
+            q = ndimage.gaussian_filter(chosen.astype(float), self.smooth_m / cell) * chosen
+            better = q > best_q
+            best_q[better], best_angle[better], best_width[better] = q[better], angle, width[better]
+        return GraspMap(best_q.astype(np.float32), best_angle.astype(np.float32),
+                        best_width.astype(np.float32), self.depth_m)  # fmt: skip
+
+
+def _shift(a: np.ndarray, dr: int, dc: int) -> np.ndarray:
+    """``a`` moved so that out[i, j] = a[i + dr, j + dc]; cells from outside are +inf."""
+    out = np.full_like(a, np.inf)
+    H, W = a.shape
+    r0, r1 = max(0, -dr), min(H, H - dr)
+    c0, c1 = max(0, -dc), min(W, W - dc)
+    if r0 < r1 and c0 < c1:
+        out[r0:r1, c0:c1] = a[r0 + dr : r1 + dr, c0 + dc : c1 + dc]
+    return out

@@ -1,0 +1,83 @@
+"""A top-down height map of what one RGB-D frame saw: the work-area view perception uses.
+
+Segmentation, grasp quality and target detection all run on this orthographic grid, so a
+mask is directly a set of world (x, y) columns, which the mask scores of Eq. 1 need.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from fusebot.geometry import points_from_depth
+from fusebot.robot import RGBDFrame
+
+
+@dataclass(frozen=True)
+class HeightMap:
+    """Heights over a regular (x, y) grid in the world frame.
+
+    Attributes:
+        origin_m: (2,) world (x, y) of cell (0, 0)'s corner.
+        cell_m: cell edge, meters.
+        height_m: (H, W) float32 top surface height above the table, NaN where unseen;
+            row i is y = origin_y + (i + 0.5) * cell, column j is x likewise.
+        rgb: (H, W, 3) uint8 color of the top surface.
+    """
+
+    origin_m: tuple[float, float]
+    cell_m: float
+    height_m: np.ndarray
+    rgb: np.ndarray
+
+    def xy_m(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """(N, 2) world (x, y) of cell centers."""
+        x = self.origin_m[0] + (np.asarray(cols) + 0.5) * self.cell_m
+        y = self.origin_m[1] + (np.asarray(rows) + 0.5) * self.cell_m
+        return np.column_stack([x, y])
+
+    def cells_from_xy(self, xy_m: np.ndarray) -> np.ndarray:
+        """(N, 2) int (row, col) of world (N, 2) points (may fall outside the map)."""
+        xy = np.atleast_2d(xy_m)
+        col = np.floor((xy[:, 0] - self.origin_m[0]) / self.cell_m).astype(int)
+        row = np.floor((xy[:, 1] - self.origin_m[1]) / self.cell_m).astype(int)
+        return np.column_stack([row, col])
+
+
+def heightmap_from_frame(
+    frame: RGBDFrame, lower_xy_m: np.ndarray, upper_xy_m: np.ndarray, cell_m: float = 0.004
+) -> HeightMap:
+    """Project a frame's points onto a grid over [lower_xy_m, upper_xy_m] keeping the highest
+    point per cell; holes of one or two cells between seen cells are filled by a 5x5 max of
+    their neighbours (stereo dropouts), larger ones stay NaN."""
+    if not cell_m > 0:
+        raise ValueError(f"cell_m: must be positive, got {cell_m}")
+    lo, hi = np.asarray(lower_xy_m, float), np.asarray(upper_xy_m, float)
+    shape = np.maximum(np.ceil((hi - lo) / cell_m).astype(int), 1)
+    pts = points_from_depth(frame.depth_m, frame.intrinsics, frame.T_world_cam)
+    valid = np.isfinite(frame.depth_m)
+    colors = (
+        frame.rgb.reshape(-1, 3)[valid.reshape(-1)] if frame.rgb.shape[:2] == valid.shape else None
+    )
+    col = np.floor((pts[:, 0] - lo[0]) / cell_m).astype(int)
+    row = np.floor((pts[:, 1] - lo[1]) / cell_m).astype(int)
+    inside = (row >= 0) & (row < shape[1]) & (col >= 0) & (col < shape[0])
+    row, col, z = row[inside], col[inside], np.maximum(pts[inside, 2], 0.0)
+    flat = row * shape[0] + col
+    height = np.full(shape[1] * shape[0], -np.inf)
+    np.maximum.at(height, flat, z)
+    rgb = np.zeros((shape[1] * shape[0], 3), np.uint8)
+    if colors is not None:
+        top = z >= height[flat] - 1e-9
+        rgb[flat[top]] = colors[inside][top]
+    height = height.reshape(shape[1], shape[0])
+    rgb = rgb.reshape(shape[1], shape[0], 3)
+    seen = np.isfinite(height)
+    filled = ndimage.maximum_filter(np.where(seen, height, -np.inf), size=5)
+    hole = ~seen & np.isfinite(filled) & (ndimage.uniform_filter(seen.astype(float), 5) > 0.5)
+    height[hole] = filled[hole]
+    rgb[hole] = ndimage.maximum_filter(rgb, size=(5, 5, 1))[hole]
+    height[~np.isfinite(height)] = np.nan
+    return HeightMap((float(lo[0]), float(lo[1])), float(cell_m), height.astype(np.float32), rgb)

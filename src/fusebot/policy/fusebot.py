@@ -1,0 +1,63 @@
+"""FuseBot's RF-Visual extraction policy (paper Sec. V, Alg. 1, Eqs. 1-3)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fusebot.policy.base import Choice, WorkAreaView, best_grasp_in
+
+#: Depth step of the discount in Eq. 1, meters (one 2.5 cm voxel in the paper).
+DISCOUNT_STEP_M = 0.025
+
+
+def mask_scores(view: WorkAreaView, gamma: float = 0.95) -> dict[int, float]:
+    """Eq. 1: for every mask, the occupancy probability in the voxel columns under it, from
+    the mask's top down to the table, each voxel discounted by gamma per 2.5 cm below the
+    top. A column counts in proportion to the share of its area the mask covers."""
+    occ, hm = view.occupancy, view.heightmap
+    grid = occ.grid
+    P = occ.probability
+    z_centers = grid.origin_m[2] + (np.arange(grid.shape[2]) + 0.5) * grid.voxel_size_m
+    cells_per_column = (grid.voxel_size_m / hm.cell_m) ** 2
+    scores = {}
+    for label in np.unique(view.labels):
+        if label == 0:
+            continue
+        rows, cols = np.nonzero(view.labels == label)
+        idx, inside = grid.indices_from_points(
+            np.column_stack([hm.xy_m(rows, cols), np.zeros(len(rows))])
+        )
+        if not inside.any():
+            scores[int(label)] = 0.0
+            continue
+        columns, counts = np.unique(idx[inside, :2], axis=0, return_counts=True)
+        top = float(np.nanmax(hm.height_m[rows, cols]))
+        below = z_centers <= top + grid.voxel_size_m / 2
+        weight = np.where(below, gamma ** ((top - z_centers) / DISCOUNT_STEP_M), 0.0)
+        column_p = P[columns[:, 0], columns[:, 1], :] @ weight
+        scores[int(label)] = float(np.sum(column_p * np.minimum(counts / cells_per_column, 1.0)))
+    return scores
+
+
+@dataclass(frozen=True)
+class FuseBotPolicy:
+    """Alg. 1: among masks whose best grasp beats ``tau``, the highest score (Eq. 3); if no
+    grasp beats ``tau``, the highest score regardless of grasp quality."""
+
+    gamma: float = 0.95
+    tau: float = 0.8
+    name: str = "fusebot"
+
+    def choose(self, view: WorkAreaView, rng: np.random.Generator) -> Choice | None:
+        scores = mask_scores(view, self.gamma)
+        grasps = {m: best_grasp_in(view, view.labels == m) for m in scores}
+        grasps = {m: g for m, g in grasps.items() if g is not None}
+        if not grasps:
+            return None
+        good = [m for m, (_, q) in grasps.items() if q > self.tau]
+        pool = good or list(grasps)
+        chosen = max(pool, key=lambda m: scores[m])
+        command, quality = grasps[chosen]
+        return Choice(command, chosen, scores[chosen], quality, scores)

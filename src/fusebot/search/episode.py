@@ -1,0 +1,229 @@
+"""One mechanical-search episode (paper Alg. 1), talking only to the Robot protocol.
+
+scan -> localize tags -> map -> loop: move over the best candidate area, perceive; if the
+target shows, grasp it; else let the policy choose a grasp; grasp; look again over the
+grasp point and update the map locally. Ends when a grasp of the target holds something,
+after ``max_actions`` grasps, or after ``max_consecutive_failures`` empty grasps.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from fusebot.geometry import SCAN_HEIGHT_M, pose_look_down
+from fusebot.mapping import candidate_areas
+from fusebot.perception import AnalyticGrasps, DepthSegmenter, RedDetector, heightmap_from_frame
+from fusebot.policy import Choice, Policy, WorkAreaView, best_grasp_in
+from fusebot.rf import TagDatabase
+from fusebot.robot import RGBDFrame, Robot
+from fusebot.search.scan import RFVisualMapping, map_scan, remap, run_scan
+from fusebot.task import TargetDescription
+
+
+@dataclass(frozen=True)
+class EpisodeConfig:
+    """Limits (paper Sec. VII-C) and perception settings."""
+
+    max_actions: int = 15
+    max_consecutive_failures: int = 5
+    voxel_size_m: float = 0.025
+    view_height_m: float = SCAN_HEIGHT_M
+    heightmap_cell_m: float = 0.004
+    local_update_half_m: float = 0.05
+    min_target_grasp_quality: float = 0.3
+    max_looks: int = 3
+    failed_grasp_radius_m: float = 0.02
+
+
+@dataclass
+class ActionRecord:
+    """One grasp. ``lifted`` (ground truth) is filled in by the benchmark runner."""
+
+    index: int
+    kind: str  # "target" or "extract"
+    mask: int
+    score: float
+    grasp_quality: float
+    position_m: list[float]
+    yaw_rad: float
+    opening_m: float
+    holding: bool
+    finger_width_m: float
+    target_visible_after: bool
+    planning_time_s: float
+    lifted: list[str] = field(default_factory=list)
+
+
+@dataclass
+class EpisodeResult:
+    """Serializable record of an episode (``asdict`` gives plain JSON types)."""
+
+    policy: str
+    scenario: str
+    seed: int
+    success: bool = False
+    believed_success: bool = False
+    failure_reason: str | None = None
+    n_actions: int = 0
+    motion_time_s: float = 0.0
+    planning_time_s: float = 0.0
+    oracle_actions: int | None = None
+    segmentation: str = "depth"
+    actions: list[ActionRecord] = field(default_factory=list)
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Perception:
+    """The work-area perception stack; each part is replaceable."""
+
+    segmenter: object = field(default_factory=DepthSegmenter)
+    grasps: object = field(default_factory=AnalyticGrasps)
+    detector: RedDetector = field(default_factory=RedDetector)
+
+
+StepHook = Callable[[int, WorkAreaView, object, RFVisualMapping], None]
+
+
+def perceive(frame: RGBDFrame, robot: Robot, mapping: RFVisualMapping, perception: Perception,
+             cell_m: float) -> WorkAreaView:  # fmt: skip
+    """Height map of the frame's footprint on the workspace, masks, grasps, target."""
+    ws = robot.workspace
+    hm = heightmap_from_frame(frame, (ws.x_min_m, ws.y_min_m), (ws.x_max_m, ws.y_max_m), cell_m)
+    return WorkAreaView(hm, perception.segmenter.segment(hm), perception.grasps.predict(hm),
+                        perception.detector.detect(hm), mapping.occupancy)  # fmt: skip
+
+
+def run_episode(
+    robot: Robot,
+    target: TargetDescription,
+    database: TagDatabase,
+    policy: Policy,
+    result: EpisodeResult,
+    rng: np.random.Generator,
+    config: EpisodeConfig | None = None,
+    perception: Perception | None = None,
+    on_step: StepHook | None = None,
+) -> EpisodeResult:
+    """Search for ``target`` and fill ``result``; a failed search is a result, not an error.
+
+    ``on_step(index, view, choice, mapping)`` is called before every grasp (for pictures).
+    """
+    cfg = config or EpisodeConfig()
+    perception = perception or Perception()
+    t0 = time.perf_counter()
+    mapping = map_scan(run_scan(robot), robot.workspace, database, target, cfg.voxel_size_m)
+    planning = time.perf_counter() - t0
+    failures = 0
+    failed: list[np.ndarray] = []  # xy of grasps that took nothing
+    while result.n_actions < cfg.max_actions:
+        t_plan = time.perf_counter()
+        looks = [a.center_m[:2] for a in candidate_areas(mapping.occupancy)[: cfg.max_looks]]
+        choice = view = None
+        for look_xy in [*looks, robot.workspace.center_m[:2]]:
+            robot.move_camera(pose_look_down(np.array([*look_xy, cfg.view_height_m])))
+            view = perceive(robot.capture(), robot, mapping, perception, cfg.heightmap_cell_m)
+            view = avoid_failed(view, failed, cfg.failed_grasp_radius_m)
+            choice = _decide(view, policy, rng, cfg)
+            if choice is not None:
+                break
+        step_plan = time.perf_counter() - t_plan
+        planning += step_plan
+        if choice is None:
+            result.failure_reason = "nothing graspable in any candidate area"
+            break
+        if on_step is not None:
+            on_step(result.n_actions, view, choice, mapping)
+        feedback = robot.grasp(choice.command)
+        result.n_actions += 1
+        t_upd = time.perf_counter()
+        grasp_xy = np.asarray(choice.command.position_m[:2])
+        robot.move_camera(pose_look_down(np.array([*grasp_xy, cfg.view_height_m])))
+        after = robot.capture()
+        mapping.visual.local_update([after], np.asarray(choice.command.position_m),
+                                    cfg.local_update_half_m)  # fmt: skip
+        mapping = remap(mapping, database, target)
+        visible = perception.detector.detect(
+            heightmap_from_frame(after, *_bounds(robot), cfg.heightmap_cell_m)
+        ) is not None  # fmt: skip
+        planning += time.perf_counter() - t_upd
+        c = choice.command
+        result.actions.append(ActionRecord(
+            result.n_actions - 1, "target" if choice.mask == -1 else "extract", choice.mask,
+            choice.score, choice.grasp_quality, list(c.position_m), c.yaw_rad, c.opening_m,
+            feedback.holding, feedback.finger_width_m, visible, step_plan))  # fmt: skip
+        failures = 0 if feedback.holding else failures + 1
+        if not feedback.holding:
+            failed.append(np.asarray(choice.command.position_m[:2]))
+        if choice.mask == -1 and feedback.holding:
+            result.believed_success = True
+            break
+        if failures >= cfg.max_consecutive_failures:
+            result.failure_reason = f"{failures} consecutive grasps took nothing"
+            break
+    else:
+        result.failure_reason = f"{cfg.max_actions} grasp actions without the target"
+    result.motion_time_s = robot.motion_time_s
+    result.planning_time_s = planning
+    return result
+
+
+def _decide(view: WorkAreaView, policy: Policy, rng, cfg: EpisodeConfig) -> Choice | None:
+    """Grasp the target when it shows and can be grasped; else the policy's choice."""
+    if view.target_mask is not None:
+        found = best_grasp_in(view, view.target_mask)
+        if found is not None and found[1] >= cfg.min_target_grasp_quality:
+            return Choice(found[0], -1, 0.0, found[1])
+        view = focus_on_target(view)  # seen but pinned: clear what holds it
+    return policy.choose(view, rng)
+
+
+def avoid_failed(view: WorkAreaView, failed: list[np.ndarray], radius_m: float) -> WorkAreaView:
+    """The view with zero grasp quality within ``radius_m`` of earlier grasps that took
+    nothing, so the same failed grasp is not repeated on an unchanged scene (an addition
+    to Alg. 1, which is silent on it)."""
+    if not failed:
+        return view
+    hm = view.heightmap
+    rows, cols = np.indices(hm.height_m.shape)
+    xy = hm.xy_m(rows.ravel(), cols.ravel()).reshape(*hm.height_m.shape, 2)
+    near = np.zeros(hm.height_m.shape, dtype=bool)
+    for p in failed:
+        near |= np.linalg.norm(xy - p, axis=-1) < radius_m
+    quality = np.where(near, 0.0, view.grasps.quality).astype(np.float32)
+    return dataclasses.replace(view, grasps=dataclasses.replace(view.grasps, quality=quality))
+
+
+def focus_on_target(view: WorkAreaView) -> WorkAreaView:
+    """The view with the distribution collapsed onto the voxel columns under the visible
+    target (uniform below its top) and the target's own segments removed: the masks that
+    score are the ones lying on or against it."""
+    hm, occ = view.heightmap, view.occupancy
+    rows, cols = np.nonzero(view.target_mask)
+    idx, inside = occ.grid.indices_from_points(
+        np.column_stack([hm.xy_m(rows, cols), np.zeros(len(rows))])
+    )
+    P = np.zeros_like(occ.probability)
+    top = float(np.nanmax(hm.height_m[rows, cols]))
+    n_z = max(1, int(np.ceil(top / occ.grid.voxel_size_m)))
+    cols_xy = np.unique(idx[inside, :2], axis=0)
+    P[cols_xy[:, 0], cols_xy[:, 1], :n_z] = 1.0
+    P /= max(P.sum(), 1.0)
+    labels = view.labels.copy()
+    for label in np.unique(labels[view.target_mask]):
+        if label and np.mean(view.target_mask[labels == label]) > 0.5:
+            labels[labels == label] = 0
+    focused = dataclasses.replace(occ, probability=P)
+    return dataclasses.replace(view, labels=labels, occupancy=focused, target_mask=None)
+
+
+def _bounds(robot: Robot) -> tuple[tuple[float, float], tuple[float, float]]:
+    ws = robot.workspace
+    return (ws.x_min_m, ws.y_min_m), (ws.x_max_m, ws.y_max_m)

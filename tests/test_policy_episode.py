@@ -1,0 +1,154 @@
+"""Alg. 1: the scoring equations, the tau fallback, the episode limits, an end-to-end run."""
+
+import numpy as np
+import pytest
+
+from fusebot.geometry import D415_640x480, VoxelGrid, Workspace
+from fusebot.mapping import OccupancyMap
+from fusebot.perception import AnalyticGrasps, DepthSegmenter, GraspMap, HeightMap, RedDetector
+from fusebot.policy import FuseBotPolicy, WorkAreaView, mask_scores
+from fusebot.rf import TagDatabase
+from fusebot.robot import GraspFeedback, RFIDReads, RGBDFrame
+from fusebot.search.episode import EpisodeConfig, EpisodeResult, run_episode
+from fusebot.task import TargetDescription
+
+GRID = VoxelGrid((0.0, 0.0, 0.0), 0.025, (4, 4, 6))
+
+
+def _view(labels, quality, heights, P):
+    H, W = labels.shape
+    hm = HeightMap((0.0, 0.0), 0.025, heights.astype(np.float32), np.zeros((H, W, 3), np.uint8))
+    grasps = GraspMap(quality.astype(np.float32), np.zeros((H, W), np.float32),
+                      np.full((H, W), 0.08, np.float32), 0.015)  # fmt: skip
+    occ = OccupancyMap(GRID, P, P, P, P.astype(np.float32))
+    return WorkAreaView(hm, labels, grasps, None, occ)
+
+
+def test_mask_score_matches_eq_1_by_hand():
+    P = np.zeros(GRID.shape, np.float32)
+    P[1, 2, :] = [0.1, 0.2, 0.3, 0.05, 0.0, 0.0]  # one column, voxels centered 1.25 ... cm
+    labels = np.zeros((4, 4), int)
+    labels[2, 1] = 1  # row = y index 2, col = x index 1: the column above
+    heights = np.full((4, 4), np.nan)
+    heights[2, 1] = 0.0625  # the mask's top: center of the third voxel (z index 2)
+    s = mask_scores(_view(labels, np.zeros((4, 4)), heights, P), gamma=0.95)
+    z = (np.arange(6) + 0.5) * 0.025
+    expected = sum(0.95 ** ((0.0625 - z[k]) / 0.025) * P[1, 2, k] for k in range(3))
+    assert s[1] == pytest.approx(expected, rel=1e-5)
+    assert expected == pytest.approx(0.95**2 * 0.1 + 0.95 * 0.2 + 0.3)
+
+
+def _two_masks(q1, q2):
+    P = np.zeros(GRID.shape, np.float32)
+    P[0, 0, :2] = 0.6  # mask 1's column holds more probability
+    P[3, 3, :2] = 0.2
+    labels = np.zeros((4, 4), int)
+    labels[0, 0], labels[3, 3] = 1, 2
+    quality = np.zeros((4, 4))
+    quality[0, 0], quality[3, 3] = q1, q2
+    heights = np.where(labels > 0, 0.05, np.nan)
+    return _view(labels, quality, heights, P)
+
+
+def test_tau_selects_among_good_grasps_and_falls_back_to_the_best_score():
+    policy = FuseBotPolicy()
+    rng = np.random.default_rng(0)
+    assert policy.choose(_two_masks(0.5, 0.9), rng).mask == 2  # only mask 2 beats tau
+    assert policy.choose(_two_masks(0.95, 0.9), rng).mask == 1  # both do: the best score
+    fallback = policy.choose(_two_masks(0.5, 0.3), rng)  # neither: best score regardless
+    assert fallback.mask == 1 and fallback.grasp_quality == pytest.approx(0.5)
+
+
+class BlockRobot:
+    """A Robot with a 6 x 6 x 4 cm block on a table, seen by an ideal pinhole camera, whose
+    gripper never (or always) holds something; the target is never seen."""
+
+    def __init__(self, holds: bool) -> None:
+        self.holds = holds
+        self._T = np.eye(4)
+        self.grasps = 0
+        self.workspace = Workspace.centered(0.4, 0.4)
+        self.intrinsics = D415_640x480
+
+    def move_camera(self, T):
+        self._T = np.asarray(T)
+
+    def capture(self):
+        K, T = self.intrinsics, self._T
+        v, u = np.mgrid[0 : K.height, 0 : K.width]
+        rays = np.stack([(u + 0.5 - K.cx) / K.fx, (v + 0.5 - K.cy) / K.fy, np.ones(u.shape)], -1)
+        d_world = rays @ T[:3, :3].T
+        cam_z = T[2, 3]
+        t_table = cam_z / -d_world[..., 2]
+        t_top = (cam_z - 0.04) / -d_world[..., 2]
+        hit = T[:3, 3] + t_top[..., None] * d_world
+        on_block = np.all(np.abs(hit[..., :2]) < 0.03, axis=-1)
+        depth = np.where(on_block, t_top, t_table).astype(np.float32)
+        rgb = np.full((K.height, K.width, 3), 120, np.uint8)
+        return RGBDFrame(rgb, depth, T.copy(), K)
+
+    def read_rfid(self):
+        return RFIDReads.empty()
+
+    def grasp(self, command):
+        self.grasps += 1
+        return GraspFeedback(0.05 if self.holds else 0.0, self.holds)
+
+    @property
+    def motion_time_s(self):
+        return 1.0
+
+
+def _run(holds):
+    robot = BlockRobot(holds)
+    result = EpisodeResult("fusebot", "block", 0)
+    run_episode(robot, TargetDescription((0.05, 0.05, 0.05)), TagDatabase(), FuseBotPolicy(),
+                result, np.random.default_rng(0), EpisodeConfig())  # fmt: skip
+    return robot, result
+
+
+def test_five_consecutive_empty_grasps_end_the_episode():
+    robot, result = _run(holds=False)
+    assert robot.grasps == 5 and result.n_actions == 5
+    assert "5 consecutive" in result.failure_reason
+    assert not result.believed_success
+
+
+def test_fifteen_grasp_actions_end_the_episode():
+    robot, result = _run(holds=True)
+    assert robot.grasps == 15 and result.n_actions == 15
+    assert "15 grasp actions" in result.failure_reason
+    assert len(result.actions) == 15 and all(a.kind == "extract" for a in result.actions)
+
+
+def test_perception_on_a_synthetic_height_map():
+    h = np.zeros((60, 60), np.float32)
+    h[10:25, 10:25] = 0.04  # a 6 cm block
+    h[35:50, 30:45] = 0.05  # another one
+    h[5:55, 50:58] = 0.02  # a long 3 cm-wide strip
+    rgb = np.full((60, 60, 3), 100, np.uint8)
+    rgb[10:25, 10:25] = (220, 20, 15)
+    hm = HeightMap((0.0, 0.0), 0.004, h, rgb)
+    labels = DepthSegmenter().segment(hm)
+    assert len(np.unique(labels[labels > 0])) == 3
+    assert len(np.unique(labels[10:25, 10:25])) == 1
+    red = RedDetector().detect(hm)
+    assert red is not None and red[17, 17] and not red[40, 40]
+    grasps = AnalyticGrasps().predict(hm)
+    assert grasps.quality[17, 17] > 0.8  # a 6 cm block in the open: graspable
+    assert grasps.quality[30, 30] == 0  # the table: nothing to grasp
+    assert grasps.width_m[17, 17] <= 0.085
+
+
+def test_episode_in_the_world_retrieves_a_visible_target():
+    from fusebot.bench.episode import run_sim_episode
+    from fusebot.sim.scenario import Scenario
+
+    scenario = Scenario(workspace_size_m=(0.6, 0.6), piles=1, distractors=10,
+                        tagged_distractors=2, target="toy_block",
+                        target_visibility="visible", seed=1)  # fmt: skip
+    result = run_sim_episode(scenario, FuseBotPolicy())
+    assert result.success
+    assert result.actions[-1].kind == "target"
+    assert "target" in result.actions[-1].lifted
+    assert result.motion_time_s > 0
