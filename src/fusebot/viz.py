@@ -43,8 +43,13 @@ def save_contact_sheet(
             ax.set_title(titles[k], fontsize=8)
     if scalar and colorbar_label and mappable is not None:
         fig.colorbar(mappable, ax=axes, shrink=0.8, label=colorbar_label)
+    return _save(fig, path, dpi=110)
+
+
+def _save(fig, path: Path, dpi: int) -> Path:
+    """Write ``fig`` as PNG at ``path`` (folders created) and free it."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
+    fig.savefig(path, dpi=dpi, bbox_inches="tight")
     plt.close(fig)
     return path
 
@@ -103,10 +108,7 @@ def save_map_figure(
     ax.set_title(f"side slice y = {y0 + (iy + 0.5) * g.voxel_size_m:+.3f} m", fontsize=9)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("z (m)")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100, bbox_inches="tight")
-    plt.close(fig)
-    return path
+    return _save(fig, path, dpi=100)
 
 
 def save_step_figure(index: int, view, choice, path: Path, truth_xy_m=None) -> Path:
@@ -159,7 +161,4 @@ def save_step_figure(index: int, view, choice, path: Path, truth_xy_m=None) -> P
     for a in axes[:2]:
         a.set_xlabel("x (m)")
         a.set_ylabel("y (m)")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90, bbox_inches="tight")
-    plt.close(fig)
-    return path
+    return _save(fig, path, dpi=90)

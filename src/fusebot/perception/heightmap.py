@@ -38,13 +38,6 @@ class HeightMap:
         y = self.origin_m[1] + (np.asarray(rows) + 0.5) * self.cell_m
         return np.column_stack([x, y])
 
-    def cells_from_xy(self, xy_m: np.ndarray) -> np.ndarray:
-        """(N, 2) int (row, col) of world (N, 2) points (may fall outside the map)."""
-        xy = np.atleast_2d(xy_m)
-        col = np.floor((xy[:, 0] - self.origin_m[0]) / self.cell_m).astype(int)
-        row = np.floor((xy[:, 1] - self.origin_m[1]) / self.cell_m).astype(int)
-        return np.column_stack([row, col])
-
 
 def heightmap_from_frame(
     frame: RGBDFrame, lower_xy_m: np.ndarray, upper_xy_m: np.ndarray, cell_m: float = 0.004

@@ -2,8 +2,9 @@
 
 scan -> localize tags -> map -> loop: move over the best candidate area, perceive; if the
 target shows, grasp it; else let the policy choose a grasp; grasp; look again over the
-grasp point and update the map locally. Ends when a grasp of the target holds something,
-after ``max_actions`` grasps, or after ``max_consecutive_failures`` empty grasps.
+grasp point and update the map locally. Ends when a grasp of the target holds something and
+the target no longer shows (the gripper may have lifted an item lying on it), after
+``max_actions`` grasps, or after ``max_consecutive_failures`` empty grasps.
 """
 
 from __future__ import annotations
@@ -162,8 +163,8 @@ def run_episode(
         failures = 0 if feedback.holding else failures + 1
         if not feedback.holding:
             failed.append(np.asarray(choice.command.position_m[:2]))
-        if choice.mask == -1 and feedback.holding:
-            result.believed_success = True
+        if choice.mask == -1 and feedback.holding and not visible:
+            result.believed_success = True  # holding, and the red item is gone from view
             break
         if failures >= cfg.max_consecutive_failures:
             result.failure_reason = f"{failures} consecutive grasps took nothing"

@@ -59,12 +59,6 @@ class ObjectSpec:
     covers_target: bool = False
 
     @property
-    def bounding_radius_m(self) -> float:
-        """Radius of a sphere around the body origin that holds the whole item."""
-        return float(np.max(np.linalg.norm(
-            [self.kind.bbox_min_m, self.kind.bbox_max_m], axis=1)))  # fmt: skip
-
-    @property
     def is_target(self) -> bool:
         return self.index == 0
 

@@ -89,10 +89,6 @@ class World:
         """(N, 3) object positions (body frame origins) in the world."""
         return self.data.xpos[self.body_ids].copy()
 
-    def rotations(self) -> np.ndarray:
-        """(N, 3, 3) object orientations, body to world."""
-        return self.data.xmat[self.body_ids].reshape(-1, 3, 3).copy()
-
     def object_speeds(self) -> tuple[np.ndarray, np.ndarray]:
         """(N,) linear and (N,) angular speeds of the objects, m/s and rad/s."""
         qvel = self.data.qvel
