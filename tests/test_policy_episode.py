@@ -152,3 +152,27 @@ def test_episode_in_the_world_retrieves_a_visible_target():
     assert result.actions[-1].kind == "target"
     assert "target" in result.actions[-1].lifted
     assert result.motion_time_s > 0
+
+
+def test_cli_demo_and_map_write_their_files(tmp_path):
+    import json
+
+    from fusebot.cli import main
+
+    scenario = tmp_path / "small.toml"
+    scenario.write_text('workspace_size_m = [0.6, 0.6]\npiles = 1\ndistractors = 10\n'
+                        'tagged_distractors = 2\ntarget = "toy_block"\n'
+                        'target_visibility = "visible"\nseed = 1\n')  # fmt: skip
+    out = tmp_path / "demo"
+    assert main(["demo", "--scenario", str(scenario), "--out", str(out)]) == 0
+    record = json.loads((out / "episode.json").read_text(), parse_constant=_reject)
+    assert record["success"] and record["n_actions"] == len(record["actions"]) >= 1
+    assert {"motion_time_s", "planning_time_s", "oracle_actions", "policy", "seed",
+            "scenario", "failure_reason"} <= set(record)  # fmt: skip
+    assert len(list(out.glob("step_*.png"))) == record["n_actions"]
+    assert main(["map", "--scenario", str(scenario), "--out", str(tmp_path / "map")]) == 0
+    assert (tmp_path / "map" / "rf_visual_map.png").stat().st_size > 10_000
+
+
+def _reject(constant):
+    raise ValueError(f"not JSON: {constant}")
