@@ -46,7 +46,7 @@ def main() -> None:
         target = robot.target_description()
         database = robot.tag_database()
         grasp_frame = scan.frames[0]
-    volume = SearchVolume((-0.5, -0.4, 0.0), (0.5, 0.4, 0.35))
+    volume = SearchVolume.above(workspace)
     loc = localize_tags(scan.reads, volume, database)
     tags = [(e.position_m, np.asarray(database.get(epc).dims_m))
             for epc, e in loc.estimates.items()

@@ -35,17 +35,14 @@ def _scan(robot: SimRobot):
     return robot.read_rfid(), poses
 
 
-def _volume(robot: SimRobot) -> SearchVolume:
-    ws = robot.workspace
-    return SearchVolume((ws.x_min_m, ws.y_min_m, 0.0), (ws.x_max_m, ws.y_max_m, ws.height_m))
-
-
 def _rows(robot: SimRobot, channel: ChannelConfig, seed: int, label: dict) -> list[dict]:
     """Scan, localize, compare: one row per tag placed."""
     robot.channel = RFChannel(robot.generated.world, channel, np.random.default_rng(seed))
     reads, poses = _scan(robot)
     t0 = time.process_time()
-    loc = localize_tags(reads, _volume(robot), robot.tag_database(), LocalizerConfig())
+    loc = localize_tags(
+        reads, SearchVolume.above(robot.workspace), robot.tag_database(), LocalizerConfig()
+    )
     cpu_s = time.process_time() - t0
     world = robot.generated.world
     rows = []

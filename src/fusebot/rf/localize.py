@@ -29,6 +29,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.optimize import least_squares
 
+from fusebot.geometry import Workspace
 from fusebot.rf.database import TagDatabase
 from fusebot.robot import RFIDReads
 
@@ -67,6 +68,12 @@ class SearchVolume:
             raise ValueError("volume: lower_m and upper_m must be 3 finite numbers each")
         if np.any(hi <= lo):
             raise ValueError(f"volume: upper_m {tuple(hi)} must exceed lower_m {tuple(lo)}")
+
+    @classmethod
+    def above(cls, workspace: Workspace) -> SearchVolume:
+        """The box from the table (z = 0) up to the workspace's height over its footprint."""
+        return cls((workspace.x_min_m, workspace.y_min_m, 0.0),
+                   (workspace.x_max_m, workspace.y_max_m, workspace.height_m))  # fmt: skip
 
 
 @dataclass(frozen=True)

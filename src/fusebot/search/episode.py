@@ -16,9 +16,17 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from fusebot.geometry import SCAN_HEIGHT_M, pose_look_down
+from fusebot.geometry import SCAN_HEIGHT_M, Workspace, pose_look_down
 from fusebot.mapping import candidate_areas
-from fusebot.perception import AnalyticGrasps, DepthSegmenter, RedDetector, heightmap_from_frame
+from fusebot.perception import (
+    AnalyticGrasps,
+    DepthSegmenter,
+    GraspPredictor,
+    HeightMap,
+    RedDetector,
+    Segmenter,
+    heightmap_from_frame,
+)
 from fusebot.policy import Choice, Policy, WorkAreaView, best_grasp_in
 from fusebot.rf import TagDatabase
 from fusebot.robot import RGBDFrame, Robot
@@ -85,8 +93,8 @@ class EpisodeResult:
 class Perception:
     """The work-area perception stack; each part is replaceable."""
 
-    segmenter: object = field(default_factory=DepthSegmenter)
-    grasps: object = field(default_factory=AnalyticGrasps)
+    segmenter: Segmenter = field(default_factory=DepthSegmenter)
+    grasps: GraspPredictor = field(default_factory=AnalyticGrasps)
     detector: RedDetector = field(default_factory=RedDetector)
 
 
@@ -96,8 +104,7 @@ StepHook = Callable[[int, WorkAreaView, object, RFVisualMapping], None]
 def perceive(frame: RGBDFrame, robot: Robot, mapping: RFVisualMapping, perception: Perception,
              cell_m: float) -> WorkAreaView:  # fmt: skip
     """Height map of the frame's footprint on the workspace, masks, grasps, target."""
-    ws = robot.workspace
-    hm = heightmap_from_frame(frame, (ws.x_min_m, ws.y_min_m), (ws.x_max_m, ws.y_max_m), cell_m)
+    hm = workspace_heightmap(frame, robot.workspace, cell_m)
     return WorkAreaView(hm, perception.segmenter.segment(hm), perception.grasps.predict(hm),
                         perception.detector.detect(hm), mapping.occupancy)  # fmt: skip
 
@@ -152,7 +159,7 @@ def run_episode(
                                     cfg.local_update_half_m)  # fmt: skip
         mapping = remap(mapping, database, target)
         visible = perception.detector.detect(
-            heightmap_from_frame(after, *_bounds(robot), cfg.heightmap_cell_m)
+            workspace_heightmap(after, robot.workspace, cfg.heightmap_cell_m)
         ) is not None  # fmt: skip
         planning += time.perf_counter() - t_upd
         c = choice.command
@@ -225,6 +232,8 @@ def focus_on_target(view: WorkAreaView) -> WorkAreaView:
     return dataclasses.replace(view, labels=labels, occupancy=focused, target_mask=None)
 
 
-def _bounds(robot: Robot) -> tuple[tuple[float, float], tuple[float, float]]:
-    ws = robot.workspace
-    return (ws.x_min_m, ws.y_min_m), (ws.x_max_m, ws.y_max_m)
+def workspace_heightmap(frame: RGBDFrame, workspace: Workspace, cell_m: float) -> HeightMap:
+    """The frame's height map over the workspace footprint."""
+    lower = (workspace.x_min_m, workspace.y_min_m)
+    upper = (workspace.x_max_m, workspace.y_max_m)
+    return heightmap_from_frame(frame, lower, upper, cell_m)
