@@ -32,6 +32,16 @@ def test_sim_robot_implements_the_protocol(occluded_pair):
     assert isinstance(occluded_pair[0], Robot)
 
 
+def test_occluded_target_is_hidden_from_every_scan_pose(occluded_pair):
+    # Runs before the determinism test below, which grasps in both worlds.
+    gen = occluded_pair[0].generated
+    assert gen.target_visible_fraction <= OCCLUDED_MAX_FRACTION
+    poses = square_scan_poses(gen.world.workspace)
+    assert visible_fraction(gen.camera, poses) == gen.target_visible_fraction
+    assert len(covering_objects(gen.world)) >= 1
+    assert np.all(gen.world.on_table()[~gen.world.removed])
+
+
 def test_same_scenario_and_seed_give_identical_worlds(occluded_pair):
     a, b = occluded_pair
     np.testing.assert_array_equal(a.generated.world.positions_m(), b.generated.world.positions_m())
@@ -48,15 +58,6 @@ def test_same_scenario_and_seed_give_identical_worlds(occluded_pair):
     assert a.outcomes[-1] == b.outcomes[-1]
     np.testing.assert_array_equal(a.generated.world.positions_m(), b.generated.world.positions_m())
     assert a.motion_time_s == b.motion_time_s > 0
-
-
-def test_occluded_target_is_hidden_from_every_scan_pose(occluded_pair):
-    gen = occluded_pair[0].generated
-    assert gen.target_visible_fraction <= OCCLUDED_MAX_FRACTION
-    poses = square_scan_poses(gen.world.workspace)
-    assert visible_fraction(gen.camera, poses) == gen.target_visible_fraction
-    assert len(covering_objects(gen.world)) >= 1
-    assert np.all(gen.world.on_table()[~gen.world.removed])
 
 
 def test_visible_target_scenario():

@@ -78,9 +78,12 @@ class PileLayout:
 
 #: Spread of the drop points around a pile's center, in pile radii (a heap, not a disc).
 HEAP_SPREAD = 0.45
-#: Shares of the target pile's items that first wall in an occluded target, then cover it.
-RING_FRACTION = 0.35
-COVER_FRACTION = 0.65
+#: Shares of the target pile's items dropped before an occluded target (the heap it lies
+#: on) and then around it; the remaining items are dropped to cover it.
+BASE_FRACTION = 0.4
+RING_FRACTION = 0.25
+#: Items always left to cover the target, however small its pile.
+MIN_COVER = 3
 
 
 def _pile_centers(scenario: Scenario, radii: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -160,7 +163,7 @@ def plan_layout(scenario: Scenario, rng: np.random.Generator) -> PileLayout:
     # A heap: drop points concentrate toward the pile center.
     offsets[1:] = np.clip(rng.normal(scale=HEAP_SPREAD, size=(len(kinds) - 1, 2)), -0.9, 0.9)
     vis = scenario.target_visibility
-    offsets[0] = target_dir * {Visibility.OCCLUDED: 0.1, Visibility.PARTIAL: 0.6,
+    offsets[0] = target_dir * {Visibility.OCCLUDED: 0.3, Visibility.PARTIAL: 0.6,
                                Visibility.VISIBLE: 0.3}[vis]  # fmt: skip
     ranks[0] = {Visibility.OCCLUDED: 0.0, Visibility.PARTIAL: 1.6, Visibility.VISIBLE: 3.0}[vis]
     cover: list[int] = []
@@ -204,24 +207,27 @@ def _bury_target(
     ranks: np.ndarray,
     rng: np.random.Generator,
 ) -> list[int]:
-    """Plan drops that hide the target as a person would: a ring of items around it first,
-    then the largest flat items over its footprint, then the rest. Edits ``offsets`` (in pile
-    radii) and ``ranks`` in place; returns the covering items."""
+    """Plan drops that hide the target as a person would: some items first (the heap the
+    target is laid on), a ring of items around it, then the largest items first, each aimed
+    at what of the target still shows until it is hidden and on the heap after that. So the
+    target ends up just hidden, not at the bottom under every item of its pile. Edits
+    ``offsets`` (in pile radii) and ``ranks`` in place; returns the covering items."""
     same = [int(i) for i in rng.permutation(len(kinds)) if i != 0 and piles[i] == target_pile]
     n_ring = int(np.ceil(RING_FRACTION * len(same)))
-    n_cover = int(np.ceil(COVER_FRACTION * len(same)))
-    ring, rest = same[:n_ring], same[n_ring:]
-    cover = sorted(rest, key=lambda i: -kinds[i].footprint_area_m2)[:n_cover]
+    n_base = max(0, min(int(BASE_FRACTION * len(same)), len(same) - n_ring - MIN_COVER))
+    base, ring, cover = same[:n_base], same[n_base : n_base + n_ring], same[n_base + n_ring :]
+    cover.sort(key=lambda i: -kinds[i].footprint_area_m2)
+    for k, i in enumerate(base):
+        ranks[i] = 0.01 * k / len(base)  # the heap the target is laid on
+    ranks[0] = 0.02
     reach = np.max(kinds[0].dims_m[:2]) / 2
     for k, i in enumerate(ring):
         ang = 2 * np.pi * k / len(ring) + rng.uniform(-0.3, 0.3)
         dist = reach + np.min(kinds[i].dims_m[:2]) / 2 + 0.005
         offsets[i] = offsets[0] + dist / radius_m * np.array([np.cos(ang), np.sin(ang)])
         ranks[i] = 0.1 + 0.01 * k
-    half = kinds[0].dims_m[:2] / 4 / radius_m
     for k, i in enumerate(cover):
-        offsets[i] = offsets[0] + rng.uniform(-1, 1, size=2) * half
-        ranks[i] = 0.5 + 0.01 * k
+        ranks[i] = 0.5 + 0.01 * k  # dropped over what still shows; see World.build_piles
     return cover
 
 

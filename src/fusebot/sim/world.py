@@ -231,7 +231,8 @@ class World:
 
         Args:
             aim_cover: where a covering item should land, (2,) world xy: what of the target
-                still shows; None once it is hidden (then the planned point is used).
+                still shows; None once it is hidden (then the item's planned heap point is
+                used, so a hidden target is not buried deeper on purpose).
 
         Returns:
             whether the piles came to rest with every object inside the workspace.
