@@ -147,7 +147,7 @@ def test_episode_in_the_world_retrieves_a_visible_target():
     scenario = Scenario(workspace_size_m=(0.6, 0.6), piles=1, distractors=10,
                         tagged_distractors=2, target="toy_block",
                         target_visibility="visible", seed=1)  # fmt: skip
-    result = run_sim_episode(scenario, FuseBotPolicy())
+    result = run_sim_episode(scenario, "fusebot")
     assert result.success
     assert result.actions[-1].kind == "target"
     assert "target" in result.actions[-1].lifted

@@ -6,6 +6,7 @@ import argparse
 import json
 import logging
 import sys
+from datetime import UTC
 from pathlib import Path
 
 
@@ -102,22 +103,19 @@ def _cmd_scene(args: argparse.Namespace) -> int:
     return 0
 
 
-POLICIES = ("fusebot",)
-
-
 def _cmd_demo(args: argparse.Namespace) -> int:
     import json
 
     from rich.console import Console
 
     from fusebot.bench.episode import run_sim_episode
-    from fusebot.policy import FuseBotPolicy
+    from fusebot.bench.policies import parse_policies
     from fusebot.sim.scenario import load_scenario
     from fusebot.viz import save_step_figure
 
     console = Console()
     scenario = load_scenario(args.scenario, seed=args.seed)
-    policy = {"fusebot": FuseBotPolicy()}[args.policy]
+    (policy,) = parse_policies(args.policy)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     truth: dict = {}
@@ -233,6 +231,53 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    import os
+    import platform
+    import time
+    from datetime import datetime
+
+    from rich.progress import MofNCompleteColumn, Progress, TimeRemainingColumn
+
+    from fusebot.bench.policies import parse_policies
+    from fusebot.bench.report import write_report
+    from fusebot.bench.runner import Job, read_records, run_jobs
+    from fusebot.bench.suites import get_suite
+    from fusebot.bench.summary import summarize
+
+    suite = get_suite(args.suite)
+    policies = parse_policies(args.policies) if args.policies else list(suite.policies)
+    out = Path(args.out or f"out/bench/{suite.name}")
+    jobs = [Job(suite.name, args.seed, group, k, scenario, tuple(policies))
+            for group, k, scenario in suite.scenarios(args.episodes, args.seed)]  # fmt: skip
+    episodes = out / "episodes.jsonl"
+    already = {r["key"] for r in read_records(episodes)}
+    todo = sum(j.key(p) not in already for j in jobs for p in j.policies)
+    started, t0 = datetime.now(UTC).isoformat(timespec="seconds"), time.perf_counter()
+    columns = (*Progress.get_default_columns()[:2], MofNCompleteColumn(), TimeRemainingColumn())
+    with Progress(*columns) as progress:
+        task = progress.add_task(f"{suite.name} episodes", total=todo)
+        records = run_jobs(jobs, episodes, args.workers, args.backend,
+                           on_done=lambda r: progress.advance(task, len(r)))  # fmt: skip
+    machine = f"{os.cpu_count()} cores, {platform.machine()}, Python {platform.python_version()}"
+    run = {"command": "fusebot " + " ".join(sys.argv[1:]), "started": started,
+           "wall_s": time.perf_counter() - t0, "episodes_run": todo,
+           "machine": f"{machine}, {args.workers} worker(s), {args.backend}"}  # fmt: skip
+    with (out / "runs.jsonl").open("a") as fh:
+        fh.write(json.dumps(run) + "\n")
+    summary = summarize(read_records(episodes))
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    report = write_report(summary, out, read_records(out / "runs.jsonl"))
+    for group, by_policy in summarize(records).get(suite.name, {}).items():
+        for policy, st in by_policy.items():
+            print(
+                f"{group:12s} {policy:8s} success {st['successes']}/{st['n']}  actions "
+                f"p10/p50/p90 {st['actions_p10']}/{st['actions_p50']}/{st['actions_p90']}"
+            )
+    print(f"wrote {episodes}, {out / 'summary.json'} and {report}")
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="fusebot", description="RF-Visual mechanical search.")
     p.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
@@ -255,7 +300,9 @@ def _parser() -> argparse.ArgumentParser:
     s = sub.add_parser("demo", help="run one search episode and write a picture per step")
     s.add_argument("--scenario", default="paper-2piles-20", help="bundled name or TOML file")
     s.add_argument("--seed", type=_non_negative_int, default=None, help="override the seed")
-    s.add_argument("--policy", choices=POLICIES, default="fusebot")
+    s.add_argument(
+        "--policy", default="fusebot", help="fusebot, xray, naive, largest, random or oracle"
+    )
     s.add_argument("--out", default="out/demo", help="output folder")
     s.set_defaults(func=_cmd_demo)
 
@@ -265,6 +312,17 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--voxel", type=_positive_float, default=0.025, help="voxel size (m)")
     s.add_argument("--out", default="out/map", help="output folder")
     s.set_defaults(func=_cmd_map)
+
+    s = sub.add_parser("bench", help="policies against each other on a suite of seeded worlds")
+    s.add_argument("--suite", required=True, help="table1, table1-tagged, complexity, num-tags, "
+                   "tag-distance or policy-ablation")  # fmt: skip
+    s.add_argument("--episodes", type=_positive_int, default=10, help="scenarios per group")
+    s.add_argument("--seed", type=_non_negative_int, default=0)
+    s.add_argument("--policies", default=None, help="comma-separated; default: the suite's")
+    s.add_argument("--workers", type=_positive_int, default=1, help="episodes run in parallel")
+    s.add_argument("--backend", choices=("local", "ray"), default="local")
+    s.add_argument("--out", default=None, help="output folder (default out/bench/SUITE)")
+    s.set_defaults(func=_cmd_bench)
 
     s = sub.add_parser("rfid-bench", help="RFID localization accuracy in random piles")
     s.add_argument("--tags", type=_positive_int, default=50, help="tags to localize at least")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fusebot.policy import Policy
+from fusebot.bench.policies import POLICIES
 from fusebot.search.episode import EpisodeConfig, EpisodeResult, StepHook, run_episode
 from fusebot.sim.robot import SimRobot
 from fusebot.sim.scenario import Scenario
@@ -13,23 +13,25 @@ from fusebot.sim.truth import oracle_actions
 
 def run_sim_episode(
     scenario: Scenario,
-    policy: Policy,
+    policy: str,
     config: EpisodeConfig | None = None,
     on_step: StepHook | None = None,
     truth_hook=None,
 ) -> EpisodeResult:
-    """Build the scenario's world, search it with ``policy``, then add the truth: what each
+    """Build the scenario's world, search it with the policy named ``policy`` (a key of
+    :data:`~fusebot.bench.policies.POLICIES`), then add the truth: what each
     grasp lifted, whether the target left the table, and the oracle's bound.
 
     ``truth_hook(robot)`` is called once the world is built (pictures that need truth)."""
     with SimRobot(scenario) as robot:
         world = robot.generated.world
-        result = EpisodeResult(policy.name, scenario.name, scenario.seed,
+        searcher = POLICIES[policy](robot)
+        result = EpisodeResult(searcher.name, scenario.name, scenario.seed,
                                oracle_actions=oracle_actions(world))  # fmt: skip
         if truth_hook is not None:
             truth_hook(robot)
         rng = np.random.default_rng(np.random.SeedSequence([scenario.seed, 3]))
-        run_episode(robot, robot.target_description(), robot.tag_database(), policy, result,
+        run_episode(robot, robot.target_description(), robot.tag_database(), searcher, result,
                     rng, config, on_step=on_step)  # fmt: skip
         for record, outcome in zip(result.actions, robot.outcomes, strict=True):
             record.lifted = [world.objects[i].name for i in outcome.lifted]

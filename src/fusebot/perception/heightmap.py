@@ -38,6 +38,21 @@ class HeightMap:
         y = self.origin_m[1] + (np.asarray(rows) + 0.5) * self.cell_m
         return np.column_stack([x, y])
 
+    def cell_xy_m(self) -> np.ndarray:
+        """(H, W, 2) world (x, y) of every cell center."""
+        rows, cols = np.indices(self.height_m.shape)
+        return self.xy_m(rows.ravel(), cols.ravel()).reshape(*self.height_m.shape, 2)
+
+    def cell_of(self, xy_m) -> tuple[int, int]:
+        """(row, col) of the cell holding world (x, y), clipped to the grid."""
+        col = int(
+            np.clip((xy_m[0] - self.origin_m[0]) // self.cell_m, 0, self.height_m.shape[1] - 1)
+        )
+        row = int(
+            np.clip((xy_m[1] - self.origin_m[1]) // self.cell_m, 0, self.height_m.shape[0] - 1)
+        )
+        return row, col
+
 
 def heightmap_from_frame(
     frame: RGBDFrame, lower_xy_m: np.ndarray, upper_xy_m: np.ndarray, cell_m: float = 0.004

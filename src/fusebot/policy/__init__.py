@@ -3,7 +3,33 @@
 Searcher code: never imports the world.
 """
 
-from fusebot.policy.base import Choice, Policy, WorkAreaView, best_grasp_in
-from fusebot.policy.fusebot import FuseBotPolicy, mask_scores
+from fusebot.policy.base import (
+    Choice,
+    Policy,
+    SearchMaps,
+    WorkAreaView,
+    best_grasp_in,
+    heap_looks,
+    surface_heightmap,
+)
+from fusebot.policy.fusebot import FuseBotPolicy, candidate_looks, mask_scores
+from fusebot.policy.simple import LargestFirstPolicy, NaivePolicy, RandomPolicy
+from fusebot.policy.xray import XRayPolicy, xray_distribution
 
-__all__ = ["Choice", "FuseBotPolicy", "Policy", "WorkAreaView", "best_grasp_in", "mask_scores"]
+__all__ = [
+    "Choice",
+    "FuseBotPolicy",
+    "LargestFirstPolicy",
+    "NaivePolicy",
+    "Policy",
+    "RandomPolicy",
+    "SearchMaps",
+    "WorkAreaView",
+    "XRayPolicy",
+    "best_grasp_in",
+    "candidate_looks",
+    "heap_looks",
+    "mask_scores",
+    "surface_heightmap",
+    "xray_distribution",
+]

@@ -6,10 +6,15 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
+from scipy import ndimage
 
-from fusebot.mapping import OccupancyMap
+from fusebot.mapping import OccupancyMap, VisualMap
+from fusebot.mapping.visual import OCCUPIED
 from fusebot.perception import GraspMap, HeightMap
 from fusebot.robot import GraspCommand
+
+#: A work-area surface at least this far above the table is part of a heap, meters.
+HEAP_MIN_HEIGHT_M = 0.01
 
 
 @dataclass(frozen=True)
@@ -50,14 +55,64 @@ class Choice:
     scores: dict[int, float] = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class SearchMaps:
+    """What a policy may consult to choose where to look.
+
+    Attributes:
+        occupancy: the occupancy distribution; built without any RF read for a policy
+            whose ``uses_rf`` is False (then it is the visual uncertainty times the target
+            kernel only).
+        visual: the visual map (every frame so far, locally updated after each grasp).
+    """
+
+    occupancy: OccupancyMap
+    visual: VisualMap
+
+
 class Policy(Protocol):
-    """Chooses the next grasp when the target is not visible."""
+    """Chooses where to look and, when the target is not visible, the next grasp.
+
+    Attributes:
+        name: how results and the command line name it.
+        uses_rf: whether it may use RFID reads; if False the episode never localizes a tag
+            for it, so it cannot use RF by accident.
+    """
 
     name: str
+    uses_rf: bool
+
+    def looks(self, maps: SearchMaps, rng: np.random.Generator) -> list[np.ndarray]:
+        """World (x, y) points to view the work area from above, best first."""
+        ...
 
     def choose(self, view: WorkAreaView, rng: np.random.Generator) -> Choice | None:
         """The next grasp, or None when nothing in view can be grasped."""
         ...
+
+
+def surface_heightmap(visual: VisualMap) -> HeightMap:
+    """Coarse top surface of the visual map, one cell per voxel column: the top of the
+    highest occupied voxel, 0 (the table) where a column holds none. No color."""
+    grid = visual.grid
+    occupied = visual.state == OCCUPIED
+    top = np.where(occupied.any(axis=2),
+                   grid.shape[2] - np.argmax(occupied[:, :, ::-1], axis=2), 0)  # fmt: skip
+    height = (top * grid.voxel_size_m).astype(np.float32).T  # (Y, X): rows are y
+    rgb = np.zeros((*height.shape, 3), dtype=np.uint8)
+    return HeightMap((grid.origin_m[0], grid.origin_m[1]), grid.voxel_size_m, height, rgb)
+
+
+def heap_looks(surface: HeightMap) -> list[tuple[np.ndarray, int]]:
+    """((2,) world xy centroid, cells) of each connected heap of ``surface``, largest
+    first."""
+    heap = np.nan_to_num(surface.height_m, nan=0.0) > HEAP_MIN_HEIGHT_M
+    labels, n = ndimage.label(heap)
+    found = []
+    for label in range(1, n + 1):
+        rows, cols = np.nonzero(labels == label)
+        found.append((surface.xy_m(rows, cols).mean(axis=0), len(rows)))
+    return sorted(found, key=lambda f: -f[1])
 
 
 def best_grasp_in(view: WorkAreaView, mask: np.ndarray) -> tuple[GraspCommand, float] | None:

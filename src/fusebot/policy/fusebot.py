@@ -6,7 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fusebot.policy.base import Choice, WorkAreaView, best_grasp_in
+from fusebot.mapping import OccupancyMap, candidate_areas
+from fusebot.policy.base import Choice, SearchMaps, WorkAreaView, best_grasp_in
 
 #: Depth step of the discount in Eq. 1, meters (one 2.5 cm voxel in the paper).
 DISCOUNT_STEP_M = 0.025
@@ -41,6 +42,11 @@ def mask_scores(view: WorkAreaView, gamma: float = 0.95) -> dict[int, float]:
     return scores
 
 
+def candidate_looks(occupancy: OccupancyMap) -> list[np.ndarray]:
+    """(2,) world xy centers of the candidate areas, best first (paper Sec. V)."""
+    return [a.center_m[:2] for a in candidate_areas(occupancy)]
+
+
 @dataclass(frozen=True)
 class FuseBotPolicy:
     """Alg. 1: among masks whose best grasp beats ``tau``, the highest score (Eq. 3); if no
@@ -49,6 +55,10 @@ class FuseBotPolicy:
     gamma: float = 0.95
     tau: float = 0.8
     name: str = "fusebot"
+    uses_rf: bool = True
+
+    def looks(self, maps: SearchMaps, rng: np.random.Generator) -> list[np.ndarray]:
+        return candidate_looks(maps.occupancy)
 
     def choose(self, view: WorkAreaView, rng: np.random.Generator) -> Choice | None:
         scores = mask_scores(view, self.gamma)

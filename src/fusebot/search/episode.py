@@ -1,8 +1,10 @@
 """One mechanical-search episode (paper Alg. 1), talking only to the Robot protocol.
 
-scan -> localize tags -> map -> loop: move over the best candidate area, perceive; if the
-target shows, grasp it; else let the policy choose a grasp; grasp; look again over the
-grasp point and update the map locally. Ends when a grasp of the target holds something and
+scan -> localize tags -> map -> loop: move over the policy's first look point, perceive;
+if the target shows, grasp it (if it is pinned, clear what lies on it); else let the policy
+choose a grasp, trying its next look points if nothing in view is graspable; grasp; look
+again over the grasp point and update the map locally. A policy that does not use RF gets a
+map built without a single RF read. Ends when a grasp of the target holds something and
 the target no longer shows (the gripper may have lifted an item lying on it), after
 ``max_actions`` grasps, or after ``max_consecutive_failures`` empty grasps.
 """
@@ -17,7 +19,6 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from fusebot.geometry import SCAN_HEIGHT_M, Workspace, pose_look_down
-from fusebot.mapping import candidate_areas
 from fusebot.perception import (
     AnalyticGrasps,
     DepthSegmenter,
@@ -27,10 +28,10 @@ from fusebot.perception import (
     Segmenter,
     heightmap_from_frame,
 )
-from fusebot.policy import Choice, Policy, WorkAreaView, best_grasp_in
+from fusebot.policy import Choice, FuseBotPolicy, Policy, SearchMaps, WorkAreaView, best_grasp_in
 from fusebot.rf import TagDatabase
-from fusebot.robot import RGBDFrame, Robot
-from fusebot.search.scan import RFVisualMapping, map_scan, remap, run_scan
+from fusebot.robot import RFIDReads, RGBDFrame, Robot
+from fusebot.search.scan import RFVisualMapping, Scan, map_scan, remap, run_scan
 from fusebot.task import TargetDescription
 
 
@@ -98,6 +99,9 @@ class Perception:
     detector: RedDetector = field(default_factory=RedDetector)
 
 
+#: How any policy clears items off a target that shows but cannot be grasped.
+CLEAR_TARGET = FuseBotPolicy()
+
 StepHook = Callable[[int, WorkAreaView, object, RFVisualMapping], None]
 
 
@@ -127,15 +131,18 @@ def run_episode(
     cfg = config or EpisodeConfig()
     perception = perception or Perception()
     t0 = time.perf_counter()
-    mapping = map_scan(run_scan(robot), robot.workspace, database, target, cfg.voxel_size_m)
+    scan = run_scan(robot)
+    if not policy.uses_rf:
+        scan = Scan(scan.frames, RFIDReads.empty())
+    mapping = map_scan(scan, robot.workspace, database, target, cfg.voxel_size_m)
     planning = time.perf_counter() - t0
     failures = 0
     failed: list[np.ndarray] = []  # xy of grasps that took nothing
     while result.n_actions < cfg.max_actions:
         t_plan = time.perf_counter()
-        looks = [a.center_m[:2] for a in candidate_areas(mapping.occupancy)[: cfg.max_looks]]
+        looks = policy.looks(SearchMaps(mapping.occupancy, mapping.visual), rng)
         choice = view = None
-        for look_xy in [*looks, robot.workspace.center_m[:2]]:
+        for look_xy in [*looks[: cfg.max_looks], robot.workspace.center_m[:2]]:
             robot.move_camera(pose_look_down(np.array([*look_xy, cfg.view_height_m])))
             view = perceive(robot.capture(), robot, mapping, perception, cfg.heightmap_cell_m)
             view = avoid_failed(view, failed, cfg.failed_grasp_radius_m)
@@ -145,7 +152,7 @@ def run_episode(
         step_plan = time.perf_counter() - t_plan
         planning += step_plan
         if choice is None:
-            result.failure_reason = "nothing graspable in any candidate area"
+            result.failure_reason = "nothing graspable at any look point"
             break
         if on_step is not None:
             on_step(result.n_actions, view, choice, mapping)
@@ -184,12 +191,14 @@ def run_episode(
 
 
 def _decide(view: WorkAreaView, policy: Policy, rng, cfg: EpisodeConfig) -> Choice | None:
-    """Grasp the target when it shows and can be grasped; else the policy's choice."""
+    """Grasp the target when it shows and can be grasped; if it shows but is pinned, clear
+    what lies on it by the same rule for every policy (RF-Visual extraction on the
+    distribution collapsed onto it); else the policy's choice."""
     if view.target_mask is not None:
         found = best_grasp_in(view, view.target_mask)
         if found is not None and found[1] >= cfg.min_target_grasp_quality:
             return Choice(found[0], -1, 0.0, found[1])
-        view = focus_on_target(view)  # seen but pinned: clear what holds it
+        return CLEAR_TARGET.choose(focus_on_target(view), rng)
     return policy.choose(view, rng)
 
 
@@ -200,8 +209,7 @@ def avoid_failed(view: WorkAreaView, failed: list[np.ndarray], radius_m: float) 
     if not failed:
         return view
     hm = view.heightmap
-    rows, cols = np.indices(hm.height_m.shape)
-    xy = hm.xy_m(rows.ravel(), cols.ravel()).reshape(*hm.height_m.shape, 2)
+    xy = hm.cell_xy_m()
     near = np.zeros(hm.height_m.shape, dtype=bool)
     for p in failed:
         near |= np.linalg.norm(xy - p, axis=-1) < radius_m

@@ -71,9 +71,11 @@ def covering_objects(world: World, index: int = 0) -> set[int]:
 
 
 def oracle_actions(world: World, index: int = 0) -> int:
-    """The oracle's lower bound on grasp actions to retrieve object ``index``: remove every
-    covering object, one grasp each, then grasp it."""
-    return len(covering_objects(world, index)) + 1
+    """The oracle's count of grasp actions to retrieve object ``index``: one per object lying
+    directly on it, then one for it. Not a strict lower bound (a grasp may lift two stacked
+    items), and not the transitive :func:`covering_objects`, which counts items that merely
+    rest on an edge of a cover and slide off when it is lifted."""
+    return len(objects_above(world, index)) + 1
 
 
 def visible_fraction(camera: WristCamera, poses: Sequence[np.ndarray], index: int = 0) -> float:

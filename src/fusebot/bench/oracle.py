@@ -1,0 +1,53 @@
+"""The oracle: a policy that knows the truth (benchmark only; the searcher never sees it)."""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+
+from fusebot.policy import Choice, SearchMaps, WorkAreaView, best_grasp_in
+from fusebot.sim.truth import column_stack, covering_objects, objects_above
+from fusebot.sim.world import World
+
+#: Cells of a mask probed with a vertical ray to tell which object it shows.
+PROBES_PER_MASK = 12
+
+
+@dataclass(frozen=True)
+class OraclePolicy:
+    """Looks at the target and removes, among the masks in view, one showing an object that
+    covers it: lying directly on it first, else on such an object; the best grasp breaks
+    ties. It goes through
+    the same perception and grasping as every policy, so it is an executed bound, not a
+    count: :func:`fusebot.sim.truth.oracle_actions` is the count."""
+
+    world: World
+    name: str = "oracle"
+    uses_rf: bool = False
+
+    def looks(self, maps: SearchMaps, rng: np.random.Generator) -> list[np.ndarray]:
+        return [self.world.positions_m()[0, :2]]
+
+    def choose(self, view: WorkAreaView, rng: np.random.Generator) -> Choice | None:
+        direct = objects_above(self.world, 0)
+        covers = direct | covering_objects(self.world)
+        best: tuple[tuple[bool, float], Choice] | None = None
+        for mask in (int(m) for m in np.unique(view.labels) if m):
+            shown = self.shown_object(view, mask)
+            if shown not in covers:
+                continue
+            found = best_grasp_in(view, view.labels == mask)
+            rank = (shown in direct, found[1]) if found is not None else None
+            if rank is not None and (best is None or rank > best[0]):
+                best = (rank, Choice(found[0], mask, float(rank[0]), found[1]))
+        return None if best is None else best[1]
+
+    def shown_object(self, view: WorkAreaView, mask: int) -> int:
+        """Index of the object most of the mask's probed cells show on top (-1: none)."""
+        rows, cols = np.nonzero(view.labels == mask)
+        pick = np.linspace(0, len(rows) - 1, min(PROBES_PER_MASK, len(rows))).astype(int)
+        tops = [stack[0] if (stack := column_stack(self.world, x, y)) else -1
+                for x, y in view.heightmap.xy_m(rows[pick], cols[pick])]  # fmt: skip
+        return Counter(tops).most_common(1)[0][0]

@@ -1,0 +1,38 @@
+"""The policies a benchmark can run, by name."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from fusebot.bench.oracle import OraclePolicy
+from fusebot.policy import (
+    FuseBotPolicy,
+    LargestFirstPolicy,
+    NaivePolicy,
+    Policy,
+    RandomPolicy,
+    XRayPolicy,
+)
+from fusebot.sim.robot import SimRobot
+
+#: Policy factories by name; each gets the episode's robot once its world is built (X-Ray
+#: reads the target's dimensions from the task, the oracle reads the world's truth).
+POLICIES: dict[str, Callable[[SimRobot], Policy]] = {
+    "fusebot": lambda robot: FuseBotPolicy(),
+    "xray": lambda robot: XRayPolicy(tuple(robot.target_description().dims_m)),
+    "naive": lambda robot: NaivePolicy(),
+    "largest": lambda robot: LargestFirstPolicy(),
+    "random": lambda robot: RandomPolicy(),
+    "oracle": lambda robot: OraclePolicy(robot.generated.world),
+}
+
+
+def parse_policies(text: str) -> list[str]:
+    """Comma-separated policy names, checked; ValueError names the unknown one."""
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise ValueError("policies: give at least one name")
+    for n in names:
+        if n not in POLICIES:
+            raise ValueError(f"policies: unknown {n!r}; choose from {', '.join(POLICIES)}")
+    return names

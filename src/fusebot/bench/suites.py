@@ -1,0 +1,111 @@
+"""Named, versioned benchmark suites: each a list of seeded scenarios in groups (paper
+Sec. VII-A, VIII). The same (suite, seed, group, index) always gives the same scenario,
+so every policy runs on exactly the same worlds."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from fusebot.sim.catalog import CATALOG
+from fusebot.sim.scenario import Scenario, ScenarioError, TagPlacement, load_scenario
+
+TARGET_KINDS = sorted(k.name for k in CATALOG.values() if k.can_be_target)
+
+
+@dataclass(frozen=True)
+class Suite:
+    """Attributes:
+    name: as the command line names it.
+    version: bumped whenever the scenarios it yields change.
+    groups: the rows or bars it reports, in order.
+    policies: what it runs unless told otherwise.
+    make: (group, rng, name) -> the scenario.
+    """
+
+    name: str
+    version: int
+    groups: tuple[str, ...]
+    policies: tuple[str, ...]
+    make: Callable[[str, np.random.Generator, str], Scenario]
+
+    def scenarios(self, episodes: int, seed: int) -> list[tuple[str, int, Scenario]]:
+        """(group, index, scenario) for ``episodes`` scenarios per group."""
+        return [(group, k, self.scenario(group, k, seed))
+                for group in self.groups for k in range(episodes)]  # fmt: skip
+
+    def scenario(self, group: str, index: int, seed: int) -> Scenario:
+        """Scenario ``index`` of ``group``; redraws settings the workspace cannot hold."""
+        key = [seed, self.version, self.groups.index(group), index]
+        rng = np.random.default_rng(np.random.SeedSequence(key))
+        name = f"{self.name}/{group}/{index:03d}"
+        for _ in range(100):
+            try:
+                return self.make(group, rng, name)
+            except ScenarioError:
+                continue
+        raise ScenarioError(f"suite {self.name}: no valid scenario for group {group!r}")
+
+
+def _seed(rng: np.random.Generator) -> int:
+    return int(rng.integers(2**31))
+
+
+def _mixed(group: str, rng: np.random.Generator, name: str) -> Scenario:
+    """Table I: 1-3 piles, 10-40 distractors, 0-10 tagged, any target kind."""
+    distractors = int(rng.integers(10, 41))
+    return Scenario(name=name, seed=_seed(rng), piles=int(rng.integers(1, 4)),
+                    distractors=distractors,
+                    tagged_distractors=int(rng.integers(0, min(10, distractors) + 1)),
+                    target=TARGET_KINDS[int(rng.integers(len(TARGET_KINDS)))],
+                    target_tagged=group == "tagged")  # fmt: skip
+
+
+def _complexity(group: str, rng: np.random.Generator, name: str) -> Scenario:
+    """Fig. 6a: the paper's three settings, as the bundled scenarios."""
+    bundled = load_scenario(f"paper-{group}", seed=_seed(rng))
+    return bundled.model_copy(update={"name": name})
+
+
+#: Fig. 6b's bins of tagged items, inclusive.
+TAG_BINS = {"0": (0, 0), "1-2": (1, 2), "3-5": (3, 5), "6-9": (6, 9)}
+
+
+def _num_tags(group: str, rng: np.random.Generator, name: str) -> Scenario:
+    """Fig. 6b: 3 piles, 25 objects, the number of tagged items in the group's bin."""
+    low, high = TAG_BINS[group]
+    return Scenario(name=name, seed=_seed(rng), piles=3, distractors=24,
+                    tagged_distractors=int(rng.integers(low, high + 1)),
+                    target=TARGET_KINDS[int(rng.integers(len(TARGET_KINDS)))])  # fmt: skip
+
+
+def _tag_distance(group: str, rng: np.random.Generator, name: str) -> Scenario:
+    """Fig. 6c: where the tagged items lie relative to the target (3 piles, 25 objects)."""
+    return Scenario(name=name, seed=_seed(rng), piles=3, distractors=24,
+                    tagged_distractors=int(rng.integers(2, 6)),
+                    target=TARGET_KINDS[int(rng.integers(len(TARGET_KINDS)))],
+                    tag_placement=TagPlacement(group))  # fmt: skip
+
+
+SUITES = {
+    s.name: s
+    for s in [
+        Suite("table1", 1, ("untagged",), ("fusebot", "xray"), _mixed),
+        Suite("table1-tagged", 1, ("tagged",), ("fusebot",), _mixed),
+        Suite("complexity", 1, ("2piles-20", "3piles-25", "3piles-42"), ("fusebot", "xray"),
+              _complexity),
+        Suite("num-tags", 1, tuple(TAG_BINS), ("fusebot", "xray"), _num_tags),
+        Suite("tag-distance", 1, ("touching", "opposite", "other_piles"), ("fusebot", "xray"),
+              _tag_distance),
+        Suite("policy-ablation", 1, ("untagged",), ("fusebot", "naive"), _mixed),
+    ]
+}  # fmt: skip
+
+
+def get_suite(name: str) -> Suite:
+    """The suite called ``name``; ValueError lists the known ones."""
+    if name not in SUITES:
+        raise ValueError(f"suite: unknown {name!r}; choose from {', '.join(SUITES)}")
+    return SUITES[name]

@@ -1,0 +1,98 @@
+"""Simpler baselines: the naive extraction of the paper's Table III, and largest-first and
+random from Mechanical Search (Danielczuk et al., ICRA 2019)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fusebot.policy.base import (
+    Choice,
+    SearchMaps,
+    WorkAreaView,
+    best_grasp_in,
+    heap_looks,
+    surface_heightmap,
+)
+from fusebot.policy.fusebot import candidate_looks
+
+#: The naive policy grasps within this distance of the most probable voxel, meters.
+NAIVE_RADIUS_M = 0.05
+
+
+def _graspable(view: WorkAreaView) -> dict[int, tuple]:
+    """{label: (command, quality)} of the masks that have a grasp."""
+    found = {int(m): best_grasp_in(view, view.labels == m) for m in np.unique(view.labels) if m}
+    return {m: g for m, g in found.items() if g is not None}
+
+
+@dataclass(frozen=True)
+class NaivePolicy:
+    """Table III's naive extraction: the voxel with the highest RF-Visual probability among
+    the columns in view, then the best grasp within 5 cm of its projection on the surface.
+    Looks where FuseBot looks, so only the extraction differs."""
+
+    name: str = "naive"
+    uses_rf: bool = True
+
+    def looks(self, maps: SearchMaps, rng: np.random.Generator) -> list[np.ndarray]:
+        return candidate_looks(maps.occupancy)
+
+    def choose(self, view: WorkAreaView, rng: np.random.Generator) -> Choice | None:
+        hm, occ = view.heightmap, view.occupancy
+        seen_rows, seen_cols = np.nonzero(np.isfinite(hm.height_m))
+        if len(seen_rows) == 0:
+            return None
+        xy = hm.xy_m(seen_rows, seen_cols)
+        idx, inside = occ.grid.indices_from_points(np.column_stack([xy, np.zeros(len(xy))]))
+        if not inside.any():
+            return None
+        shape = np.asarray(occ.grid.shape[:2]) - 1
+        i, j = np.clip(idx[:, 0], 0, shape[0]), np.clip(idx[:, 1], 0, shape[1])
+        p = np.where(inside, occ.probability.max(axis=2)[i, j], -1.0)
+        near = np.linalg.norm(hm.cell_xy_m() - xy[int(np.argmax(p))], axis=-1) <= NAIVE_RADIUS_M
+        found = best_grasp_in(view, near & np.isfinite(hm.height_m))
+        if found is None:
+            return None
+        command, quality = found
+        row, col = hm.cell_of(command.position_m)
+        return Choice(command, int(view.labels[row, col]), float(p.max()), quality)
+
+
+@dataclass(frozen=True)
+class LargestFirstPolicy:
+    """Remove the object with the largest visible mask; look at heaps, largest first."""
+
+    name: str = "largest"
+    uses_rf: bool = False
+
+    def looks(self, maps: SearchMaps, rng: np.random.Generator) -> list[np.ndarray]:
+        return [xy for xy, _ in heap_looks(surface_heightmap(maps.visual))]
+
+    def choose(self, view: WorkAreaView, rng: np.random.Generator) -> Choice | None:
+        grasps = _graspable(view)
+        if not grasps:
+            return None
+        areas = {m: int(np.count_nonzero(view.labels == m)) for m in grasps}
+        chosen = max(areas, key=lambda m: areas[m])
+        return Choice(grasps[chosen][0], chosen, float(areas[chosen]), grasps[chosen][1])
+
+
+@dataclass(frozen=True)
+class RandomPolicy:
+    """Remove a random graspable object; look at the heaps in random order."""
+
+    name: str = "random"
+    uses_rf: bool = False
+
+    def looks(self, maps: SearchMaps, rng: np.random.Generator) -> list[np.ndarray]:
+        heaps = [xy for xy, _ in heap_looks(surface_heightmap(maps.visual))]
+        return [heaps[i] for i in rng.permutation(len(heaps))]
+
+    def choose(self, view: WorkAreaView, rng: np.random.Generator) -> Choice | None:
+        grasps = _graspable(view)
+        if not grasps:
+            return None
+        chosen = sorted(grasps)[int(rng.integers(len(grasps)))]
+        return Choice(grasps[chosen][0], chosen, 0.0, grasps[chosen][1])

@@ -1,0 +1,96 @@
+"""The X-Ray baseline (Danielczuk et al., IROS 2020), with its learned distribution
+replaced by the quantity the network is trained to output.
+
+X-Ray's network maps a depth image and the target's bounding box to a 2D occupancy
+distribution. Its training labels are the Minkowski sum of the target's footprint (box
+aspect ratios, in-plane rotations marginalised) with the part of the heap that can hide it.
+:func:`xray_distribution` computes that label analytically from the observed surface: the
+network at its best, not the network. X-Ray then removes the segmented object whose mask
+holds the most of the distribution, without regard to grasp quality, and uses no RF.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import fftconvolve
+
+from fusebot.perception import HeightMap
+from fusebot.policy.base import (
+    HEAP_MIN_HEIGHT_M,
+    Choice,
+    SearchMaps,
+    WorkAreaView,
+    best_grasp_in,
+    surface_heightmap,
+)
+
+#: In-plane rotations of the footprint marginalised over (a box is symmetric under pi).
+N_ROTATIONS = 16
+#: Looks are taken at distribution maxima at least this far apart, meters.
+LOOK_SEPARATION_M = 0.15
+
+
+def footprint(length_m: float, width_m: float, yaw_rad: float, cell_m: float) -> np.ndarray:
+    """Boolean raster (odd square) of a length x width rectangle rotated by ``yaw_rad``,
+    centered on the middle cell."""
+    half = int(np.ceil(np.hypot(length_m, width_m) / 2 / cell_m))
+    y, x = (np.mgrid[-half : half + 1, -half : half + 1] * cell_m).astype(float)
+    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+    along, across = c * x + s * y, -s * x + c * y
+    return (np.abs(along) <= length_m / 2) & (np.abs(across) <= width_m / 2)
+
+
+def xray_distribution(surface: HeightMap, target_dims_m) -> np.ndarray:
+    """(H, W) float64 distribution over ``surface``'s cells (sums to 1; all zero if no
+    placement of the target fits under the heap): for each footprint of the target's box
+    (each pair of its dimensions) and each of :data:`N_ROTATIONS` yaws, the cells covered by
+    some placement that lies wholly under the heap, summed with equal weight."""
+    heap = (np.nan_to_num(surface.height_m, nan=0.0) > HEAP_MIN_HEIGHT_M).astype(float)
+    a, b, c = sorted(float(d) for d in target_dims_m)
+    total = np.zeros_like(heap)
+    for length, width in {(c, b), (c, a), (b, a)}:
+        for yaw in np.arange(N_ROTATIONS) * np.pi / N_ROTATIONS:
+            fp = footprint(length, width, yaw, surface.cell_m).astype(float)
+            if fp.sum() == 0:
+                fp[fp.shape[0] // 2, fp.shape[1] // 2] = 1.0
+            hidden = fftconvolve(heap, fp, mode="same") > fp.sum() - 0.5  # erosion
+            total += fftconvolve(hidden.astype(float), fp[::-1, ::-1], mode="same") > 0.5
+    return total / total.sum() if total.sum() > 0 else total
+
+
+def distribution_peaks(surface: HeightMap, dist: np.ndarray, n: int = 3) -> list[np.ndarray]:
+    """Up to ``n`` (2,) world xy maxima of ``dist``, each :data:`LOOK_SEPARATION_M` from the
+    others, highest first."""
+    xy = surface.cell_xy_m()
+    left, peaks = dist.copy(), []
+    while len(peaks) < n and left.max() > 0:
+        row, col = np.unravel_index(int(np.argmax(left)), left.shape)
+        peaks.append(xy[row, col])
+        left[np.linalg.norm(xy - xy[row, col], axis=-1) < LOOK_SEPARATION_M] = 0.0
+    return peaks
+
+
+@dataclass(frozen=True)
+class XRayPolicy:
+    """Remove the object whose mask holds the most X-Ray distribution; look at the
+    distribution's maxima over the whole visual map's top surface."""
+
+    target_dims_m: tuple[float, float, float]
+    name: str = "xray"
+    uses_rf: bool = False
+
+    def looks(self, maps: SearchMaps, rng: np.random.Generator) -> list[np.ndarray]:
+        surface = surface_heightmap(maps.visual)
+        return distribution_peaks(surface, xray_distribution(surface, self.target_dims_m))
+
+    def choose(self, view: WorkAreaView, rng: np.random.Generator) -> Choice | None:
+        dist = xray_distribution(view.heightmap, self.target_dims_m)
+        scores = {int(m): float(dist[view.labels == m].sum())
+                  for m in np.unique(view.labels) if m != 0}  # fmt: skip
+        for mask in sorted(scores, key=lambda m: -scores[m]):
+            found = best_grasp_in(view, view.labels == mask)
+            if found is not None:
+                return Choice(found[0], mask, scores[mask], found[1], scores)
+        return None
