@@ -27,7 +27,11 @@ FIGURES = {"complexity": "fig6a_complexity.png", "num-tags": "fig6b_num_tags.png
 
 
 def _fmt(v, digits: int = 1) -> str:
-    return "–" if v is None else f"{v:.{digits}f}".rstrip("0").rstrip(".")
+    """``v`` rounded to ``digits`` decimals without trailing zeros; a dash for None."""
+    if v is None:
+        return "–"
+    text = f"{v:.{digits}f}"
+    return text.rstrip("0").rstrip(".") if "." in text else text
 
 
 def _row(label: str, s: dict, paper: tuple | None, time: bool = False) -> str:
@@ -58,14 +62,21 @@ def write_report(summary: dict, out: Path, runs: list[dict]) -> Path:
     lines = ["# FuseBot benchmark report", "",
              "Actions and times are over successful episodes (as in the paper); the success "
              "interval is Wilson's 95 %. The gap to the oracle is the mean of actions minus the "
-             "oracle's count (covering objects + 1) over successes. The ratio to X-Ray is total "
-             "actions over total X-Ray actions on the scenarios both solved.", ""]  # fmt: skip
+             "oracle's count (objects lying directly on the target + 1) over successes. The "
+             "ratio to X-Ray is total actions over total X-Ray actions on the scenarios both "
+             "solved.", ""]  # fmt: skip
     if runs:
         lines += ["## Runs", "", "| command | machine | started | wall time | episodes run |",
                   "|---|---|---|---|---|"]  # fmt: skip
         lines += [f"| `{r['command']}` | {r['machine']} | {r['started']} | "
                   f"{r['wall_s'] / 60:.1f} min | {r['episodes_run']} |" for r in runs]  # fmt: skip
         lines.append("")
+    skipped = {suite: max(st["skipped"] for g in groups.values() for st in g.values())
+               for suite, groups in summary.items()}  # fmt: skip
+    if any(skipped.values()):
+        lines += ["Scenarios the generator could not build (the target never fully hidden) are "
+                  "left out for every policy: " + ", ".join(
+                      f"`{k}` {v}" for k, v in skipped.items() if v) + ".", ""]  # fmt: skip
     t1 = summary.get("table1", {}).get("all", {})
     tagged = summary.get("table1-tagged", {}).get("all", {})
     if t1 or tagged:

@@ -41,23 +41,23 @@ class NaivePolicy:
 
     def choose(self, view: WorkAreaView, rng: np.random.Generator) -> Choice | None:
         hm, occ = view.heightmap, view.occupancy
-        seen_rows, seen_cols = np.nonzero(np.isfinite(hm.height_m))
-        if len(seen_rows) == 0:
-            return None
-        xy = hm.xy_m(seen_rows, seen_cols)
+        seen = np.isfinite(hm.height_m)
+        xy = hm.cell_xy_m()[seen]
         idx, inside = occ.grid.indices_from_points(np.column_stack([xy, np.zeros(len(xy))]))
         if not inside.any():
             return None
-        shape = np.asarray(occ.grid.shape[:2]) - 1
-        i, j = np.clip(idx[:, 0], 0, shape[0]), np.clip(idx[:, 1], 0, shape[1])
-        p = np.where(inside, occ.probability.max(axis=2)[i, j], -1.0)
-        near = np.linalg.norm(hm.cell_xy_m() - xy[int(np.argmax(p))], axis=-1) <= NAIVE_RADIUS_M
-        found = best_grasp_in(view, near & np.isfinite(hm.height_m))
+        in_view = np.zeros(occ.grid.shape[:2], dtype=bool)
+        in_view[idx[inside, 0], idx[inside, 1]] = True
+        column_max = np.where(in_view, occ.probability.max(axis=2), -1.0)
+        i, j = np.unravel_index(int(np.argmax(column_max)), column_max.shape)
+        best = occ.grid.points_from_indices(np.array([[i, j, 0]]))[0, :2]
+        near = np.linalg.norm(hm.cell_xy_m() - best, axis=-1) <= NAIVE_RADIUS_M
+        found = best_grasp_in(view, near & seen)
         if found is None:
             return None
         command, quality = found
         row, col = hm.cell_of(command.position_m)
-        return Choice(command, int(view.labels[row, col]), float(p.max()), quality)
+        return Choice(command, int(view.labels[row, col]), float(column_max[i, j]), quality)
 
 
 @dataclass(frozen=True)

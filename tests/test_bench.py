@@ -1,0 +1,111 @@
+"""The benchmark: statistics against known values, suites, resume, local vs Ray."""
+
+import json
+
+import pytest
+
+from fusebot.bench.runner import TIMING_FIELDS, Job, read_records, run_jobs
+from fusebot.bench.suites import SUITES, get_suite
+from fusebot.bench.summary import percentiles, summarize, wilson_interval
+from fusebot.cli import main
+from fusebot.sim.scenario import Scenario
+
+
+def test_wilson_interval_matches_known_values():
+    assert wilson_interval(8, 10) == pytest.approx((0.4902, 0.9433), abs=1e-4)
+    assert wilson_interval(0, 10) == pytest.approx((0.0, 0.2775), abs=1e-4)
+    assert wilson_interval(95, 100) == pytest.approx((0.8882, 0.9785), abs=1e-4)
+    assert wilson_interval(0, 0) == (0.0, 1.0)
+
+
+def test_percentiles_interpolate_linearly():
+    assert percentiles(list(range(1, 11))) == pytest.approx([1.9, 5.5, 9.1])
+    assert percentiles([3]) == [3.0, 3.0, 3.0]
+    assert percentiles([]) == [None, None, None]
+
+
+def test_suites_are_deterministic_and_valid():
+    for suite in SUITES.values():
+        first, again = suite.scenarios(3, seed=5), suite.scenarios(3, seed=5)
+        assert first == again
+        assert len(first) == 3 * len(suite.groups)
+        assert first != suite.scenarios(3, seed=6)
+    tags = get_suite("num-tags").scenarios(4, 0)
+    assert {s.tagged_distractors for g, _, s in tags if g == "6-9"} <= set(range(6, 10))
+    with pytest.raises(ValueError, match="suite: unknown"):
+        get_suite("table9")
+
+
+def _jobs(n: int, policies=("fusebot",)) -> list[Job]:
+    """Small, fast scenarios (one pile of 10 in a 60 cm workspace)."""
+    return [Job("tiny", 0, "g", k, Scenario(name=f"tiny/{k}", seed=k, workspace_size_m=(0.6, 0.6),
+                piles=1, distractors=10, tagged_distractors=3, target="toy_block"),
+                policies) for k in range(n)]  # fmt: skip
+
+
+def _without_timing(record: dict) -> dict:
+    r = {k: v for k, v in record.items() if k not in TIMING_FIELDS}
+    if "result" in r:
+        r["result"] = {k: v for k, v in r["result"].items() if k not in TIMING_FIELDS}
+        r["result"]["actions"] = [{k: v for k, v in a.items() if k != "planning_time_s"}
+                                  for a in r["result"]["actions"]]  # fmt: skip
+    return r
+
+
+def _summary_without_timing(records):
+    s = summarize(records)
+    for by_group in s.values():
+        for by_policy in by_group.values():
+            for st in by_policy.values():
+                for q in (10, 50, 90):
+                    st.pop(f"time_p{q}_s")
+    return s
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    out = tmp_path_factory.mktemp("whole") / "episodes.jsonl"
+    return run_jobs(_jobs(2), out)
+
+
+def test_a_resumed_run_gives_the_summary_of_an_uninterrupted_one(uninterrupted, tmp_path):
+    out = tmp_path / "episodes.jsonl"
+    run_jobs(_jobs(2)[:1], out)  # killed after one episode ...
+    with out.open("a") as fh:
+        fh.write('{"key": "tiny/seed0/g/1/fusebot", "sui')  # ... while writing the next
+    ran = []
+    records = run_jobs(_jobs(2), out, on_done=ran.extend)
+    assert [r["index"] for r in ran] == [1]  # the finished episode was not rerun
+    assert len(read_records(out)) == 2
+    assert [_without_timing(r) for r in records] == [_without_timing(r) for r in uninterrupted]
+    assert _summary_without_timing(records) == _summary_without_timing(uninterrupted)
+    assert summarize(records)["tiny"]["g"]["fusebot"]["n"] == 2
+
+
+def test_local_pool_and_ray_give_identical_records(uninterrupted, tmp_path):
+    pytest.importorskip("ray")
+    pooled = run_jobs(_jobs(2), tmp_path / "pool.jsonl", workers=2)
+    on_ray = run_jobs(_jobs(2), tmp_path / "ray.jsonl", workers=2, backend="ray")
+    expected = [_without_timing(r) for r in uninterrupted]
+    assert [_without_timing(r) for r in pooled] == expected
+    assert [_without_timing(r) for r in on_ray] == expected
+
+
+def test_bench_cli_rejects_bad_arguments(capsys):
+    assert main(["bench", "--suite", "table9"]) == 2
+    assert "suite: unknown 'table9'" in capsys.readouterr().err
+    assert main(["bench", "--suite", "table1", "--policies", "fusebot,alphago"]) == 2
+    assert "policies: unknown 'alphago'" in capsys.readouterr().err
+
+
+def test_bench_cli_writes_summary_and_report(tmp_path, monkeypatch):
+    from fusebot.bench import suites
+
+    tiny = suites.Suite("tiny", 1, ("g",), ("fusebot", "xray"),
+                        lambda group, rng, name: _jobs(1)[0].scenario)  # fmt: skip
+    monkeypatch.setitem(suites.SUITES, "tiny", tiny)
+    assert main(["bench", "--suite", "tiny", "--episodes", "1", "--out", str(tmp_path)]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert set(summary["tiny"]["g"]) == {"fusebot", "xray"}
+    assert "# FuseBot benchmark report" in (tmp_path / "report.md").read_text()
+    assert len(read_records(tmp_path / "runs.jsonl")) == 1
