@@ -39,7 +39,7 @@ def _cmd_scene(args: argparse.Namespace) -> int:
     from fusebot.sim.camera import DepthNoise
     from fusebot.sim.generate import generate_world
     from fusebot.sim.scenario import load_scenario
-    from fusebot.sim.truth import covering_objects
+    from fusebot.sim.truth import covering_objects, oracle_actions
     from fusebot.viz import label_image, save_contact_sheet
 
     console = Console()
@@ -65,7 +65,7 @@ def _cmd_scene(args: argparse.Namespace) -> int:
         console.print(table)
         console.print(
             f"built in {built_s:.1f} s; target visible fraction "
-            f"{gen.target_visible_fraction:.2f}; oracle lower bound {len(covers) + 1} actions"
+            f"{gen.target_visible_fraction:.2f}; oracle count {oracle_actions(world)} actions"
         )
         out = Path(args.out)
         poses = square_scan_poses(scenario.workspace)
@@ -87,7 +87,7 @@ def _cmd_scene(args: argparse.Namespace) -> int:
             "build_time_s": built_s,
             "target_visible_fraction": gen.target_visible_fraction,
             "target_covered_by": sorted(covers),
-            "oracle_actions": len(covers) + 1,
+            "oracle_actions": oracle_actions(world),
             "objects": [
                 {"index": o.index, "name": o.name, "kind": o.kind.name, "pile": o.pile,
                  "dims_m": o.kind.dims_m.tolist(), "rf_material": o.kind.rf_material.value,
@@ -133,7 +133,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         result = run_sim_episode(scenario, policy, on_step=on_step, truth_hook=remember_truth)
     (out / "episode.json").write_text(json.dumps(result.to_json(), indent=2))
     verdict = "retrieved the target" if result.success else f"failed: {result.failure_reason}"
-    console.print(f"{verdict} in {result.n_actions} actions (oracle bound "
+    console.print(f"{verdict} in {result.n_actions} actions (oracle count "
                   f"{result.oracle_actions}); motion {result.motion_time_s:.0f} s, planning "
                   f"{result.planning_time_s:.1f} s")  # fmt: skip
     console.print(f"wrote {out / 'episode.json'} and {result.n_actions} step pictures")
@@ -270,10 +270,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     report = write_report(summary, out, read_records(out / "runs.jsonl"))
     for group, by_policy in summarize(records).get(suite.name, {}).items():
         for policy, st in by_policy.items():
-            print(
-                f"{group:12s} {policy:8s} success {st['successes']}/{st['n']}  actions "
-                f"p10/p50/p90 {st['actions_p10']}/{st['actions_p50']}/{st['actions_p90']}"
-            )
+            actions = "/".join("-" if st[f"actions_p{q}"] is None else f"{st[f'actions_p{q}']:.1f}"
+                               for q in (10, 50, 90))  # fmt: skip
+            print(f"{group:12s} {policy:8s} success {st['successes']}/{st['n']}  actions "
+                  f"p10/p50/p90 {actions}")  # fmt: skip
     print(f"wrote {episodes}, {out / 'summary.json'} and {report}")
     return 0
 
