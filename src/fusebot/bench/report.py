@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from fusebot.bench.suites import SUITES
 from fusebot.bench.summary import PERCENTILES
 
 #: The paper's Tables I-III (10th, median, 90th percentile; success rate where given).
@@ -130,7 +131,7 @@ def _plot_groups(by_group: dict, suite: str, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    groups = [g for g in by_group if g != "all"]
+    groups = [g for g in SUITES[suite].groups if g in by_group]  # the suite's order
     policies = sorted({p for g in groups for p in by_group[g]})
     width = 0.8 / max(len(policies), 1)
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
