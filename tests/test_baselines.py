@@ -92,3 +92,22 @@ def test_a_policy_without_rf_never_sees_a_localized_tag():
         run_sim_episode(scenario, policy, on_step=hook)
     assert max(seen["fusebot"]) >= 1
     assert set(seen["xray"]) == {0}
+
+
+def test_surface_of_the_visual_map_is_the_top_of_its_highest_occupied_voxel():
+    from fusebot.mapping import VisualMap
+    from fusebot.mapping.visual import OCCUPIED
+    from fusebot.policy import heap_looks, surface_heightmap
+
+    grid = VoxelGrid((0.0, 0.0, 0.0), 0.025, (8, 6, 4))
+    visual = VisualMap(grid)
+    visual.state[2, 1, :3] = OCCUPIED  # a column three voxels high at x index 2, y index 1
+    visual.state[6, 4, 0] = OCCUPIED
+    surface = surface_heightmap(visual)
+    assert surface.height_m.shape == (6, 8)  # rows are y
+    assert surface.height_m[1, 2] == pytest.approx(0.075)
+    assert surface.height_m[4, 6] == pytest.approx(0.025)
+    assert surface.height_m[0, 0] == 0  # unknown but never occupied: the table
+    looks = heap_looks(surface)
+    assert len(looks) == 2
+    np.testing.assert_allclose(looks[0][0], [0.0625, 0.0375])

@@ -20,7 +20,7 @@ def run_sim_episode(
 ) -> EpisodeResult:
     """Build the scenario's world, search it with the policy named ``policy`` (a key of
     :data:`~fusebot.bench.policies.POLICIES`), then add the truth: what each
-    grasp lifted, whether the target left the table, and the oracle's bound.
+    grasp lifted, whether the target left the table, and the oracle's count.
 
     ``truth_hook(robot)`` is called once the world is built (pictures that need truth)."""
     with SimRobot(scenario) as robot:
