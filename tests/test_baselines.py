@@ -110,4 +110,4 @@ def test_surface_of_the_visual_map_is_the_top_of_its_highest_occupied_voxel():
     assert surface.height_m[0, 0] == 0  # unknown but never occupied: the table
     looks = heap_looks(surface)
     assert len(looks) == 2
-    np.testing.assert_allclose(looks[0][0], [0.0625, 0.0375])
+    np.testing.assert_allclose(looks[0], [0.0625, 0.0375])

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fusebot.policy import Choice, SearchMaps, WorkAreaView, best_grasp_in
+from fusebot.policy import Choice, SearchMaps, WorkAreaView, graspable_masks
 from fusebot.sim.truth import column_stack, covering_objects, objects_above
 from fusebot.sim.world import World
 
@@ -34,14 +34,13 @@ class OraclePolicy:
         direct = objects_above(self.world, 0)
         covers = direct | covering_objects(self.world)
         best: tuple[tuple[bool, float], Choice] | None = None
-        for mask in (int(m) for m in np.unique(view.labels) if m):
+        for mask, (command, quality) in graspable_masks(view).items():
             shown = self.shown_object(view, mask)
             if shown not in covers:
                 continue
-            found = best_grasp_in(view, view.labels == mask)
-            rank = (shown in direct, found[1]) if found is not None else None
-            if rank is not None and (best is None or rank > best[0]):
-                best = (rank, Choice(found[0], mask, float(rank[0]), found[1]))
+            rank = (shown in direct, quality)
+            if best is None or rank > best[0]:
+                best = (rank, Choice(command, mask, float(rank[0]), quality))
         return None if best is None else best[1]
 
     def shown_object(self, view: WorkAreaView, mask: int) -> int:

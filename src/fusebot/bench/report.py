@@ -58,6 +58,11 @@ TIME_HEAD = ("| System | 10th pctl (s) | Median (s) | 90th pctl (s) | n | paper 
              "|---|---|---|---|---|---|")  # fmt: skip
 
 
+def _table1_label(policy: str) -> str:
+    """How Tables I and II name a policy's row (the paper's names where it has them)."""
+    return "FuseBot (Untagged)" if policy == "fusebot" else POLICY_LABELS.get(policy, policy)
+
+
 def write_report(summary: dict, out: Path, runs: list[dict]) -> Path:
     """Write ``out/report.md`` (and the figures it shows) from ``summary``; return it."""
     lines = ["# FuseBot benchmark report", "",
@@ -83,26 +88,17 @@ def write_report(summary: dict, out: Path, runs: list[dict]) -> Path:
     if t1 or tagged:
         lines += ["## Table I — efficiency and success rate (suite `table1`, `table1-tagged`)",
                   "", ACTIONS_HEAD]  # fmt: skip
-        if "fusebot" in t1:
-            lines.append(
-                _row("FuseBot (Untagged)", t1["fusebot"], PAPER_TABLE1["FuseBot (Untagged)"])
-            )
+        rows = [(_table1_label(p), st) for p, st in t1.items() if p == "fusebot"]
         if "fusebot" in tagged:
-            lines.append(
-                _row("FuseBot (Tagged)", tagged["fusebot"], PAPER_TABLE1["FuseBot (Tagged)"])
-            )
-        for policy, s in t1.items():
-            if policy != "fusebot":
-                lines.append(_row(POLICY_LABELS.get(policy, policy), s, PAPER_TABLE1.get(
-                    "X-Ray" if policy == "xray" else "")))  # fmt: skip
+            rows.append(("FuseBot (Tagged)", tagged["fusebot"]))
+        rows += [(_table1_label(p), st) for p, st in t1.items() if p != "fusebot"]
+        lines += [_row(label, st, PAPER_TABLE1.get(label)) for label, st in rows]
         lines += ["", "## Table II — search and retrieval time (suite `table1`)", "",
                   "Simulated robot motion (the same speeds for every policy) plus planning "
                   "on this machine.", "", TIME_HEAD]  # fmt: skip
-        for policy, s in t1.items():
-            label = (
-                "FuseBot (Untagged)" if policy == "fusebot" else POLICY_LABELS.get(policy, policy)
-            )
-            lines.append(_row(label, s, PAPER_TABLE2_S.get(label), time=True))
+        for policy, st in t1.items():
+            label = _table1_label(policy)
+            lines.append(_row(label, st, PAPER_TABLE2_S.get(label), time=True))
         lines.append("")
     ablation = summary.get("policy-ablation", {}).get("all", {})
     if ablation:

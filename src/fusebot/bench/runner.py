@@ -113,9 +113,9 @@ def run_jobs(
 
 def _drop_partial_line(path: Path) -> None:
     """Cut a last line left unfinished by a crash, so appends start on a fresh line."""
-    if path.exists() and path.stat().st_size and not path.read_bytes().endswith(b"\n"):
-        text = path.read_text()
-        path.write_text(text[: text.rfind("\n") + 1])
+    data = path.read_bytes() if path.exists() else b""
+    if data and not data.endswith(b"\n"):
+        path.write_bytes(data[: data.rfind(b"\n") + 1])
 
 
 def _run_local(jobs: list[Job], workers: int) -> Iterator[list[dict]]:

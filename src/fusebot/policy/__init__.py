@@ -9,6 +9,7 @@ from fusebot.policy.base import (
     SearchMaps,
     WorkAreaView,
     best_grasp_in,
+    graspable_masks,
     heap_looks,
     surface_heightmap,
 )
@@ -28,6 +29,7 @@ __all__ = [
     "XRayPolicy",
     "best_grasp_in",
     "candidate_looks",
+    "graspable_masks",
     "heap_looks",
     "mask_scores",
     "surface_heightmap",

@@ -103,16 +103,19 @@ def surface_heightmap(visual: VisualMap) -> HeightMap:
     return HeightMap((grid.origin_m[0], grid.origin_m[1]), grid.voxel_size_m, height, rgb)
 
 
-def heap_looks(surface: HeightMap) -> list[tuple[np.ndarray, int]]:
-    """((2,) world xy centroid, cells) of each connected heap of ``surface``, largest
-    first."""
+def heap_looks(surface: HeightMap) -> list[np.ndarray]:
+    """(2,) world xy centroid of each connected heap of ``surface``, largest first."""
     heap = np.nan_to_num(surface.height_m, nan=0.0) > HEAP_MIN_HEIGHT_M
     labels, n = ndimage.label(heap)
-    found = []
-    for label in range(1, n + 1):
-        rows, cols = np.nonzero(labels == label)
-        found.append((surface.xy_m(rows, cols).mean(axis=0), len(rows)))
-    return sorted(found, key=lambda f: -f[1])
+    heaps = [np.nonzero(labels == label) for label in range(1, n + 1)]
+    heaps.sort(key=lambda cells: -len(cells[0]))
+    return [surface.xy_m(rows, cols).mean(axis=0) for rows, cols in heaps]
+
+
+def graspable_masks(view: WorkAreaView) -> dict[int, tuple[GraspCommand, float]]:
+    """{label: (best grasp, its quality)} of every mask that has a grasp, labels ascending."""
+    found = {int(m): best_grasp_in(view, view.labels == m) for m in np.unique(view.labels) if m}
+    return {m: g for m, g in found.items() if g is not None}
 
 
 def best_grasp_in(view: WorkAreaView, mask: np.ndarray) -> tuple[GraspCommand, float] | None:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fusebot.mapping import OccupancyMap, candidate_areas
-from fusebot.policy.base import Choice, SearchMaps, WorkAreaView, best_grasp_in
+from fusebot.policy.base import Choice, SearchMaps, WorkAreaView, graspable_masks
 
 #: Depth step of the discount in Eq. 1, meters (one 2.5 cm voxel in the paper).
 DISCOUNT_STEP_M = 0.025
@@ -62,8 +62,7 @@ class FuseBotPolicy:
 
     def choose(self, view: WorkAreaView, rng: np.random.Generator) -> Choice | None:
         scores = mask_scores(view, self.gamma)
-        grasps = {m: best_grasp_in(view, view.labels == m) for m in scores}
-        grasps = {m: g for m, g in grasps.items() if g is not None}
+        grasps = graspable_masks(view)
         if not grasps:
             return None
         good = [m for m, (_, q) in grasps.items() if q > self.tau]

@@ -12,6 +12,7 @@ from fusebot.policy.base import (
     SearchMaps,
     WorkAreaView,
     best_grasp_in,
+    graspable_masks,
     heap_looks,
     surface_heightmap,
 )
@@ -19,12 +20,6 @@ from fusebot.policy.fusebot import candidate_looks
 
 #: The naive policy grasps within this distance of the most probable voxel, meters.
 NAIVE_RADIUS_M = 0.05
-
-
-def _graspable(view: WorkAreaView) -> dict[int, tuple]:
-    """{label: (command, quality)} of the masks that have a grasp."""
-    found = {int(m): best_grasp_in(view, view.labels == m) for m in np.unique(view.labels) if m}
-    return {m: g for m, g in found.items() if g is not None}
 
 
 @dataclass(frozen=True)
@@ -42,7 +37,8 @@ class NaivePolicy:
     def choose(self, view: WorkAreaView, rng: np.random.Generator) -> Choice | None:
         hm, occ = view.heightmap, view.occupancy
         seen = np.isfinite(hm.height_m)
-        xy = hm.cell_xy_m()[seen]
+        cells = hm.cell_xy_m()
+        xy = cells[seen]
         idx, inside = occ.grid.indices_from_points(np.column_stack([xy, np.zeros(len(xy))]))
         if not inside.any():
             return None
@@ -51,7 +47,7 @@ class NaivePolicy:
         column_max = np.where(in_view, occ.probability.max(axis=2), -1.0)
         i, j = np.unravel_index(int(np.argmax(column_max)), column_max.shape)
         best = occ.grid.points_from_indices(np.array([[i, j, 0]]))[0, :2]
-        near = np.linalg.norm(hm.cell_xy_m() - best, axis=-1) <= NAIVE_RADIUS_M
+        near = np.linalg.norm(cells - best, axis=-1) <= NAIVE_RADIUS_M
         found = best_grasp_in(view, near & seen)
         if found is None:
             return None
@@ -68,10 +64,10 @@ class LargestFirstPolicy:
     uses_rf: bool = False
 
     def looks(self, maps: SearchMaps, rng: np.random.Generator) -> list[np.ndarray]:
-        return [xy for xy, _ in heap_looks(surface_heightmap(maps.visual))]
+        return heap_looks(surface_heightmap(maps.visual))
 
     def choose(self, view: WorkAreaView, rng: np.random.Generator) -> Choice | None:
-        grasps = _graspable(view)
+        grasps = graspable_masks(view)
         if not grasps:
             return None
         areas = {m: int(np.count_nonzero(view.labels == m)) for m in grasps}
@@ -87,11 +83,11 @@ class RandomPolicy:
     uses_rf: bool = False
 
     def looks(self, maps: SearchMaps, rng: np.random.Generator) -> list[np.ndarray]:
-        heaps = [xy for xy, _ in heap_looks(surface_heightmap(maps.visual))]
+        heaps = heap_looks(surface_heightmap(maps.visual))
         return [heaps[i] for i in rng.permutation(len(heaps))]
 
     def choose(self, view: WorkAreaView, rng: np.random.Generator) -> Choice | None:
-        grasps = _graspable(view)
+        grasps = graspable_masks(view)
         if not grasps:
             return None
         chosen = sorted(grasps)[int(rng.integers(len(grasps)))]

@@ -22,7 +22,7 @@ from fusebot.policy.base import (
     Choice,
     SearchMaps,
     WorkAreaView,
-    best_grasp_in,
+    graspable_masks,
     surface_heightmap,
 )
 
@@ -89,8 +89,9 @@ class XRayPolicy:
         dist = xray_distribution(view.heightmap, self.target_dims_m)
         scores = {int(m): float(dist[view.labels == m].sum())
                   for m in np.unique(view.labels) if m != 0}  # fmt: skip
-        for mask in sorted(scores, key=lambda m: -scores[m]):
-            found = best_grasp_in(view, view.labels == mask)
-            if found is not None:
-                return Choice(found[0], mask, scores[mask], found[1], scores)
-        return None
+        grasps = graspable_masks(view)
+        if not grasps:
+            return None
+        chosen = max(grasps, key=lambda m: scores[m])
+        command, quality = grasps[chosen]
+        return Choice(command, chosen, scores[chosen], quality, scores)
