@@ -87,3 +87,17 @@ def test_scan_localizes_a_tag_in_a_small_scene():
         # The reported uncertainty is honest: a biased estimate is flagged, not confident.
         assert error < 0.06
         assert error < 3 * est.std_m[-1] or (est.quality is Quality.OK and error < 0.02)
+
+
+def test_path_through_the_tags_own_item_counts():
+    """A tag under its own item is read through the item; one on top is not."""
+    world = build_handmade([("toy_block", (0.0, 0.0))], tagged=(0,))
+    channel = RFChannel(world, ChannelConfig(), np.random.default_rng(0))
+    lo, hi = world.aabbs_m()[0]
+    center = (lo + hi) / 2
+    antenna = np.array([center[0], center[1], 0.6])
+    under = np.array([center[0], center[1], lo[2] + 0.002])
+    thickness, blocked = channel.path_materials(under, antenna)
+    assert abs(thickness - (hi[2] - under[2])) < 0.003 and not blocked
+    on_top = np.array([center[0], center[1], hi[2]])
+    assert channel.path_materials(on_top, antenna)[0] < 0.002

@@ -143,12 +143,17 @@ class RFChannel:
         return [i for i in self._offsets if not self.world.removed[i]]
 
     def path_materials(self, start: np.ndarray, end: np.ndarray) -> tuple[float, bool]:
-        """(total RF-transparent thickness in m, blocked by metal/liquid) on the segment."""
+        """(total RF-transparent thickness in m, blocked by metal/liquid) on the segment.
+
+        Rays are cast from both ends; an item's thickness is the segment length minus the
+        distances to where each ray first meets it. When both rays meet it at the same point,
+        ``start`` lies inside it (the item a tag is stuck on, seen through its own body):
+        the ray from ``start`` met its way out, and that distance is the thickness."""
         w, m, d = self.world, self.world.model, self.world.data
         seg = end - start
         length = float(np.linalg.norm(seg))
-        entries: dict[int, list[float]] = {}
-        for origin, direction in ((start, seg / length), (end, -seg / length)):
+        first: dict[int, list[float | None]] = {}  # object -> [from start, from end]
+        for side, (origin, direction) in enumerate(((start, seg / length), (end, -seg / length))):
             geom = np.zeros(1, dtype=np.int32)
             exclude, travelled, p = -1, 0.0, origin.copy()
             for _ in range(16):
@@ -157,13 +162,20 @@ class RFChannel:
                     break
                 travelled += dist
                 obj = int(w.object_of_geom[geom[0]])
-                entries.setdefault(obj, []).append(travelled)
+                hits = first.setdefault(obj, [None, None])
+                if hits[side] is None:
+                    hits[side] = travelled
                 exclude = int(m.geom_bodyid[geom[0]])
                 p = origin + (travelled + 1e-6) * direction
         thickness, blocked = 0.0, False
-        for obj, ds in entries.items():
-            through = max(length - sum(sorted(ds)[:2]), 0.0) if len(ds) >= 2 else 0.0
-            if w.objects[obj].kind.rf_material is not RFMaterial.TRANSPARENT and len(ds) >= 2:
+        for obj, (from_start, from_end) in first.items():
+            if from_end is None or from_start is None:
+                continue  # grazed by one ray only
+            if from_start + from_end >= length - 1e-4:
+                through = from_start  # start is inside the item
+            else:
+                through = length - from_end - from_start
+            if through > 0 and w.objects[obj].kind.rf_material is not RFMaterial.TRANSPARENT:
                 blocked = True
             thickness += through
         return thickness, blocked
