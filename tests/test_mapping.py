@@ -15,6 +15,7 @@ from fusebot.mapping import (
     target_kernel,
 )
 from fusebot.mapping.visual import FREE, OCCUPIED, UNKNOWN
+from fusebot.perception import top_surface
 from fusebot.robot import RGBDFrame
 from fusebot.task import TargetDescription
 
@@ -180,3 +181,17 @@ def test_bad_input_names_the_argument():
                                              np.full((4, 4), np.nan), None)])  # fmt: skip
     with pytest.raises(ValueError, match="dims_m"):
         TargetDescription((0.1, 0.0, 0.05))
+
+
+def test_top_surface_of_two_views_is_the_boxes_tops(perfect_camera):
+    box_world = build_handmade([("toy_block", (0.2, 0.2)), ("small_box", (0.0, 0.0))])
+    camera = perfect_camera(box_world)
+    side = pose_look_down(np.array([-0.25, 0.0, 0.75]))
+    surface = top_surface([frame(camera, TOP), frame(camera, side)], (-0.3, -0.3), (0.3, 0.3))
+    assert np.all(np.isfinite(surface.height_m))
+    for lo, hi in box_world.aabbs_m():
+        row, col = surface.cell_of((lo[:2] + hi[:2]) / 2)
+        assert abs(surface.height_m[row, col] - hi[2]) < 0.005
+    assert abs(surface.height_m[surface.cell_of((-0.2, 0.2))]) < 0.005  # the bare table
+    with pytest.raises(ValueError, match="frames"):
+        top_surface([], (-0.3, -0.3), (0.3, 0.3))

@@ -4,8 +4,10 @@ import numpy as np
 import pytest
 
 from fusebot.geometry import sample_polyline
+from fusebot.perception import HeightMap
 from fusebot.rf import (
     LocalizerConfig,
+    Overburden,
     Quality,
     SearchVolume,
     TagDatabase,
@@ -132,3 +134,44 @@ def test_two_ray_model_removes_the_table_bias():
     two_ray = localize_tag(a, f, th, VOLUME)
     assert np.linalg.norm(free.position_m - tag) > 0.01
     assert np.linalg.norm(two_ray.position_m - tag) < 1e-3
+
+
+def flat_layer(top_m: float, cell_m: float = 0.01) -> HeightMap:
+    """A pile surface at ``top_m`` everywhere over the test volume."""
+    shape = (int(0.8 / cell_m), int(1.0 / cell_m))
+    return HeightMap((-0.5, -0.4), cell_m, np.full(shape, top_m, np.float32),
+                     np.zeros((*shape, 3), np.uint8))  # fmt: skip
+
+
+def test_excess_path_of_a_flat_layer_is_its_slant_thickness():
+    over = Overburden(flat_layer(0.10), effective_index=1.2, samples=64, softness_m=1e-4)
+    tag = np.array([0.0, 0.0, 0.04])
+    antennas = np.array([[0.0, 0.0, 0.6], [0.3, 0.0, 0.6], [0.0, -0.25, 0.6]])
+    slant = np.linalg.norm(antennas - tag, axis=1) / (0.6 - 0.04)
+    np.testing.assert_allclose(over.excess_path_m(tag, antennas), 0.2 * 0.06 * slant, rtol=0.02)
+    assert np.all(over.excess_path_m(np.array([0.0, 0.0, 0.12]), antennas) == 0)
+
+
+def test_overburden_removes_the_delay_bias_under_a_layer():
+    """Reads delayed by a 12 cm layer of index 1.2 bias a free-space fit by over a
+    centimetre; charging the delay through the surface recovers the tag."""
+    rng = np.random.default_rng(6)
+    over = Overburden(flat_layer(0.15), effective_index=1.2)
+    tag = np.array([0.1, -0.05, 0.03])
+    path = square_path()
+    a = np.repeat(path, len(FREQS), axis=0)
+    f = np.tile(FREQS, len(path))
+    d = np.linalg.norm(a - tag, axis=1) + over.excess_path_m(tag, a)
+    th = np.mod(4 * np.pi * f * d / C_M_S + np.tile(rng.uniform(0, 2 * np.pi, 16), len(path)),
+                2 * np.pi)  # fmt: skip
+    free = localize_tag(a, f, th, VOLUME, config=FREE_SPACE)
+    charged = localize_tag(a, f, th, VOLUME, config=FREE_SPACE, overburden=over)
+    assert np.linalg.norm(free.position_m - tag) > 0.01
+    assert np.linalg.norm(charged.position_m - tag) < 2e-3
+
+
+def test_overburden_rejects_bad_input():
+    with pytest.raises(ValueError, match="effective_index"):
+        Overburden(flat_layer(0.1), effective_index=0.9)
+    with pytest.raises(ValueError, match="surface"):
+        Overburden(flat_layer(np.nan))

@@ -4,7 +4,7 @@ Paper Sec. V. Searcher code: never imports the world.
 """
 
 from fusebot.perception.grasp import AnalyticGrasps, GraspMap, GraspPredictor
-from fusebot.perception.heightmap import HeightMap, heightmap_from_frame
+from fusebot.perception.heightmap import HeightMap, heightmap_from_frame, top_surface
 from fusebot.perception.segmentation import DepthSegmenter, Segmenter
 from fusebot.perception.target import RedDetector
 
@@ -17,4 +17,5 @@ __all__ = [
     "RedDetector",
     "Segmenter",
     "heightmap_from_frame",
+    "top_surface",
 ]

@@ -6,6 +6,7 @@ mask is directly a set of world (x, y) columns, which the mask scores of Eq. 1 n
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,3 +90,29 @@ def heightmap_from_frame(
     rgb[hole] = ndimage.maximum_filter(rgb, size=(5, 5, 1))[hole]
     height[~np.isfinite(height)] = np.nan
     return HeightMap((float(lo[0]), float(lo[1])), float(cell_m), height.astype(np.float32), rgb)
+
+
+def top_surface(
+    frames: Sequence[RGBDFrame], lower_xy_m: np.ndarray, upper_xy_m: np.ndarray,
+    cell_m: float = 0.01,
+) -> HeightMap:  # fmt: skip
+    """The highest point any of ``frames`` saw in each cell of a grid over
+    [lower_xy_m, upper_xy_m]; a cell no frame saw takes its nearest seen cell's height, and
+    with nothing seen the surface is the table (0). No color.
+
+    Raises:
+        ValueError: no frames.
+    """
+    if not frames:
+        raise ValueError("frames: need at least one frame")
+    maps = [heightmap_from_frame(f, lower_xy_m, upper_xy_m, cell_m) for f in frames]
+    stack = np.stack([m.height_m for m in maps])
+    seen = np.isfinite(stack).any(axis=0)
+    height = np.zeros(seen.shape, np.float32)
+    if seen.any():
+        height = np.nanmax(np.where(seen[None], stack, 0.0), axis=0)
+        nearest = ndimage.distance_transform_edt(~seen, return_distances=False,
+                                                 return_indices=True)  # fmt: skip
+        height = height[nearest[0], nearest[1]]
+    rgb = np.zeros((*height.shape, 3), np.uint8)
+    return HeightMap(maps[0].origin_m, maps[0].cell_m, height.astype(np.float32), rgb)

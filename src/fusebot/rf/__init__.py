@@ -13,10 +13,13 @@ from fusebot.rf.localize import (
     localize_tag,
     localize_tags,
 )
+from fusebot.rf.overburden import EFFECTIVE_INDEX, Overburden
 
 __all__ = [
+    "EFFECTIVE_INDEX",
     "Localization",
     "LocalizerConfig",
+    "Overburden",
     "Quality",
     "SearchVolume",
     "TagDatabase",

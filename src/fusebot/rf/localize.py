@@ -12,8 +12,9 @@ unknown offset of channel ``k`` (reader chain and tag chip). Two steps:
    ``exp(j theta_n) - exp(j (4 pi f_n d_n / c + o_k))`` with the offsets ``o_k`` projected
    out in closed form (variable projection), from the best few hologram peaks; then the
    same with a two-ray channel (line of sight plus the table's mirror image, reflection
-   coefficient estimated), since the searcher knows where the table is. The fit with the
-   lowest cost wins.
+   coefficient estimated), since the searcher knows where the table is, and, given the
+   pile's surface, the delay through the items over the tag
+   (:class:`~fusebot.rf.overburden.Overburden`). The fit with the lowest cost wins.
 
 The covariance comes from the Jacobian at the solution: a direction the scan cannot
 observe (along a line scan's normal plane) gets a large variance, and the estimate is
@@ -31,6 +32,7 @@ from scipy.optimize import least_squares
 
 from fusebot.geometry import Workspace
 from fusebot.rf.database import TagDatabase
+from fusebot.rf.overburden import Overburden
 from fusebot.robot import RFIDReads
 
 #: Speed of light, m/s.
@@ -182,15 +184,20 @@ def hologram(
     return out / float((counts**2).sum())
 
 
-def _model_phasor(x, antenna_m, frequency_hz, table_z_m):
+def _model_phasor(x, antenna_m, frequency_hz, table_z_m, excess=None):
     """Unit phasors exp(j theta) the channel model predicts, offsets excluded.
 
     ``x`` is (3,) a position, or (4,) a position and the table's one-way reflection
     coefficient when ``table_z_m`` is set (two-ray channel: line of sight plus the image in
-    the plane z = table_z_m; round trip = one way squared).
+    the plane z = table_z_m; round trip = one way squared). ``excess``, if given, maps the
+    position to the (N,) extra one-way electrical length of the line of sight through the
+    items over the tag (:class:`~fusebot.rf.overburden.Overburden`); the short reflected
+    path is kept in free space.
     """
     k1 = 2 * np.pi * frequency_hz / C_M_S
     d = np.linalg.norm(antenna_m - x[:3], axis=1)
+    if excess is not None:
+        d = d + excess(x[:3])
     if table_z_m is None:
         return np.exp(2j * k1 * d)
     image = np.array([x[0], x[1], 2 * table_z_m - x[2]])
@@ -200,9 +207,10 @@ def _model_phasor(x, antenna_m, frequency_hz, table_z_m):
     return np.conj(h) / np.abs(h)
 
 
-def _residuals(x, antenna_m, frequency_hz, phasor, channel, n_channels, table_z_m):
+def _residuals(x, antenna_m, frequency_hz, phasor, channel, n_channels, table_z_m,
+               excess=None):  # fmt: skip
     """Stacked real and imaginary chordal residuals of the reads at ``x``."""
-    model = _model_phasor(x, antenna_m, frequency_hz, table_z_m)
+    model = _model_phasor(x, antenna_m, frequency_hz, table_z_m, excess)
     # Closed-form offsets: o_k = angle(sum_{n in k} phasor_n conj(model_n)).
     prod = phasor * model.conj()
     corr = np.bincount(channel, weights=prod.real, minlength=n_channels) + 1j * np.bincount(
@@ -224,6 +232,7 @@ def localize_tag(
     volume: SearchVolume,
     epc: str = "",
     config: LocalizerConfig | None = None,
+    overburden: Overburden | None = None,
 ) -> TagEstimate:
     """Localize one tag from its reads.
 
@@ -233,6 +242,8 @@ def localize_tag(
         phase_rad: (N,) reported phase of each read (see module doc for the convention).
         volume: where the tag may be.
         epc: carried into the result.
+        overburden: the pile's surface seen by the camera; the final fits then charge the
+            delay through the items over the tag. None: nothing over any tag.
 
     Raises:
         ValueError: malformed input (wrong shapes, NaN or inf, no reads), naming the argument.
@@ -256,14 +267,17 @@ def localize_tag(
     peaks = peaks[np.argsort(holo.ravel()[peaks])[::-1][: cfg.n_peaks]]
 
     free = (a, f, phasor, channel, len(freqs), None)
-    args = (a, f, phasor, channel, len(freqs), cfg.table_z_m)
     fits = sorted((_refine(free, grid.reshape(-1, 3)[idx], lo, hi, cfg) for idx in peaks),
                   key=lambda ft: ft.cost)[:2]  # fmt: skip
+    excess = None if overburden is None else _excess_fn(overburden, a)
+    args = (*free[:-1], cfg.table_z_m, excess)
     if cfg.table_z_m is not None:
         # Two-ray fits from the two best free-space fits, the coefficient in its range.
         g0, dg = cfg.table_reflection, cfg.table_reflection_tolerance
         fits = [_refine(args, np.append(ft.x, g0), np.append(lo, g0 - dg),
                         np.append(hi, g0 + dg), cfg) for ft in fits]  # fmt: skip
+    elif excess is not None:
+        fits = [_refine(args, ft.x, lo, hi, cfg) for ft in fits]
     fits.sort(key=lambda ft: ft.cost)
     best = fits[0]
     rival = any(
@@ -296,6 +310,13 @@ def localize_tag(
     )  # fmt: skip
 
 
+def _excess_fn(overburden: Overburden, antenna_m: np.ndarray):
+    """position -> (N,) excess path of each read, computed once per distinct antenna
+    position (reads on all channels share one)."""
+    positions, inverse = np.unique(antenna_m, axis=0, return_inverse=True)
+    return lambda p: overburden.excess_path_m(p, positions)[inverse.ravel()]
+
+
 @dataclass(frozen=True)
 class Localization:
     """Every tag heard in a batch of reads.
@@ -314,13 +335,14 @@ def localize_tags(
     volume: SearchVolume,
     database: TagDatabase | None = None,
     config: LocalizerConfig | None = None,
+    overburden: Overburden | None = None,
 ) -> Localization:
     """Localize every tag in ``reads`` (see :func:`localize_tag`)."""
     estimates = {}
     for epc in sorted(set(reads.epc.tolist())):
         mine = reads.select(reads.epc == epc)
         estimates[epc] = localize_tag(
-            mine.antenna_m, mine.frequency_hz, mine.phase_rad, volume, epc, config
+            mine.antenna_m, mine.frequency_hz, mine.phase_rad, volume, epc, config, overburden
         )
     unknown = tuple(e for e in estimates if database is not None and e not in database)
     return Localization(estimates, unknown)

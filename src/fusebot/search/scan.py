@@ -14,7 +14,15 @@ from fusebot.geometry import (
     square_scan_poses,
 )
 from fusebot.mapping import OccupancyMap, VisualMap, occupancy_distribution
-from fusebot.rf import Localization, Quality, SearchVolume, TagDatabase, localize_tags
+from fusebot.perception import top_surface
+from fusebot.rf import (
+    Localization,
+    Overburden,
+    Quality,
+    SearchVolume,
+    TagDatabase,
+    localize_tags,
+)
 from fusebot.robot import RFIDReads, RGBDFrame, Robot
 from fusebot.task import TargetDescription
 
@@ -57,6 +65,13 @@ def workspace_grid(workspace: Workspace, voxel_size_m: float = 0.025) -> VoxelGr
     )
 
 
+def scan_overburden(scan: Scan, workspace: Workspace) -> Overburden:
+    """What lies over the tags, as the scan's frames saw the pile's top surface."""
+    lower = (workspace.x_min_m, workspace.y_min_m)
+    upper = (workspace.x_max_m, workspace.y_max_m)
+    return Overburden(top_surface(scan.frames, lower, upper))
+
+
 @dataclass(frozen=True)
 class RFVisualMapping:
     """Everything RF-Visual mapping produced."""
@@ -74,7 +89,8 @@ def map_scan(
     target: TargetDescription,
     voxel_size_m: float = 0.025,
 ) -> RFVisualMapping:
-    """Localize the tags, integrate the frames, and build the occupancy distribution.
+    """Localize the tags (charging the delay through the pile the frames saw), integrate
+    the frames, and build the occupancy distribution.
 
     Tags that gave a position (ok or ambiguous) and are in the database get a kernel; the
     target's own tag, if heard, gives the positive kernel instead.
@@ -84,7 +100,8 @@ def map_scan(
     visual.integrate(scan.frames)
     upper = np.asarray(grid.origin_m) + np.asarray(grid.shape) * voxel_size_m
     volume = SearchVolume(grid.origin_m, tuple(float(v) for v in upper))
-    localization = localize_tags(scan.reads, volume, database)
+    localization = localize_tags(scan.reads, volume, database,
+                                 overburden=scan_overburden(scan, workspace))  # fmt: skip
     tags, used, target_tag = kernel_inputs(localization, database, target)
     occupancy = occupancy_distribution(grid, visual.uncertainty(), tags, target, target_tag)
     return RFVisualMapping(visual, localization, occupancy, used)
