@@ -1,5 +1,7 @@
-"""The RFID localization benchmark: random piles, the paper's scan, error against truth.
+"""The RFID localization benchmark: random piles, the search's scan, error against truth.
 
+The same reads are localized twice: with the overburden the scan's frames saw (what the
+search uses) and in free space (the pile ignored), so the gain is measured, not assumed.
 Every tag placed counts in ``read_fraction``; errors are over tags that gave an estimate
 (quality ok or ambiguous). A tag is *occluded* when the straight path from it to the
 antenna crosses an item at every scan waypoint.
@@ -17,7 +19,9 @@ from pathlib import Path
 import numpy as np
 
 from fusebot.geometry import square_scan_poses
-from fusebot.rf import LocalizerConfig, Quality, SearchVolume, localize_tags
+from fusebot.rf import EFFECTIVE_INDEX, Quality, SearchVolume, localize_tags
+from fusebot.search import run_scan
+from fusebot.search.scan import scan_overburden
 from fusebot.sim.rf_channel import ChannelConfig, RFChannel, tag_pose_m
 from fusebot.sim.robot import SimRobot
 from fusebot.sim.scenario import Scenario
@@ -25,50 +29,67 @@ from fusebot.sim.scenario import Scenario
 #: Phase-noise floors (rad) and occluder refractive indices the sensitivity runs use.
 NOISE_LEVELS_RAD = (0.01, 0.05, 0.1, 0.2)
 OCCLUDER_INDICES = (1.0, 1.15, 1.5)
+#: The localizers compared on the same reads: name -> effective index of the overburden
+#: (None: free space, the pile ignored).
+LOCALIZERS: dict[str, float | None] = {"overburden": EFFECTIVE_INDEX, "free_space": None}
 
 
-def _scan(robot: SimRobot):
-    poses = square_scan_poses(robot.workspace)
-    robot.read_rfid()  # drop anything gathered before the scan
-    for T in [*poses, poses[0]]:
-        robot.move_camera(T)
-    return robot.read_rfid(), poses
+def bench_scenario(seed: int, world_index: int) -> Scenario:
+    """Pile set ``world_index`` of the benchmark with ``seed``: 3 piles, 30 distractors of
+    which 10 are tagged."""
+    return Scenario(name="rfid-bench", piles=3, distractors=30, tagged_distractors=10,
+                    seed=seed * 1000 + world_index)  # fmt: skip
 
 
-def _rows(robot: SimRobot, channel: ChannelConfig, seed: int, label: dict) -> list[dict]:
-    """Scan, localize, compare: one row per tag placed."""
+def localization_rows(
+    robot: SimRobot, channel: ChannelConfig, seed: int, label: dict,
+    localizers: dict[str, float | None],
+) -> list[dict]:  # fmt: skip
+    """Run the search's scan with a fresh channel, localize with each of ``localizers``
+    (see :data:`LOCALIZERS`) and compare with the truth: one row per tag placed and
+    localizer."""
     robot.channel = RFChannel(robot.generated.world, channel, np.random.default_rng(seed))
-    reads, poses = _scan(robot)
-    t0 = time.process_time()
-    loc = localize_tags(
-        reads, SearchVolume.above(robot.workspace), robot.tag_database(), LocalizerConfig()
-    )
-    cpu_s = time.process_time() - t0
+    scan = run_scan(robot)
+    overburden = scan_overburden(scan, robot.workspace)
+    volume = SearchVolume.above(robot.workspace)
     world = robot.generated.world
-    rows = []
+    poses = square_scan_poses(robot.workspace)
+    tags = []
     for index in robot.channel.tagged_objects():
-        obj = world.objects[index]
         truth, _ = tag_pose_m(world, index)
-        est = loc.estimates.get(obj.tag.epc)
         paths = [robot.channel.path_materials(truth, robot.antenna_position_m(T)) for T in poses]
         occluded = all(thickness > 0 or blocked for thickness, blocked in paths)
-        row = {**label, "epc": obj.tag.epc, "item": obj.kind.name,
-               "material": obj.kind.rf_material.value, "occluded": bool(occluded),
-               "truth_m": truth.tolist(), "n_reads": 0, "quality": "not_read",
-               "error_m": None, "error_xy_m": None, "error_z_m": None, "std_max_m": None,
-               "cpu_s": cpu_s / max(len(loc.estimates), 1)}  # fmt: skip
-        if est is not None:
-            row.update(n_reads=est.n_reads, quality=est.quality.value)
-            if est.position_m is not None:
-                d = est.position_m - truth
-                row.update(error_m=float(np.linalg.norm(d)),
-                           error_xy_m=float(np.linalg.norm(d[:2])), error_z_m=float(d[2]),
-                           std_max_m=float(est.std_m[-1]))  # fmt: skip
-        rows.append(row)
+        tags.append((world.objects[index], truth, occluded))
+    rows = []
+    for name, index in localizers.items():
+        ob = None if index is None else dataclasses.replace(overburden, effective_index=index)
+        t0 = time.process_time()
+        loc = localize_tags(scan.reads, volume, robot.tag_database(), overburden=ob)
+        cpu_s = (time.process_time() - t0) / max(len(loc.estimates), 1)
+        for obj, truth, occluded in tags:
+            rows.append(_row(obj, truth, occluded, loc.estimates.get(obj.tag.epc),
+                             {**label, "localizer": name, "cpu_s": cpu_s}))  # fmt: skip
     return rows
 
 
-def _stats(rows: list[dict]) -> dict:
+def _row(obj, truth: np.ndarray, occluded: bool, est, label: dict) -> dict:
+    row = {**label, "epc": obj.tag.epc, "item": obj.kind.name,
+           "material": obj.kind.rf_material.value, "occluded": bool(occluded),
+           "truth_m": truth.tolist(), "n_reads": 0, "quality": "not_read",
+           "error_m": None, "error_xy_m": None, "error_z_m": None, "std_max_m": None}  # fmt: skip
+    if est is not None:
+        row.update(n_reads=est.n_reads, quality=est.quality.value)
+        if est.position_m is not None:
+            d = est.position_m - truth
+            row.update(error_m=float(np.linalg.norm(d)),
+                       error_xy_m=float(np.linalg.norm(d[:2])), error_z_m=float(d[2]),
+                       std_max_m=float(est.std_m[-1]))  # fmt: skip
+    return row
+
+
+def _stats(rows: list[dict], localizer: str = "overburden") -> dict:
+    """Accuracy of one localizer over the rows of one setting."""
+    rows = [r for r in rows if r["localizer"] == localizer]
     errs = np.array([r["error_m"] for r in rows if r["error_m"] is not None])
     occ = np.array([r["error_m"] for r in rows if r["error_m"] is not None and r["occluded"]])
 
@@ -91,6 +112,11 @@ def _stats(rows: list[dict]) -> dict:
     }
 
 
+def _both(rows: list[dict]) -> dict:
+    """The overburden localizer's stats, with the free-space one's under ``free_space``."""
+    return {**_stats(rows), "free_space": _stats(rows, "free_space")}
+
+
 def run_rfid_bench(
     n_tags: int, seed: int, out: Path, progress: Callable[[int, int], None] | None = None
 ) -> dict:
@@ -111,35 +137,35 @@ def run_rfid_bench(
     rows: dict[str, list[dict]] = {name: [] for name, _ in settings}
     t_start = time.perf_counter()
     world_index = 0
-    while len(rows["default"]) < n_tags:
-        scenario = Scenario(name="rfid-bench", piles=3, distractors=30, tagged_distractors=10,
-                            seed=seed * 1000 + world_index)  # fmt: skip
+    while len(rows["default"]) // len(LOCALIZERS) < n_tags:
+        scenario = bench_scenario(seed, world_index)
         with SimRobot(scenario) as robot:
             for name, cfg in settings:
                 label = {"setting": name, "world_seed": scenario.seed}
-                new = _rows(robot, cfg, scenario.seed, label)
+                new = localization_rows(robot, cfg, scenario.seed, label, LOCALIZERS)
                 rows[name].extend(new)
                 with rows_path.open("a") as fh:
                     fh.writelines(json.dumps(r) + "\n" for r in new)
         world_index += 1
         if progress is not None:
-            progress(min(len(rows["default"]), n_tags), n_tags)
+            progress(min(len(rows["default"]) // len(LOCALIZERS), n_tags), n_tags)
     default_rows = rows["default"]
-    cpu = [r["cpu_s"] for r in default_rows if r["n_reads"] > 0]
+    cpu = [r["cpu_s"] for r in default_rows if r["n_reads"] > 0 and r["localizer"] == "overburden"]
     summary = {
-        **_stats(default_rows),
+        **_both(default_rows),
+        "effective_index": EFFECTIVE_INDEX,
         "mean_time_per_tag_s": float(np.mean(cpu)) if cpu else None,
         "noise_levels": [
             {
                 "phase_noise_floor_rad": n,
-                **_stats(rows["default" if n == default.phase_noise_floor_rad else f"noise_{n}"]),
+                **_both(rows["default" if n == default.phase_noise_floor_rad else f"noise_{n}"]),
             }
             for n in NOISE_LEVELS_RAD
         ],
         "occluder_index": [
             {
                 "occluder_index": n,
-                **_stats(rows["default" if n == default.occluder_index else f"occluder_{n}"]),
+                **_both(rows["default" if n == default.occluder_index else f"occluder_{n}"]),
             }
             for n in OCCLUDER_INDICES
         ],
@@ -169,11 +195,12 @@ def _plot_cdf(rows: dict[str, list[dict]], path: Path) -> None:
 
     fig, ax = plt.subplots(figsize=(6, 4))
     for name, rs in rows.items():
-        e = np.sort([r["error_m"] for r in rs if r["error_m"] is not None]) * 100
-        if len(e):
-            ax.plot(
-                e, np.arange(1, len(e) + 1) / len(e), label=name, lw=2 if name == "default" else 1
-            )
+        for localizer, style in (("overburden", "-"), ("free_space", ":")):
+            e = [r["error_m"] for r in rs if r["localizer"] == localizer]
+            e = np.sort([x for x in e if x is not None]) * 100
+            if len(e):
+                ax.plot(e, np.arange(1, len(e) + 1) / len(e), style,
+                        label=f"{name}, {localizer}", lw=2 if name == "default" else 1)  # fmt: skip
     ax.axvline(1.5, color="gray", ls=":", lw=1)
     ax.axvline(3.0, color="gray", ls="--", lw=1)
     ax.set_xlabel("3D localization error (cm)")
