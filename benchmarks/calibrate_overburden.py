@@ -6,7 +6,8 @@
 Piles are drawn as by ``fusebot rfid-bench``, from another seed (the bench reports seed 0),
 with the default channel; one scan per pile set, and its reads are localized with each
 candidate index. Prints the median and p90 3D error per index and the index with the
-lowest p90: the value to put in ``fusebot/rf/overburden.py``.
+lowest p90 (ties, to 0.01 cm, go to the lower median): the value to put in
+``fusebot/rf/overburden.py``.
 """
 
 from __future__ import annotations
@@ -36,15 +37,16 @@ def main() -> None:
         world_index += 1
         print(f"{len(rows) // len(localizers)} tags placed", flush=True)
     print(f"{'index':>6} {'localized':>9} {'median cm':>9} {'p90 cm':>7} {'p90 occluded cm':>15}")
-    p90 = {}
+    p90, median = {}, {}
     for name, n in localizers.items():
         mine = [r for r in rows if r["localizer"] == name and r["error_m"] is not None]
         e = np.array([r["error_m"] for r in mine]) * 100
         occ = np.array([r["error_m"] for r in mine if r["occluded"]]) * 100
-        p90[n] = np.percentile(e, 90)
+        p90[n], median[n] = np.percentile(e, 90), np.median(e)
         occ_p90 = np.percentile(occ, 90) if len(occ) else float("nan")
-        print(f"{n:6.3f} {len(e):9d} {np.median(e):9.2f} {p90[n]:7.2f} {occ_p90:15.2f}")
-    print(f"lowest p90 at effective index {min(p90, key=p90.get):.3f}")
+        print(f"{n:6.3f} {len(e):9d} {median[n]:9.2f} {p90[n]:7.2f} {occ_p90:15.2f}")
+    best = min(p90, key=lambda n: (round(p90[n], 2), median[n]))
+    print(f"lowest p90 (then median) at effective index {best:.3f}")
 
 
 if __name__ == "__main__":

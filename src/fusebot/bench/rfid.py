@@ -4,7 +4,7 @@ The same reads are localized twice: with the overburden the scan's frames saw (w
 search uses) and in free space (the pile ignored), so the gain is measured, not assumed.
 Every tag placed counts in ``read_fraction``; errors are over tags that gave an estimate
 (quality ok or ambiguous). A tag is *occluded* when the straight path from it to the
-antenna crosses an item at every scan waypoint.
+antenna crosses an item (its own included) at every scan waypoint.
 """
 
 from __future__ import annotations

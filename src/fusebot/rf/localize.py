@@ -114,7 +114,8 @@ class LocalizerConfig:
 
     Attributes:
         coarse_step_m: hologram grid spacing (keep below a quarter wavelength, ~8 cm at UHF).
-        coarse_max_reads: reads used for the hologram (evenly subsampled), for speed.
+        coarse_max_reads: reads used for the hologram and the free-space fits that seed
+            the final ones (evenly subsampled), for speed.
         n_peaks: hologram peaks refined.
         soft_l1_scale: residual scale where the robust loss turns linear (chordal units).
         table_z_m: height of the flat table the tags lie on; the refinement then fits a
@@ -125,6 +126,9 @@ class LocalizerConfig:
             whose reflection is negative near normal incidence). Left free, the tag's height
             and the coefficient trade off and the fit is flat over several cm of height;
             multipath residuals are too correlated for a soft prior to break the tie.
+        lower_restarts_m: the best free-space fit also seeds two-ray fits this much lower.
+            Near the table the line of sight and its image nearly coincide, and a fit
+            started from above settles in a twin minimum several cm too high.
     """
 
     coarse_step_m: float = 0.04
@@ -134,6 +138,7 @@ class LocalizerConfig:
     table_z_m: float | None = 0.0
     table_reflection: float = -0.3
     table_reflection_tolerance: float = 0.1
+    lower_restarts_m: tuple[float, ...] = (0.04, 0.08)
 
 
 def _check_reads(antenna_m, frequency_hz, phase_rad):
@@ -258,7 +263,10 @@ def localize_tag(
     phasor = np.exp(1j * th)
 
     lo, hi = np.asarray(volume.lower_m), np.asarray(volume.upper_m)
-    axes = [np.arange(lo[i], hi[i] + 1e-9, cfg.coarse_step_m) for i in range(3)]
+    top = hi.copy()
+    if overburden is not None:  # the tag is in the pile: search no higher than its top
+        top[2] = max(min(hi[2], overburden.top_m + cfg.coarse_step_m), lo[2])
+    axes = [np.arange(lo[i], top[i] + 1e-9, cfg.coarse_step_m) for i in range(3)]
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
     sub = np.linspace(0, len(a) - 1, min(len(a), cfg.coarse_max_reads)).astype(int)
     holo = hologram(grid.reshape(-1, 3), a[sub], k[sub], phasor[sub], channel[sub], len(freqs))
@@ -266,18 +274,27 @@ def localize_tag(
     peaks = np.flatnonzero((holo == ndimage.maximum_filter(holo, size=3)).ravel())
     peaks = peaks[np.argsort(holo.ravel()[peaks])[::-1][: cfg.n_peaks]]
 
-    free = (a, f, phasor, channel, len(freqs), None)
-    fits = sorted((_refine(free, grid.reshape(-1, 3)[idx], lo, hi, cfg) for idx in peaks),
-                  key=lambda ft: ft.cost)[:2]  # fmt: skip
-    excess = None if overburden is None else _excess_fn(overburden, a)
-    args = (*free[:-1], cfg.table_z_m, excess)
+    # Free-space fits, then the final channel model, screened on the hologram's reads; the
+    # two best candidates are refined on all reads.
+    few = (a[sub], f[sub], phasor[sub], channel[sub], len(freqs))
+    seeds = sorted((_refine((*few, None), grid.reshape(-1, 3)[idx], lo, hi, cfg) for idx in peaks),
+                   key=lambda ft: ft.cost)[:2]  # fmt: skip
+    starts, bounds = [ft.x for ft in seeds], (lo, hi)
     if cfg.table_z_m is not None:
-        # Two-ray fits from the two best free-space fits, the coefficient in its range.
+        # The reflection coefficient is fitted within its range.
         g0, dg = cfg.table_reflection, cfg.table_reflection_tolerance
-        fits = [_refine(args, np.append(ft.x, g0), np.append(lo, g0 - dg),
-                        np.append(hi, g0 + dg), cfg) for ft in fits]  # fmt: skip
-    elif excess is not None:
-        fits = [_refine(args, ft.x, lo, hi, cfg) for ft in fits]
+        starts = [np.append(x, g0) for x in starts]
+        starts += [np.r_[starts[0][:2], max(starts[0][2] - dz, lo[2]), g0]
+                   for dz in cfg.lower_restarts_m]  # fmt: skip
+        bounds = (np.append(lo, g0 - dg), np.append(hi, g0 + dg))
+    excess = few_excess = None
+    if overburden is not None:
+        excess = _excess_fn(overburden, a)
+        few_excess = lambda p: excess(p)[sub]  # noqa: E731
+    candidates = sorted((_refine((*few, cfg.table_z_m, few_excess), x0, *bounds, cfg)
+                         for x0 in starts), key=lambda ft: ft.cost)[:2]  # fmt: skip
+    args = (a, f, phasor, channel, len(freqs), cfg.table_z_m, excess)
+    fits = [_refine(args, ft.x, *bounds, cfg) for ft in candidates]
     fits.sort(key=lambda ft: ft.cost)
     best = fits[0]
     rival = any(

@@ -24,8 +24,9 @@ from scipy import ndimage
 from fusebot.perception import HeightMap
 
 #: Effective refractive index under the pile's surface, calibrated by
-#: ``benchmarks/calibrate_overburden.py --seed 1`` on piles the benchmark never scores
-#: (README, RF section).
+#: ``benchmarks/calibrate_overburden.py --seed 1 --tags 80`` on piles the benchmark never
+#: scores: p90 3.49 cm at 1.05 and 1.10 (median 1.26 and 0.99 cm), 4.13 cm at 1.15,
+#: 6.13 cm at 1.0 (README, RF section).
 EFFECTIVE_INDEX = 1.10
 
 
@@ -55,6 +56,11 @@ class Overburden:
         if self.samples < 1:
             raise ValueError(f"samples: must be >= 1, got {self.samples}")
 
+    @property
+    def top_m(self) -> float:
+        """Height of the pile's highest point, meters."""
+        return float(self.surface.height_m.max())
+
     def _interpolate(self, grid: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Bilinear values of a (H, W) grid over the surface's cells at world x, y."""
         s = self.surface
@@ -68,7 +74,7 @@ class Overburden:
         """(M,) one-way extra electrical length, meters, of the straight paths from (3,)
         ``tag_m`` to each of the (M, 3) ``antenna_m`` (antennas above the tag)."""
         surface = self.surface
-        top = float(surface.height_m.max())
+        top = self.top_m
         seg = antenna_m - tag_m
         rise = np.maximum(seg[:, 2], 1e-6)
         if top <= tag_m[2] or self.effective_index == 1.0:
