@@ -194,19 +194,20 @@ def _plot_cdf(rows: dict[str, list[dict]], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6, 4))
-    for name, rs in rows.items():
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for (name, rs), color in zip(rows.items(), colors, strict=False):
         for localizer, style in (("overburden", "-"), ("free_space", ":")):
             e = [r["error_m"] for r in rs if r["localizer"] == localizer]
             e = np.sort([x for x in e if x is not None]) * 100
             if len(e):
-                ax.plot(e, np.arange(1, len(e) + 1) / len(e), style,
+                ax.plot(e, np.arange(1, len(e) + 1) / len(e), style, color=color,
                         label=f"{name}, {localizer}", lw=2 if name == "default" else 1)  # fmt: skip
-    ax.axvline(1.5, color="gray", ls=":", lw=1)
-    ax.axvline(3.0, color="gray", ls="--", lw=1)
-    ax.set_xlabel("3D localization error (cm)")
+    for target in (1.5, 3.0):
+        ax.axvline(target, color="gray", lw=0.8)
+    ax.set_xlabel("3D localization error (cm); gray: the 1.5 and 3 cm targets")
     ax.set_ylabel("fraction of tags")
     ax.set_xlim(0, 10)
     ax.legend(fontsize=7)
-    ax.set_title("RFID localization error (dotted: 1.5 cm, dashed: 3 cm)")
+    ax.set_title("RFID localization error; solid: overburden, dotted: free space")
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
