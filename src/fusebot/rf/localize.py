@@ -10,11 +10,13 @@ unknown offset of channel ``k`` (reader chain and tag chip). Two steps:
    to [0, 1]. The mirror image of a planar scan is excluded by the volume (tags lie below).
 2. **Refinement**: robust nonlinear least squares (soft-L1) on the chordal phase residual
    ``exp(j theta_n) - exp(j (4 pi f_n d_n / c + o_k))`` with the offsets ``o_k`` projected
-   out in closed form (variable projection), from the best few hologram peaks; then the
-   same with a two-ray channel (line of sight plus the table's mirror image, reflection
-   coefficient estimated), since the searcher knows where the table is, and, given the
-   pile's surface, the delay through the items over the tag
-   (:class:`~fusebot.rf.overburden.Overburden`). The fit with the lowest cost wins.
+   out in closed form (variable projection). Free-space fits from the best hologram peaks
+   seed the final model: a two-ray channel (line of sight plus the table's mirror image,
+   reflection coefficient estimated), since the searcher knows where the table is, and,
+   given the pile's surface, the delay through the items over the tag
+   (:class:`~fusebot.rf.overburden.Overburden`). The final model is fitted from the two
+   best seeds and from the best moved lower (``LocalizerConfig.lower_restarts_m``) on the
+   hologram's subset of reads, then its two best fits on all reads; the lowest cost wins.
 
 The covariance comes from the Jacobian at the solution: a direction the scan cannot
 observe (along a line scan's normal plane) gets a large variance, and the estimate is

@@ -2,9 +2,9 @@
 
 An RF-transparent item slows the wave: a path through thickness ``t`` of material with
 refractive index ``n`` is ``(n - 1) t`` longer, electrically, than through air. A
-free-space model reads that as range, so a tag under several centimetres of items comes
-out too deep (paper Sec. IV-B localizes through occlusions; RF-Grasp and RFind measure the
-same effect as a range bias behind dielectrics).
+free-space model reads that as range; since slant paths cross more of the pile than the
+vertical one, a buried tag is misplaced, mostly in height (paper Sec. IV-B localizes
+through occlusions; on our piles free space puts buried tags 1.7 cm too high on average).
 
 The camera sees the pile's top surface, not what lies inside it. So every path is charged
 the length it runs under the observed surface, at an *effective* index ``n_eff``: about
@@ -73,7 +73,6 @@ class Overburden:
     def excess_path_m(self, tag_m: np.ndarray, antenna_m: np.ndarray) -> np.ndarray:
         """(M,) one-way extra electrical length, meters, of the straight paths from (3,)
         ``tag_m`` to each of the (M, 3) ``antenna_m`` (antennas above the tag)."""
-        surface = self.surface
         top = self.top_m
         seg = antenna_m - tag_m
         rise = np.maximum(seg[:, 2], 1e-6)
@@ -82,7 +81,7 @@ class Overburden:
         dz = (top - tag_m[2]) / self.samples
         z = tag_m[2] + (np.arange(self.samples) + 0.5) * dz  # (K,)
         s = (z[None, :] - tag_m[2]) / rise[:, None]  # (M, K) fraction of the segment
-        h = self._interpolate(surface.height_m, tag_m[0] + s * seg[:, 0, None],
+        h = self._interpolate(self.surface.height_m, tag_m[0] + s * seg[:, 0, None],
                               tag_m[1] + s * seg[:, 1, None])  # fmt: skip
         under = 1.0 / (1.0 + np.exp(-(h - z[None, :]) / self.softness_m))
         length = under.sum(axis=1) * dz * np.linalg.norm(seg, axis=1) / rise
