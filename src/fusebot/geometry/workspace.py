@@ -44,6 +44,11 @@ class Workspace:
         """(3,) center of the workspace footprint on the table."""
         return np.array([(self.x_min_m + self.x_max_m) / 2, (self.y_min_m + self.y_max_m) / 2, 0])
 
+    @property
+    def footprint_xy_m(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """((x_min, y_min), (x_max, y_max)) of the footprint on the table, world frame."""
+        return (self.x_min_m, self.y_min_m), (self.x_max_m, self.y_max_m)
+
     def contains_xy(self, xy_m: np.ndarray, margin_m: float = 0.0) -> np.ndarray:
         """Boolean mask of which (N, 2) points lie inside the footprint shrunk by ``margin_m``."""
         xy = np.atleast_2d(xy_m)

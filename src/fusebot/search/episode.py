@@ -242,6 +242,4 @@ def focus_on_target(view: WorkAreaView) -> WorkAreaView:
 
 def workspace_heightmap(frame: RGBDFrame, workspace: Workspace, cell_m: float) -> HeightMap:
     """The frame's height map over the workspace footprint."""
-    lower = (workspace.x_min_m, workspace.y_min_m)
-    upper = (workspace.x_max_m, workspace.y_max_m)
-    return heightmap_from_frame(frame, lower, upper, cell_m)
+    return heightmap_from_frame(frame, *workspace.footprint_xy_m, cell_m)

@@ -67,9 +67,7 @@ def workspace_grid(workspace: Workspace, voxel_size_m: float = 0.025) -> VoxelGr
 
 def scan_overburden(scan: Scan, workspace: Workspace) -> Overburden:
     """What lies over the tags, as the scan's frames saw the pile's top surface."""
-    lower = (workspace.x_min_m, workspace.y_min_m)
-    upper = (workspace.x_max_m, workspace.y_max_m)
-    return Overburden(top_surface(scan.frames, lower, upper))
+    return Overburden(top_surface(scan.frames, *workspace.footprint_xy_m))
 
 
 @dataclass(frozen=True)
