@@ -129,7 +129,7 @@ def test_two_ray_model_removes_the_table_bias():
     f = np.tile(FREQS, len(path))
     tag = np.array([0.12, -0.08, 0.10])
     offsets = np.tile(rng.uniform(0, 2 * np.pi, len(FREQS)), len(path))
-    th = np.mod(np.angle(_model_phasor(np.append(tag, -0.3), a, f, 0.0)) + offsets, 2 * np.pi)
+    th = np.mod(np.angle(_model_phasor(np.append(tag, -0.3), a, f, 0.0)[0]) + offsets, 2 * np.pi)
     free = localize_tag(a, f, th, VOLUME, config=FREE_SPACE)
     two_ray = localize_tag(a, f, th, VOLUME)
     assert np.linalg.norm(free.position_m - tag) > 0.01
@@ -175,3 +175,60 @@ def test_overburden_rejects_bad_input():
         Overburden(flat_layer(0.1), effective_index=0.9)
     with pytest.raises(ValueError, match="surface"):
         Overburden(flat_layer(np.nan))
+
+
+def bumpy_surface(rng, cell_m=0.01) -> HeightMap:
+    """A random pile surface 2-14 cm high over the test volume."""
+    shape = (int(0.8 / cell_m), int(1.0 / cell_m))
+    heights = rng.uniform(0.02, 0.14, shape).astype(np.float32)
+    return HeightMap((-0.5, -0.4), cell_m, heights, np.zeros((*shape, 3), np.uint8))
+
+
+def test_excess_gradient_matches_finite_differences():
+    rng = np.random.default_rng(8)
+    over = Overburden(bumpy_surface(rng))
+    antennas = square_path()[::7]
+    for tag in rng.uniform([-0.3, -0.2, 0.0], [0.3, 0.2, 0.1], (5, 3)):
+        _, grad = over.excess_path_m(tag, antennas, with_gradient=True)
+        h = 1e-7
+        numeric = np.stack([(over.excess_path_m(tag + h * e, antennas)
+                             - over.excess_path_m(tag - h * e, antennas)) / (2 * h)
+                            for e in np.eye(3)], axis=1)  # fmt: skip
+        np.testing.assert_allclose(grad, numeric, atol=1e-3 * np.abs(numeric).max())
+
+
+@pytest.mark.parametrize("model", ["free_space", "two_ray", "two_ray_overburden"])
+def test_fit_jacobian_matches_finite_differences(model):
+    """The refinement's analytic Jacobian, offsets projected out, is the residuals'
+    derivative."""
+    from scipy.optimize._numdiff import approx_derivative
+
+    from fusebot.rf.localize import _excess_fn, _jacobian, _residuals
+
+    rng = np.random.default_rng(9)
+    tag = np.array([0.1, -0.05, 0.04])
+    a, f, th = measure(square_path(), tag, rng, noise_rad=0.2)
+    _, channel = np.unique(f, return_inverse=True)
+    excess = _excess_fn(Overburden(bumpy_surface(rng)), a) if "overburden" in model else None
+    x = tag + 0.01 if model == "free_space" else np.append(tag + 0.01, -0.25)
+    args = (a, f, np.exp(1j * th), channel, len(FREQS),
+            None if model == "free_space" else 0.0, excess)  # fmt: skip
+    numeric = approx_derivative(_residuals, x, method="3-point", abs_step=1e-7, args=args)
+    analytic = _jacobian(x, *args)
+    assert np.linalg.norm(analytic - numeric) < 1e-4 * np.linalg.norm(numeric)
+
+
+def test_hologram_is_the_formula():
+    """The vectorised hologram equals its definition (module doc) computed directly."""
+    from fusebot.rf.localize import hologram
+
+    rng = np.random.default_rng(10)
+    a, f, th = measure(square_path(step=0.05), np.array([0.0, 0.1, 0.05]), rng, 0.1)
+    _, channel = np.unique(f, return_inverse=True)
+    k = 4 * np.pi * f / C_M_S
+    points = rng.uniform([-0.4, -0.3, 0.0], [0.4, 0.3, 0.3], (50, 3))
+    direct = [sum(abs(np.exp(1j * (th - k * np.linalg.norm(a - p, axis=1)))[channel == c].sum())
+                  ** 2 for c in range(len(FREQS))) for p in points]  # fmt: skip
+    direct = np.array(direct) / (np.bincount(channel) ** 2).sum()
+    got = hologram(points, a, k, np.exp(1j * th), channel, len(FREQS))
+    np.testing.assert_allclose(got, direct, atol=1e-5)

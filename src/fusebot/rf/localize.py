@@ -10,13 +10,14 @@ unknown offset of channel ``k`` (reader chain and tag chip). Two steps:
    to [0, 1]. The mirror image of a planar scan is excluded by the volume (tags lie below).
 2. **Refinement**: robust nonlinear least squares (soft-L1) on the chordal phase residual
    ``exp(j theta_n) - exp(j (4 pi f_n d_n / c + o_k))`` with the offsets ``o_k`` projected
-   out in closed form (variable projection). Free-space fits from the best hologram peaks
-   seed the final model: a two-ray channel (line of sight plus the table's mirror image,
-   reflection coefficient estimated), since the searcher knows where the table is, and,
-   given the pile's surface, the delay through the items over the tag
-   (:class:`~fusebot.rf.overburden.Overburden`). The final model is fitted from the two
-   best seeds and from the best moved lower (``LocalizerConfig.lower_restarts_m``) on the
-   hologram's subset of reads, then its two best fits on all reads; the lowest cost wins.
+   out in closed form (variable projection), with an analytic Jacobian. Free-space fits
+   from the best hologram peaks seed the final model: a two-ray channel (line of sight
+   plus the table's mirror image, reflection coefficient estimated), since the searcher
+   knows where the table is, and, given the pile's surface, the delay through the items
+   over the tag (:class:`~fusebot.rf.overburden.Overburden`). The final model is fitted
+   from the two best seeds and from the best moved lower
+   (``LocalizerConfig.lower_restarts_m``) on the hologram's subset of reads, then its two
+   best fits on all reads; the lowest cost wins.
 
 The covariance comes from the Jacobian at the solution: a direction the scan cannot
 observe (along a line scan's normal plane) gets a large variance, and the estimate is
@@ -131,6 +132,8 @@ class LocalizerConfig:
         lower_restarts_m: the best free-space fit also seeds two-ray fits this much lower.
             Near the table the line of sight and its image nearly coincide, and a fit
             started from above settles in a twin minimum several cm too high.
+        tolerance: the fits stop when the cost, the position (relative to its norm: 1e-4
+            is 0.03 mm here) or the gradient change by less than this.
     """
 
     coarse_step_m: float = 0.04
@@ -141,6 +144,7 @@ class LocalizerConfig:
     table_reflection: float = -0.3
     table_reflection_tolerance: float = 0.1
     lower_restarts_m: tuple[float, ...] = (0.04, 0.08)
+    tolerance: float = 1e-4
 
 
 def _check_reads(antenna_m, frequency_hz, phase_rad):
@@ -177,59 +181,111 @@ def hologram(
         (G,) values in [0, 1].
     """
     counts = np.bincount(channel, minlength=n_channels).astype(float)
-    onehot = np.zeros((len(channel), n_channels), dtype=np.complex64)
+    onehot = np.zeros((len(channel), n_channels))
     onehot[np.arange(len(channel)), channel] = 1.0
-    weights = (phasor[:, None] * onehot).astype(np.complex64)  # (N, K)
+    # Per-channel weights [Re | Im] (N, 2K); steering exp(-j phase) = cos - j sin, with the
+    # phase in float32 (its sin and cos are vectorised; 1e-5 rad of rounding at 50 rad).
+    weights = np.concatenate([phasor.real[:, None] * onehot, phasor.imag[:, None] * onehot],
+                             axis=1).astype(np.float32)  # fmt: skip
+    antenna_sq = (antenna_m**2).sum(axis=1)
     out = np.zeros(len(points_m))
-    for start in range(0, len(points_m), 1024):
-        p = points_m[start : start + 1024]
-        diff = p[:, None, :] - antenna_m[None, :, :]
-        d = np.sqrt(np.einsum("gnc,gnc->gn", diff, diff))
-        steer = np.exp((-1j * wavenumber[None, :] * d).astype(np.complex64))
-        sums = steer @ weights  # (G, K): per-channel coherent sums
-        out[start : start + 1024] = (sums.real**2 + sums.imag**2).sum(axis=1)
+    for start in range(0, len(points_m), 4096):
+        p = points_m[start : start + 4096]
+        d2 = (p**2).sum(axis=1)[:, None] + antenna_sq[None, :] - 2 * p @ antenna_m.T
+        phase = (np.sqrt(np.maximum(d2, 0.0)) * wavenumber[None, :]).astype(np.float32)
+        cos_w, sin_w = np.cos(phase) @ weights, np.sin(phase) @ weights  # (G, 2K)
+        real = cos_w[:, :n_channels] + sin_w[:, n_channels:]
+        imag = cos_w[:, n_channels:] - sin_w[:, :n_channels]
+        out[start : start + 4096] = (real**2 + imag**2).sum(axis=1)
     return out / float((counts**2).sum())
 
 
-def _model_phasor(x, antenna_m, frequency_hz, table_z_m, excess=None):
+def _model_phasor(x, antenna_m, frequency_hz, table_z_m, excess=None, with_jacobian=False):
     """Unit phasors exp(j theta) the channel model predicts, offsets excluded.
 
     ``x`` is (3,) a position, or (4,) a position and the table's one-way reflection
     coefficient when ``table_z_m`` is set (two-ray channel: line of sight plus the image in
     the plane z = table_z_m; round trip = one way squared). ``excess``, if given, maps the
-    position to the (N,) extra one-way electrical length of the line of sight through the
-    items over the tag (:class:`~fusebot.rf.overburden.Overburden`); the short reflected
-    path is kept in free space.
+    position (and a flag asking for the (N, 3) gradient too) to the (N,) extra one-way
+    electrical length of the line of sight through the items over the tag
+    (:class:`~fusebot.rf.overburden.Overburden`); the short reflected path is kept in free
+    space.
+
+    Returns:
+        (N,) complex phasors and, ``with_jacobian``, their (N, len(x)) derivatives (the
+        excess's derivative is :class:`~fusebot.rf.overburden.Overburden`'s), else None.
     """
     k1 = 2 * np.pi * frequency_hz / C_M_S
-    d = np.linalg.norm(antenna_m - x[:3], axis=1)
-    if excess is not None:
+    los = x[:3] - antenna_m
+    d = np.linalg.norm(los, axis=1)
+    grad_d = los / d[:, None]  # (N, 3)
+    if excess is not None and with_jacobian:
+        e, grad_e = excess(x[:3], True)
+        d, grad_d = d + e, grad_d + grad_e
+    elif excess is not None:
         d = d + excess(x[:3])
     if table_z_m is None:
-        return np.exp(2j * k1 * d)
-    image = np.array([x[0], x[1], 2 * table_z_m - x[2]])
-    d_img = np.linalg.norm(antenna_m - image, axis=1)
-    one_way = np.exp(-1j * k1 * d) / d + x[3] * np.exp(-1j * k1 * d_img) / d_img
-    h = one_way**2
-    return np.conj(h) / np.abs(h)
+        model = np.exp(2j * k1 * d)
+        return model, (2j * k1 * model)[:, None] * grad_d if with_jacobian else None
+    image = np.array([x[0], x[1], 2 * table_z_m - x[2]]) - antenna_m
+    d_img = np.linalg.norm(image, axis=1)
+    direct = np.exp(-1j * k1 * d) / d
+    mirrored = np.exp(-1j * k1 * d_img) / d_img
+    one_way = direct + x[3] * mirrored
+    model = (np.conj(one_way) / np.abs(one_way)) ** 2  # the phase of one_way**2, negated
+    if not with_jacobian:
+        return model, None
+    d_one_way = np.concatenate([
+        ((-1j * k1 - 1 / d) * direct)[:, None] * grad_d
+        + (x[3] * (-1j * k1 - 1 / d_img) * mirrored / d_img)[:, None] * image * [1, 1, -1],
+        mirrored[:, None],
+    ], axis=1)  # fmt: skip
+    return model, -2j * model[:, None] * (d_one_way / one_way[:, None]).imag
 
 
-def _residuals(x, antenna_m, frequency_hz, phasor, channel, n_channels, table_z_m,
-               excess=None):  # fmt: skip
-    """Stacked real and imaginary chordal residuals of the reads at ``x``."""
-    model = _model_phasor(x, antenna_m, frequency_hz, table_z_m, excess)
-    # Closed-form offsets: o_k = angle(sum_{n in k} phasor_n conj(model_n)).
-    prod = phasor * model.conj()
-    corr = np.bincount(channel, weights=prod.real, minlength=n_channels) + 1j * np.bincount(
-        channel, weights=prod.imag, minlength=n_channels
+def _projected(x, antenna_m, frequency_hz, phasor, channel, n_channels, table_z_m,
+               excess=None, with_jacobian=False):  # fmt: skip
+    """Complex residuals ``phasor - model * exp(j o_k)`` with the offsets ``o_k`` solved in
+    closed form, o_k = angle(c_k), c_k = sum_{n in k} phasor_n conj(model_n), and, when asked,
+    their (N, len(x)) derivatives (the offsets' dependence on ``x`` included)."""
+    model, d_model = _model_phasor(x, antenna_m, frequency_hz, table_z_m, excess, with_jacobian)
+    corr = _channel_sums(phasor * model.conj(), channel, n_channels)
+    unit = (corr / np.abs(corr))[channel]
+    residual = phasor - model * unit
+    if not with_jacobian:
+        return residual, None
+    d_corr = np.stack(
+        [_channel_sums(phasor * np.conj(col), channel, n_channels) for col in d_model.T], axis=1
+    )  # (K, P)
+    d_unit = 1j * unit[:, None] * (np.conj(unit)[:, None] * d_corr[channel]).imag
+    d_unit /= np.abs(corr)[channel, None]
+    return residual, -(d_model * unit[:, None] + model[:, None] * d_unit)
+
+
+def _channel_sums(values, channel, n_channels):
+    """(K,) sums of complex (N,) ``values`` per channel."""
+    return np.bincount(channel, weights=values.real, minlength=n_channels) + 1j * np.bincount(
+        channel, weights=values.imag, minlength=n_channels
     )
-    r = phasor - model * np.exp(1j * np.angle(corr))[channel]
+
+
+def _residuals(x, *args):
+    """Stacked real and imaginary chordal residuals (2N,) of the reads at ``x``; ``args``
+    as :func:`_projected`'s after ``x``."""
+    r, _ = _projected(x, *args, with_jacobian=False)
     return np.concatenate([r.real, r.imag])
 
 
+def _jacobian(x, *args):
+    """(2N, len(x)) derivatives of :func:`_residuals`."""
+    _, jac = _projected(x, *args, with_jacobian=True)
+    return np.concatenate([jac.real, jac.imag])
+
+
 def _refine(args, x0, lower, upper, cfg):
-    return least_squares(_residuals, x0, args=args, bounds=(lower, upper), loss="soft_l1",
-                         f_scale=cfg.soft_l1_scale, x_scale=0.01)  # fmt: skip
+    return least_squares(_residuals, x0, jac=_jacobian, args=args, bounds=(lower, upper),
+                         loss="soft_l1", f_scale=cfg.soft_l1_scale, x_scale=0.01,
+                         ftol=cfg.tolerance, xtol=cfg.tolerance, gtol=cfg.tolerance)  # fmt: skip
 
 
 def localize_tag(
@@ -292,7 +348,7 @@ def localize_tag(
     excess = few_excess = None
     if overburden is not None:
         excess = _excess_fn(overburden, a)
-        few_excess = lambda p: excess(p)[sub]  # noqa: E731
+        few_excess = _subset(excess, sub)
     candidates = sorted((_refine((*few, cfg.table_z_m, few_excess), x0, *bounds, cfg)
                          for x0 in starts), key=lambda ft: ft.cost)[:2]  # fmt: skip
     args = (a, f, phasor, channel, len(freqs), cfg.table_z_m, excess)
@@ -330,10 +386,31 @@ def localize_tag(
 
 
 def _excess_fn(overburden: Overburden, antenna_m: np.ndarray):
-    """position -> (N,) excess path of each read, computed once per distinct antenna
-    position (reads on all channels share one)."""
+    """(position, with_gradient) -> the (N,) excess path of each read (and its (N, 3)
+    gradient), computed once per distinct antenna position (reads on all channels share
+    one)."""
     positions, inverse = np.unique(antenna_m, axis=0, return_inverse=True)
-    return lambda p: overburden.excess_path_m(p, positions)[inverse.ravel()]
+    inverse = inverse.ravel()
+
+    def excess(p, with_gradient=False):
+        if not with_gradient:
+            return overburden.excess_path_m(p, positions)[inverse]
+        e, grad = overburden.excess_path_m(p, positions, with_gradient=True)
+        return e[inverse], grad[inverse]
+
+    return excess
+
+
+def _subset(excess, rows):
+    """The excess function of ``excess`` restricted to the reads ``rows``."""
+
+    def subset(p, with_gradient=False):
+        if not with_gradient:
+            return excess(p)[rows]
+        e, grad = excess(p, True)
+        return e[rows], grad[rows]
+
+    return subset
 
 
 @dataclass(frozen=True)

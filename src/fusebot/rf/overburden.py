@@ -19,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from fusebot.perception import HeightMap
 
@@ -61,28 +60,70 @@ class Overburden:
         """Height of the pile's highest point, meters."""
         return float(self.surface.height_m.max())
 
-    def _interpolate(self, grid: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Bilinear values of a (H, W) grid over the surface's cells at world x, y."""
+    def _bilinear(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Bilinear surface height at world ``x``, ``y`` (same shape; the edge value held
+        outside the map) and its gradient, shape ``x.shape + (2,)``, d/dx and d/dy."""
         s = self.surface
-        rows = (np.ravel(y) - s.origin_m[1]) / s.cell_m - 0.5
-        cols = (np.ravel(x) - s.origin_m[0]) / s.cell_m - 0.5
-        return ndimage.map_coordinates(grid, [rows, cols], order=1, mode="nearest").reshape(
-            np.shape(x)
-        )
+        grid = s.height_m.astype(float)
+        shape = np.array(grid.shape)
+        coords = np.stack([(y - s.origin_m[1]) / s.cell_m - 0.5,
+                           (x - s.origin_m[0]) / s.cell_m - 0.5], axis=-1)  # fmt: skip
+        inside = (coords > 0) & (coords < shape - 1)
+        coords = np.clip(coords, 0, shape - 1)
+        corner = np.minimum(np.floor(coords).astype(int), np.maximum(shape - 2, 0))
+        frac = coords - corner
+        r0, c0 = corner[..., 0], corner[..., 1]
+        r1, c1 = np.minimum(r0 + 1, shape[0] - 1), np.minimum(c0 + 1, shape[1] - 1)
+        fr, fc = frac[..., 0], frac[..., 1]
+        h00, h01, h10, h11 = grid[r0, c0], grid[r0, c1], grid[r1, c0], grid[r1, c1]
+        bottom, top = h00 + fc * (h01 - h00), h10 + fc * (h11 - h10)
+        d_row = (top - bottom) * inside[..., 0]
+        d_col = ((1 - fr) * (h01 - h00) + fr * (h11 - h10)) * inside[..., 1]
+        return bottom + fr * (top - bottom), np.stack([d_col, d_row], axis=-1) / s.cell_m
 
-    def excess_path_m(self, tag_m: np.ndarray, antenna_m: np.ndarray) -> np.ndarray:
+    def excess_path_m(
+        self, tag_m: np.ndarray, antenna_m: np.ndarray, with_gradient: bool = False
+    ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """(M,) one-way extra electrical length, meters, of the straight paths from (3,)
-        ``tag_m`` to each of the (M, 3) ``antenna_m`` (antennas above the tag)."""
-        top = self.top_m
+        ``tag_m`` to each of the (M, 3) ``antenna_m`` (antennas above the tag), and, with
+        ``with_gradient``, its (M, 3) derivative with respect to ``tag_m``.
+
+        Each path is sampled at ``samples`` heights ``z_k`` evenly spaced from the tag up to
+        the pile's top ``T``; the length under the surface is the sum over the samples of
+        logistic((h(q_k) - z_k) / softness) dz |seg| / rise, ``q_k`` the path's (x, y) at
+        ``z_k``, dz = (T - tag z) / samples.
+        """
+        top, n = self.top_m, self.samples
         seg = antenna_m - tag_m
         rise = np.maximum(seg[:, 2], 1e-6)
         if top <= tag_m[2] or self.effective_index == 1.0:
-            return np.zeros(len(antenna_m))
-        dz = (top - tag_m[2]) / self.samples
-        z = tag_m[2] + (np.arange(self.samples) + 0.5) * dz  # (K,)
-        s = (z[None, :] - tag_m[2]) / rise[:, None]  # (M, K) fraction of the segment
-        h = self._interpolate(self.surface.height_m, tag_m[0] + s * seg[:, 0, None],
-                              tag_m[1] + s * seg[:, 1, None])  # fmt: skip
+            zero = np.zeros(len(antenna_m))
+            return (zero, np.zeros((len(antenna_m), 3))) if with_gradient else zero
+        u = (np.arange(n) + 0.5) / n  # (K,) sample position between the tag and the top
+        depth = top - tag_m[2]
+        z = tag_m[2] + u * depth
+        frac = u[None, :] * depth / rise[:, None]  # (M, K) fraction of the segment
+        qx = tag_m[0] + frac * seg[:, 0, None]
+        qy = tag_m[1] + frac * seg[:, 1, None]
+        h, grad_h = self._bilinear(qx, qy)
         under = 1.0 / (1.0 + np.exp(-(h - z[None, :]) / self.softness_m))
-        length = under.sum(axis=1) * dz * np.linalg.norm(seg, axis=1) / rise
-        return (self.effective_index - 1.0) * length
+        length = np.linalg.norm(seg, axis=1)
+        slant = length / rise
+        scale = (self.effective_index - 1.0) * depth / n
+        excess = scale * under.sum(axis=1) * slant
+        if not with_gradient:
+            return excess
+        # d/d tag of: the logistic's argument g_k, the slant factor and the depth.
+        d_under = under * (1 - under) / self.softness_m  # (M, K)
+        d_frac_dz = u[None, :] * (top - antenna_m[:, 2, None]) / rise[:, None] ** 2
+        d_g = np.empty(h.shape + (3,))
+        d_g[..., :2] = grad_h * (1 - frac)[..., None]
+        d_g[..., 2] = (grad_h * seg[:, None, :2]).sum(axis=-1) * d_frac_dz - (1 - u)[None, :]
+        d_slant = -seg / (length * rise)[:, None]
+        d_slant[:, 2] += length / rise**2
+        gradient = scale * (
+            (d_under[..., None] * d_g).sum(axis=1) * slant[:, None]
+            + under.sum(axis=1)[:, None] * d_slant
+        )
+        gradient[:, 2] -= excess / depth
+        return excess, gradient
