@@ -189,14 +189,15 @@ def hologram(
                              axis=1).astype(np.float32)  # fmt: skip
     antenna_sq = (antenna_m**2).sum(axis=1)
     out = np.zeros(len(points_m))
-    for start in range(0, len(points_m), 4096):
-        p = points_m[start : start + 4096]
+    chunk = max(1, 2**21 // len(antenna_m))  # points per block: ~2M phases, ~50 MB
+    for start in range(0, len(points_m), chunk):
+        p = points_m[start : start + chunk]
         d2 = (p**2).sum(axis=1)[:, None] + antenna_sq[None, :] - 2 * p @ antenna_m.T
         phase = (np.sqrt(np.maximum(d2, 0.0)) * wavenumber[None, :]).astype(np.float32)
         cos_w, sin_w = np.cos(phase) @ weights, np.sin(phase) @ weights  # (G, 2K)
         real = cos_w[:, :n_channels] + sin_w[:, n_channels:]
         imag = cos_w[:, n_channels:] - sin_w[:, :n_channels]
-        out[start : start + 4096] = (real**2 + imag**2).sum(axis=1)
+        out[start : start + chunk] = (real**2 + imag**2).sum(axis=1)
     return out / float((counts**2).sum())
 
 
