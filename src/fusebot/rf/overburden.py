@@ -24,8 +24,8 @@ from fusebot.perception import HeightMap
 
 #: Effective refractive index under the pile's surface, calibrated by
 #: ``benchmarks/calibrate_overburden.py --seed 1 --tags 80`` on piles the benchmark never
-#: scores: p90 3.49 cm at 1.05 and 1.10 (median 1.26 and 0.99 cm), 4.13 cm at 1.15,
-#: 6.13 cm at 1.0 (README, RF section).
+#: scores: p90 6.13 / 3.59 / 3.51 / 4.12 / 4.65 cm at 1.0 / 1.05 / 1.10 / 1.15 / 1.20
+#: (README, RF section).
 EFFECTIVE_INDEX = 1.10
 
 
