@@ -195,3 +195,19 @@ def test_top_surface_of_two_views_is_the_boxes_tops(perfect_camera):
     assert abs(surface.height_m[surface.cell_of((-0.2, 0.2))]) < 0.005  # the bare table
     with pytest.raises(ValueError, match="frames"):
         top_surface([], (-0.3, -0.3), (0.3, 0.3))
+
+
+def test_top_surface_ignores_what_one_frame_alone_saw(perfect_camera):
+    """A phantom bump in one of three frames (a flying-pixel patch 10 cm nearer the camera)
+    does not change the surface: each cell takes the frames' median."""
+    camera = perfect_camera(build_handmade([("small_box", (0.0, 0.0))]))
+    views = [frame(camera, pose_look_down(np.array([x, 0.0, 0.75]))) for x in (-0.05, 0.0, 0.05)]
+    depth = views[1].depth_m.copy()
+    depth[120:160, 120:160] -= 0.1
+    bumped = [views[0], RGBDFrame(views[1].rgb, depth, views[1].T_world_cam, views[1].intrinsics),
+              views[2]]  # fmt: skip
+    footprint = (-0.3, -0.3), (0.3, 0.3)
+    clean = top_surface(views, *footprint).height_m
+    alone, before = (top_surface(v[1:2], *footprint).height_m for v in (bumped, views))
+    assert (alone - before > 0.05).sum() > 10
+    np.testing.assert_allclose(top_surface(bumped, *footprint).height_m, clean, atol=1e-6)

@@ -96,9 +96,11 @@ def top_surface(
     frames: Sequence[RGBDFrame], lower_xy_m: np.ndarray, upper_xy_m: np.ndarray,
     cell_m: float = 0.01,
 ) -> HeightMap:  # fmt: skip
-    """The highest point any of ``frames`` saw in each cell of a grid over
-    [lower_xy_m, upper_xy_m]; a cell no frame saw takes its nearest seen cell's height, and
-    with nothing seen the surface is the table (0). No color.
+    """The pile's top surface over a grid on [lower_xy_m, upper_xy_m]: per cell, the median
+    over the frames that saw it of each frame's highest point there (one frame's noise and
+    the edges it dilates into its dropouts do not carry); a cell no frame saw takes its
+    nearest seen cell's height, and with nothing seen the surface is the table (0). No
+    color.
 
     Raises:
         ValueError: no frames.
@@ -110,7 +112,7 @@ def top_surface(
     seen = np.isfinite(stack).any(axis=0)
     height = np.zeros(seen.shape, np.float32)
     if seen.any():
-        height = np.nanmax(np.where(seen[None], stack, 0.0), axis=0)
+        height = np.nanmedian(np.where(seen[None], stack, 0.0), axis=0)
         nearest = ndimage.distance_transform_edt(~seen, return_distances=False,
                                                  return_indices=True)  # fmt: skip
         height = height[nearest[0], nearest[1]]
