@@ -349,7 +349,7 @@ def localize_tag(
     excess = few_excess = None
     if overburden is not None:
         excess = _excess_fn(overburden, a)
-        few_excess = _subset(excess, sub)
+        few_excess = _excess_fn(overburden, a[sub])
     candidates = sorted((_refine((*few, cfg.table_z_m, few_excess), x0, *bounds, cfg)
                          for x0 in starts), key=lambda ft: ft.cost)[:2]  # fmt: skip
     args = (a, f, phasor, channel, len(freqs), cfg.table_z_m, excess)
@@ -400,18 +400,6 @@ def _excess_fn(overburden: Overburden, antenna_m: np.ndarray):
         return e[inverse], grad[inverse]
 
     return excess
-
-
-def _subset(excess, rows):
-    """The excess function of ``excess`` restricted to the reads ``rows``."""
-
-    def subset(p, with_gradient=False):
-        if not with_gradient:
-            return excess(p)[rows]
-        e, grad = excess(p, True)
-        return e[rows], grad[rows]
-
-    return subset
 
 
 @dataclass(frozen=True)
