@@ -201,8 +201,6 @@ def test_excess_gradient_matches_finite_differences():
 def test_fit_jacobian_matches_finite_differences(model):
     """The refinement's analytic Jacobian, offsets projected out, is the residuals'
     derivative."""
-    from scipy.optimize._numdiff import approx_derivative
-
     from fusebot.rf.localize import _excess_fn, _jacobian, _residuals
 
     rng = np.random.default_rng(9)
@@ -213,7 +211,9 @@ def test_fit_jacobian_matches_finite_differences(model):
     x = tag + 0.01 if model == "free_space" else np.append(tag + 0.01, -0.25)
     args = (a, f, np.exp(1j * th), channel, len(FREQS),
             None if model == "free_space" else 0.0, excess)  # fmt: skip
-    numeric = approx_derivative(_residuals, x, method="3-point", abs_step=1e-7, args=args)
+    h = 1e-7
+    numeric = np.stack([(_residuals(x + h * e, *args) - _residuals(x - h * e, *args)) / (2 * h)
+                        for e in np.eye(len(x))], axis=1)  # fmt: skip
     analytic = _jacobian(x, *args)
     assert np.linalg.norm(analytic - numeric) < 1e-4 * np.linalg.norm(numeric)
 
