@@ -219,7 +219,7 @@ def _model_phasor(x, antenna_m, frequency_hz, table_z_m, excess=None, with_jacob
     k1 = 2 * np.pi * frequency_hz / C_M_S
     los = x[:3] - antenna_m
     d = np.linalg.norm(los, axis=1)
-    grad_d = los / d[:, None]  # (N, 3)
+    grad_d = los / d[:, None] if with_jacobian else None  # (N, 3)
     if excess is not None and with_jacobian:
         e, grad_e = excess(x[:3], True)
         d, grad_d = d + e, grad_d + grad_e
