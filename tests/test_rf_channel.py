@@ -5,9 +5,10 @@ import dataclasses
 import numpy as np
 from conftest import build_handmade
 
+from fusebot.bench.rfid import mount_face
 from fusebot.geometry import sample_polyline
 from fusebot.rf import Quality, SearchVolume, localize_tags
-from fusebot.sim.rf_channel import ChannelConfig, RFChannel, tag_pose_m
+from fusebot.sim.rf_channel import ChannelConfig, RFChannel, tag_face_normal, tag_pose_m
 
 VOLUME = SearchVolume((-0.3, -0.3, 0.0), (0.3, 0.3, 0.35))
 
@@ -101,3 +102,18 @@ def test_path_through_the_tags_own_item_counts():
     assert abs(thickness - (hi[2] - under[2])) < 0.003 and not blocked
     on_top = np.array([center[0], center[1], hi[2]])
     assert channel.path_materials(on_top, antenna)[0] < 0.002
+    assert channel.path_materials(under, antenna, ignore=0) == (0.0, False)
+
+
+def test_the_tags_face_normal_points_out_of_its_item():
+    """The box's tag is on a vertical face, the block's under it: the normal points from
+    the item's center through the tag, and the bench names the face."""
+    world = build_handmade([("small_box", (0.0, 0.0)), ("toy_block", (0.2, 0.0))],
+                           tagged=(0, 1))  # fmt: skip
+    for i, face in ((0, "side"), (1, "bottom")):
+        lo, hi = world.aabbs_m()[i]
+        outward = tag_pose_m(world, i)[0] - (lo + hi) / 2
+        normal = tag_face_normal(world, i)
+        assert np.isclose(np.linalg.norm(normal), 1.0)
+        assert normal @ outward > 0.9 * np.linalg.norm(outward)
+        assert mount_face(world, i) == face

@@ -204,6 +204,9 @@ def _cmd_rfid_bench(args: argparse.Namespace) -> int:
         f"p90 {cm(summary['p90_error_m'])}; occluded ({summary['n_occluded']}) median "
         f"{cm(summary['median_error_occluded_m'])}; {summary['mean_time_per_tag_s']:.3f} s/tag"
     )
+    for face, stats in summary["by_mount_face"].items():
+        console.print(f"  tags on the {face} of their item ({stats['n_localized']}): median "
+                      f"{cm(stats['median_error_m'])}, p90 {cm(stats['p90_error_m'])}")  # fmt: skip
     free = summary["free_space"]
     console.print(f"  same reads, pile ignored (free space): median {cm(free['median_error_m'])}, "
                   f"p90 {cm(free['p90_error_m'])}")  # fmt: skip

@@ -4,7 +4,8 @@ The same reads are localized twice: with the overburden the scan's frames saw (w
 search uses) and in free space (the pile ignored), so the gain is measured, not assumed.
 Every tag placed counts in ``read_fraction``; errors are over tags that gave an estimate
 (quality ok or ambiguous). A tag is *occluded* when the straight path from it to the
-antenna crosses an item (its own included) at every scan waypoint.
+antenna crosses an item (its own included) at every scan waypoint. Each tag's mounting
+face is reported as top, side or bottom, by its outward normal in the world when scanned.
 """
 
 from __future__ import annotations
@@ -22,9 +23,10 @@ from fusebot.geometry import square_scan_poses
 from fusebot.rf import EFFECTIVE_INDEX, Quality, SearchVolume, localize_tags
 from fusebot.search import run_scan
 from fusebot.search.scan import scan_overburden
-from fusebot.sim.rf_channel import ChannelConfig, RFChannel, tag_pose_m
+from fusebot.sim.rf_channel import ChannelConfig, RFChannel, tag_face_normal, tag_pose_m
 from fusebot.sim.robot import SimRobot
 from fusebot.sim.scenario import Scenario
+from fusebot.sim.world import World
 
 #: Phase-noise floors (rad) and occluder refractive indices the sensitivity runs use.
 NOISE_LEVELS_RAD = (0.01, 0.05, 0.1, 0.2)
@@ -32,6 +34,7 @@ OCCLUDER_INDICES = (1.0, 1.15, 1.5)
 #: The localizers compared on the same reads: name -> effective index of the overburden
 #: (None: free space, the pile ignored).
 LOCALIZERS: dict[str, float | None] = {"overburden": EFFECTIVE_INDEX, "free_space": None}
+MOUNT_FACES = ("top", "side", "bottom")
 
 
 def bench_scenario(seed: int, world_index: int) -> Scenario:
@@ -59,17 +62,24 @@ def localization_rows(
         truth, _ = tag_pose_m(world, index)
         paths = [robot.channel.path_materials(truth, robot.antenna_position_m(T)) for T in poses]
         occluded = all(thickness > 0 or blocked for thickness, blocked in paths)
-        tags.append((world.objects[index], truth, occluded))
+        tags.append((world.objects[index], truth, occluded, mount_face(world, index)))
     rows = []
     for name, index in localizers.items():
         ob = None if index is None else dataclasses.replace(overburden, effective_index=index)
         t0 = time.process_time()
         loc = localize_tags(scan.reads, volume, robot.tag_database(), overburden=ob)
         cpu_s = (time.process_time() - t0) / max(len(loc.estimates), 1)
-        for obj, truth, occluded in tags:
-            rows.append(_row(obj, truth, occluded, loc.estimates.get(obj.tag.epc),
-                             {**label, "localizer": name, "cpu_s": cpu_s}))  # fmt: skip
+        for obj, truth, occluded, face in tags:
+            more = {**label, "localizer": name, "cpu_s": cpu_s, "mount_face": face}
+            rows.append(_row(obj, truth, occluded, loc.estimates.get(obj.tag.epc), more))
     return rows
+
+
+def mount_face(world: World, index: int) -> str:
+    """Which way the face object ``index``'s tag is on looks: ``top`` or ``bottom`` when its
+    outward normal is within 45 degrees of up or of down, else ``side``."""
+    up = float(tag_face_normal(world, index)[2])
+    return "top" if up > np.sqrt(0.5) else "bottom" if up < -np.sqrt(0.5) else "side"
 
 
 def _row(obj, truth: np.ndarray, occluded: bool, est, label: dict) -> dict:
@@ -153,6 +163,10 @@ def run_rfid_bench(
     cpu = [r["cpu_s"] for r in default_rows if r["n_reads"] > 0 and r["localizer"] == "overburden"]
     summary = {
         **_both(default_rows),
+        "by_mount_face": {
+            face: _stats([r for r in default_rows if r["mount_face"] == face])
+            for face in MOUNT_FACES
+        },
         "effective_index": EFFECTIVE_INDEX,
         "mean_time_per_tag_s": float(np.mean(cpu)) if cpu else None,
         "noise_levels": [

@@ -13,10 +13,11 @@ from fusebot.rf.localize import (
     localize_tag,
     localize_tags,
 )
-from fusebot.rf.overburden import EFFECTIVE_INDEX, Overburden
+from fusebot.rf.overburden import EFFECTIVE_INDEX, ExcessModel, Overburden
 
 __all__ = [
     "EFFECTIVE_INDEX",
+    "ExcessModel",
     "Localization",
     "LocalizerConfig",
     "Overburden",

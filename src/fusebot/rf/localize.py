@@ -35,7 +35,7 @@ from scipy.optimize import least_squares
 
 from fusebot.geometry import Workspace
 from fusebot.rf.database import TagDatabase
-from fusebot.rf.overburden import Overburden
+from fusebot.rf.overburden import ExcessModel
 from fusebot.robot import RFIDReads
 
 #: Speed of light, m/s.
@@ -296,7 +296,7 @@ def localize_tag(
     volume: SearchVolume,
     epc: str = "",
     config: LocalizerConfig | None = None,
-    overburden: Overburden | None = None,
+    overburden: ExcessModel | None = None,
 ) -> TagEstimate:
     """Localize one tag from its reads.
 
@@ -306,8 +306,10 @@ def localize_tag(
         phase_rad: (N,) reported phase of each read (see module doc for the convention).
         volume: where the tag may be.
         epc: carried into the result.
-        overburden: the pile's surface seen by the camera; the final fits then charge the
-            delay through the items over the tag. None: nothing over any tag.
+        overburden: the items over the tag, usually the pile's surface seen by the camera
+            (:class:`~fusebot.rf.overburden.Overburden`; any
+            :class:`~fusebot.rf.overburden.ExcessModel`); the final fits then charge the
+            delay through them. None: nothing over any tag.
 
     Raises:
         ValueError: malformed input (wrong shapes, NaN or inf, no reads), naming the argument.
@@ -386,7 +388,7 @@ def localize_tag(
     )  # fmt: skip
 
 
-def _excess_fn(overburden: Overburden, antenna_m: np.ndarray):
+def _excess_fn(overburden: ExcessModel, antenna_m: np.ndarray):
     """(position, with_gradient) -> the (N,) excess path of each read (and its (N, 3)
     gradient), computed once per distinct antenna position (reads on all channels share
     one)."""
@@ -420,7 +422,7 @@ def localize_tags(
     volume: SearchVolume,
     database: TagDatabase | None = None,
     config: LocalizerConfig | None = None,
-    overburden: Overburden | None = None,
+    overburden: ExcessModel | None = None,
 ) -> Localization:
     """Localize every tag in ``reads`` (see :func:`localize_tag`)."""
     estimates = {}

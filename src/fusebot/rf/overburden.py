@@ -17,6 +17,7 @@ voids), calibrated once on piles whose tags are known, the way a reader's cable 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -27,6 +28,25 @@ from fusebot.perception import HeightMap
 #: scores: p90 6.13 / 3.56 / 2.60 / 4.22 / 4.50 cm at 1.0 / 1.05 / 1.10 / 1.15 / 1.20
 #: (README, RF section).
 EFFECTIVE_INDEX = 1.10
+
+
+class ExcessModel(Protocol):
+    """What the localizer asks of a model of the items over a tag. :class:`Overburden` is
+    the searcher's (the camera's surface); another model of the pile's interior, or a
+    benchmark's oracle, plugs into :func:`~fusebot.rf.localize_tag` the same way."""
+
+    @property
+    def top_m(self) -> float:
+        """Height above which no tag lies, meters (the hologram searches no higher)."""
+        ...
+
+    def excess_path_m(
+        self, tag_m: np.ndarray, antenna_m: np.ndarray, with_gradient: bool = False
+    ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+        """(M,) one-way extra electrical length, meters, of the paths from (3,) ``tag_m`` to
+        the (M, 3) ``antenna_m``, and with ``with_gradient`` its (M, 3) derivative with
+        respect to ``tag_m``."""
+        ...
 
 
 @dataclass(frozen=True)

@@ -264,7 +264,8 @@ def handmade_layout(
     Args:
         items: (catalog kind, (x, y) drop point in meters), dropped in this order lying flat;
             the first is the (red) target.
-        tagged: indices of the items that carry a tag (mounted on the top face).
+        tagged: indices of the items that carry a tag, mounted on the main part's +x face
+            (top, side or bottom, depending on how the item rests).
         rng: EPCs and distractor colors; a fixed default keeps the scene reproducible.
     """
     rng = rng if rng is not None else np.random.default_rng(0)

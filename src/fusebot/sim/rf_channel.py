@@ -105,9 +105,9 @@ class _TagState:
     scatter_amp: np.ndarray  # (S,) complex, one way
 
 
-def tag_pose_m(world: World, index: int) -> tuple[np.ndarray, np.ndarray]:
-    """World position of object ``index``'s tag and its unit dipole axis (the longer in-face
-    axis of the mounting face)."""
+def _mount_axes(world: World, index: int) -> tuple[np.ndarray, int, int, np.ndarray]:
+    """Object ``index``'s tag mount in its body frame, the body axis normal to the mounting
+    face, the dipole's body axis, and the body's world rotation (3, 3)."""
     obj = world.objects[index]
     mount = np.asarray(obj.tag.mount_m)
     main = obj.kind.parts[0]
@@ -115,8 +115,21 @@ def tag_pose_m(world: World, index: int) -> tuple[np.ndarray, np.ndarray]:
     normal_axis = int(np.argmax(np.abs(rel)))
     in_face = [i for i in range(3) if i != normal_axis]
     dipole_axis = max(in_face, key=lambda i: main.half_extents_m[i])
-    R = world.data.xmat[world.body_ids[index]].reshape(3, 3)
+    return mount, normal_axis, dipole_axis, world.data.xmat[world.body_ids[index]].reshape(3, 3)
+
+
+def tag_pose_m(world: World, index: int) -> tuple[np.ndarray, np.ndarray]:
+    """World position of object ``index``'s tag and its unit dipole axis (the longer in-face
+    axis of the mounting face)."""
+    mount, _, dipole_axis, R = _mount_axes(world, index)
     return world.data.xpos[world.body_ids[index]] + R @ mount, R[:, dipole_axis].copy()
+
+
+def tag_face_normal(world: World, index: int) -> np.ndarray:
+    """(3,) outward unit normal, world frame, of the face object ``index``'s tag is on."""
+    mount, normal_axis, _, R = _mount_axes(world, index)
+    main = world.objects[index].kind.parts[0]
+    return R[:, normal_axis] * np.sign(mount[normal_axis] - main.pos_m[normal_axis])
 
 
 class RFChannel:
@@ -142,8 +155,11 @@ class RFChannel:
         """Indices of the objects with tags that are still on the table."""
         return [i for i in self._offsets if not self.world.removed[i]]
 
-    def path_materials(self, start: np.ndarray, end: np.ndarray) -> tuple[float, bool]:
-        """(total RF-transparent thickness in m, blocked by metal/liquid) on the segment.
+    def path_materials(
+        self, start: np.ndarray, end: np.ndarray, ignore: int | None = None
+    ) -> tuple[float, bool]:
+        """(total RF-transparent thickness in m, blocked by metal/liquid) on the segment,
+        object ``ignore`` (an index) left out.
 
         Rays are cast from both ends; an item's thickness is the segment length minus the
         distances to where each ray first meets it. When both rays meet it at the same point,
@@ -169,8 +185,8 @@ class RFChannel:
                 p = origin + (travelled + 1e-6) * direction
         thickness, blocked = 0.0, False
         for obj, (from_start, from_end) in first.items():
-            if from_end is None or from_start is None:
-                continue  # grazed by one ray only
+            if from_end is None or from_start is None or obj == ignore:
+                continue  # grazed by one ray only, or left out
             if from_start + from_end >= length - 1e-4:
                 through = from_start  # start is inside the item
             else:
