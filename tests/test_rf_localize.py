@@ -170,6 +170,35 @@ def test_overburden_removes_the_delay_bias_under_a_layer():
     assert np.linalg.norm(charged.position_m - tag) < 2e-3
 
 
+@pytest.mark.parametrize("error", ["scale", "tilt"])
+def test_covariance_predicts_the_move_an_excess_model_error_causes(error):
+    """Reads delayed by 30 % more than the overburden says, or by 7 mm times the paths' x
+    direction, move the fit; the covariance, told of that error, spans the move."""
+    rng = np.random.default_rng(6)
+    over = Overburden(flat_layer(0.15), effective_index=1.2)
+    tag = np.array([0.1, -0.05, 0.03])
+    path = square_path()
+    a = np.repeat(path, len(FREQS), axis=0)
+    f = np.tile(FREQS, len(path))
+    toward = (a - tag) / np.linalg.norm(a - tag, axis=1, keepdims=True)
+    excess = over.excess_path_m(tag, a)
+    excess = 1.3 * excess if error == "scale" else excess + 0.007 * toward[:, 0]
+    d = np.linalg.norm(a - tag, axis=1) + excess
+    th = np.mod(4 * np.pi * f * d / C_M_S + np.tile(rng.uniform(0, 2 * np.pi, 16), len(path)),
+                2 * np.pi)  # fmt: skip
+    told = LocalizerConfig(table_z_m=None, excess_scale_std=0.3 if error == "scale" else 0.0,
+                           excess_tilt_std_m=0.007 if error == "tilt" else 0.0)  # fmt: skip
+    est = localize_tag(a, f, th, VOLUME, config=told, overburden=over)
+    move = est.position_m - tag
+    size = np.linalg.norm(move)
+    along = move / size
+    assert size > 0.004
+    assert np.sqrt(along @ est.covariance_m2 @ along) == pytest.approx(size, rel=0.15)
+    untold = LocalizerConfig(table_z_m=None, excess_scale_std=0.0, excess_tilt_std_m=0.0)
+    untold = localize_tag(a, f, th, VOLUME, config=untold, overburden=over)
+    assert np.sqrt(along @ untold.covariance_m2 @ along) < 0.5 * size
+
+
 def test_overburden_rejects_bad_input():
     with pytest.raises(ValueError, match="effective_index"):
         Overburden(flat_layer(0.1), effective_index=0.9)

@@ -204,6 +204,9 @@ def _cmd_rfid_bench(args: argparse.Namespace) -> int:
         f"p90 {cm(summary['p90_error_m'])}; occluded ({summary['n_occluded']}) median "
         f"{cm(summary['median_error_occluded_m'])}; {summary['mean_time_per_tag_s']:.3f} s/tag"
     )
+    if (within := summary["within_k_std"])["1"] is not None:
+        console.print(f"  error within 1 / 2 / 3 reported std: {within['1']:.2f} / "
+                      f"{within['2']:.2f} / {within['3']:.2f} of the tags")  # fmt: skip
     for face, stats in summary["by_mount_face"].items():
         console.print(f"  tags on the {face} of their item ({stats['n_localized']}): median "
                       f"{cm(stats['median_error_m'])}, p90 {cm(stats['p90_error_m'])}")  # fmt: skip

@@ -101,6 +101,7 @@ def _stats(rows: list[dict], localizer: str = "overburden") -> dict:
     """Accuracy of one localizer over the rows of one setting."""
     rows = [r for r in rows if r["localizer"] == localizer]
     errs = np.array([r["error_m"] for r in rows if r["error_m"] is not None])
+    stds = np.array([r["std_max_m"] for r in rows if r["error_m"] is not None])
     occ = np.array([r["error_m"] for r in rows if r["error_m"] is not None and r["occluded"]])
 
     def pct(a, q):
@@ -115,6 +116,11 @@ def _stats(rows: list[dict], localizer: str = "overburden") -> dict:
         "p90_error_occluded_m": pct(occ, 90),
         "n_occluded": len(occ),
         "read_fraction": float(np.mean([r["n_reads"] > 0 for r in rows])) if rows else None,
+        # How honest the reported uncertainty is: the fraction of tags whose error is
+        # within 1, 2, 3 times the largest standard deviation of their covariance.
+        "within_k_std": {
+            str(k): float(np.mean(errs <= k * stds)) if len(errs) else None for k in (1, 2, 3)
+        },
         "quality_counts": {
             q: sum(r["quality"] == q for r in rows)
             for q in [*(x.value for x in Quality), "not_read"]

@@ -134,6 +134,12 @@ class LocalizerConfig:
             started from above settles in a twin minimum several cm too high.
         tolerance: the fits stop when the cost, the position (relative to its norm: 1e-4
             is 0.03 mm here) or the gradient change by less than this.
+        excess_scale_std, excess_tilt_std_m: how wrong the overburden's excess paths are
+            for one tag, carried into the covariance (not fitted): a factor
+            ``1 + N(0, excess_scale_std^2)`` on all of them, plus ``N(0, excess_tilt_std_m^2)``
+            times each path's unit direction along x and along y (the tag's own item on one
+            side of it). Measured against the world's true excess on the seed-1 piles by
+            ``benchmarks/excess_oracle.py``: 0.82 and 0.73 cm RMS.
     """
 
     coarse_step_m: float = 0.04
@@ -145,6 +151,8 @@ class LocalizerConfig:
     table_reflection_tolerance: float = 0.1
     lower_restarts_m: tuple[float, ...] = (0.04, 0.08)
     tolerance: float = 1e-4
+    excess_scale_std: float = 0.8
+    excess_tilt_std_m: float = 0.007
 
 
 def _check_reads(antenna_m, frequency_hz, phase_rad):
@@ -372,9 +380,12 @@ def localize_tag(
     path_m = float(np.linalg.norm(np.diff(a, axis=0), axis=1).sum())
     n_eff = len(freqs) * max(path_m / (C_M_S / f.max() / 2), 1.0)
     sigma2 *= max(len(a) / n_eff, 1.0)
-    # Position covariance, the reflection coefficient marginalised out.
+    # Position covariance, the reflection coefficient marginalised out, plus what the
+    # excess model's own error moves the estimate by.
     w, V = np.linalg.eigh(best.jac.T @ best.jac)
     full = (V / np.maximum(w, 1e-12)) @ V.T * sigma2
+    if excess is not None:
+        full[:3, :3] += _excess_model_covariance(best.x, args, cfg)
     span2 = float(((hi - lo) ** 2).sum())
     w3, V3 = np.linalg.eigh(full[:3, :3])
     var = np.clip(w3, 0.0, span2)
@@ -386,6 +397,34 @@ def localize_tag(
         epc, best.x[:3].copy(), cov, residual, len(a),
         Quality.AMBIGUOUS if ambiguous else Quality.OK, score,
     )  # fmt: skip
+
+
+def _excess_model_covariance(x, args, cfg: LocalizerConfig) -> np.ndarray:
+    """(3, 3) covariance, m^2, of the position fitted at ``x`` (``args`` as
+    :func:`_residuals`'s, their last the excess) that comes from the excess model's error
+    (``LocalizerConfig.excess_scale_std``, ``excess_tilt_std_m``), to first order: each
+    error pattern ``delta`` of the (N,) excess paths moves the least-squares fit by
+    ``-pinv(J) dr/d(delta)``."""
+    antenna_m, excess = args[0], args[-1]
+    toward = antenna_m - x[:3]
+    toward /= np.linalg.norm(toward, axis=1, keepdims=True)
+    at_x = excess(x[:3])
+    tilt = cfg.excess_tilt_std_m
+    patterns = [cfg.excess_scale_std * at_x, tilt * toward[:, 0], tilt * toward[:, 1]]
+    jac = _jacobian(x, *args)
+    step = 1e-3  # of each pattern; the residuals are smooth in the excess
+    cov = np.zeros((3, 3))
+    for delta in patterns:
+        up, down = (_residuals(x, *args[:-1], _fixed(at_x + sign * step * delta))
+                    for sign in (1, -1))  # fmt: skip
+        move = np.linalg.lstsq(jac, (up - down) / (2 * step), rcond=None)[0][:3]
+        cov += np.outer(move, move)
+    return cov
+
+
+def _fixed(values: np.ndarray):
+    """An excess function (see :func:`_model_phasor`) that returns ``values`` anywhere."""
+    return lambda p, with_gradient=False: values
 
 
 def _excess_fn(overburden: ExcessModel, antenna_m: np.ndarray):
