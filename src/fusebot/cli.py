@@ -219,7 +219,8 @@ def _cmd_rfid_bench(args: argparse.Namespace) -> int:
     for level in summary["occluder_index"]:
         console.print(f"  occluder index {level['occluder_index']:.2f}: median "
                       f"{cm(level['median_error_m'])}, p90 {cm(level['p90_error_m'])}")  # fmt: skip
-    console.print(f"wrote {Path(args.out) / 'summary.json'}, tags.jsonl, error_cdf.png")
+    console.print(f"wrote {Path(args.out) / 'summary.json'}, tags.jsonl, error_cdf.png, "
+                  "error_vs_std.png")  # fmt: skip
     return 0
 
 

@@ -138,7 +138,7 @@ def run_rfid_bench(
 ) -> dict:
     """Localize at least ``n_tags`` tags (10 per pile set) and write ``out/summary.json``,
     ``out/tags.jsonl`` (one row per tag and setting, appended as it is measured) and
-    ``out/error_cdf.png``. Returns the summary."""
+    ``out/error_cdf.png`` and ``out/error_vs_std.png``. Returns the summary."""
     if n_tags < 1:
         raise ValueError(f"tags: must be >= 1, got {n_tags}")
     out.mkdir(parents=True, exist_ok=True)
@@ -204,6 +204,7 @@ def run_rfid_bench(
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     _plot_cdf(rows, out / "error_cdf.png")
+    _plot_error_vs_std(default_rows, out / "error_vs_std.png")
     return summary
 
 
@@ -229,5 +230,34 @@ def _plot_cdf(rows: dict[str, list[dict]], path: Path) -> None:
     ax.set_xlim(0, 10)
     ax.legend(fontsize=7)
     ax.set_title("RFID localization error; solid: overburden, dotted: free space")
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+
+def _plot_error_vs_std(rows: list[dict], path: Path) -> None:
+    """Each localized tag's error against its reported largest std (overburden localizer),
+    coloured by the face its tag is on: how far the covariance can be trusted."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 4.5))
+    rows = [r for r in rows if r["localizer"] == "overburden" and r["error_m"] is not None]
+    for face in MOUNT_FACES:
+        mine = [r for r in rows if r["mount_face"] == face]
+        ax.scatter([r["std_max_m"] * 100 for r in mine], [r["error_m"] * 100 for r in mine],
+                   s=14, label=f"tag on the {face} ({len(mine)})")  # fmt: skip
+    line = np.array([0.05, 50.0])
+    for k, style in ((1, "-"), (2, "--"), (3, ":")):
+        ax.plot(line, k * line, style, color="gray", lw=0.8, label=f"error = {k} std")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlim(0.1, 20)
+    ax.set_ylim(0.05, 30)
+    ax.set_xlabel("reported largest std (cm)")
+    ax.set_ylabel("3D error (cm)")
+    ax.legend(fontsize=7)
+    ax.set_title("RFID localization: error against reported uncertainty")
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
