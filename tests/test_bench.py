@@ -4,6 +4,7 @@ import json
 
 import pytest
 
+from fusebot.bench.rfid import accuracy
 from fusebot.bench.runner import TIMING_FIELDS, Job, read_records, run_jobs
 from fusebot.bench.suites import SUITES, get_suite
 from fusebot.bench.summary import percentiles, summarize, wilson_interval
@@ -109,3 +110,14 @@ def test_bench_cli_writes_summary_and_report(tmp_path, monkeypatch):
     assert set(summary["tiny"]["g"]) == {"fusebot", "xray"}
     assert "# FuseBot benchmark report" in (tmp_path / "report.md").read_text()
     assert len(read_records(tmp_path / "runs.jsonl")) == 1
+
+
+def test_rf_stats_count_the_errors_within_the_reported_std():
+    def row(error, std, reads=50):
+        return {"localizer": "overburden", "error_m": error, "std_max_m": std,
+                "occluded": False, "n_reads": reads, "quality": "ok"}  # fmt: skip
+
+    rows = [row(e, 0.02) for e in (0.01, 0.03, 0.05, 0.07)] + [row(None, None, reads=0)]
+    stats = accuracy(rows)
+    assert stats["within_k_std"] == {"1": 0.25, "2": 0.5, "3": 0.75}
+    assert stats["n_localized"] == 4 and stats["read_fraction"] == 0.8

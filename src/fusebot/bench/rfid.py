@@ -97,7 +97,7 @@ def _row(obj, truth: np.ndarray, occluded: bool, est, label: dict) -> dict:
     return row
 
 
-def _stats(rows: list[dict], localizer: str = "overburden") -> dict:
+def accuracy(rows: list[dict], localizer: str = "overburden") -> dict:
     """Accuracy of one localizer over the rows of one setting."""
     rows = [r for r in rows if r["localizer"] == localizer]
     errs = np.array([r["error_m"] for r in rows if r["error_m"] is not None])
@@ -130,7 +130,7 @@ def _stats(rows: list[dict], localizer: str = "overburden") -> dict:
 
 def _both(rows: list[dict]) -> dict:
     """The overburden localizer's stats, with the free-space one's under ``free_space``."""
-    return {**_stats(rows), "free_space": _stats(rows, "free_space")}
+    return {**accuracy(rows), "free_space": accuracy(rows, "free_space")}
 
 
 def run_rfid_bench(
@@ -170,7 +170,7 @@ def run_rfid_bench(
     summary = {
         **_both(default_rows),
         "by_mount_face": {
-            face: _stats([r for r in default_rows if r["mount_face"] == face])
+            face: accuracy([r for r in default_rows if r["mount_face"] == face])
             for face in MOUNT_FACES
         },
         "effective_index": EFFECTIVE_INDEX,
