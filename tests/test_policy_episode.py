@@ -9,6 +9,7 @@ from fusebot.perception import AnalyticGrasps, DepthSegmenter, GraspMap, HeightM
 from fusebot.policy import FuseBotPolicy, WorkAreaView, mask_scores
 from fusebot.rf import TagDatabase
 from fusebot.robot import GraspFeedback, RFIDReads, RGBDFrame
+from fusebot.search import run_scan
 from fusebot.search.episode import EpisodeConfig, EpisodeResult, run_episode
 from fusebot.task import TargetDescription
 
@@ -176,3 +177,25 @@ def test_cli_demo_and_map_write_their_files(tmp_path):
 
 def _reject(constant):
     raise ValueError(f"not JSON: {constant}")
+
+
+class PathRobot(BlockRobot):
+    """A BlockRobot that records where its camera went."""
+
+    def __init__(self) -> None:
+        super().__init__(holds=False)
+        self.visited = []
+
+    def move_camera(self, T):
+        super().move_camera(T)
+        self.visited.append(np.asarray(T)[:3, 3].copy())
+
+
+@pytest.mark.parametrize("rf_loop", [True, False])
+def test_the_scan_goes_round_the_workspace_edges_for_rf_only(rf_loop):
+    robot = PathRobot()
+    scan = run_scan(robot, rf_loop=rf_loop)
+    assert len(scan.frames) == 9  # the overview and the square's 8 stops, either way
+    reach = np.abs(np.array(robot.visited)[:, :2]).max(axis=0)
+    edges = np.array([robot.workspace.x_max_m, robot.workspace.y_max_m])
+    np.testing.assert_allclose(reach, edges if rf_loop else edges - 0.15)

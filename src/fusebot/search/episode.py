@@ -131,7 +131,7 @@ def run_episode(
     cfg = config or EpisodeConfig()
     perception = perception or Perception()
     t0 = time.perf_counter()
-    scan = run_scan(robot)
+    scan = run_scan(robot, rf_loop=policy.uses_rf)
     if not policy.uses_rf:
         scan = Scan(scan.frames, RFIDReads.empty())
     mapping = map_scan(scan, robot.workspace, database, target, cfg.voxel_size_m)
