@@ -25,7 +25,7 @@ from fusebot.perception import HeightMap
 
 #: Effective refractive index under the pile's surface, calibrated by
 #: ``benchmarks/calibrate_overburden.py --seed 1 --tags 80`` on piles the benchmark never
-#: scores: p90 6.13 / 3.56 / 2.60 / 4.22 / 4.50 cm at 1.0 / 1.05 / 1.10 / 1.15 / 1.20
+#: scores: p90 3.80 / 2.46 / 1.76 / 2.83 / 4.56 cm at 1.0 / 1.05 / 1.10 / 1.15 / 1.20
 #: (README, RF section).
 EFFECTIVE_INDEX = 1.10
 
