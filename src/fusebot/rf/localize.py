@@ -139,7 +139,7 @@ class LocalizerConfig:
             ``1 + N(0, excess_scale_std^2)`` on all of them, plus ``N(0, excess_tilt_std_m^2)``
             times each path's unit direction along x and along y (the tag's own item on one
             side of it). Measured against the world's true excess on the seed-1 piles by
-            ``benchmarks/excess_oracle.py``: 0.82 and 0.73 cm RMS.
+            ``benchmarks/excess_oracle.py``, the search's scan: 0.75 and 0.38 cm RMS.
     """
 
     coarse_step_m: float = 0.04
@@ -151,8 +151,8 @@ class LocalizerConfig:
     table_reflection_tolerance: float = 0.1
     lower_restarts_m: tuple[float, ...] = (0.04, 0.08)
     tolerance: float = 1e-4
-    excess_scale_std: float = 0.8
-    excess_tilt_std_m: float = 0.007
+    excess_scale_std: float = 0.75
+    excess_tilt_std_m: float = 0.004
 
 
 def _check_reads(antenna_m, frequency_hz, phase_rad):
