@@ -21,7 +21,9 @@ unknown offset of channel ``k`` (reader chain and tag chip). Two steps:
 
 The covariance comes from the Jacobian at the solution: a direction the scan cannot
 observe (along a line scan's normal plane) gets a large variance, and the estimate is
-flagged ambiguous instead of being reported as confident.
+flagged ambiguous instead of being reported as confident. With an overburden it also
+carries, to first order, how far the excess model's own error moves the fit
+(``LocalizerConfig.excess_scale_std``, ``excess_tilt_std_m``).
 """
 
 from __future__ import annotations
