@@ -28,12 +28,13 @@ def square_path(half=(0.35, 0.25), z=0.6, step=0.02):
     return sample_polyline(np.column_stack([corners, np.full(5, z)]), step)
 
 
-def measure(path, tag, rng, noise_rad=0.0):
-    """(antenna, freq, phase) of an ideal free-space channel with random channel offsets."""
+def measure(path, tag, rng, noise_rad=0.0, delay=None):
+    """(antenna, freq, phase) of an ideal free-space channel with random channel offsets,
+    every path ``delay(antenna)`` ((N, 3) -> (N,), m) longer if given."""
     a = np.repeat(path, len(FREQS), axis=0)
     f = np.tile(FREQS, len(path))
     offsets = np.tile(rng.uniform(0, 2 * np.pi, len(FREQS)), len(path))
-    d = np.linalg.norm(a - tag, axis=1)
+    d = np.linalg.norm(a - tag, axis=1) + (0.0 if delay is None else delay(a))
     phase = 4 * np.pi * f * d / C_M_S + offsets + rng.normal(scale=noise_rad, size=len(f))
     return a, f, np.mod(phase, 2 * np.pi)
 
@@ -158,12 +159,7 @@ def test_overburden_removes_the_delay_bias_under_a_layer():
     rng = np.random.default_rng(6)
     over = Overburden(flat_layer(0.15), effective_index=1.2)
     tag = np.array([0.1, -0.05, 0.03])
-    path = square_path()
-    a = np.repeat(path, len(FREQS), axis=0)
-    f = np.tile(FREQS, len(path))
-    d = np.linalg.norm(a - tag, axis=1) + over.excess_path_m(tag, a)
-    th = np.mod(4 * np.pi * f * d / C_M_S + np.tile(rng.uniform(0, 2 * np.pi, 16), len(path)),
-                2 * np.pi)  # fmt: skip
+    a, f, th = measure(square_path(), tag, rng, delay=lambda a: over.excess_path_m(tag, a))
     free = localize_tag(a, f, th, VOLUME, config=FREE_SPACE)
     charged = localize_tag(a, f, th, VOLUME, config=FREE_SPACE, overburden=over)
     assert np.linalg.norm(free.position_m - tag) > 0.01
@@ -177,15 +173,14 @@ def test_covariance_predicts_the_move_an_excess_model_error_causes(error):
     rng = np.random.default_rng(6)
     over = Overburden(flat_layer(0.15), effective_index=1.2)
     tag = np.array([0.1, -0.05, 0.03])
-    path = square_path()
-    a = np.repeat(path, len(FREQS), axis=0)
-    f = np.tile(FREQS, len(path))
-    toward = (a - tag) / np.linalg.norm(a - tag, axis=1, keepdims=True)
-    excess = over.excess_path_m(tag, a)
-    excess = 1.3 * excess if error == "scale" else excess + 0.007 * toward[:, 0]
-    d = np.linalg.norm(a - tag, axis=1) + excess
-    th = np.mod(4 * np.pi * f * d / C_M_S + np.tile(rng.uniform(0, 2 * np.pi, 16), len(path)),
-                2 * np.pi)  # fmt: skip
+
+    def delay(a):
+        excess = over.excess_path_m(tag, a)
+        if error == "scale":
+            return 1.3 * excess
+        return excess + 0.007 * (a[:, 0] - tag[0]) / np.linalg.norm(a - tag, axis=1)
+
+    a, f, th = measure(square_path(), tag, rng, delay=delay)
     told = LocalizerConfig(table_z_m=None, excess_scale_std=0.3 if error == "scale" else 0.0,
                            excess_tilt_std_m=0.007 if error == "tilt" else 0.0)  # fmt: skip
     est = localize_tag(a, f, th, VOLUME, config=told, overburden=over)
