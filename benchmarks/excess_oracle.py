@@ -24,7 +24,7 @@ use the world's ground truth and exist only here: the search never sees them.
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -47,10 +47,13 @@ class FixedExcess:
     antenna_m: np.ndarray
     excess_m: np.ndarray
     top_m: float
+    _row: dict = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_row", {tuple(a): i for i, a in enumerate(self.antenna_m)})
 
     def excess_path_m(self, tag_m, antenna_m, with_gradient=False):
-        index = {tuple(a): i for i, a in enumerate(self.antenna_m)}
-        excess = self.excess_m[[index[tuple(a)] for a in antenna_m]]
+        excess = self.excess_m[[self._row[tuple(a)] for a in antenna_m]]
         return (excess, np.zeros((len(excess), 3))) if with_gradient else excess
 
 
