@@ -4,6 +4,7 @@ so every policy runs on exactly the same worlds."""
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -12,7 +13,13 @@ import numpy as np
 from fusebot.sim.catalog import CATALOG
 from fusebot.sim.scenario import Scenario, ScenarioError, TagPlacement, load_scenario
 
-TARGET_KINDS = sorted(k.name for k in CATALOG.values() if k.can_be_target)
+#: Target kinds the suites do not draw: rigid piles cannot hide them (in the committed
+#: table1 run before issue 13, 19 of 24 such draws could not be built; the paper's are
+#: soft and drape). Left out up front, so no drawn scenario is dropped after building.
+UNBURIABLE_TARGETS = ("beanie", "stuffed_animal")
+#: Target kinds the suites draw from.
+TARGET_KINDS = sorted(k.name for k in CATALOG.values()
+                      if k.can_be_target and k.name not in UNBURIABLE_TARGETS)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -38,7 +45,7 @@ class Suite:
 
     def scenario(self, group: str, index: int, seed: int) -> Scenario:
         """Scenario ``index`` of ``group``; redraws settings the workspace cannot hold."""
-        key = [seed, self.version, self.groups.index(group), index]
+        key = [seed, _name_key(self.name), self.version, self.groups.index(group), index]
         rng = np.random.default_rng(np.random.SeedSequence(key))
         name = f"{self.name}/{group}/{index:03d}"
         for _ in range(100):
@@ -47,6 +54,12 @@ class Suite:
             except ScenarioError:
                 continue
         raise ScenarioError(f"suite {self.name}: no valid scenario for group {group!r}")
+
+
+def _name_key(name: str) -> int:
+    """A stable integer of a suite's name, so suites that make the same kind of scenario
+    (table1, policy-ablation) draw their own worlds."""
+    return int.from_bytes(hashlib.sha256(name.encode()).digest()[:4], "big")
 
 
 def _seed(rng: np.random.Generator) -> int:
@@ -92,14 +105,14 @@ def _tag_distance(group: str, rng: np.random.Generator, name: str) -> Scenario:
 SUITES = {
     s.name: s
     for s in [
-        Suite("table1", 1, ("untagged",), ("fusebot", "xray"), _mixed),
-        Suite("table1-tagged", 1, ("tagged",), ("fusebot",), _mixed),
-        Suite("complexity", 1, ("2piles-20", "3piles-25", "3piles-42"), ("fusebot", "xray"),
+        Suite("table1", 2, ("untagged",), ("fusebot", "xray", "xray-gq", "oracle"), _mixed),
+        Suite("table1-tagged", 2, ("tagged",), ("fusebot", "oracle"), _mixed),
+        Suite("complexity", 2, ("2piles-20", "3piles-25", "3piles-42"), ("fusebot", "xray"),
               _complexity),
-        Suite("num-tags", 1, tuple(TAG_BINS), ("fusebot", "xray"), _num_tags),
-        Suite("tag-distance", 1, ("touching", "opposite", "other_piles"), ("fusebot", "xray"),
+        Suite("num-tags", 2, tuple(TAG_BINS), ("fusebot", "xray"), _num_tags),
+        Suite("tag-distance", 2, ("touching", "opposite", "other_piles"), ("fusebot", "xray"),
               _tag_distance),
-        Suite("policy-ablation", 1, ("untagged",), ("fusebot", "naive"), _mixed),
+        Suite("policy-ablation", 2, ("untagged",), ("fusebot", "naive", "oracle"), _mixed),
     ]
 }  # fmt: skip
 

@@ -8,17 +8,24 @@ from functools import partial
 
 import numpy as np
 
-from fusebot.geometry import CameraIntrinsics, D415_640x480, square_scan_poses
+from fusebot.geometry import CameraIntrinsics, D415_640x480, pose_look_down, square_scan_poses
 from fusebot.sim.camera import DepthNoise, WristCamera
 from fusebot.sim.layout import plan_layout
-from fusebot.sim.scenario import Scenario, ScenarioError
-from fusebot.sim.truth import target_view, visible_fraction, visible_target_xy
+from fusebot.sim.scenario import Scenario, ScenarioError, Visibility
+from fusebot.sim.truth import objects_above, target_view, visible_fraction, visible_target_xy
 from fusebot.sim.world import SettleTolerance, World
 
 log = logging.getLogger(__name__)
 
 #: Attempts (each a fresh layout from the scenario seed) before giving up.
 MAX_ATTEMPTS = 16
+#: Height of the view from which the items on top of the target's pile are picked, meters.
+OVERVIEW_HEIGHT_M = 0.75
+#: Items this far beyond the target's largest dimension do not shield it from the side
+#: views, so they may be taken to cover it, meters.
+SHIELD_M = 0.08
+#: Items at most laid over an occluded target that still shows once its pile is built.
+MAX_EXTRA_COVERS = 6
 
 
 @dataclass
@@ -36,6 +43,13 @@ class GeneratedWorld:
     camera: WristCamera
     attempt: int
     target_visible_fraction: float
+
+    def fork(self, noise: DepthNoise | None = None) -> GeneratedWorld:
+        """A copy of this world with a camera of its own (close it when done); this one is
+        left as it is, so it can be forked again for the next policy."""
+        world = self.world.copy()
+        camera = WristCamera(world, self.camera.intrinsics, noise or self.camera.noise)
+        return GeneratedWorld(world, camera, self.attempt, self.target_visible_fraction)
 
 
 def generate_world(
@@ -58,12 +72,16 @@ def generate_world(
         rng = np.random.default_rng(np.random.SeedSequence([scenario.seed, attempt]))
         world = World(plan_layout(scenario, rng), scenario.workspace, intrinsics)
         camera = WristCamera(world, intrinsics, noise)
-        if not world.build_piles(rng, tol, partial(visible_target_xy, camera)):
+        settled = world.build_piles(rng, tol, partial(visible_target_xy, camera))
+        fraction = visible_fraction(camera, poses) if settled else 1.0
+        if settled and scenario.target_visibility is Visibility.OCCLUDED:
+            fraction = _cover_more(world, camera, poses, tol, fraction)
+            settled = bool(np.all(world.on_table()))
+        if not settled:
             camera.close()
             unsettled += 1
             log.debug("attempt %d: piles did not settle inside the workspace", attempt)
             continue
-        fraction = visible_fraction(camera, poses)
         view = target_view(fraction)
         if view is scenario.target_visibility:
             return GeneratedWorld(world, camera, attempt, fraction)
@@ -82,3 +100,35 @@ def generate_world(
         f"distractors: the piles did not come to rest inside the workspace in {unsettled} of "
         f"{MAX_ATTEMPTS} attempts; lower distractors or enlarge workspace_size_m"
     )
+
+
+def _cover_more(
+    world: World, camera: WristCamera, poses: list[np.ndarray], tol: SettleTolerance,
+    fraction: float,
+) -> float:
+    """Lay more items over an occluded target that still shows, as a person finishing the
+    burial would: each time the largest item of its pile that shows from above it, does
+    not already lie on the target and lies too far from it to shield it from the side,
+    dropped over what of it shows (from above or from the scan ``poses``); at most
+    :data:`MAX_EXTRA_COVERS` items, each waited for until it lands, then the pile settles.
+    Returns the target's visible fraction from ``poses`` after it (``fraction``,
+    given, before it)."""
+    pile = world.objects[0].pile
+    reach_m = float(np.max(world.objects[0].kind.dims_m)) + SHIELD_M
+    above_pile = pose_look_down(np.array([*world.layout.centers_m[pile], OVERVIEW_HEIGHT_M]))
+    for _ in range(MAX_EXTRA_COVERS):
+        if target_view(fraction) is Visibility.OCCLUDED:
+            break
+        aim = visible_target_xy(camera, poses=poses)
+        on_top = set(np.unique(camera.segmentation(above_pile)).tolist())
+        pos = world.positions_m()
+        far = np.linalg.norm(pos[:, :2] - pos[0, :2], axis=1) > reach_m
+        free = [i for i in on_top - objects_above(world, 0) - {-1, 0}
+                if world.objects[i].pile == pile and world.on_table()[i] and far[i]]  # fmt: skip
+        if aim is None or not free:
+            break
+        world.drop_over(max(free, key=lambda i: world.objects[i].kind.footprint_area_m2), aim)
+        fraction = visible_fraction(camera, poses)
+        log.debug("extra cover: target visible fraction %.3f", fraction)
+    world.settle(tol)
+    return visible_fraction(camera, poses)

@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import time
+from collections import defaultdict
+from collections.abc import Iterator
+from contextlib import contextmanager
+
 import numpy as np
 
 from fusebot.geometry import (
@@ -39,6 +44,9 @@ class SimRobot:
         scenario: what was built.
         generated: the world and the camera that renders it.
         outcomes: ground truth of every grasp executed, in order.
+        world_time_s: this machine's wall time spent simulating, by part: ``render``
+            (RGB-D frames and their noise), ``physics`` (grasps and resettling) and ``rf``
+            (the channel's reads along each move), seconds.
     """
 
     def __init__(
@@ -48,9 +56,14 @@ class SimRobot:
         motion: MotionModel | None = None,
         tol: SettleTolerance | None = None,
         channel: ChannelConfig | None = None,
+        built: GeneratedWorld | None = None,
     ) -> None:
+        """``built``: a world already generated for ``scenario``; the robot searches a fork
+        of it (so one build serves every policy) instead of generating its own."""
         self.scenario = scenario
-        self.generated: GeneratedWorld = generate_world(scenario, noise=noise, tol=tol)
+        self.generated: GeneratedWorld = (
+            generate_world(scenario, noise=noise, tol=tol) if built is None else built.fork(noise)
+        )
         self._tol = tol or SettleTolerance()
         self._motion = motion or MotionModel()
         seed = np.random.SeedSequence([scenario.seed, self.generated.attempt, 1])
@@ -64,6 +77,15 @@ class SimRobot:
         self._tool_m = self._T_world_cam[:3, 3].copy()
         self._motion_time_s = 0.0
         self.outcomes: list[GraspOutcome] = []
+        self.world_time_s: dict[str, float] = defaultdict(float)
+
+    @contextmanager
+    def _clock(self, part: str) -> Iterator[None]:
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.world_time_s[part] += time.perf_counter() - t0
 
     def close(self) -> None:
         self.generated.camera.close()
@@ -93,7 +115,8 @@ class SimRobot:
         ends = [self.antenna_position_m(self._T_world_cam), self.antenna_position_m(T)]
         along = sample_polyline(np.array(ends), RF_SAMPLE_SPACING_M)
         polarization = np.repeat(T[None, :3, 1], len(along), axis=0)
-        self._reads.append(self.channel.reads(along, polarization))
+        with self._clock("rf"):
+            self._reads.append(self.channel.reads(along, polarization))
         self._T_world_cam = T
         self._tool_m = T[:3, 3].copy()
 
@@ -123,16 +146,18 @@ class SimRobot:
 
     def capture(self) -> RGBDFrame:
         cam, T = self.generated.camera, self._T_world_cam
-        return RGBDFrame(
-            rgb=cam.rgb(T, self._sensor_rng),
-            depth_m=cam.depth(T, self._sensor_rng),
-            T_world_cam=T.copy(),
-            intrinsics=cam.intrinsics,
-        )
+        with self._clock("render"):
+            return RGBDFrame(
+                rgb=cam.rgb(T, self._sensor_rng),
+                depth_m=cam.depth(T, self._sensor_rng),
+                T_world_cam=T.copy(),
+                intrinsics=cam.intrinsics,
+            )
 
     def grasp(self, command: GraspCommand) -> GraspFeedback:
         t, self._tool_m = self._motion.grasp_s(self._tool_m, np.asarray(command.position_m))
         self._motion_time_s += t
-        outcome = execute_grasp(self.generated.world, command, self._tol)
+        with self._clock("physics"):
+            outcome = execute_grasp(self.generated.world, command, self._tol)
         self.outcomes.append(outcome)
         return outcome.feedback

@@ -92,16 +92,23 @@ def visible_fraction(camera: WristCamera, poses: Sequence[np.ndarray], index: in
     return seen / alone if alone else 0.0
 
 
-def visible_target_xy(camera: WristCamera, height_m: float = 0.6) -> np.ndarray | None:
+def visible_target_xy(
+    camera: WristCamera, height_m: float = 0.6, poses: Sequence[np.ndarray] = ()
+) -> np.ndarray | None:
     """(2,) world xy centroid of the target pixels seen from straight above the target at
-    ``height_m``, or None if none shows."""
+    ``height_m`` or from any of ``poses`` (4, 4), whichever shows the most of it; None if
+    none shows."""
     world = camera.world
-    T = pose_look_down(np.array([*world.positions_m()[0, :2], height_m]))
-    shows = camera.segmentation(T) == 0
-    if not shows.any():
+    above = pose_look_down(np.array([*world.positions_m()[0, :2], height_m]))
+    best, best_pose = None, None
+    for T in [above, *poses]:
+        shows = camera.segmentation(T) == 0
+        if shows.any() and (best is None or shows.sum() > best.sum()):
+            best, best_pose = shows, T
+    if best is None:
         return None
-    depth = np.where(shows, camera.true_depth(T), np.nan)
-    return points_from_depth(depth, camera.intrinsics, T)[:, :2].mean(axis=0)
+    depth = np.where(best, camera.true_depth(best_pose), np.nan)
+    return points_from_depth(depth, camera.intrinsics, best_pose)[:, :2].mean(axis=0)
 
 
 def target_view(fraction: float) -> Visibility:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -83,6 +84,17 @@ class World:
             for n in ("x", "y", "z", "yaw", "l", "r")
         }
         mujoco.mj_forward(m, self.data)
+
+    def copy(self) -> World:
+        """An independent twin in the same state (model included: contacts and gravity are
+        switched per object), so every policy can search the same settled piles without
+        building them again. Stepping both gives bit-identical states."""
+        twin = copy.copy(self)
+        twin.model = copy.deepcopy(self.model)
+        twin.data = copy.deepcopy(self.data)
+        twin.removed = self.removed.copy()
+        twin.dropped = self.dropped.copy()
+        return twin
 
     # -- state ------------------------------------------------------------------------------
     def positions_m(self) -> np.ndarray:
@@ -207,6 +219,13 @@ class World:
         top = float(np.max(box[below, 1, 2], initial=0.0))
         return top - lo[2] + 0.005
 
+    def drop_over(self, index: int, xy_m: np.ndarray) -> None:
+        """Release object ``index`` with its planned orientation just clear of whatever lies
+        beneath world (x, y) ``xy_m`` (2,), and step until it has landed."""
+        quat = np.asarray(self.objects[index].drop_quat)
+        self.drop(index, np.array([*xy_m, self.drop_height_m(index, xy_m, quat)]), quat)
+        self._wait_landed(index)
+
     def _wait_landed(self, index: int, speed_m_s: float = 0.05, max_time_s: float = 0.6) -> None:
         """Step until object ``index`` has landed (slower than ``speed_m_s``, after a first
         0.1 s of fall) or ``max_time_s`` has passed."""
@@ -240,10 +259,7 @@ class World:
         for i in sorted(range(len(self.objects)), key=lambda k: self.objects[k].drop_rank):
             obj = self.objects[i]
             aim = aim_cover() if obj.covers_target and aim_cover is not None else None
-            xy = np.asarray(obj.drop_xy_m) if aim is None else aim
-            quat = np.asarray(obj.drop_quat)
-            self.drop(i, np.array([*xy, self.drop_height_m(i, xy, quat)]), quat)
-            self._wait_landed(i)
+            self.drop_over(i, np.asarray(obj.drop_xy_m) if aim is None else aim)
         settled = self.settle(tol)
         for _ in range(3):
             fallen = np.flatnonzero(self.dropped & ~self.removed & ~self.on_table())
@@ -256,8 +272,6 @@ class World:
                     self.layout.centers_m[pile]
                     + rng.normal(scale=0.3, size=2) * self.layout.radii_m[pile]
                 )
-                quat = np.asarray(self.objects[i].drop_quat)
-                self.drop(int(i), np.array([*xy, self.drop_height_m(int(i), xy, quat)]), quat)
-                self._wait_landed(int(i))
+                self.drop_over(int(i), xy)
             settled = self.settle(tol)
         return settled and bool(np.all(self.on_table()))
