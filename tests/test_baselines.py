@@ -57,6 +57,34 @@ def test_xray_removes_the_mask_holding_most_distribution_regardless_of_grasp_qua
     assert choice.scores[1] > choice.scores[2]
 
 
+def test_xray_gq_takes_the_best_mask_among_those_with_a_grasp_above_tau():
+    from fusebot.policy.base import NO_GRASP_ABOVE_TAU
+
+    labels = np.zeros((80, 80), int)
+    labels[10:40, 10:40] = 1  # holds the most distribution, but grasps poorly
+    labels[50:62, 50:62] = 2
+    heights = np.where(labels > 0, 0.05, 0.0)
+    quality = np.where(labels == 1, 0.1, np.where(labels == 2, 0.99, 0.0))
+    gq = XRayPolicy((0.08, 0.05, 0.03), tau=0.8, name="xray-gq")
+    choice = gq.choose(_view(labels, heights, quality), None)
+    assert choice.mask == 2 and choice.fallback is None
+    low = gq.choose(_view(labels, heights, np.minimum(quality, 0.5)), None)
+    assert low.mask == 1 and low.fallback == NO_GRASP_ABOVE_TAU
+
+
+def test_xray_falls_back_to_the_largest_mask_when_no_placement_fits_and_says_so():
+    from fusebot.policy.xray import NO_PLACEMENT
+
+    labels = np.zeros((80, 80), int)
+    labels[10:16, 10:40] = 1  # strips too narrow to hide the target
+    labels[30:34, 10:70] = 2
+    heights = np.where(labels > 0, 0.05, 0.0)
+    quality = np.where(labels > 0, 0.9, 0.0)
+    choice = XRayPolicy((0.10, 0.08, 0.06)).choose(_view(labels, heights, quality), None)
+    assert choice.fallback == NO_PLACEMENT
+    assert choice.mask == 2  # 240 cells against 180
+
+
 def test_largest_first_takes_the_largest_mask():
     labels = np.zeros((80, 80), int)
     labels[5:15, 5:15], labels[30:60, 30:60] = 1, 2
@@ -94,20 +122,64 @@ def test_a_policy_without_rf_never_sees_a_localized_tag():
     assert set(seen["xray"]) == {0}
 
 
-def test_surface_of_the_visual_map_is_the_top_of_its_highest_occupied_voxel():
-    from fusebot.mapping import VisualMap
-    from fusebot.mapping.visual import OCCUPIED
-    from fusebot.policy import heap_looks, surface_heightmap
+def test_heap_mask_fills_depth_holes_and_drops_specks():
+    from fusebot.policy import heap_mask
 
-    grid = VoxelGrid((0.0, 0.0, 0.0), 0.025, (8, 6, 4))
-    visual = VisualMap(grid)
-    visual.state[2, 1, :3] = OCCUPIED  # a column three voxels high at x index 2, y index 1
-    visual.state[6, 4, 0] = OCCUPIED
-    surface = surface_heightmap(visual)
-    assert surface.height_m.shape == (6, 8)  # rows are y
-    assert surface.height_m[1, 2] == pytest.approx(0.075)
-    assert surface.height_m[4, 6] == pytest.approx(0.025)
-    assert surface.height_m[0, 0] == 0  # unknown but never occupied: the table
-    looks = heap_looks(surface)
-    assert len(looks) == 2
-    np.testing.assert_allclose(looks[0], [0.0625, 0.0375])
+    h = np.zeros((40, 40))
+    h[5:25, 5:25] = 0.05
+    h[12:15, 12:15] = np.nan  # a stereo hole inside the heap
+    h[35, 35] = 0.02  # one noisy cell on the bare table
+    heap = heap_mask(_surface(h))
+    assert heap[5:25, 5:25].all()
+    assert not heap[35, 35] and heap.sum() == 400
+
+
+@pytest.fixture(scope="module")
+def scanned_piles():
+    """A real simulated scan (noisy depth) of two piles, mapped without RF, and its world."""
+    from fusebot.rf import TagDatabase
+    from fusebot.robot import RFIDReads
+    from fusebot.search import map_scan, run_scan
+    from fusebot.search.scan import Scan
+    from fusebot.sim.robot import SimRobot
+    from fusebot.sim.scenario import load_scenario
+
+    with SimRobot(load_scenario("paper-2piles-20", seed=3)) as robot:
+        scan = run_scan(robot, rf_loop=False)
+        scan = Scan(scan.frames, RFIDReads.empty())
+        mapping = map_scan(scan, robot.workspace, TagDatabase([]), robot.target_description())
+        yield robot, mapping
+
+
+def _on_a_pile(world, xy, margin_m=0.01) -> bool:
+    """Whether world xy lies within ``margin_m`` of the footprint of an item on the table."""
+    boxes = world.aabbs_m()[world.on_table()]
+    inside = np.all((boxes[:, 0, :2] - margin_m <= xy) & (xy <= boxes[:, 1, :2] + margin_m),
+                    axis=1)  # fmt: skip
+    return bool(inside.any())
+
+
+def test_every_xray_largest_and_random_look_falls_on_a_pile_of_a_real_scan(scanned_piles):
+    from fusebot.policy import RandomPolicy, SearchMaps, heap_mask
+
+    robot, mapping = scanned_piles
+    world = robot.generated.world
+    heap_share = heap_mask(mapping.surface).mean()
+    assert 0.05 < heap_share < 0.4  # the piles, not the table's voxel layer (was 0.99)
+    maps = SearchMaps(mapping.occupancy, mapping.visual, mapping.surface)
+    dims = tuple(robot.target_description().dims_m)
+    for policy in (XRayPolicy(dims), LargestFirstPolicy(), RandomPolicy()):
+        looks = policy.looks(maps, np.random.default_rng(0))
+        assert len(looks) >= 2, policy.name  # two piles
+        for xy in looks:
+            assert _on_a_pile(world, np.asarray(xy)), (policy.name, xy)
+
+
+def test_xray_distribution_of_a_real_scan_covers_the_buried_target(scanned_piles):
+    robot, mapping = scanned_piles
+    surface = mapping.surface
+    dist = xray_distribution(surface, tuple(robot.target_description().dims_m))
+    assert dist.sum() == pytest.approx(1.0)
+    row, col = surface.cell_of(robot.generated.world.positions_m()[0, :2])
+    assert dist[row, col] > 0  # the target lies where a placement fits under the heap
+    assert dist[row, col] > np.median(dist[dist > 0]) / 4

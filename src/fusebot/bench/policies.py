@@ -20,6 +20,8 @@ from fusebot.sim.robot import SimRobot
 POLICIES: dict[str, Callable[[SimRobot], Policy]] = {
     "fusebot": lambda robot: FuseBotPolicy(),
     "xray": lambda robot: XRayPolicy(tuple(robot.target_description().dims_m)),
+    "xray-gq": lambda robot: XRayPolicy(tuple(robot.target_description().dims_m),
+                                        tau=FuseBotPolicy().tau, name="xray-gq"),
     "naive": lambda robot: NaivePolicy(),
     "largest": lambda robot: LargestFirstPolicy(),
     "random": lambda robot: RandomPolicy(),

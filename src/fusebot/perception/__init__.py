@@ -4,7 +4,12 @@ Paper Sec. V. Searcher code: never imports the world.
 """
 
 from fusebot.perception.grasp import AnalyticGrasps, GraspMap, GraspPredictor
-from fusebot.perception.heightmap import HeightMap, heightmap_from_frame, top_surface
+from fusebot.perception.heightmap import (
+    HeightMap,
+    heightmap_from_frame,
+    top_surface,
+    update_surface,
+)
 from fusebot.perception.segmentation import DepthSegmenter, Segmenter
 from fusebot.perception.target import RedDetector
 
@@ -18,4 +23,5 @@ __all__ = [
     "Segmenter",
     "heightmap_from_frame",
     "top_surface",
+    "update_surface",
 ]

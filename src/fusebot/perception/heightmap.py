@@ -118,3 +118,14 @@ def top_surface(
         height = height[nearest[0], nearest[1]]
     rgb = np.zeros((*height.shape, 3), np.uint8)
     return HeightMap(maps[0].origin_m, maps[0].cell_m, height.astype(np.float32), rgb)
+
+
+def update_surface(surface: HeightMap, frame: RGBDFrame) -> HeightMap:
+    """``surface`` (say from :func:`top_surface`) with every cell ``frame`` saw replaced by
+    what it saw there now, so an item that was lifted away no longer stands in it; cells
+    the frame did not see keep their height. Same grid; no color."""
+    cells = np.array(surface.height_m.shape[::-1]) - 0.5  # (W, H), clear of a rounding ceil
+    upper = np.asarray(surface.origin_m) + cells * surface.cell_m
+    now = heightmap_from_frame(frame, surface.origin_m, upper, surface.cell_m).height_m
+    height = np.where(np.isfinite(now), now, surface.height_m).astype(np.float32)
+    return HeightMap(surface.origin_m, surface.cell_m, height, surface.rgb)

@@ -9,9 +9,10 @@ from fusebot.policy.base import (
     SearchMaps,
     WorkAreaView,
     best_grasp_in,
+    best_scored,
     graspable_masks,
     heap_looks,
-    surface_heightmap,
+    heap_mask,
 )
 from fusebot.policy.fusebot import FuseBotPolicy, candidate_looks, mask_scores
 from fusebot.policy.simple import LargestFirstPolicy, NaivePolicy, RandomPolicy
@@ -28,10 +29,11 @@ __all__ = [
     "WorkAreaView",
     "XRayPolicy",
     "best_grasp_in",
+    "best_scored",
     "candidate_looks",
     "graspable_masks",
     "heap_looks",
+    "heap_mask",
     "mask_scores",
-    "surface_heightmap",
     "xray_distribution",
 ]

@@ -9,7 +9,6 @@ import numpy as np
 from scipy import ndimage
 
 from fusebot.mapping import OccupancyMap, VisualMap
-from fusebot.mapping.visual import OCCUPIED
 from fusebot.perception import GraspMap, HeightMap
 from fusebot.robot import GraspCommand
 
@@ -46,6 +45,8 @@ class Choice:
         score: the policy's score of that mask.
         grasp_quality: predicted quality of the grasp.
         scores: every mask's score, by label (for pictures and records).
+        fallback: None when the policy's own rule chose; else the name of the stated rule
+            that chose because the policy's own had nothing to go on (counted in records).
     """
 
     command: GraspCommand
@@ -53,6 +54,23 @@ class Choice:
     score: float
     grasp_quality: float
     scores: dict[int, float] = field(default_factory=dict)
+    fallback: str | None = None
+
+
+#: :attr:`Choice.fallback` when no mask's best grasp beats the policy's threshold tau.
+NO_GRASP_ABOVE_TAU = "no grasp above tau: the highest score regardless of quality"
+
+
+def best_scored(
+    scores: dict[int, float], grasps: dict[int, tuple[GraspCommand, float]], tau: float | None,
+) -> tuple[int, str | None]:
+    """Eq. 3: the graspable mask with the highest score among those whose best grasp beats
+    ``tau`` (any graspable mask when ``tau`` is None); if none beats it, the highest score
+    regardless of quality, with :data:`NO_GRASP_ABOVE_TAU` as the fallback. Ties go to the
+    lowest label. Returns (label, fallback)."""
+    good = [m for m, (_, q) in grasps.items() if tau is None or q > tau]
+    chosen = max(good or list(grasps), key=lambda m: scores[m])
+    return chosen, None if good else NO_GRASP_ABOVE_TAU
 
 
 @dataclass(frozen=True)
@@ -64,10 +82,13 @@ class SearchMaps:
             whose ``uses_rf`` is False (then it is the visual uncertainty times the target
             kernel only).
         visual: the visual map (every frame so far, locally updated after each grasp).
+        surface: the workspace's observed top surface, height above the table (1 cm cells,
+            no NaN): the scan's, each cell replaced where a later frame saw it.
     """
 
     occupancy: OccupancyMap
     visual: VisualMap
+    surface: HeightMap
 
 
 class Policy(Protocol):
@@ -91,25 +112,30 @@ class Policy(Protocol):
         ...
 
 
-def surface_heightmap(visual: VisualMap) -> HeightMap:
-    """Coarse top surface of the visual map, one cell per voxel column: the top of the
-    highest occupied voxel, 0 (the table) where a column holds none. No color."""
-    grid = visual.grid
-    occupied = visual.state == OCCUPIED
-    top = np.where(occupied.any(axis=2),
-                   grid.shape[2] - np.argmax(occupied[:, :, ::-1], axis=2), 0)  # fmt: skip
-    height = (top * grid.voxel_size_m).astype(np.float32).T  # (Y, X): rows are y
-    rgb = np.zeros((*height.shape, 3), dtype=np.uint8)
-    return HeightMap((grid.origin_m[0], grid.origin_m[1]), grid.voxel_size_m, height, rgb)
+def heap_mask(surface: HeightMap) -> np.ndarray:
+    """(H, W) bool: the cells of ``surface`` that are part of a heap, standing at least
+    :data:`HEAP_MIN_HEIGHT_M` above the table. A cell with no depth (NaN: a stereo hole)
+    takes its nearest seen cell's height, and specks of one or two cells (depth noise) are
+    opened away, so holes inside a pile and noise on bare table do not change its shape."""
+    height = surface.height_m
+    seen = np.isfinite(height)
+    if not seen.any():
+        return np.zeros(height.shape, dtype=bool)
+    nearest = ndimage.distance_transform_edt(~seen, return_distances=False, return_indices=True)
+    heap = height[nearest[0], nearest[1]] > HEAP_MIN_HEIGHT_M
+    return ndimage.binary_opening(heap, structure=np.ones((3, 3), dtype=bool))
 
 
 def heap_looks(surface: HeightMap) -> list[np.ndarray]:
-    """(2,) world xy centroid of each connected heap of ``surface``, largest first."""
-    heap = np.nan_to_num(surface.height_m, nan=0.0) > HEAP_MIN_HEIGHT_M
+    """(2,) world xy of each connected heap of ``surface``, largest first: its innermost
+    cell (farthest from the heap's edge), which lies on the heap however it is shaped."""
+    heap = heap_mask(surface)
     labels, n = ndimage.label(heap)
-    heaps = [np.nonzero(labels == label) for label in range(1, n + 1)]
-    heaps.sort(key=lambda cells: -len(cells[0]))
-    return [surface.xy_m(rows, cols).mean(axis=0) for rows, cols in heaps]
+    inner = ndimage.distance_transform_edt(heap)
+    sizes = ndimage.sum_labels(heap, labels, index=np.arange(1, n + 1))
+    peaks = ndimage.maximum_position(inner, labels, index=np.arange(1, n + 1))
+    order = np.argsort(-np.asarray(sizes), kind="stable")
+    return [surface.xy_m(np.array([peaks[k][0]]), np.array([peaks[k][1]]))[0] for k in order]
 
 
 def graspable_masks(view: WorkAreaView) -> dict[int, tuple[GraspCommand, float]]:

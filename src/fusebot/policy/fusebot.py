@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fusebot.mapping import OccupancyMap, candidate_areas
-from fusebot.policy.base import Choice, SearchMaps, WorkAreaView, graspable_masks
+from fusebot.policy.base import Choice, SearchMaps, WorkAreaView, best_scored, graspable_masks
 
 #: Depth step of the discount in Eq. 1, meters (one 2.5 cm voxel in the paper).
 DISCOUNT_STEP_M = 0.025
@@ -65,8 +65,6 @@ class FuseBotPolicy:
         grasps = graspable_masks(view)
         if not grasps:
             return None
-        good = [m for m, (_, q) in grasps.items() if q > self.tau]
-        pool = good or list(grasps)
-        chosen = max(pool, key=lambda m: scores[m])
+        chosen, fallback = best_scored(scores, grasps, self.tau)
         command, quality = grasps[chosen]
-        return Choice(command, chosen, scores[chosen], quality, scores)
+        return Choice(command, chosen, scores[chosen], quality, scores, fallback)

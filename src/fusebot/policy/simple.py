@@ -14,7 +14,6 @@ from fusebot.policy.base import (
     best_grasp_in,
     graspable_masks,
     heap_looks,
-    surface_heightmap,
 )
 from fusebot.policy.fusebot import candidate_looks
 
@@ -64,7 +63,7 @@ class LargestFirstPolicy:
     uses_rf: bool = False
 
     def looks(self, maps: SearchMaps, rng: np.random.Generator) -> list[np.ndarray]:
-        return heap_looks(surface_heightmap(maps.visual))
+        return heap_looks(maps.surface)
 
     def choose(self, view: WorkAreaView, rng: np.random.Generator) -> Choice | None:
         grasps = graspable_masks(view)
@@ -83,7 +82,7 @@ class RandomPolicy:
     uses_rf: bool = False
 
     def looks(self, maps: SearchMaps, rng: np.random.Generator) -> list[np.ndarray]:
-        heaps = heap_looks(surface_heightmap(maps.visual))
+        heaps = heap_looks(maps.surface)
         return [heaps[i] for i in rng.permutation(len(heaps))]
 
     def choose(self, view: WorkAreaView, rng: np.random.Generator) -> Choice | None:

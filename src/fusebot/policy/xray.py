@@ -7,6 +7,13 @@ aspect ratios, in-plane rotations marginalised) with the part of the heap that c
 :func:`xray_distribution` computes that label analytically from the observed surface: the
 network at its best, not the network. X-Ray then removes the segmented object whose mask
 holds the most of the distribution, without regard to grasp quality, and uses no RF.
+``xray-gq`` is the same with a grasp planner's threshold: only masks whose best grasp
+beats FuseBot's tau compete (the X-Ray paper plans its grasps with a grasp planner).
+
+The heap is the observed surface standing above the table (:func:`heap_mask`), never the
+voxel map's table layer. Stated fallbacks, counted in the records: with no placement of
+the target fitting under the heap, looks go to the heaps (largest first) and the largest
+mask is removed (largest-first, the Mechanical Search baseline X-Ray extends).
 """
 
 from __future__ import annotations
@@ -18,12 +25,13 @@ from scipy.signal import fftconvolve
 
 from fusebot.perception import HeightMap
 from fusebot.policy.base import (
-    HEAP_MIN_HEIGHT_M,
     Choice,
     SearchMaps,
     WorkAreaView,
+    best_scored,
     graspable_masks,
-    surface_heightmap,
+    heap_looks,
+    heap_mask,
 )
 
 #: In-plane rotations of the footprint marginalised over (a box is symmetric under pi).
@@ -47,7 +55,7 @@ def xray_distribution(surface: HeightMap, target_dims_m) -> np.ndarray:
     placement of the target fits under the heap): for each footprint of the target's box
     (each pair of its dimensions) and each of :data:`N_ROTATIONS` yaws, the cells covered by
     some placement that lies wholly under the heap, summed with equal weight."""
-    heap = (np.nan_to_num(surface.height_m, nan=0.0) > HEAP_MIN_HEIGHT_M).astype(float)
+    heap = heap_mask(surface).astype(float)
     a, b, c = sorted(float(d) for d in target_dims_m)
     total = np.zeros_like(heap)
     for length, width in {(c, b), (c, a), (b, a)}:
@@ -72,26 +80,42 @@ def distribution_peaks(surface: HeightMap, dist: np.ndarray, n: int = 3) -> list
     return peaks
 
 
+#: :attr:`Choice.fallback` when no placement of the target fits under the heap in view.
+NO_PLACEMENT = "no placement fits under the heap: the largest mask"
+
+
 @dataclass(frozen=True)
 class XRayPolicy:
     """Remove the object whose mask holds the most X-Ray distribution; look at the
-    distribution's maxima over the whole visual map's top surface."""
+    distribution's maxima over the observed top surface of the whole workspace.
+
+    Attributes:
+        target_dims_m: the target's bounding box (what X-Ray is told about it).
+        tau: with a value, only masks whose best grasp beats it compete (``xray-gq``);
+            None for X-Ray as published, which ignores grasp quality.
+    """
 
     target_dims_m: tuple[float, float, float]
+    tau: float | None = None
     name: str = "xray"
     uses_rf: bool = False
 
     def looks(self, maps: SearchMaps, rng: np.random.Generator) -> list[np.ndarray]:
-        surface = surface_heightmap(maps.visual)
-        return distribution_peaks(surface, xray_distribution(surface, self.target_dims_m))
+        dist = xray_distribution(maps.surface, self.target_dims_m)
+        return distribution_peaks(maps.surface, dist) if dist.any() else heap_looks(maps.surface)
 
     def choose(self, view: WorkAreaView, rng: np.random.Generator) -> Choice | None:
-        dist = xray_distribution(view.heightmap, self.target_dims_m)
-        scores = {int(m): float(dist[view.labels == m].sum())
-                  for m in np.unique(view.labels) if m != 0}  # fmt: skip
         grasps = graspable_masks(view)
         if not grasps:
             return None
-        chosen = max(grasps, key=lambda m: scores[m])
+        dist = xray_distribution(view.heightmap, self.target_dims_m)
+        labels = [int(m) for m in np.unique(view.labels) if m != 0]
+        if dist.any():
+            scores, fallback = {m: float(dist[view.labels == m].sum()) for m in labels}, None
+        else:
+            scores = {m: float(np.count_nonzero(view.labels == m)) for m in labels}
+            fallback = NO_PLACEMENT
+        chosen, below_tau = best_scored(scores, grasps, self.tau)
+        fallback = fallback or below_tau
         command, quality = grasps[chosen]
-        return Choice(command, chosen, scores[chosen], quality, scores)
+        return Choice(command, chosen, scores[chosen], quality, scores, fallback)

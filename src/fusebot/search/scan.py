@@ -14,7 +14,7 @@ from fusebot.geometry import (
     square_scan_poses,
 )
 from fusebot.mapping import OccupancyMap, VisualMap, occupancy_distribution
-from fusebot.perception import top_surface
+from fusebot.perception import HeightMap, top_surface, update_surface
 from fusebot.rf import (
     Localization,
     Overburden,
@@ -79,19 +79,30 @@ def workspace_grid(workspace: Workspace, voxel_size_m: float = 0.025) -> VoxelGr
     )
 
 
+def scan_surface(scan: Scan, workspace: Workspace) -> HeightMap:
+    """The workspace's top surface as the scan's frames saw it (1 cm cells, no NaN)."""
+    return top_surface(scan.frames, *workspace.footprint_xy_m)
+
+
 def scan_overburden(scan: Scan, workspace: Workspace) -> Overburden:
     """What lies over the tags, as the scan's frames saw the pile's top surface."""
-    return Overburden(top_surface(scan.frames, *workspace.footprint_xy_m))
+    return Overburden(scan_surface(scan, workspace))
 
 
 @dataclass(frozen=True)
 class RFVisualMapping:
-    """Everything RF-Visual mapping produced."""
+    """Everything RF-Visual mapping produced.
+
+    Attributes:
+        surface: the workspace's observed top surface: the scan's (:func:`scan_surface`),
+            each cell replaced where a later frame saw it.
+    """
 
     visual: VisualMap
     localization: Localization
     occupancy: OccupancyMap
     kernel_tags: tuple[str, ...]  # EPCs whose kernels went into R
+    surface: HeightMap
 
 
 def map_scan(
@@ -112,11 +123,11 @@ def map_scan(
     visual.integrate(scan.frames)
     upper = np.asarray(grid.origin_m) + np.asarray(grid.shape) * voxel_size_m
     volume = SearchVolume(grid.origin_m, tuple(float(v) for v in upper))
-    localization = localize_tags(scan.reads, volume, database,
-                                 overburden=scan_overburden(scan, workspace))  # fmt: skip
+    surface = scan_surface(scan, workspace)
+    localization = localize_tags(scan.reads, volume, database, overburden=Overburden(surface))
     tags, used, target_tag = kernel_inputs(localization, database, target)
     occupancy = occupancy_distribution(grid, visual.uncertainty(), tags, target, target_tag)
-    return RFVisualMapping(visual, localization, occupancy, used)
+    return RFVisualMapping(visual, localization, occupancy, used, surface)
 
 
 def kernel_inputs(localization: Localization, database: TagDatabase, target: TargetDescription):
@@ -134,11 +145,13 @@ def kernel_inputs(localization: Localization, database: TagDatabase, target: Tar
     return tags, tuple(used), target_tag
 
 
-def remap(mapping: RFVisualMapping, database: TagDatabase, target: TargetDescription):
-    """The distribution rebuilt from the (locally updated) visual map; tags stay where they
-    were localized."""
+def remap(mapping: RFVisualMapping, database: TagDatabase, target: TargetDescription,
+          frame: RGBDFrame) -> RFVisualMapping:  # fmt: skip
+    """After a grasp: the surface updated with ``frame`` and the distribution rebuilt from the
+    (locally updated) visual map; tags stay where they were localized."""
     tags, used, target_tag = kernel_inputs(mapping.localization, database, target)
     occ = mapping.occupancy
     occupancy = occupancy_distribution(occ.grid, mapping.visual.uncertainty(), tags, target,
                                        target_tag)  # fmt: skip
-    return RFVisualMapping(mapping.visual, mapping.localization, occupancy, used)
+    return RFVisualMapping(mapping.visual, mapping.localization, occupancy, used,
+                           update_surface(mapping.surface, frame))  # fmt: skip
