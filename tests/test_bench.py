@@ -108,8 +108,16 @@ def test_bench_cli_writes_summary_and_report(tmp_path, monkeypatch):
     assert main(["bench", "--suite", "tiny", "--episodes", "1", "--out", str(tmp_path)]) == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert set(summary["tiny"]["g"]) == {"fusebot", "xray"}
-    assert "# FuseBot benchmark report" in (tmp_path / "report.md").read_text()
-    assert len(read_records(tmp_path / "runs.jsonl")) == 1
+    report = (tmp_path / "report.md").read_text()
+    assert "# FuseBot benchmark report" in report
+    start, end = read_records(tmp_path / "runs.jsonl")  # written before and after the episodes
+    assert start["run_id"] == end["run_id"] and end["finished"] and end["episodes_run"] == 2
+    assert len(start["commit"]) == 40 and isinstance(start["dirty"], bool)
+    assert set(start["versions"]) == {"fusebot", "mujoco", "numpy", "scipy"}
+    assert start["configs"]["EpisodeConfig"]["max_actions"] == 15
+    assert start["commit"][:10] in report
+    episodes = read_records(tmp_path / "episodes.jsonl")
+    assert {r["run_id"] for r in episodes} == {start["run_id"]}
 
 
 def test_rf_stats_count_the_errors_within_the_reported_std():

@@ -250,8 +250,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from rich.progress import MofNCompleteColumn, Progress, TimeRemainingColumn
 
     from fusebot.bench.policies import parse_policies
+    from fusebot.bench.provenance import provenance
     from fusebot.bench.report import write_report
-    from fusebot.bench.runner import Job, read_records, run_jobs
+    from fusebot.bench.runner import Job, append_record, read_records, run_jobs
     from fusebot.bench.suites import get_suite
     from fusebot.bench.summary import summarize
 
@@ -264,17 +265,21 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     already = {r["key"] for r in read_records(episodes)}
     todo = sum(j.key(p) not in already for j in jobs for p in j.policies)
     started, t0 = datetime.now(UTC).isoformat(timespec="seconds"), time.perf_counter()
+    machine = f"{os.cpu_count()} cores, {platform.machine()}, Python {platform.python_version()}"
+    run = provenance() | {"command": "fusebot " + " ".join(sys.argv[1:]), "started": started,
+                          "machine": f"{machine}, {args.workers} worker(s), {args.backend}",
+                          "episodes_to_run": todo}  # fmt: skip
+    out.mkdir(parents=True, exist_ok=True)
+    append_record(out / "runs.jsonl", run)  # before the first episode: what ran, from what
     columns = (*Progress.get_default_columns()[:2], MofNCompleteColumn(), TimeRemainingColumn())
     with Progress(*columns) as progress:
         task = progress.add_task(f"{suite.name} episodes", total=todo)
         records = run_jobs(jobs, episodes, args.workers, args.backend,
-                           on_done=lambda r: progress.advance(task, len(r)))  # fmt: skip
-    machine = f"{os.cpu_count()} cores, {platform.machine()}, Python {platform.python_version()}"
-    run = {"command": "fusebot " + " ".join(sys.argv[1:]), "started": started,
-           "wall_s": time.perf_counter() - t0, "episodes_run": todo,
-           "machine": f"{machine}, {args.workers} worker(s), {args.backend}"}  # fmt: skip
-    with (out / "runs.jsonl").open("a") as fh:
-        fh.write(json.dumps(run) + "\n")
+                           on_done=lambda r: progress.advance(task, len(r)),
+                           run_id=run["run_id"])  # fmt: skip
+    append_record(out / "runs.jsonl", {"run_id": run["run_id"], "finished": True,
+                                       "wall_s": time.perf_counter() - t0,
+                                       "episodes_run": todo})  # fmt: skip
     summary = summarize(read_records(episodes))
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     report = write_report(summary, out, read_records(out / "runs.jsonl"))
@@ -311,7 +316,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--scenario", default="paper-2piles-20", help="bundled name or TOML file")
     s.add_argument("--seed", type=_non_negative_int, default=None, help="override the seed")
     s.add_argument(
-        "--policy", default="fusebot", help="fusebot, xray, naive, largest, random or oracle"
+        "--policy", default="fusebot",
+        help="fusebot, xray, xray-gq, naive, largest, random or oracle"
     )
     s.add_argument("--out", default="out/demo", help="output folder")
     s.set_defaults(func=_cmd_demo)

@@ -6,6 +6,7 @@ import numpy as np
 
 from fusebot.bench.policies import POLICIES
 from fusebot.search.episode import EpisodeConfig, EpisodeResult, StepHook, run_episode
+from fusebot.sim.generate import GeneratedWorld
 from fusebot.sim.robot import SimRobot
 from fusebot.sim.scenario import Scenario
 from fusebot.sim.truth import oracle_actions
@@ -17,13 +18,18 @@ def run_sim_episode(
     config: EpisodeConfig | None = None,
     on_step: StepHook | None = None,
     truth_hook=None,
+    built: GeneratedWorld | None = None,
+    world_time_s: dict[str, float] | None = None,
 ) -> EpisodeResult:
-    """Build the scenario's world, search it with the policy named ``policy`` (a key of
+    """Build the scenario's world (or search a fork of ``built``, the same world already
+    generated), search it with the policy named ``policy`` (a key of
     :data:`~fusebot.bench.policies.POLICIES`), then add the truth: what each
     grasp lifted, whether the target left the table, and the oracle's count.
 
-    ``truth_hook(robot)`` is called once the world is built (pictures that need truth)."""
-    with SimRobot(scenario) as robot:
+    ``truth_hook(robot)`` is called once the world is built (pictures that need truth).
+    ``world_time_s``, if given, is filled with the simulator's wall time by part
+    (:attr:`SimRobot.world_time_s`)."""
+    with SimRobot(scenario, built=built) as robot:
         world = robot.generated.world
         searcher = POLICIES[policy](robot)
         result = EpisodeResult(searcher.name, scenario.name, scenario.seed,
@@ -35,6 +41,8 @@ def run_sim_episode(
                     rng, config, on_step=on_step)  # fmt: skip
         for record, outcome in zip(result.actions, robot.outcomes, strict=True):
             record.lifted = [world.objects[i].name for i in outcome.lifted]
+        if world_time_s is not None:
+            world_time_s.update(robot.world_time_s)
         result.success = bool(world.removed[0])
         if result.success:
             result.failure_reason = None

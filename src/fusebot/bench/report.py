@@ -72,11 +72,7 @@ def write_report(summary: dict, out: Path, runs: list[dict]) -> Path:
              "ratio to X-Ray is total actions over total X-Ray actions on the scenarios both "
              "solved.", ""]  # fmt: skip
     if runs:
-        lines += ["## Runs", "", "| command | machine | started | wall time | episodes run |",
-                  "|---|---|---|---|---|"]  # fmt: skip
-        lines += [f"| `{r['command']}` | {r['machine']} | {r['started']} | "
-                  f"{r['wall_s'] / 60:.1f} min | {r['episodes_run']} |" for r in runs]  # fmt: skip
-        lines.append("")
+        lines += _runs_section(merge_runs(runs))
     skipped = {suite: max(st["skipped"] for g in groups.values() for st in g.values())
                for suite, groups in summary.items()}  # fmt: skip
     if any(skipped.values()):
@@ -117,6 +113,42 @@ def write_report(summary: dict, out: Path, runs: list[dict]) -> Path:
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def merge_runs(lines: list[dict]) -> list[dict]:
+    """One dict per run from ``runs.jsonl``: a run's provenance line (written before its
+    first episode) merged with its ``finished`` line; lines without a ``run_id`` (runs from
+    before provenance was recorded) as they are."""
+    runs: dict[str, dict] = {}
+    merged = []
+    for line in lines:
+        if "run_id" not in line:
+            merged.append(line)
+        elif line["run_id"] in runs:
+            runs[line["run_id"]].update(line)
+        else:
+            runs[line["run_id"]] = dict(line)
+            merged.append(runs[line["run_id"]])
+    return merged
+
+
+def _runs_section(runs: list[dict]) -> list[str]:
+    """The report's table of runs with their provenance, and a warning for dirty trees."""
+    lines = ["## Runs", "", "| command | commit | machine | versions | started | wall time | "
+             "episodes run |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+    for r in runs:
+        commit = (r.get("commit") or "unknown")[:10]
+        commit += " (**dirty**)" if r.get("dirty") else ""
+        versions = ", ".join(f"{k} {v}" for k, v in r.get("versions", {}).items())
+        wall = f"{r['wall_s'] / 60:.1f} min" if "wall_s" in r else "unfinished"
+        lines.append(f"| `{r['command']}` | {commit} | {r['machine']} | {versions or '–'} | "
+                     f"{r['started']} | {wall} | {r.get('episodes_run', '–')} |")
+    if any(r.get("dirty") for r in runs):
+        lines += ["", "**Some runs came from a tree with uncommitted changes**: their code is "
+                  "not exactly the commit named."]  # fmt: skip
+    if any("commit" not in r for r in runs):
+        lines += ["", "Runs without a commit were made before provenance was recorded."]
+    return [*lines, ""]
 
 
 def _plot_groups(by_group: dict, suite: str, path: Path) -> None:

@@ -19,9 +19,12 @@ from pathlib import Path
 
 from fusebot.sim.scenario import Scenario, ScenarioError
 
-#: Fields of a record that measure this machine, not the episode; they differ between
-#: runs of the same episode and are left out when records are compared.
-TIMING_FIELDS = ("wall_s", "planning_time_s", "actions.planning_time_s")
+#: Fields of a record that describe this run and machine, not the episode; they differ
+#: between runs of the same episode and are left out when records are compared.
+TIMING_FIELDS = ("run_id", "wall_s", "timing", "planning_time_s", "robot_time_s",
+                 "actions.planning_time_s")
+#: Parts of the simulator whose wall time a record's ``timing`` reports.
+WORLD_PARTS = ("render", "physics", "rf")
 BACKENDS = ("local", "ray")
 
 
@@ -41,25 +44,46 @@ class Job:
         return f"{self.suite}/seed{self.seed}/{self.group}/{self.index}/{policy}"
 
 
-def run_job(job: Job) -> list[dict]:
-    """One record per policy; a scenario that cannot be built gives records with
-    ``error`` set."""
+def run_job(job: Job, run_id: str | None = None) -> list[dict]:
+    """One record per policy, all searching one build of the scenario's world (each a fork
+    of it); a scenario that cannot be built gives records with ``error`` set.
+
+    Each record's ``timing`` splits its wall time (seconds): ``generate_s``, the job's one
+    build shared equally among its episodes; the simulator's ``render_s``, ``physics_s``
+    and ``rf_s``; the searcher's own compute, ``searcher_s``; ``other_s``, the rest
+    (world forks, ground truth, the renderer's start)."""
     import fusebot.sim  # noqa: F401  (GL backend, in the worker process)
     from fusebot.bench.episode import run_sim_episode
+    from fusebot.sim.generate import generate_world
 
+    heads = {p: {"key": job.key(p), "run_id": run_id, "suite": job.suite, "seed": job.seed,
+                 "group": job.group, "index": job.index, "policy": p,
+                 "scenario": job.scenario.model_dump(mode="json")}
+             for p in job.policies}  # fmt: skip
+    t0 = time.perf_counter()
+    try:
+        built = generate_world(job.scenario)
+    except ScenarioError as err:
+        error = {"error": str(err), "wall_s": time.perf_counter() - t0}
+        return [heads[p] | error for p in job.policies]
+    generate_s = time.perf_counter() - t0
+    generation = {"attempts": built.attempt + 1}
     records = []
-    for policy in job.policies:
-        t0 = time.perf_counter()
-        head = {"key": job.key(policy), "suite": job.suite, "seed": job.seed,
-                "group": job.group, "index": job.index, "policy": policy,
-                "scenario": job.scenario.model_dump(mode="json")}  # fmt: skip
-        try:
-            result = run_sim_episode(job.scenario, policy).to_json()
-        except ScenarioError as err:
-            error = {"error": str(err), "wall_s": time.perf_counter() - t0}
-            return [{**head, "key": job.key(p), "policy": p} | error for p in job.policies]
-        records.append(head | {"error": None, "result": result,
-                               "wall_s": time.perf_counter() - t0})  # fmt: skip
+    try:
+        for policy in job.policies:
+            t = time.perf_counter()
+            world_s: dict[str, float] = {}
+            result = run_sim_episode(job.scenario, policy, built=built, world_time_s=world_s)
+            wall = time.perf_counter() - t
+            parts = {f"{part}_s": world_s.get(part, 0.0) for part in WORLD_PARTS}
+            parts["searcher_s"] = result.planning_time_s
+            share = generate_s / len(job.policies)
+            timing = {"generate_s": share, **parts, "other_s": wall - sum(parts.values())}
+            records.append(heads[policy] | {
+                "error": None, "result": result.to_json(), "generation": generation,
+                "wall_s": wall + share, "timing": timing})  # fmt: skip
+    finally:
+        built.camera.close()
     return records
 
 
@@ -82,10 +106,12 @@ def run_jobs(
     workers: int = 1,
     backend: str = "local",
     on_done: Callable[[list[dict]], None] | None = None,
+    run_id: str | None = None,
 ) -> list[dict]:
     """Run the episodes not yet in ``out`` (a JSONL file), appending each job's records as
-    it finishes (``on_done(records)`` after each); return every record of ``jobs``, in
-    the order of ``jobs`` and their policies."""
+    it finishes (``on_done(records)`` after each), each tagged with ``run_id`` (the run's
+    provenance record); return every record of ``jobs``, in the order of ``jobs`` and
+    their policies."""
     if backend not in BACKENDS:
         raise ValueError(f"backend: unknown {backend!r}; choose from {', '.join(BACKENDS)}")
     if workers < 1:
@@ -99,16 +125,20 @@ def run_jobs(
         if left:
             pending.append(dataclasses.replace(job, policies=left))
     run = _run_ray if backend == "ray" else _run_local
-    with out.open("a") as fh:
-        for records in run(pending, workers):
-            for record in records:
-                fh.write(json.dumps(record) + "\n")
-                done[record["key"]] = record
-            fh.flush()
-            os.fsync(fh.fileno())
-            if on_done is not None:
-                on_done(records)
+    for records in run(pending, workers, run_id):
+        append_record(out, *records)
+        done |= {record["key"]: record for record in records}
+        if on_done is not None:
+            on_done(records)
     return [done[j.key(p)] for j in jobs for p in j.policies]
+
+
+def append_record(path: Path, *records: dict) -> None:
+    """Append ``records`` to a JSONL file, one line each, flushed to disk before returning."""
+    with path.open("a") as fh:
+        fh.writelines(json.dumps(r) + "\n" for r in records)
+        fh.flush()
+        os.fsync(fh.fileno())
 
 
 def _drop_partial_line(path: Path) -> None:
@@ -118,16 +148,16 @@ def _drop_partial_line(path: Path) -> None:
         path.write_bytes(data[: data.rfind(b"\n") + 1])
 
 
-def _run_local(jobs: list[Job], workers: int) -> Iterator[list[dict]]:
+def _run_local(jobs: list[Job], workers: int, run_id: str | None) -> Iterator[list[dict]]:
     if workers == 1:
-        yield from map(run_job, jobs)
+        yield from (run_job(j, run_id) for j in jobs)
         return
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     ctx = multiprocessing.get_context("spawn")  # fresh processes: no inherited GL context
     with ProcessPoolExecutor(workers, mp_context=ctx) as pool:
-        futures = [pool.submit(run_job, j) for j in jobs]
+        futures = [pool.submit(run_job, j, run_id) for j in jobs]
         try:
             for f in as_completed(futures):
                 yield f.result()
@@ -136,7 +166,7 @@ def _run_local(jobs: list[Job], workers: int) -> Iterator[list[dict]]:
                 f.cancel()
 
 
-def _run_ray(jobs: list[Job], workers: int) -> Iterator[list[dict]]:
+def _run_ray(jobs: list[Job], workers: int, run_id: str | None) -> Iterator[list[dict]]:
     try:
         import ray
     except ImportError:
@@ -146,7 +176,7 @@ def _run_ray(jobs: list[Job], workers: int) -> Iterator[list[dict]]:
         ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
     remote = ray.remote(num_cpus=1)(run_job)
     try:
-        waiting = [remote.remote(j) for j in jobs]
+        waiting = [remote.remote(j, run_id) for j in jobs]
         while waiting:
             ready, waiting = ray.wait(waiting, num_returns=1)
             yield ray.get(ready[0])

@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from fusebot.geometry import SCAN_HEIGHT_M, Workspace, pose_look_down
+from fusebot.geometry import SCAN_HEIGHT_M, CameraIntrinsics, Workspace, pose_look_down
 from fusebot.perception import (
     AnalyticGrasps,
     DepthSegmenter,
@@ -30,7 +30,7 @@ from fusebot.perception import (
 )
 from fusebot.policy import Choice, FuseBotPolicy, Policy, SearchMaps, WorkAreaView, best_grasp_in
 from fusebot.rf import TagDatabase
-from fusebot.robot import RFIDReads, RGBDFrame, Robot
+from fusebot.robot import GraspCommand, GraspFeedback, RFIDReads, RGBDFrame, Robot
 from fusebot.search.scan import RFVisualMapping, Scan, map_scan, remap, run_scan
 from fusebot.task import TargetDescription
 
@@ -66,12 +66,19 @@ class ActionRecord:
     finger_width_m: float
     target_visible_after: bool
     planning_time_s: float
+    fallback: str | None = None
     lifted: list[str] = field(default_factory=list)
 
 
 @dataclass
 class EpisodeResult:
-    """Serializable record of an episode (``asdict`` gives plain JSON types)."""
+    """Serializable record of an episode (``asdict`` gives plain JSON types).
+
+    ``motion_time_s`` is the robot's motion (its clock); ``planning_time_s`` this machine's
+    wall time in the searcher's own compute (perception, mapping, localization, policy);
+    ``robot_time_s`` the wall time spent waiting inside the robot's calls (on the simulated
+    robot: rendering, physics and the RF channel), which planning excludes.
+    """
 
     policy: str
     scenario: str
@@ -82,6 +89,7 @@ class EpisodeResult:
     n_actions: int = 0
     motion_time_s: float = 0.0
     planning_time_s: float = 0.0
+    robot_time_s: float = 0.0
     oracle_actions: int | None = None
     segmentation: str = "depth"
     actions: list[ActionRecord] = field(default_factory=list)
@@ -97,6 +105,46 @@ class Perception:
     segmenter: Segmenter = field(default_factory=DepthSegmenter)
     grasps: GraspPredictor = field(default_factory=AnalyticGrasps)
     detector: RedDetector = field(default_factory=RedDetector)
+
+
+class TimedRobot:
+    """A :class:`~fusebot.robot.Robot` that counts the wall time spent inside its calls
+    (``robot_time_s``), so the searcher's own compute is the rest."""
+
+    def __init__(self, robot: Robot) -> None:
+        self._robot = robot
+        self.robot_time_s = 0.0
+
+    def _timed(self, call, *args):
+        t0 = time.perf_counter()
+        try:
+            return call(*args)
+        finally:
+            self.robot_time_s += time.perf_counter() - t0
+
+    @property
+    def workspace(self) -> Workspace:
+        return self._robot.workspace
+
+    @property
+    def intrinsics(self) -> CameraIntrinsics:
+        return self._robot.intrinsics
+
+    @property
+    def motion_time_s(self) -> float:
+        return self._robot.motion_time_s
+
+    def move_camera(self, T_world_cam: np.ndarray) -> None:
+        self._timed(self._robot.move_camera, T_world_cam)
+
+    def capture(self) -> RGBDFrame:
+        return self._timed(self._robot.capture)
+
+    def read_rfid(self) -> RFIDReads:
+        return self._timed(self._robot.read_rfid)
+
+    def grasp(self, command: GraspCommand) -> GraspFeedback:
+        return self._timed(self._robot.grasp, command)
 
 
 #: How any policy clears items off a target that shows but cannot be grasped.
@@ -130,17 +178,23 @@ def run_episode(
     """
     cfg = config or EpisodeConfig()
     perception = perception or Perception()
+    robot = TimedRobot(robot)
     t0 = time.perf_counter()
+
+    def searcher_s(since_s: float, robot_since_s: float) -> float:
+        """Wall time since ``since_s`` less what the robot's calls took since then."""
+        return time.perf_counter() - since_s - (robot.robot_time_s - robot_since_s)
+
     scan = run_scan(robot, rf_loop=policy.uses_rf)
     if not policy.uses_rf:
         scan = Scan(scan.frames, RFIDReads.empty())
     mapping = map_scan(scan, robot.workspace, database, target, cfg.voxel_size_m)
-    planning = time.perf_counter() - t0
     failures = 0
     failed: list[np.ndarray] = []  # xy of grasps that took nothing
     while result.n_actions < cfg.max_actions:
-        t_plan = time.perf_counter()
-        looks = policy.looks(SearchMaps(mapping.occupancy, mapping.visual), rng)
+        t_plan, robot_plan = time.perf_counter(), robot.robot_time_s
+        maps = SearchMaps(mapping.occupancy, mapping.visual, mapping.surface)
+        looks = policy.looks(maps, rng)
         choice = view = None
         for look_xy in [*looks[: cfg.max_looks], robot.workspace.center_m[:2]]:
             robot.move_camera(pose_look_down(np.array([*look_xy, cfg.view_height_m])))
@@ -149,8 +203,7 @@ def run_episode(
             choice = _decide(view, policy, rng, cfg)
             if choice is not None:
                 break
-        step_plan = time.perf_counter() - t_plan
-        planning += step_plan
+        step_plan = searcher_s(t_plan, robot_plan)
         if choice is None:
             result.failure_reason = "nothing graspable at any look point"
             break
@@ -158,22 +211,21 @@ def run_episode(
             on_step(result.n_actions, view, choice, mapping)
         feedback = robot.grasp(choice.command)
         result.n_actions += 1
-        t_upd = time.perf_counter()
         grasp_xy = np.asarray(choice.command.position_m[:2])
         robot.move_camera(pose_look_down(np.array([*grasp_xy, cfg.view_height_m])))
         after = robot.capture()
         mapping.visual.local_update([after], np.asarray(choice.command.position_m),
                                     cfg.local_update_half_m)  # fmt: skip
-        mapping = remap(mapping, database, target)
+        mapping = remap(mapping, database, target, after)
         visible = perception.detector.detect(
             workspace_heightmap(after, robot.workspace, cfg.heightmap_cell_m)
         ) is not None  # fmt: skip
-        planning += time.perf_counter() - t_upd
         c = choice.command
         result.actions.append(ActionRecord(
             result.n_actions - 1, "target" if choice.mask == -1 else "extract", choice.mask,
             choice.score, choice.grasp_quality, list(c.position_m), c.yaw_rad, c.opening_m,
-            feedback.holding, feedback.finger_width_m, visible, step_plan))  # fmt: skip
+            feedback.holding, feedback.finger_width_m, visible, step_plan,
+            choice.fallback))  # fmt: skip
         failures = 0 if feedback.holding else failures + 1
         if not feedback.holding:
             failed.append(np.asarray(choice.command.position_m[:2]))
@@ -186,7 +238,8 @@ def run_episode(
     else:
         result.failure_reason = f"{cfg.max_actions} grasp actions without the target"
     result.motion_time_s = robot.motion_time_s
-    result.planning_time_s = planning
+    result.robot_time_s = robot.robot_time_s
+    result.planning_time_s = searcher_s(t0, 0.0)
     return result
 
 
