@@ -7,7 +7,13 @@ import pytest
 from fusebot.bench.rfid import accuracy
 from fusebot.bench.runner import TIMING_FIELDS, Job, read_records, run_jobs
 from fusebot.bench.suites import SUITES, get_suite
-from fusebot.bench.summary import percentiles, summarize, wilson_interval
+from fusebot.bench.summary import (
+    mcnemar_exact_p,
+    paired_ratio,
+    percentiles,
+    summarize,
+    wilson_interval,
+)
 from fusebot.cli import main
 from fusebot.sim.scenario import Scenario
 
@@ -59,7 +65,8 @@ def _summary_without_timing(records):
         for by_policy in by_group.values():
             for st in by_policy.values():
                 for q in (10, 50, 90):
-                    st.pop(f"time_p{q}_s")
+                    st.pop(f"time_p{q}_s"), st.pop(f"planning_p{q}_s")
+                st.pop("wall_s_mean"), st.pop("build_s_median")
     return s
 
 
@@ -129,3 +136,41 @@ def test_rf_stats_count_the_errors_within_the_reported_std():
     stats = accuracy(rows)
     assert stats["within_k_std"] == {"1": 0.25, "2": 0.5, "3": 0.75}
     assert stats["n_localized"] == 4 and stats["read_fraction"] == 0.8
+
+
+def test_mcnemar_exact_p_is_the_two_sided_binomial_tail_of_the_discordant_pairs():
+    assert mcnemar_exact_p(0, 6) == pytest.approx(2 * 0.5**6)
+    assert mcnemar_exact_p(9, 1) == pytest.approx(2 * 11 / 1024)
+    assert mcnemar_exact_p(0, 0) == 1.0 and mcnemar_exact_p(3, 3) == 1.0
+
+
+def test_paired_ratio_is_total_over_total_with_an_interval_around_it():
+    ratio, ci = paired_ratio([(2, 4), (3, 6), (5, 10)])
+    assert ratio == pytest.approx(0.5) and ci == pytest.approx([0.5, 0.5])  # no spread
+    ratio, (lo, hi) = paired_ratio([(k % 5 + 1, 4) for k in range(40)])
+    assert ratio == pytest.approx(0.75)
+    assert lo < ratio < hi and hi - lo < 0.4
+    assert paired_ratio([]) == (None, None)
+
+
+def _record(policy, index, success, actions, fallbacks=0):
+    steps = [{"fallback": "rule" if k < fallbacks else None} for k in range(actions)]
+    return {"suite": "s", "seed": 0, "group": "g", "index": index, "policy": policy,
+            "error": None, "wall_s": 1.0,
+            "result": {"success": success, "n_actions": actions, "oracle_actions": 2,
+                       "motion_time_s": 10.0, "planning_time_s": 1.0, "actions": steps}}
+
+
+def test_summary_pairs_policies_and_penalizes_failures():
+    records = [_record("a", 0, True, 2), _record("b", 0, True, 4, fallbacks=2),
+               _record("a", 1, True, 3), _record("b", 1, False, 15),
+               _record("a", 2, False, 15), _record("b", 2, False, 15)]  # fmt: skip
+    a = summarize(records)["s"]["all"]["a"]
+    assert a["actions_penalized_mean"] == pytest.approx((2 + 3 + 15) / 3)
+    assert a["actions_p50"] == pytest.approx(2.5)  # over successes only
+    vs_b = a["paired"]["b"]
+    assert (vs_b["n"], vs_b["only_this"], vs_b["only_other"], vs_b["both_solved"]) == (3, 1, 0, 1)
+    assert vs_b["actions_ratio"] == pytest.approx(0.5) and vs_b["mcnemar_p"] == 1.0
+    b = summarize(records)["s"]["all"]["b"]
+    assert b["fallback_share"] == pytest.approx(2 / 34)
+    assert b["paired"]["a"]["actions_ratio"] == pytest.approx(2.0)

@@ -5,8 +5,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from fusebot.bench.suites import SUITES
-from fusebot.bench.summary import PERCENTILES
+from fusebot.bench.runner import WALL_PARTS
+from fusebot.bench.suites import SUITES, UNBURIABLE_TARGETS
+from fusebot.bench.summary import FAILURE_ACTIONS, PERCENTILES
 
 #: The paper's Tables I-III (10th, median, 90th percentile; success rate where given).
 PAPER_TABLE1 = {"FuseBot (Untagged)": (2, 3, 6, 0.95), "FuseBot (Tagged)": (2, 2, 5, 0.95),
@@ -18,10 +19,12 @@ PAPER_FIG6_MEDIANS = {
     "num-tags": {"fusebot": {"0": 4, "6-9": 2}, "xray": 7},
     "tag-distance": {"fusebot": {"other_piles": 2, "opposite": 3, "touching": 3}, "xray": 7},
 }
-POLICY_LABELS = {"fusebot": "FuseBot", "xray": "X-Ray", "naive": "Naive extraction",
+POLICY_LABELS = {"fusebot": "FuseBot", "xray": "X-Ray", "xray-gq": "X-Ray, grasps above tau",
+                 "naive": "Naive extraction",
                  "largest": "Largest-first", "random": "Random",
                  "oracle": "Oracle (executed)"}  # fmt: skip
-COLORS = {"fusebot": "tab:green", "xray": "tab:blue", "naive": "tab:orange",
+COLORS = {"fusebot": "tab:green", "xray": "tab:blue", "xray-gq": "tab:cyan",
+          "naive": "tab:orange",
           "largest": "tab:purple", "random": "tab:gray", "oracle": "black"}  # fmt: skip
 FIGURES = {"complexity": "fig6a_complexity.png", "num-tags": "fig6b_num_tags.png",
            "tag-distance": "fig6c_tag_distance.png"}  # fmt: skip
@@ -35,27 +38,49 @@ def _fmt(v, digits: int = 1) -> str:
     return text.rstrip("0").rstrip(".") if "." in text else text
 
 
+def _vs(s: dict, other: str) -> str:
+    """``policy ÷ other`` actions on the scenarios both solved with its bootstrap interval,
+    and the scenarios each solved alone with McNemar's p; a dash without ``other``."""
+    pair = s["paired"].get(other)
+    if pair is None or pair["n"] == 0:
+        return "–"
+    ratio = "–"
+    if pair["actions_ratio"] is not None:
+        lo, hi = pair["actions_ratio_ci95"]
+        ratio = f"{pair['actions_ratio']:.2f} [{lo:.2f}, {hi:.2f}] ({pair['both_solved']})"
+    return f"{ratio}; {pair['only_this']} / {pair['only_other']}, p {pair['mcnemar_p']:.2g}"
+
+
 def _row(label: str, s: dict, paper: tuple | None, time: bool = False) -> str:
     keys = [f"time_p{q}_s" if time else f"actions_p{q}" for q in PERCENTILES]
     ours = " | ".join(_fmt(s[k], 0 if time else 1) for k in keys)
     rate = f"{s['success_rate']:.0%} [{s['success_ci95'][0]:.0%}, {s['success_ci95'][1]:.0%}]"
-    gap = _fmt(s["oracle_gap_mean"], 2)
-    ratio = _fmt(s["actions_ratio_to_xray"], 2)
     if paper is None:
         theirs = "–"
     else:
         theirs = " / ".join(str(v) for v in paper[:3])
         theirs += f", {paper[3]:.0%}" if len(paper) > 3 else ""
     if time:
-        return f"| {label} | {ours} | {s['n']} | {theirs} |"
-    return f"| {label} | {ours} | {rate} | {s['n']} | {gap} | {ratio} ({s['paired_with_xray']}) | {theirs} |"  # noqa: E501
+        split = f"{_fmt(s['motion_p50_s'], 0)} / {_fmt(s['planning_p50_s'], 1)}"
+        return f"| {label} | {ours} | {split} | {s['n']} | {theirs} |"
+    return (f"| {label} | {ours} | {rate} | {s['n']} | {_fmt(s['actions_penalized_mean'], 2)} | "
+            f"{_fmt(s['oracle_gap_mean'], 2)} | {_vs(s, 'oracle')} | {_vs(s, 'xray')} | "
+            f"{theirs} |")  # fmt: skip
 
 
 ACTIONS_HEAD = ("| System | 10th pctl | Median | 90th pctl | Success rate [95 % CI] | n | "
-                "mean gap to oracle | actions ÷ X-Ray (pairs) | paper 10th / median / 90th |\n"
-                "|---|---|---|---|---|---|---|---|---|")  # fmt: skip
-TIME_HEAD = ("| System | 10th pctl (s) | Median (s) | 90th pctl (s) | n | paper (s) |\n"
-             "|---|---|---|---|---|---|")  # fmt: skip
+                f"mean actions, a failure as {FAILURE_ACTIONS} | mean gap to oracle count | "
+                "÷ executed oracle [95 % CI] (both solved); only this / only oracle, McNemar p | "
+                "÷ X-Ray, likewise | paper 10th / median / 90th |\n"
+                "|---|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
+TIME_HEAD = ("| System | 10th pctl (s) | Median (s) | 90th pctl (s) | median motion / "
+             "planning (s) | n | paper (s) |\n|---|---|---|---|---|---|---|")  # fmt: skip
+
+
+def _in_label_order(by_policy: dict) -> list[str]:
+    """The policies of ``by_policy`` in :data:`POLICY_LABELS`' order, unknown ones last."""
+    order = list(POLICY_LABELS)
+    return sorted(by_policy, key=lambda p: (order.index(p) if p in order else len(order), p))
 
 
 def _table1_label(policy: str) -> str:
@@ -66,19 +91,18 @@ def _table1_label(policy: str) -> str:
 def write_report(summary: dict, out: Path, runs: list[dict]) -> Path:
     """Write ``out/report.md`` (and the figures it shows) from ``summary``; return it."""
     lines = ["# FuseBot benchmark report", "",
-             "Actions and times are over successful episodes (as in the paper); the success "
-             "interval is Wilson's 95 %. The gap to the oracle is the mean of actions minus the "
-             "oracle's count (objects lying directly on the target + 1) over successes. The "
-             "ratio to X-Ray is total actions over total X-Ray actions on the scenarios both "
-             "solved.", ""]  # fmt: skip
+             "Percentiles of actions and times are over successful episodes (as in the paper); "
+             "the success interval is Wilson's 95 %. The failure-penalized mean counts a failed "
+             f"episode as {FAILURE_ACTIONS} actions (the limit), so no policy looks efficient "
+             "by failing the hard worlds. The gap to the oracle count is the mean of actions "
+             "minus the count (objects lying directly on the target + 1) over successes. A "
+             "ratio to another policy is total actions over its total on the scenarios both "
+             "solved, with a percentile bootstrap 95 % interval over those scenarios; beside it, "
+             "how many scenarios each solved that the other did not, and McNemar's exact "
+             "two-sided p on those.", ""]  # fmt: skip
     if runs:
         lines += _runs_section(merge_runs(runs))
-    skipped = {suite: max(st["skipped"] for g in groups.values() for st in g.values())
-               for suite, groups in summary.items()}  # fmt: skip
-    if any(skipped.values()):
-        lines += ["Scenarios the generator could not build (the target never fully hidden) are "
-                  "left out for every policy: " + ", ".join(
-                      f"`{k}` {v}" for k, v in skipped.items() if v) + ".", ""]  # fmt: skip
+    lines += _scenarios_section(summary)
     t1 = summary.get("table1", {}).get("all", {})
     tagged = summary.get("table1-tagged", {}).get("all", {})
     if t1 or tagged:
@@ -87,14 +111,16 @@ def write_report(summary: dict, out: Path, runs: list[dict]) -> Path:
         rows = [(_table1_label(p), st) for p, st in t1.items() if p == "fusebot"]
         if "fusebot" in tagged:
             rows.append(("FuseBot (Tagged)", tagged["fusebot"]))
-        rows += [(_table1_label(p), st) for p, st in t1.items() if p != "fusebot"]
+        rows += [(_table1_label(p), t1[p]) for p in _in_label_order(t1) if p != "fusebot"]
         lines += [_row(label, st, PAPER_TABLE1.get(label)) for label, st in rows]
         lines += ["", "## Table II — search and retrieval time (suite `table1`)", "",
-                  "Simulated robot motion (the same speeds for every policy) plus planning "
-                  "on this machine.", "", TIME_HEAD]  # fmt: skip
-        for policy, st in t1.items():
+                  "Simulated robot motion (the same speeds for every policy) plus planning: "
+                  "the searcher's own compute on this machine (perception, mapping, "
+                  "localization, policy), not the simulator's rendering or physics.", "",
+                  TIME_HEAD]  # fmt: skip
+        for policy in _in_label_order(t1):
             label = _table1_label(policy)
-            lines.append(_row(label, st, PAPER_TABLE2_S.get(label), time=True))
+            lines.append(_row(label, t1[policy], PAPER_TABLE2_S.get(label), time=True))
         lines.append("")
     ablation = summary.get("policy-ablation", {}).get("all", {})
     if ablation:
@@ -110,9 +136,51 @@ def write_report(summary: dict, out: Path, runs: list[dict]) -> Path:
                 for policy, s in by_policy.items():
                     lines.append(_row(f"{POLICY_LABELS.get(policy, policy)} — {group}", s, None))
             lines.append("")
+    lines += _wall_time_section(summary, merge_runs(runs))
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def _scenarios_section(summary: dict) -> list[str]:
+    """What was drawn and built, per suite: scenarios, skipped ones, build attempts and time."""
+    lines = ["## Scenarios", "", "Target kinds no suite draws (rigid piles cannot hide them): "
+             + ", ".join(UNBURIABLE_TARGETS) + ". Every drawn scenario is built once; all "
+             "policies search copies of that one world.", "",
+             "| suite | scenarios built | drawn but not built | build attempts (mean) | "
+             "build time, median (s) |", "|---|---|---|---|---|"]  # fmt: skip
+    for suite, groups in summary.items():
+        stats = next(iter(groups["all"].values()))
+        lines.append(f"| `{suite}` | {stats['n']} | {stats['skipped']} | "
+                     f"{_fmt(stats['build_attempts_mean'], 2)} | "
+                     f"{_fmt(stats['build_s_median'], 1)} |")  # fmt: skip
+    return [*lines, ""]
+
+
+def _wall_time_section(summary: dict, runs: list[dict]) -> list[str]:
+    """Where an episode's wall time goes, per suite and policy, the share of actions a stated
+    fallback chose, and each finished run's throughput."""
+    lines = ["## Where the wall time goes", "",
+             "Mean seconds of this machine per episode: the world's build (shared among the "
+             "policies of a scenario), the simulator's rendering, physics and RF channel, the "
+             "searcher's own compute, and the rest. Fallback: the share of actions a stated "
+             "fallback chose (no grasp above tau; for X-Ray, no placement under the heap).", "",
+             "| suite | policy | wall | build | render | physics | RF | searcher | other | "
+             "fallback |", "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for suite, groups in summary.items():
+        for policy, st in groups["all"].items():
+            w = st["wall_s_mean"]
+            if not w:
+                continue
+            parts = " | ".join(_fmt(w[k], 2) for k in ("wall_s", *WALL_PARTS))
+            share = "–" if st["fallback_share"] is None else f"{st['fallback_share']:.0%}"
+            lines.append(f"| `{suite}` | {policy} | {parts} | {share} |")
+    rates = [(r["command"], r["episodes_run"] / r["wall_s"] * 3600) for r in runs
+             if r.get("wall_s") and r.get("episodes_run")]  # fmt: skip
+    if rates:
+        lines += ["", "Throughput: " + "; ".join(f"`{c}` {rate:.0f} episodes per hour"
+                                                 for c, rate in rates) + "."]  # fmt: skip
+    return [*lines, ""]
 
 
 def merge_runs(lines: list[dict]) -> list[dict]:

@@ -25,6 +25,8 @@ TIMING_FIELDS = ("run_id", "wall_s", "timing", "planning_time_s", "robot_time_s"
                  "actions.planning_time_s")
 #: Parts of the simulator whose wall time a record's ``timing`` reports.
 WORLD_PARTS = ("render", "physics", "rf")
+#: The keys of a record's ``timing`` that add up to its ``wall_s``.
+WALL_PARTS = ("generate_s", *(f"{p}_s" for p in WORLD_PARTS), "searcher_s", "other_s")
 BACKENDS = ("local", "ray")
 
 
@@ -48,10 +50,11 @@ def run_job(job: Job, run_id: str | None = None) -> list[dict]:
     """One record per policy, all searching one build of the scenario's world (each a fork
     of it); a scenario that cannot be built gives records with ``error`` set.
 
-    Each record's ``timing`` splits its wall time (seconds): ``generate_s``, the job's one
-    build shared equally among its episodes; the simulator's ``render_s``, ``physics_s``
-    and ``rf_s``; the searcher's own compute, ``searcher_s``; ``other_s``, the rest
-    (world forks, ground truth, the renderer's start)."""
+    Each record's ``timing`` splits its wall time (seconds, :data:`WALL_PARTS`):
+    ``generate_s``, the job's one build shared equally among its episodes; the simulator's
+    ``render_s``, ``physics_s`` and ``rf_s``; the searcher's own compute, ``searcher_s``;
+    ``other_s``, the rest (world forks, ground truth, the renderer's start). Besides,
+    ``build_s`` is that whole build, every attempt included."""
     import fusebot.sim  # noqa: F401  (GL backend, in the worker process)
     from fusebot.bench.episode import run_sim_episode
     from fusebot.sim.generate import generate_world
@@ -78,7 +81,8 @@ def run_job(job: Job, run_id: str | None = None) -> list[dict]:
             parts = {f"{part}_s": world_s.get(part, 0.0) for part in WORLD_PARTS}
             parts["searcher_s"] = result.planning_time_s
             share = generate_s / len(job.policies)
-            timing = {"generate_s": share, **parts, "other_s": wall - sum(parts.values())}
+            timing = {"generate_s": share, **parts, "other_s": wall - sum(parts.values()),
+                      "build_s": generate_s}  # fmt: skip
             records.append(heads[policy] | {
                 "error": None, "result": result.to_json(), "generation": generation,
                 "wall_s": wall + share, "timing": timing})  # fmt: skip

@@ -1,5 +1,7 @@
 """Statistics of benchmark records: success with a Wilson interval, percentiles of actions
-and time over successes, the gap to the oracle, the paired ratio to X-Ray."""
+and time over successes, a failure-penalized mean, the gap to the oracle, and paired
+comparisons between the policies of a cell (McNemar's exact test on success; the action
+ratio on the scenarios both solved, with a bootstrap interval); where the wall time went."""
 
 from __future__ import annotations
 
@@ -7,9 +9,18 @@ import math
 from collections import defaultdict
 
 import numpy as np
+from scipy.stats import binomtest
+
+from fusebot.bench.runner import WALL_PARTS
+from fusebot.search.episode import EpisodeConfig
 
 #: The paper's percentiles (Tables I-III).
 PERCENTILES = (10, 50, 90)
+#: What a failed episode counts as in the failure-penalized mean: the action limit.
+FAILURE_ACTIONS = EpisodeConfig().max_actions
+#: Bootstrap resamples of the paired action ratio (fixed seed: the interval is
+#: reproducible from the records).
+BOOTSTRAP_RESAMPLES = 2000
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
@@ -35,6 +46,25 @@ def episode_time_s(result: dict) -> float:
     return result["motion_time_s"] + result["planning_time_s"]
 
 
+def mcnemar_exact_p(only_a: int, only_b: int) -> float:
+    """Two-sided exact McNemar p-value from the discordant pairs: scenarios only policy A
+    solved and only policy B solved (1.0 when there are none)."""
+    n = only_a + only_b
+    return 1.0 if n == 0 else float(binomtest(min(only_a, only_b), n, 0.5).pvalue)
+
+
+def paired_ratio(pairs: list[tuple[int, int]], resamples: int = BOOTSTRAP_RESAMPLES,
+                 ) -> tuple[float | None, list[float] | None]:  # fmt: skip
+    """Sum of A's actions over sum of B's on paired (a, b) counts, and a percentile
+    bootstrap 95 % interval over the pairs (None, None with no pairs)."""
+    if not pairs:
+        return None, None
+    a, b = np.asarray(pairs, dtype=float).T
+    picks = np.random.default_rng(0).integers(len(a), size=(resamples, len(a)))
+    ratios = a[picks].sum(axis=1) / b[picks].sum(axis=1)
+    return float(a.sum() / b.sum()), [float(v) for v in np.percentile(ratios, [2.5, 97.5])]
+
+
 def summarize(records: list[dict]) -> dict:
     """{suite: {group or "all": {policy: statistics}}} over the records that ran (records
     whose scenario could not be built are counted as ``skipped`` in each group)."""
@@ -48,11 +78,13 @@ def summarize(records: list[dict]) -> dict:
                 cells[r["suite"], group][r["policy"]].append(r)
     out: dict = defaultdict(dict)
     for (suite, group), by_policy in sorted(cells.items()):
-        xray = {_scenario_key(r): r["result"] for r in by_policy.get("xray", [])}
+        results = {p: {_scenario_key(r): r["result"] for r in rows}
+                   for p, rows in by_policy.items()}  # fmt: skip
         out[suite][group] = {
-            policy: _policy_stats(rows, xray) | {"skipped": len(skipped[suite, group])}
+            policy: _policy_stats(rows) | {"skipped": len(skipped[suite, group]),
+                                           "paired": _paired(results, policy)}
             for policy, rows in sorted(by_policy.items())
-        }
+        }  # fmt: skip
     return dict(out)
 
 
@@ -60,25 +92,54 @@ def _scenario_key(record: dict) -> tuple:
     return record["seed"], record["group"], record["index"]
 
 
-def _policy_stats(rows: list[dict], xray: dict) -> dict:
+def _policy_stats(rows: list[dict]) -> dict:
     results = [r["result"] for r in rows]
     wins = [res for res in results if res["success"]]
     low, high = wilson_interval(len(wins), len(results))
     actions = [res["n_actions"] for res in wins]
     times = [episode_time_s(res) for res in wins]
     gaps = [res["n_actions"] - res["oracle_actions"] for res in wins]
+    penalized = [res["n_actions"] if res["success"] else FAILURE_ACTIONS for res in results]
+    steps = [a for res in results for a in res["actions"]]
     stats = {"n": len(results), "successes": len(wins), "success_rate": len(wins) / len(results),
              "success_ci95": [low, high]}  # fmt: skip
     stats |= dict(zip([f"actions_p{q}" for q in PERCENTILES], percentiles(actions), strict=True))
+    stats["actions_penalized_mean"] = float(np.mean(penalized))
     stats |= dict(zip([f"time_p{q}_s" for q in PERCENTILES], percentiles(times), strict=True))
+    for part in ("motion", "planning"):
+        values = percentiles([res[f"{part}_time_s"] for res in wins])
+        stats |= dict(zip([f"{part}_p{q}_s" for q in PERCENTILES], values, strict=True))
     stats["oracle_gap_mean"] = float(np.mean(gaps)) if gaps else None
-    pairs = []
-    for r, res in zip(rows, results, strict=True):
-        other = xray.get(_scenario_key(r))
-        if res["success"] and other is not None and other["success"]:
-            pairs.append((res["n_actions"], other["n_actions"]))
-    stats["paired_with_xray"] = len(pairs)
-    stats["actions_ratio_to_xray"] = (
-        sum(a for a, _ in pairs) / sum(b for _, b in pairs) if pairs else None
+    stats["fallback_share"] = (
+        sum(a.get("fallback") is not None for a in steps) / len(steps) if steps else None
     )
+    timed = [r["timing"] | {"wall_s": r["wall_s"]} for r in rows if "timing" in r]
+    stats["wall_s_mean"] = {part: float(np.mean([t[part] for t in timed])) for part in
+                            (("wall_s", *WALL_PARTS) if timed else ())}  # fmt: skip
+    built = [(r["generation"]["attempts"], r["timing"]["build_s"]) for r in rows
+             if "generation" in r]  # fmt: skip
+    stats["build_attempts_mean"] = float(np.mean([a for a, _ in built])) if built else None
+    stats["build_s_median"] = float(np.median([b for _, b in built])) if built else None
     return stats
+
+
+def _paired(results: dict[str, dict[tuple, dict]], policy: str) -> dict[str, dict]:
+    """``policy`` against every other policy of the cell, on the scenarios both ran: how
+    many each solved alone, McNemar's exact p, and ``policy``'s actions over the other's
+    on the scenarios both solved with its bootstrap 95 % interval."""
+    mine = results[policy]
+    out = {}
+    for other, theirs in sorted(results.items()):
+        if other == policy:
+            continue
+        common = sorted(mine.keys() & theirs.keys())
+        only_mine = sum(mine[k]["success"] and not theirs[k]["success"] for k in common)
+        only_theirs = sum(theirs[k]["success"] and not mine[k]["success"] for k in common)
+        pairs = [(mine[k]["n_actions"], theirs[k]["n_actions"]) for k in common
+                 if mine[k]["success"] and theirs[k]["success"]]  # fmt: skip
+        ratio, interval = paired_ratio(pairs)
+        out[other] = {"n": len(common), "only_this": only_mine, "only_other": only_theirs,
+                      "mcnemar_p": mcnemar_exact_p(only_mine, only_theirs),
+                      "both_solved": len(pairs), "actions_ratio": ratio,
+                      "actions_ratio_ci95": interval}  # fmt: skip
+    return out
