@@ -19,13 +19,14 @@ PAPER_FIG6_MEDIANS = {
     "num-tags": {"fusebot": {"0": 4, "6-9": 2}, "xray": 7},
     "tag-distance": {"fusebot": {"other_piles": 2, "opposite": 3, "touching": 3}, "xray": 7},
 }
-POLICY_LABELS = {"fusebot": "FuseBot", "xray": "X-Ray", "xray-gq": "X-Ray, grasps above tau",
-                 "naive": "Naive extraction",
+POLICY_LABELS = {"fusebot": "FuseBot", "fusebot-no-rf": "FuseBot, RF off", "xray": "X-Ray",
+                 "xray-gq": "X-Ray, grasps above tau", "naive": "Naive extraction",
                  "largest": "Largest-first", "random": "Random",
                  "oracle": "Oracle (executed)"}  # fmt: skip
-COLORS = {"fusebot": "tab:green", "xray": "tab:blue", "xray-gq": "tab:cyan",
-          "naive": "tab:orange",
-          "largest": "tab:purple", "random": "tab:gray", "oracle": "black"}  # fmt: skip
+COLORS = {"fusebot": "tab:green", "fusebot-no-rf": "tab:olive", "xray": "tab:blue",
+          "xray-gq": "tab:cyan", "naive": "tab:orange", "largest": "tab:purple",
+          "random": "tab:gray", "oracle": "black"}  # fmt: skip
+TABLE1_FIGURE = "table1.png"
 FIGURES = {"complexity": "fig6a_complexity.png", "num-tags": "fig6b_num_tags.png",
            "tag-distance": "fig6c_tag_distance.png"}  # fmt: skip
 
@@ -113,6 +114,9 @@ def write_report(summary: dict, out: Path, runs: list[dict]) -> Path:
             rows.append(("FuseBot (Tagged)", tagged["fusebot"]))
         rows += [(_table1_label(p), t1[p]) for p in _in_label_order(t1) if p != "fusebot"]
         lines += [_row(label, st, PAPER_TABLE1.get(label)) for label, st in rows]
+        if t1:
+            _plot_table1(t1, out / TABLE1_FIGURE)
+            lines += ["", f"![Table I]({TABLE1_FIGURE})"]
         lines += ["", "## Table II — search and retrieval time (suite `table1`)", "",
                   "Simulated robot motion (the same speeds for every policy) plus planning: "
                   "the searcher's own compute on this machine (perception, mapping, "
@@ -217,6 +221,45 @@ def _runs_section(runs: list[dict]) -> list[str]:
     if any("commit" not in r for r in runs):
         lines += ["", "Runs without a commit were made before provenance was recorded."]
     return [*lines, ""]
+
+
+def _plot_table1(by_policy: dict, path: Path) -> None:
+    """Table I at a glance: each policy's success rate with its Wilson interval (left) and
+    its actions over successes, 10th-50th-90th percentile, beside the failure-penalized
+    mean (right); the paper's values as crosses."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    policies = _in_label_order(by_policy)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(9, 3.4))
+    for i, policy in enumerate(policies):
+        s, color = by_policy[policy], COLORS.get(policy, "tab:red")
+        lo, hi = s["success_ci95"]
+        rate = s["success_rate"]
+        left.bar(i, rate, color=color, yerr=[[rate - lo], [hi - rate]], capsize=4)
+        if s["actions_p50"] is not None:
+            right.errorbar(i - 0.1, s["actions_p50"], fmt="o", color=color, capsize=4,
+                           yerr=[[s["actions_p50"] - s["actions_p10"]],
+                                 [s["actions_p90"] - s["actions_p50"]]])  # fmt: skip
+        right.plot(i + 0.1, s["actions_penalized_mean"], "s", color=color, mfc="none")
+        paper = PAPER_TABLE1.get(_table1_label(policy))
+        if paper is not None:
+            left.plot(i, paper[3], "kx", ms=8)
+            right.plot(i - 0.1, paper[1], "kx", ms=8)
+    names = [POLICY_LABELS.get(p, p).replace(", ", ",\n") for p in policies]
+    for ax in (left, right):
+        ax.set_xticks(range(len(policies)), names, fontsize=8)
+    left.set_ylim(0, 1)
+    left.set_ylabel("success rate (95 % CI)")
+    right.set_ylabel("grasp actions")
+    right.set_title("median, 10th-90th (dot); failures as the limit, mean (square)",
+                    fontsize=8)  # fmt: skip
+    left.set_title(f"table1, {by_policy[policies[0]]['n']} scenarios; x: paper", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def _plot_groups(by_group: dict, suite: str, path: Path) -> None:
