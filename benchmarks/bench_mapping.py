@@ -72,7 +72,8 @@ def main() -> None:
             return occupancy_distribution(grid, integrate().uncertainty(), tags, target)
 
         def local(vm=vm, grid=grid):
-            vm.local_update([grasp_frame], np.array([0.1, 0.05, 0.05]))
+            center = np.array([0.1, 0.05, 0.05])
+            vm.local_update([grasp_frame], center - 0.05, center + 0.05)
             return occupancy_distribution(grid, vm.uncertainty(), tags, target)
 
         t_int, t_fuse = best_of(integrate, args.repeats), best_of(fuse, args.repeats)

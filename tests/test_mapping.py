@@ -7,6 +7,9 @@ from scipy import ndimage
 
 from fusebot.geometry import VoxelGrid, pose_look_down
 from fusebot.mapping import (
+    AMBIGUOUS_WEIGHT,
+    OccupancyMap,
+    TagKernel,
     VisualMap,
     candidate_areas,
     occupancy_distribution,
@@ -74,7 +77,8 @@ def test_local_update_frees_a_removed_surface(box_world, perfect_camera):
     surface = GRID.indices_from_points(np.array([[0.0, 0.0, hi[2] - 0.005]]))[0][0]
     assert vm.state[tuple(surface)] == OCCUPIED
     box_world.move_to_bin(1)
-    cube = vm.local_update([frame(camera, TOP)], np.array([0.0, 0.0, 0.05]))
+    center = np.array([0.0, 0.0, 0.05])
+    cube = vm.local_update([frame(camera, TOP)], center - 0.05, center + 0.05)
     assert cube.sum() == 10**3  # a 10 cm cube of 1 cm voxels
     assert vm.state[tuple(surface)] == FREE
     table = GRID.indices_from_points(np.array([[0.0, 0.0, 0.005]]))[0][0]
@@ -152,21 +156,56 @@ def test_a_tag_lowers_probability_around_it_within_reach():
     assert R[tuple(near)] == pytest.approx(-1.0, abs=0.05)
 
 
-def test_tagged_target_gets_a_positive_kernel():
+def test_tagged_target_gets_a_positive_kernel_where_the_camera_saw_nothing():
     grid, C = _two_region_grid()
-    tag = np.array([0.45, 0.15, 0.05])  # in observed free space: visual uncertainty ignored
-    occ = occupancy_distribution(grid, C, [], TargetDescription((0.1, 0.06, 0.06), "E2"), tag)
+    target = TargetDescription((0.1, 0.06, 0.06), "E2")
+    tag = np.array([0.45, 0.15, 0.05])  # in observed space, 3-5 cm from the unseen slot
+    occ = occupancy_distribution(grid, C, [], target, tag)
+    assert occ.probability.sum() == pytest.approx(1.0, rel=1e-5)
+    assert np.all(occ.probability[C == 0] == 0)  # not where the camera saw free space
+    assert occ.probability[40:42].sum() == pytest.approx(1.0, rel=1e-5)  # the slot beside it
+    alone = np.zeros(grid.shape, np.float32)  # nothing unseen: the paper's kernel alone
+    occ = occupancy_distribution(grid, alone, [], target, tag)
     peak = np.unravel_index(np.argmax(occ.probability), grid.shape)
     assert np.linalg.norm(grid.points_from_indices(np.array(peak)) - tag) < 0.02
+
+
+def test_an_uncertain_tag_spreads_its_kernel_and_an_ambiguous_one_counts_less():
+    grid = VoxelGrid.covering((0, 0, 0), (0.6, 0.6, 0.3), 0.01)
+    tag, dims = np.array([0.3, 0.3, 0.15]), np.array([0.06, 0.04, 0.03])
+    np.testing.assert_allclose(rf_kernel(grid, tag, dims, np.zeros((3, 3))),
+                               rf_kernel(grid, tag, dims), atol=1e-6)  # fmt: skip
+    sharp = rf_kernel(grid, tag, dims, np.diag([0.005, 0.005, 0.005]) ** 2)
+    loose = rf_kernel(grid, tag, dims, np.diag([0.08, 0.005, 0.005]) ** 2)  # unsure along x
+    assert loose.min() > 0.5 * sharp.min()  # a lower peak ...
+    along_x = grid.indices_from_points(np.array([[0.38, 0.3, 0.15]]))[0][0]
+    along_y = grid.indices_from_points(np.array([[0.3, 0.38, 0.15]]))[0][0]
+    assert abs(loose[tuple(along_x)]) > 5 * abs(loose[tuple(along_y)])  # ... spread along x
+    assert sharp[tuple(along_x)] == pytest.approx(sharp[tuple(along_y)], abs=1e-6)
+    assert loose.sum() == pytest.approx(sharp.sum(), rel=0.2)  # the same item (less masked)
+    half = rf_certainty(grid, [TagKernel(tag, dims, None, AMBIGUOUS_WEIGHT)])
+    np.testing.assert_allclose(half, AMBIGUOUS_WEIGHT * rf_kernel(grid, tag, dims))
 
 
 def test_candidate_areas_choose_the_highest_mean():
     grid, C = _two_region_grid()
     occ = occupancy_distribution(grid, C, [], TargetDescription((0.1, 0.06, 0.06)))
-    areas = candidate_areas(occ, level=0.05)
+    areas = candidate_areas(occ, level=0.05, min_share=0.0)
     assert len(areas) == 2
     assert areas[0].center_m[0] < 0.3  # the big hollow wins
     assert areas[0].mean_probability > areas[1].mean_probability
+
+
+def test_a_small_dense_strip_does_not_outrank_the_piles():
+    grid = VoxelGrid((0.0, 0.0, 0.0), 0.025, (20, 20, 4))
+    P = np.zeros(grid.shape, np.float32)
+    P[2:10, 2:10, :2] = 1.0  # a pile's hollow: 128 voxels
+    P[18:20, 0:2, 0] = 1.5  # a strip at the edge the scan never saw: 4 voxels, denser
+    P /= P.sum()
+    occ = OccupancyMap(grid, P, P, P, P)
+    assert candidate_areas(occ, min_share=0.0)[0].n_voxels == 4  # the paper's rule alone
+    areas = candidate_areas(occ)
+    assert [a.n_voxels for a in areas] == [128]
 
 
 def test_bad_input_names_the_argument():

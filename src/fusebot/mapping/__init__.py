@@ -3,7 +3,13 @@
 Searcher code: never imports the world.
 """
 
-from fusebot.mapping.kernels import rf_certainty, rf_kernel, target_kernel
+from fusebot.mapping.kernels import (
+    AMBIGUOUS_WEIGHT,
+    TagKernel,
+    rf_certainty,
+    rf_kernel,
+    target_kernel,
+)
 from fusebot.mapping.occupancy import (
     CandidateArea,
     OccupancyMap,
@@ -13,8 +19,10 @@ from fusebot.mapping.occupancy import (
 from fusebot.mapping.visual import VisualMap
 
 __all__ = [
+    "AMBIGUOUS_WEIGHT",
     "CandidateArea",
     "OccupancyMap",
+    "TagKernel",
     "VisualMap",
     "candidate_areas",
     "occupancy_distribution",

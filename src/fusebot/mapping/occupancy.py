@@ -8,7 +8,7 @@ import numpy as np
 from scipy import ndimage, signal
 
 from fusebot.geometry import VoxelGrid
-from fusebot.mapping.kernels import rf_certainty, rf_kernel, target_kernel
+from fusebot.mapping.kernels import TagKernel, rf_certainty, rf_kernel, target_kernel
 from fusebot.task import TargetDescription
 
 
@@ -34,22 +34,27 @@ class OccupancyMap:
 def occupancy_distribution(
     grid: VoxelGrid,
     visual: np.ndarray,
-    tags: list[tuple[np.ndarray, np.ndarray]],
+    tags: list[TagKernel],
     target: TargetDescription,
     target_tag_m: np.ndarray | None = None,
+    target_tag_covariance_m2: np.ndarray | None = None,
 ) -> OccupancyMap:
     """Fuse the visual uncertainty with the RF kernels and the target's size.
 
     Untagged target: ``P ~ ((C + R)_+ * k)`` (3D FFT convolution with the target kernel),
     zero in observed voxels (the target cannot be where the camera saw free space or
     another surface). Tagged target localized at ``target_tag_m``: a positive RF kernel
-    there, visual uncertainty ignored (paper Sec. IV, "Generalizing").
+    there (paper Sec. IV, "Generalizing"), widened by the estimate's covariance and zero in
+    observed voxels too, unless that leaves nothing (the estimate lies wholly in observed
+    space: the paper's kernel alone).
 
     Args:
         visual: C from :class:`fusebot.mapping.visual.VisualMap`, shape ``grid.shape``.
-        tags: [(position (3,), item dims (3,)), ...] of the other tagged items.
+        tags: the other tagged items (:class:`~fusebot.mapping.kernels.TagKernel`, or
+            (position (3,), item dims (3,)) pairs).
         target: the target's description.
         target_tag_m: (3,) the target's localized tag, if it is tagged and was heard.
+        target_tag_covariance_m2: (3, 3) covariance of ``target_tag_m``, if known.
     """
     C = np.asarray(visual, dtype=np.float32)
     if C.shape != grid.shape:
@@ -58,9 +63,12 @@ def occupancy_distribution(
         raise ValueError("visual: contains NaN or inf")
     k = target_kernel(grid.voxel_size_m, np.asarray(target.dims_m))
     if target_tag_m is not None:
-        R = -rf_kernel(grid, np.asarray(target_tag_m), np.asarray(target.dims_m))
+        R = -rf_kernel(grid, np.asarray(target_tag_m), np.asarray(target.dims_m),
+                       target_tag_covariance_m2)  # fmt: skip
         fused = R
         spread = signal.fftconvolve(fused, k, mode="same")
+        unseen = spread * (C > 0)
+        spread = unseen if unseen.max() > 1e-6 * max(float(spread.max()), 1e-30) else spread
     else:
         R = rf_certainty(grid, tags)
         fused = np.clip(C + R, 0.0, None)
@@ -89,10 +97,14 @@ class CandidateArea:
 
 
 def candidate_areas(
-    occupancy: OccupancyMap, level: float = 0.25, min_voxels: int = 2
+    occupancy: OccupancyMap, level: float = 0.25, min_voxels: int = 2, min_share: float = 0.05
 ) -> list[CandidateArea]:
     """Cluster the distribution (26-connected voxels at or above ``level`` times its
-    maximum) and sort the clusters by mean probability, best first (paper Sec. V)."""
+    maximum) and sort the clusters by mean probability, best first (paper Sec. V).
+
+    A cluster holding less than ``min_share`` of the probability is left out while a larger
+    one exists (an addition to the paper: a small, dense strip the scan never saw, at the
+    workspace's edge, would otherwise come first)."""
     P = occupancy.probability
     if not 0.0 < level < 1.0:
         raise ValueError(f"level: must be in (0, 1), got {level}")
@@ -114,4 +126,5 @@ def candidate_areas(
         for i in range(n)
         if sizes[i] >= min_voxels and totals[i] > 0
     ]
-    return sorted(areas, key=lambda a: -a.mean_probability)
+    large = [a for a in areas if a.total_probability >= min_share]
+    return sorted(large or areas, key=lambda a: -a.mean_probability)

@@ -76,14 +76,17 @@ class VisualMap:
         """Forget everything inside the boolean (X, Y, Z) ``region``."""
         self.state[region] = UNKNOWN
 
-    def local_update(self, frames: Sequence[RGBDFrame], center_m: np.ndarray,
-                     half_size_m: float = 0.05) -> np.ndarray:  # fmt: skip
-        """Re-integrate ``frames`` inside the cube of half-size ``half_size_m`` around
-        ``center_m`` (paper Sec. V: 10 cm around the grasp point). Returns the cube mask."""
-        c = np.asarray(center_m, dtype=float)
-        if c.shape != (3,) or not np.all(np.isfinite(c)):
-            raise ValueError(f"center_m: expected 3 finite numbers, got {center_m}")
-        inside = np.all(np.abs(self._centers - c) <= half_size_m, axis=1).reshape(self.grid.shape)
+    def local_update(self, frames: Sequence[RGBDFrame], lower_m: np.ndarray,
+                     upper_m: np.ndarray) -> np.ndarray:  # fmt: skip
+        """Re-integrate ``frames`` inside the world box [``lower_m``, ``upper_m``] (3,) of
+        voxel centers, where a grasp changed the scene (paper Sec. V: a 10 cm cube around
+        the grasp point; the episode uses the removed item's footprint). Returns the box's
+        boolean (X, Y, Z) mask."""
+        lo, hi = np.asarray(lower_m, dtype=float), np.asarray(upper_m, dtype=float)
+        if lo.shape != (3,) or hi.shape != (3,) or not np.all(np.isfinite([*lo, *hi])):
+            raise ValueError(f"lower_m, upper_m: expected 3 finite numbers each, got {lo}, {hi}")
+        inside = np.all((self._centers >= lo) & (self._centers <= hi), axis=1)
+        inside = inside.reshape(self.grid.shape)
         self.reset(inside)
         self.integrate(frames, inside)
         return inside
