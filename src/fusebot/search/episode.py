@@ -1,12 +1,16 @@
 """One mechanical-search episode (paper Alg. 1), talking only to the Robot protocol.
 
 scan -> localize tags -> map -> loop: move over the policy's first look point, perceive;
-if the target shows, grasp it (if it is pinned, clear what lies on it); else let the policy
-choose a grasp, trying its next look points if nothing in view is graspable; grasp; look
-again over the grasp point and update the map locally. A policy that does not use RF gets a
-map built without a single RF read. Ends when a grasp of the target holds something and
-the target no longer shows (the gripper may have lifted an item lying on it), after
-``max_actions`` grasps, or after ``max_consecutive_failures`` empty grasps.
+if the target shows, grasp it (if it is pinned, clear what lies on or against it); else let
+the policy choose a grasp, trying its next look points if nothing in view is graspable;
+grasp; look again over the grasp point and update the map where the grasp changed the
+scene (the grasped mask's footprint); if that frame shows the target, grasp it next. Every
+frame the robot takes goes into the map. The reader keeps reading on every move: tags that
+fall silent after a grasp leave the map and tags the grasp may have moved are localized
+again (:mod:`fusebot.search.rf_tracking`). A policy that does not use RF gets a map built
+without a single RF read. Ends when a grasp of the target holds something and the target
+no longer shows (the gripper may have lifted an item lying on it), after ``max_actions``
+grasps, or after ``max_consecutive_failures`` empty grasps.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
+from scipy import ndimage
 
 from fusebot.geometry import SCAN_HEIGHT_M, CameraIntrinsics, Workspace, pose_look_down
 from fusebot.perception import (
@@ -29,15 +34,21 @@ from fusebot.perception import (
     heightmap_from_frame,
 )
 from fusebot.policy import Choice, FuseBotPolicy, Policy, SearchMaps, WorkAreaView, best_grasp_in
-from fusebot.rf import TagDatabase
+from fusebot.rf import Overburden, TagDatabase
 from fusebot.robot import GraspCommand, GraspFeedback, RFIDReads, RGBDFrame, Robot
-from fusebot.search.scan import RFVisualMapping, Scan, map_scan, remap, run_scan
+from fusebot.search.rf_tracking import TagTracker
+from fusebot.search.scan import RFVisualMapping, Scan, grid_volume, map_scan, remap, run_scan
 from fusebot.task import TargetDescription
 
 
 @dataclass(frozen=True)
 class EpisodeConfig:
-    """Limits (paper Sec. VII-C) and perception settings."""
+    """Limits (paper Sec. VII-C) and perception settings.
+
+    ``local_update_half_m`` is the paper's cube around the grasp point (half its edge); the
+    update also covers the grasped mask's footprint. A mask within ``touch_m`` of a pinned
+    target touches it and may be removed to clear it.
+    """
 
     max_actions: int = 15
     max_consecutive_failures: int = 5
@@ -45,6 +56,7 @@ class EpisodeConfig:
     view_height_m: float = SCAN_HEIGHT_M
     heightmap_cell_m: float = 0.004
     local_update_half_m: float = 0.05
+    touch_m: float = 0.01
     min_target_grasp_quality: float = 0.3
     max_looks: int = 3
     failed_grasp_radius_m: float = 0.02
@@ -153,12 +165,14 @@ CLEAR_TARGET = FuseBotPolicy()
 StepHook = Callable[[int, WorkAreaView, object, RFVisualMapping], None]
 
 
-def perceive(frame: RGBDFrame, robot: Robot, mapping: RFVisualMapping, perception: Perception,
-             cell_m: float) -> WorkAreaView:  # fmt: skip
-    """Height map of the frame's footprint on the workspace, masks, grasps, target."""
-    hm = workspace_heightmap(frame, robot.workspace, cell_m)
+def perceive(hm: HeightMap, mapping: RFVisualMapping, perception: Perception,
+             target_mask: np.ndarray | None = None) -> WorkAreaView:  # fmt: skip
+    """Masks, grasps and the target on a work-area height map (``target_mask``: the
+    detector's answer on ``hm``, when it was already asked)."""
+    if target_mask is None:
+        target_mask = perception.detector.detect(hm)
     return WorkAreaView(hm, perception.segmenter.segment(hm), perception.grasps.predict(hm),
-                        perception.detector.detect(hm), mapping.occupancy)  # fmt: skip
+                        target_mask, mapping.occupancy)  # fmt: skip
 
 
 def run_episode(
@@ -189,20 +203,35 @@ def run_episode(
     if not policy.uses_rf:
         scan = Scan(scan.frames, RFIDReads.empty())
     mapping = map_scan(scan, robot.workspace, database, target, cfg.voxel_size_m)
+    tracker = TagTracker(mapping.localization, grid_volume(mapping.occupancy.grid))
     failures = 0
     failed: list[np.ndarray] = []  # xy of grasps that took nothing
+    showing: WorkAreaView | None = None  # the look-again view, when it shows the target
     while result.n_actions < cfg.max_actions:
         t_plan, robot_plan = time.perf_counter(), robot.robot_time_s
-        maps = SearchMaps(mapping.occupancy, mapping.visual, mapping.surface)
-        looks = policy.looks(maps, rng)
         choice = view = None
-        for look_xy in [*looks[: cfg.max_looks], robot.workspace.center_m[:2]]:
-            robot.move_camera(pose_look_down(np.array([*look_xy, cfg.view_height_m])))
-            view = perceive(robot.capture(), robot, mapping, perception, cfg.heightmap_cell_m)
-            view = avoid_failed(view, failed, cfg.failed_grasp_radius_m)
+        if showing is not None:  # grasp the target the moment a frame shows it
+            view = avoid_failed(showing, failed, cfg.failed_grasp_radius_m)
             choice = _decide(view, policy, rng, cfg)
-            if choice is not None:
-                break
+        if choice is None:
+            maps = SearchMaps(mapping.occupancy, mapping.visual, mapping.surface)
+            looks = policy.looks(maps, rng)
+            for look_xy in [*looks[: cfg.max_looks], robot.workspace.center_m[:2]]:
+                robot.move_camera(pose_look_down(np.array([*look_xy, cfg.view_height_m])))
+                frame = robot.capture()
+                mapping.visual.integrate([frame])  # every frame the robot takes is mapped
+                mapping = remap(mapping, database, target, frame)
+                hm = workspace_heightmap(frame, robot.workspace, cfg.heightmap_cell_m)
+                view = avoid_failed(perceive(hm, mapping, perception), failed,
+                                    cfg.failed_grasp_radius_m)  # fmt: skip
+                choice = _decide(view, policy, rng, cfg)
+                if choice is not None:
+                    break
+        looks_reads = robot.read_rfid()  # the scene has not changed since the last grasp
+        if policy.uses_rf and tracker.observe(looks_reads, Overburden(mapping.surface)):
+            mapping = remap(mapping, database, target, localization=tracker.localization)
+            view = dataclasses.replace(view, occupancy=mapping.occupancy)
+            choice = _decide(view, policy, rng, cfg)
         step_plan = searcher_s(t_plan, robot_plan)
         if choice is None:
             result.failure_reason = "nothing graspable at any look point"
@@ -214,12 +243,18 @@ def run_episode(
         grasp_xy = np.asarray(choice.command.position_m[:2])
         robot.move_camera(pose_look_down(np.array([*grasp_xy, cfg.view_height_m])))
         after = robot.capture()
-        mapping.visual.local_update([after], np.asarray(choice.command.position_m),
-                                    cfg.local_update_half_m)  # fmt: skip
-        mapping = remap(mapping, database, target, after)
-        visible = perception.detector.detect(
-            workspace_heightmap(after, robot.workspace, cfg.heightmap_cell_m)
-        ) is not None  # fmt: skip
+        changed = changed_box(view, choice, cfg)
+        mapping.visual.local_update([after], *changed)
+        after_reads = robot.read_rfid()  # heard since the grasp
+        if policy.uses_rf:
+            tracker.after_grasp(after_reads, *changed, feedback.holding,
+                                Overburden(mapping.surface))  # fmt: skip
+        mapping = remap(mapping, database, target, after,
+                        tracker.localization if policy.uses_rf else None)  # fmt: skip
+        after_hm = workspace_heightmap(after, robot.workspace, cfg.heightmap_cell_m)
+        shown = perception.detector.detect(after_hm)
+        visible = shown is not None
+        showing = perceive(after_hm, mapping, perception, shown) if visible else None
         c = choice.command
         result.actions.append(ActionRecord(
             result.n_actions - 1, "target" if choice.mask == -1 else "extract", choice.mask,
@@ -243,16 +278,45 @@ def run_episode(
     return result
 
 
+#: :attr:`Choice.fallback` when a pinned target has no graspable mask touching it.
+PINNED_UNTOUCHED = "pinned target, no graspable mask touches it: grasp it anyway"
+
+
 def _decide(view: WorkAreaView, policy: Policy, rng, cfg: EpisodeConfig) -> Choice | None:
     """Grasp the target when it shows and can be grasped; if it shows but is pinned, clear
-    what lies on it by the same rule for every policy (RF-Visual extraction on the
-    distribution collapsed onto it); else the policy's choice."""
-    if view.target_mask is not None:
-        found = best_grasp_in(view, view.target_mask)
-        if found is not None and found[1] >= cfg.min_target_grasp_quality:
-            return Choice(found[0], -1, 0.0, found[1])
-        return CLEAR_TARGET.choose(focus_on_target(view), rng)
+    what lies on or against it by the same rule for every policy (RF-Visual extraction on
+    the distribution collapsed onto it, among the masks within ``cfg.touch_m`` of it); with
+    no such mask to grasp, the target's best grasp however poor (recorded as a fallback),
+    or the policy's choice if it has none; a target that does not show: the policy's."""
+    if view.target_mask is None:
+        return policy.choose(view, rng)
+    found = best_grasp_in(view, view.target_mask)
+    if found is not None and found[1] >= cfg.min_target_grasp_quality:
+        return Choice(found[0], -1, 0.0, found[1])
+    clearing = CLEAR_TARGET.choose(focus_on_target(view, cfg.touch_m), rng)
+    if clearing is not None:
+        return clearing
+    if found is not None:
+        return Choice(found[0], -1, 0.0, found[1], fallback=PINNED_UNTOUCHED)
     return policy.choose(view, rng)
+
+
+def changed_box(view: WorkAreaView, choice: Choice, cfg: EpisodeConfig,
+                ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """(3,) lower and upper world corners of what a grasp may have changed, meters: the
+    paper's cube around the grasp point, grown to the footprint of the grasped mask (the
+    target's, for a target grasp) plus one voxel, from the table to a voxel above its top."""
+    c = np.asarray(choice.command.position_m, dtype=float)
+    lower, upper = c - cfg.local_update_half_m, c + cfg.local_update_half_m
+    cells = view.target_mask if choice.mask == -1 else view.labels == choice.mask
+    if choice.mask != 0 and cells is not None and cells.any():
+        rows, cols = np.nonzero(cells)
+        xy = view.heightmap.xy_m(rows, cols)
+        top = float(np.nanmax(view.heightmap.height_m[rows, cols]))
+        pad = cfg.voxel_size_m
+        lower = np.minimum(lower, [*(xy.min(axis=0) - pad), 0.0])
+        upper = np.maximum(upper, [*(xy.max(axis=0) + pad), top + pad])
+    return lower, upper
 
 
 def avoid_failed(view: WorkAreaView, failed: list[np.ndarray], radius_m: float) -> WorkAreaView:
@@ -270,10 +334,11 @@ def avoid_failed(view: WorkAreaView, failed: list[np.ndarray], radius_m: float) 
     return dataclasses.replace(view, grasps=dataclasses.replace(view.grasps, quality=quality))
 
 
-def focus_on_target(view: WorkAreaView) -> WorkAreaView:
+def focus_on_target(view: WorkAreaView, touch_m: float) -> WorkAreaView:
     """The view with the distribution collapsed onto the voxel columns under the visible
-    target (uniform below its top) and the target's own segments removed: the masks that
-    score are the ones lying on or against it."""
+    target (uniform below its top), and only the masks within ``touch_m`` of the target
+    left (its own segments removed): the masks that score are the ones lying on or against
+    it, and no other can be chosen."""
     hm, occ = view.heightmap, view.occupancy
     rows, cols = np.nonzero(view.target_mask)
     idx, inside = occ.grid.indices_from_points(
@@ -286,8 +351,11 @@ def focus_on_target(view: WorkAreaView) -> WorkAreaView:
     P[cols_xy[:, 0], cols_xy[:, 1], :n_z] = 1.0
     P /= max(P.sum(), 1.0)
     labels = view.labels.copy()
-    for label in np.unique(labels[view.target_mask]):
-        if label and np.mean(view.target_mask[labels == label]) > 0.5:
+    near = ndimage.binary_dilation(view.target_mask,
+                                   iterations=max(1, round(touch_m / hm.cell_m)))  # fmt: skip
+    for label in np.unique(labels):
+        own = np.mean(view.target_mask[labels == label]) > 0.5
+        if label and (own or not near[labels == label].any()):
             labels[labels == label] = 0
     focused = dataclasses.replace(occ, probability=P)
     return dataclasses.replace(view, labels=labels, occupancy=focused, target_mask=None)

@@ -13,7 +13,13 @@ from fusebot.geometry import (
     pose_look_down,
     square_scan_poses,
 )
-from fusebot.mapping import OccupancyMap, VisualMap, occupancy_distribution
+from fusebot.mapping import (
+    AMBIGUOUS_WEIGHT,
+    OccupancyMap,
+    TagKernel,
+    VisualMap,
+    occupancy_distribution,
+)
 from fusebot.perception import HeightMap, top_surface, update_surface
 from fusebot.rf import (
     Localization,
@@ -79,6 +85,12 @@ def workspace_grid(workspace: Workspace, voxel_size_m: float = 0.025) -> VoxelGr
     )
 
 
+def grid_volume(grid: VoxelGrid) -> SearchVolume:
+    """The box a tag may be in: the whole voxel grid."""
+    upper = np.asarray(grid.origin_m) + np.asarray(grid.shape) * grid.voxel_size_m
+    return SearchVolume(grid.origin_m, tuple(float(v) for v in upper))
+
+
 def scan_surface(scan: Scan, workspace: Workspace) -> HeightMap:
     """The workspace's top surface as the scan's frames saw it (1 cm cells, no NaN)."""
     return top_surface(scan.frames, *workspace.footprint_xy_m)
@@ -121,37 +133,57 @@ def map_scan(
     grid = workspace_grid(workspace, voxel_size_m)
     visual = VisualMap(grid)
     visual.integrate(scan.frames)
-    upper = np.asarray(grid.origin_m) + np.asarray(grid.shape) * voxel_size_m
-    volume = SearchVolume(grid.origin_m, tuple(float(v) for v in upper))
     surface = scan_surface(scan, workspace)
-    localization = localize_tags(scan.reads, volume, database, overburden=Overburden(surface))
-    tags, used, target_tag = kernel_inputs(localization, database, target)
-    occupancy = occupancy_distribution(grid, visual.uncertainty(), tags, target, target_tag)
+    localization = localize_tags(scan.reads, grid_volume(grid), database,
+                                 overburden=Overburden(surface))  # fmt: skip
+    occupancy, used = _distribution(grid, visual, localization, database, target)
     return RFVisualMapping(visual, localization, occupancy, used, surface)
 
 
-def kernel_inputs(localization: Localization, database: TagDatabase, target: TargetDescription):
-    """([(position, dims)] of the other tagged items, their EPCs, the target's tag position
-    or None): every tag with a position whose EPC the database knows."""
+def kernel_inputs(localization: Localization, database: TagDatabase, target: TargetDescription,
+                  ) -> tuple[list[TagKernel], tuple[str, ...], TagKernel | None]:  # fmt: skip
+    """(the kernels of the other tagged items, their EPCs, the target's own tag's or None):
+    every tag with a position whose EPC the database knows, with its covariance, weighted
+    down when ambiguous."""
     tags, used, target_tag = [], [], None
     for epc, est in localization.estimates.items():
         if est.position_m is None or est.quality is Quality.TOO_FEW_READS:
             continue
+        weight = AMBIGUOUS_WEIGHT if est.quality is Quality.AMBIGUOUS else 1.0
         if epc == target.epc:
-            target_tag = est.position_m
+            target_tag = TagKernel(est.position_m, np.asarray(target.dims_m), est.covariance_m2)
         elif (item := database.get(epc)) is not None:
-            tags.append((est.position_m, np.asarray(item.dims_m)))
+            tags.append(TagKernel(est.position_m, np.asarray(item.dims_m), est.covariance_m2,
+                                  weight))  # fmt: skip
             used.append(epc)
     return tags, tuple(used), target_tag
 
 
+def _distribution(
+    grid: VoxelGrid,
+    visual: VisualMap,
+    localization: Localization,
+    database: TagDatabase,
+    target: TargetDescription,
+) -> tuple[OccupancyMap, tuple[str, ...]]:
+    """The occupancy distribution of ``visual`` and the localized tags, and the EPCs whose
+    kernels went into it."""
+    tags, used, target_tag = kernel_inputs(localization, database, target)
+    at = cov = None
+    if target_tag is not None:
+        at, cov = target_tag.position_m, target_tag.covariance_m2
+    occupancy = occupancy_distribution(grid, visual.uncertainty(), tags, target, at, cov)
+    return occupancy, used
+
+
 def remap(mapping: RFVisualMapping, database: TagDatabase, target: TargetDescription,
-          frame: RGBDFrame) -> RFVisualMapping:  # fmt: skip
-    """After a grasp: the surface updated with ``frame`` and the distribution rebuilt from the
-    (locally updated) visual map; tags stay where they were localized."""
-    tags, used, target_tag = kernel_inputs(mapping.localization, database, target)
-    occ = mapping.occupancy
-    occupancy = occupancy_distribution(occ.grid, mapping.visual.uncertainty(), tags, target,
-                                       target_tag)  # fmt: skip
-    return RFVisualMapping(mapping.visual, mapping.localization, occupancy, used,
-                           update_surface(mapping.surface, frame))  # fmt: skip
+          frame: RGBDFrame | None = None,
+          localization: Localization | None = None) -> RFVisualMapping:  # fmt: skip
+    """After the scene or what is known of it changed: the surface updated with ``frame``
+    (if given), the tag estimates replaced by ``localization`` (if given), and the
+    distribution rebuilt from the (updated) visual map."""
+    localization = localization or mapping.localization
+    occupancy, used = _distribution(mapping.occupancy.grid, mapping.visual, localization,
+                                    database, target)  # fmt: skip
+    surface = mapping.surface if frame is None else update_surface(mapping.surface, frame)
+    return RFVisualMapping(mapping.visual, localization, occupancy, used, surface)

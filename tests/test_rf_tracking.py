@@ -1,0 +1,75 @@
+"""RF during the search, on a real simulated world: a tagged item lifted away loses its
+kernel, a tag left in place keeps it, a tag the grasp may have moved is localized again."""
+
+import numpy as np
+import pytest
+
+from fusebot.geometry import pose_look_down
+from fusebot.rf import Overburden
+from fusebot.search import map_scan, run_scan
+from fusebot.search.rf_tracking import TagTracker
+from fusebot.search.scan import grid_volume
+from fusebot.sim.rf_channel import tag_pose_m
+
+
+@pytest.fixture(scope="module")
+def scanned():
+    """A world with tagged items, scanned and mapped, and the tags' item indices."""
+    from fusebot.sim.robot import SimRobot
+    from fusebot.sim.scenario import Scenario
+
+    scenario = Scenario(workspace_size_m=(0.6, 0.6), piles=1, distractors=12,
+                        tagged_distractors=4, target="toy_block", seed=4)  # fmt: skip
+    with SimRobot(scenario) as robot:
+        scan = run_scan(robot)
+        mapping = map_scan(scan, robot.workspace, robot.tag_database(),
+                           robot.target_description())  # fmt: skip
+        world = robot.generated.world
+        index = {o.tag.epc: i for i, o in enumerate(world.objects) if o.tag is not None}
+        yield robot, mapping, index
+
+
+def _reads_after_a_move(robot, xy):
+    """The reads along the look-again move: from just over the pile up to 0.6 m over xy."""
+    robot.move_camera(pose_look_down(np.array([*xy, 0.2])))
+    robot.read_rfid()
+    robot.move_camera(pose_look_down(np.array([*xy, 0.6])))
+    return robot.read_rfid()
+
+
+def test_a_lifted_tag_loses_its_kernel_and_the_others_keep_theirs(scanned):
+    robot, mapping, index = scanned
+    located = {e: est for e, est in mapping.localization.estimates.items()
+               if est.position_m is not None}  # fmt: skip
+    assert len(located) >= 3
+    taken, kept = sorted(located)[:2]
+    tracker = TagTracker(mapping.localization, grid_volume(mapping.occupancy.grid))
+    world = robot.generated.world
+    world.move_to_bin(index[taken])  # the gripper lifted it away
+    reads = _reads_after_a_move(robot, located[taken].position_m[:2])
+    box = located[taken].position_m - 0.05, located[taken].position_m + 0.05
+    assert tracker.after_grasp(reads, *box, held=True, overburden=Overburden(mapping.surface))
+    assert taken not in tracker.localization.estimates and tracker.dropped[taken] == "silent"
+    assert kept in tracker.localization.estimates  # still answering, elsewhere: unchanged
+    np.testing.assert_array_equal(tracker.localization.estimates[kept].position_m,
+                                  located[kept].position_m)  # fmt: skip
+
+
+def test_a_tag_where_the_grasp_changed_the_scene_is_localized_again(scanned):
+    robot, mapping, index = scanned
+    located = {e: est for e, est in mapping.localization.estimates.items()
+               if est.position_m is not None and not robot.generated.world.removed[index[e]]}
+    epc, est = sorted(located.items())[-1]
+    tracker = TagTracker(mapping.localization, grid_volume(mapping.occupancy.grid))
+    surface = Overburden(mapping.surface)
+    reads = _reads_after_a_move(robot, est.position_m[:2])
+    box = est.position_m - 0.05, est.position_m + 0.05
+    tracker.after_grasp(reads, *box, held=True, overburden=surface)
+    assert epc not in tracker.localization.estimates  # may have moved: out of the map
+    for xy in ([-0.2, -0.2], [0.2, -0.2], [0.2, 0.2], [-0.2, 0.2]):  # the next looks
+        robot.move_camera(pose_look_down(np.array([*xy, 0.6])))
+        tracker.observe(robot.read_rfid(), surface)
+    again = tracker.localization.estimates.get(epc)
+    assert again is not None, tracker.dropped.get(epc)
+    truth, _ = tag_pose_m(robot.generated.world, index[epc])
+    assert np.linalg.norm(again.position_m - truth) < 0.05
