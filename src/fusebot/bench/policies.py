@@ -6,6 +6,7 @@ from collections.abc import Callable
 
 from fusebot.bench.oracle import OraclePolicy
 from fusebot.policy import (
+    ExpectedPayoffPolicy,
     FuseBotPolicy,
     LargestFirstPolicy,
     NaivePolicy,
@@ -22,6 +23,8 @@ POLICIES: dict[str, Callable[[SimRobot], Policy]] = {
     "xray": lambda robot: XRayPolicy(tuple(robot.target_description().dims_m)),
     "xray-gq": lambda robot: XRayPolicy(tuple(robot.target_description().dims_m),
                                         tau=FuseBotPolicy().tau, name="xray-gq"),
+    "fusebot-no-rf": lambda robot: FuseBotPolicy(name="fusebot-no-rf", uses_rf=False),
+    "expected-payoff": lambda robot: ExpectedPayoffPolicy(),
     "naive": lambda robot: NaivePolicy(),
     "largest": lambda robot: LargestFirstPolicy(),
     "random": lambda robot: RandomPolicy(),

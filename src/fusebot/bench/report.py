@@ -19,12 +19,13 @@ PAPER_FIG6_MEDIANS = {
     "num-tags": {"fusebot": {"0": 4, "6-9": 2}, "xray": 7},
     "tag-distance": {"fusebot": {"other_piles": 2, "opposite": 3, "touching": 3}, "xray": 7},
 }
-POLICY_LABELS = {"fusebot": "FuseBot", "fusebot-no-rf": "FuseBot, RF off", "xray": "X-Ray",
+POLICY_LABELS = {"fusebot": "FuseBot", "expected-payoff": "Expected payoff (beyond the paper)",
+                 "fusebot-no-rf": "FuseBot, RF off", "xray": "X-Ray",
                  "xray-gq": "X-Ray, grasps above tau", "naive": "Naive extraction",
                  "largest": "Largest-first", "random": "Random",
                  "oracle": "Oracle (executed)"}  # fmt: skip
-COLORS = {"fusebot": "tab:green", "fusebot-no-rf": "tab:olive", "xray": "tab:blue",
-          "xray-gq": "tab:cyan", "naive": "tab:orange", "largest": "tab:purple",
+COLORS = {"fusebot": "tab:green", "expected-payoff": "tab:red", "fusebot-no-rf": "tab:olive",
+          "xray": "tab:blue", "xray-gq": "tab:cyan", "naive": "tab:orange", "largest": "tab:purple",
           "random": "tab:gray", "oracle": "black"}  # fmt: skip
 TABLE1_FIGURE = "table1.png"
 FIGURES = {"complexity": "fig6a_complexity.png", "num-tags": "fig6b_num_tags.png",

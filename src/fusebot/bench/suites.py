@@ -13,10 +13,12 @@ import numpy as np
 from fusebot.sim.catalog import CATALOG
 from fusebot.sim.scenario import Scenario, ScenarioError, TagPlacement, load_scenario
 
-#: Target kinds the suites do not draw: rigid piles cannot hide them (in the committed
-#: table1 run before issue 13, 19 of 24 such draws could not be built; the paper's are
-#: soft and drape). Left out up front, so no drawn scenario is dropped after building.
-UNBURIABLE_TARGETS = ("beanie", "stuffed_animal")
+#: Target kinds the suites do not draw: rigid piles cannot reliably hide them (in the
+#: table1 run before issue 13, 19 of 24 beanie and stuffed-animal draws could not be built;
+#: with the extra covers of issue 13, pencil cases (20 x 6 cm, round) and gloves still
+#: failed in 2 of 13 and 1 of 5 draws, 5 of 15 and 6 of 14 before). The paper's are soft
+#: and drape. Left out up front, so no drawn scenario is dropped after building.
+UNBURIABLE_TARGETS = ("beanie", "glove", "pencil_case", "stuffed_animal")
 #: Target kinds the suites draw from.
 TARGET_KINDS = sorted(k.name for k in CATALOG.values()
                       if k.can_be_target and k.name not in UNBURIABLE_TARGETS)  # fmt: skip
@@ -105,14 +107,15 @@ def _tag_distance(group: str, rng: np.random.Generator, name: str) -> Scenario:
 SUITES = {
     s.name: s
     for s in [
-        Suite("table1", 2, ("untagged",), ("fusebot", "xray", "xray-gq", "oracle"), _mixed),
-        Suite("table1-tagged", 2, ("tagged",), ("fusebot", "oracle"), _mixed),
-        Suite("complexity", 2, ("2piles-20", "3piles-25", "3piles-42"), ("fusebot", "xray"),
+        Suite("table1", 3, ("untagged",), ("fusebot", "expected-payoff", "fusebot-no-rf",
+                                           "xray", "xray-gq", "oracle"), _mixed),
+        Suite("table1-tagged", 3, ("tagged",), ("fusebot", "oracle"), _mixed),
+        Suite("complexity", 3, ("2piles-20", "3piles-25", "3piles-42"), ("fusebot", "xray"),
               _complexity),
-        Suite("num-tags", 2, tuple(TAG_BINS), ("fusebot", "xray"), _num_tags),
-        Suite("tag-distance", 2, ("touching", "opposite", "other_piles"), ("fusebot", "xray"),
+        Suite("num-tags", 3, tuple(TAG_BINS), ("fusebot", "xray"), _num_tags),
+        Suite("tag-distance", 3, ("touching", "opposite", "other_piles"), ("fusebot", "xray"),
               _tag_distance),
-        Suite("policy-ablation", 2, ("untagged",), ("fusebot", "naive", "oracle"), _mixed),
+        Suite("policy-ablation", 3, ("untagged",), ("fusebot", "naive", "oracle"), _mixed),
     ]
 }  # fmt: skip
 

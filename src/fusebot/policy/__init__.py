@@ -15,11 +15,13 @@ from fusebot.policy.base import (
     heap_mask,
 )
 from fusebot.policy.fusebot import FuseBotPolicy, candidate_looks, mask_scores
+from fusebot.policy.payoff import ExpectedPayoffPolicy
 from fusebot.policy.simple import LargestFirstPolicy, NaivePolicy, RandomPolicy
 from fusebot.policy.xray import XRayPolicy, xray_distribution
 
 __all__ = [
     "Choice",
+    "ExpectedPayoffPolicy",
     "FuseBotPolicy",
     "LargestFirstPolicy",
     "NaivePolicy",
