@@ -1,11 +1,13 @@
 """Generation benchmark: does every seed of every bundled scenario build, and how long?
 
     .venv/bin/python benchmarks/bench_generation.py [--seeds N] [--workers K]
-                                                    [--out out/bench/generation.json]
+        [--suite NAME --seed S] [--out out/bench/generation.json]
 
-Builds seeds 0..N-1 of each bundled scenario (what ``fusebot demo --seed S`` builds) and
-reports, per scenario, how many built, the attempts they took and the build time (every
-attempt included). A seed that does not build is listed with the generator's message.
+Builds seeds 0..N-1 of each bundled scenario (what ``fusebot demo --seed S`` builds), or
+with ``--suite`` the first N draws per group of that suite at suite seed S (what
+``fusebot bench`` builds; a draw that does not build is a ``skipped`` scenario), and
+reports how many built, the attempts they took and the build time (every attempt
+included). A scenario that does not build is listed with the generator's message.
 """
 
 from __future__ import annotations
@@ -20,35 +22,41 @@ from pathlib import Path
 import numpy as np
 
 
-def build(name: str, seed: int) -> dict:
-    """Generate one seed of a bundled scenario; its outcome, attempts and wall time."""
+def build(scenario) -> dict:
+    """Generate one scenario; its outcome, attempts and wall time."""
     import fusebot.sim  # noqa: F401  (GL backend, in the worker process)
     from fusebot.sim.generate import generate_world
-    from fusebot.sim.scenario import ScenarioError, load_scenario
+    from fusebot.sim.scenario import ScenarioError
 
+    row = {"scenario": scenario.name.rsplit("/", 1)[0], "seed": scenario.seed}
     t0 = time.perf_counter()
     try:
-        built = generate_world(load_scenario(name, seed=seed))
+        built = generate_world(scenario)
     except ScenarioError as err:
-        return {"scenario": name, "seed": seed, "built": False, "error": str(err),
-                "s": time.perf_counter() - t0}  # fmt: skip
+        return row | {"built": False, "error": str(err), "s": time.perf_counter() - t0}
     built.camera.close()
-    return {"scenario": name, "seed": seed, "built": True, "attempts": built.attempt + 1,
-            "s": time.perf_counter() - t0}  # fmt: skip
+    return row | {"built": True, "attempts": built.attempt + 1, "s": time.perf_counter() - t0}
 
 
 def main() -> None:
-    from fusebot.sim.scenario import bundled_scenario_names
+    from fusebot.bench.suites import get_suite
+    from fusebot.sim.scenario import bundled_scenario_names, load_scenario
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--seeds", type=int, default=20)
+    p.add_argument("--seeds", type=int, default=20, help="seeds, or draws per suite group")
+    p.add_argument("--suite", default=None, help="build a suite's draws instead")
+    p.add_argument("--seed", type=int, default=0, help="the suite's seed")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--out", default="out/bench/generation.json")
     args = p.parse_args()
-    names = bundled_scenario_names()
-    tasks = [(n, s) for n in names for s in range(args.seeds)]
+    if args.suite:
+        tasks = [sc for _, _, sc in get_suite(args.suite).scenarios(args.seeds, args.seed)]
+    else:
+        tasks = [load_scenario(n, seed=k) for n in bundled_scenario_names()
+                 for k in range(args.seeds)]  # fmt: skip
     with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
-        rows = list(pool.map(build, *zip(*tasks, strict=True)))
+        rows = list(pool.map(build, tasks))
+    names = sorted({r["scenario"] for r in rows})
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(rows, indent=2))

@@ -174,3 +174,23 @@ def test_summary_pairs_policies_and_penalizes_failures():
     b = summarize(records)["s"]["all"]["b"]
     assert b["fallback_share"] == pytest.approx(2 / 34)
     assert b["paired"]["a"]["actions_ratio"] == pytest.approx(2.0)
+
+
+def test_every_policy_searches_an_untouched_copy_of_the_one_build():
+    from fusebot.bench.episode import run_sim_episode
+    from fusebot.sim.generate import generate_world
+
+    scenario = _jobs(1)[0].scenario
+    built = generate_world(scenario)
+    try:
+        run_sim_episode(scenario, "xray", built=built)  # steps and empties its own copy
+        forked = run_sim_episode(scenario, "fusebot", built=built)
+    finally:
+        built.camera.close()
+    fresh = run_sim_episode(scenario, "fusebot")  # builds the world itself
+    assert forked.n_actions > 0
+
+    def same(result):
+        return _without_timing({"result": result.to_json()})
+
+    assert same(forked) == same(fresh)

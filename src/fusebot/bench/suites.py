@@ -68,10 +68,26 @@ def _seed(rng: np.random.Generator) -> int:
     return int(rng.integers(2**31))
 
 
+#: Distractors at least in the target's pile of a drawn scenario: in the two table1 runs
+#: of issue 13, 4 of 70 draws with 4-11 there could not be built, none of 94 with 12-15 or
+#: 20 and more (the one failure with 16-19 was a pencil case, no longer drawn).
+MIN_TARGET_PILE = 12
+
+
+def _fewest_distractors(piles: int, low: int = 10) -> int:
+    """The fewest distractors from ``low`` up that put :data:`MIN_TARGET_PILE` of them in
+    the target's pile of ``piles`` piles."""
+    return next(d for d in range(low, 1000)
+                if Scenario(piles=piles, distractors=d).pile_sizes()[0] - 1 >= MIN_TARGET_PILE)
+
+
 def _mixed(group: str, rng: np.random.Generator, name: str) -> Scenario:
-    """Table I: 1-3 piles, 10-40 distractors, 0-10 tagged, any target kind."""
-    distractors = int(rng.integers(10, 41))
-    return Scenario(name=name, seed=_seed(rng), piles=int(rng.integers(1, 4)),
+    """Table I: 1-3 piles, 10-40 distractors (at least :data:`MIN_TARGET_PILE` in the
+    target's pile: from 12 with one pile, 23 with two or three), 0-10 tagged, any target
+    kind the suites draw."""
+    piles = int(rng.integers(1, 4))
+    distractors = int(rng.integers(_fewest_distractors(piles), 41))
+    return Scenario(name=name, seed=_seed(rng), piles=piles,
                     distractors=distractors,
                     tagged_distractors=int(rng.integers(0, min(10, distractors) + 1)),
                     target=TARGET_KINDS[int(rng.integers(len(TARGET_KINDS)))],
@@ -107,15 +123,15 @@ def _tag_distance(group: str, rng: np.random.Generator, name: str) -> Scenario:
 SUITES = {
     s.name: s
     for s in [
-        Suite("table1", 3, ("untagged",), ("fusebot", "expected-payoff", "fusebot-no-rf",
+        Suite("table1", 4, ("untagged",), ("fusebot", "expected-payoff", "fusebot-no-rf",
                                            "xray", "xray-gq", "oracle"), _mixed),
-        Suite("table1-tagged", 3, ("tagged",), ("fusebot", "oracle"), _mixed),
+        Suite("table1-tagged", 4, ("tagged",), ("fusebot", "oracle"), _mixed),
         Suite("complexity", 3, ("2piles-20", "3piles-25", "3piles-42"), ("fusebot", "xray"),
               _complexity),
         Suite("num-tags", 3, tuple(TAG_BINS), ("fusebot", "xray"), _num_tags),
         Suite("tag-distance", 3, ("touching", "opposite", "other_piles"), ("fusebot", "xray"),
               _tag_distance),
-        Suite("policy-ablation", 3, ("untagged",), ("fusebot", "naive", "oracle"), _mixed),
+        Suite("policy-ablation", 4, ("untagged",), ("fusebot", "naive", "oracle"), _mixed),
     ]
 }  # fmt: skip
 
