@@ -249,9 +249,8 @@ def _plot_table1(by_policy: dict, path: Path) -> None:
         if paper is not None:
             left.plot(i, paper[3], "kx", ms=8)
             right.plot(i - 0.1, paper[1], "kx", ms=8)
-    names = [POLICY_LABELS.get(p, p).replace(", ", ",\n") for p in policies]
     for ax in (left, right):
-        ax.set_xticks(range(len(policies)), names, fontsize=8)
+        ax.set_xticks(range(len(policies)), policies, fontsize=8, rotation=25, ha="right")
     left.set_ylim(0, 1)
     left.set_ylabel("success rate (95 % CI)")
     right.set_ylabel("grasp actions")
