@@ -317,7 +317,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=_non_negative_int, default=None, help="override the seed")
     s.add_argument(
         "--policy", default="fusebot",
-        help="fusebot, xray, xray-gq, naive, largest, random or oracle"
+        help="fusebot, expected-payoff, fusebot-no-rf, xray, xray-gq, naive, largest, random "
+        "or oracle"
     )
     s.add_argument("--out", default="out/demo", help="output folder")
     s.set_defaults(func=_cmd_demo)

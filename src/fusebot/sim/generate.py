@@ -123,8 +123,9 @@ def _cover_more(
         on_top = set(np.unique(camera.segmentation(above_pile)).tolist())
         pos = world.positions_m()
         far = np.linalg.norm(pos[:, :2] - pos[0, :2], axis=1) > reach_m
+        on_table = world.on_table()
         free = [i for i in on_top - objects_above(world, 0) - {-1, 0}
-                if world.objects[i].pile == pile and world.on_table()[i] and far[i]]  # fmt: skip
+                if world.objects[i].pile == pile and on_table[i] and far[i]]  # fmt: skip
         if aim is None or not free:
             break
         world.drop_over(max(free, key=lambda i: world.objects[i].kind.footprint_area_m2), aim)
