@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 from conftest import build_handmade
 from scipy import ndimage
+from scipy.spatial.transform import Rotation
 
-from fusebot.geometry import VoxelGrid, pose_look_down
+from fusebot.geometry import D415_640x480, VoxelGrid, points_from_depth, pose_look_down
 from fusebot.mapping import (
     AMBIGUOUS_WEIGHT,
     OccupancyMap,
@@ -18,8 +19,9 @@ from fusebot.mapping import (
     target_kernel,
 )
 from fusebot.mapping.visual import FREE, OCCUPIED, UNKNOWN
-from fusebot.perception import top_surface
+from fusebot.perception import heightmap_from_frame, top_surface
 from fusebot.robot import RGBDFrame
+from fusebot.sim.camera import WristCamera
 from fusebot.task import TargetDescription
 
 GRID = VoxelGrid.covering((-0.3, -0.3, 0.0), (0.3, 0.3, 0.3), 0.01)
@@ -250,3 +252,33 @@ def test_top_surface_ignores_what_one_frame_alone_saw(perfect_camera):
     alone, before = (top_surface(v[1:2], *footprint).height_m for v in (bumped, views))
     assert (alone - before > 0.05).sum() > 10
     np.testing.assert_allclose(top_surface(bumped, *footprint).height_m, clean, atol=1e-6)
+
+
+def test_heightmap_keeps_the_highest_point_per_cell_of_a_real_noisy_oblique_frame(box_world):
+    """The one-pass kernel against the plain definition on a rendered frame with the depth
+    noise model (holes, ties), turned 30 deg about z and tilted 10 deg: every cell the
+    points reach holds their highest z (clipped at the table) and that point's color, the
+    last pixel on ties."""
+    with WristCamera(box_world, D415_640x480) as camera:
+        T = pose_look_down(np.array([-0.15, 0.05, 0.6]))
+        T[:3, :3] = Rotation.from_euler("zx", [30, 10], degrees=True).as_matrix() @ T[:3, :3]
+        rng = np.random.default_rng(4)
+        fr = RGBDFrame(camera.rgb(T, rng), camera.depth(T, rng), T, camera.intrinsics)
+    assert np.isnan(fr.depth_m).mean() > 0.001  # the noise model dropped some pixels
+    lo, hi, cell = np.array([-0.3, -0.3]), np.array([0.3, 0.3]), 0.004
+    hm = heightmap_from_frame(fr, lo, hi, cell)
+    pts = points_from_depth(fr.depth_m, fr.intrinsics, fr.T_world_cam)
+    colors = fr.rgb.reshape(-1, 3)[np.isfinite(fr.depth_m).reshape(-1)]
+    col, row = np.floor((pts[:, :2] - lo) / cell).astype(int).T
+    inside = (row >= 0) & (row < 150) & (col >= 0) & (col < 150)
+    flat, z = row[inside] * 150 + col[inside], np.maximum(pts[inside, 2], 0.0)
+    top = np.full(150 * 150, -np.inf)
+    np.maximum.at(top, flat, z)
+    rgb = np.zeros((150 * 150, 3), np.uint8)
+    highest = z >= top[flat]
+    rgb[flat[highest]] = colors[inside][highest]  # repeated indices: the last one stays
+    seen = np.isfinite(top)
+    assert 0.3 < seen.mean() < 1.0
+    np.testing.assert_array_equal(hm.height_m.reshape(-1)[seen], top[seen].astype(np.float32))
+    np.testing.assert_array_equal(hm.rgb.reshape(-1, 3)[seen], rgb[seen])
+    assert np.isfinite(hm.height_m).mean() > seen.mean()  # small holes filled

@@ -1,12 +1,14 @@
 """RF during the search, on a real simulated world: a tagged item lifted away loses its
 kernel, a tag left in place keeps it, a tag the grasp may have moved is localized again."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from fusebot.geometry import pose_look_down
-from fusebot.rf import Overburden
-from fusebot.search import map_scan, run_scan
+from fusebot.rf import Overburden, Quality
+from fusebot.search import map_scan, rf_tracking, run_scan
 from fusebot.search.rf_tracking import TagTracker
 from fusebot.search.scan import grid_volume
 from fusebot.sim.rf_channel import tag_pose_m
@@ -73,3 +75,32 @@ def test_a_tag_where_the_grasp_changed_the_scene_is_localized_again(scanned):
     assert again is not None, tracker.dropped.get(epc)
     truth, _ = tag_pose_m(robot.generated.world, index[epc])
     assert np.linalg.norm(again.position_m - truth) < 0.05
+
+
+def test_a_tag_that_the_reads_cannot_fix_is_refitted_only_as_its_reads_double(scanned, monkeypatch):
+    robot, mapping, index = scanned
+    epc, est = next(
+        (e, x)
+        for e, x in sorted(mapping.localization.estimates.items())
+        if x.position_m is not None and not robot.generated.world.removed[index[e]]
+    )
+    tracker = TagTracker(mapping.localization, grid_volume(mapping.occupancy.grid))
+    reads = _reads_after_a_move(robot, est.position_m[:2])
+    mine = reads.select(reads.epc == epc)
+    assert len(mine) >= 8
+    fits = []
+
+    def unfixable(antenna_m, *args, **kwargs):
+        fits.append(len(antenna_m))
+        return dataclasses.replace(est, quality=Quality.AMBIGUOUS)
+
+    monkeypatch.setattr(rf_tracking, "localize_tag", unfixable)
+    box = est.position_m - 0.05, est.position_m + 0.05
+    tracker.after_grasp(reads, *box, held=True, overburden=None)
+    step = mine.select(np.arange(len(mine)) < 8)  # 8 reads of the tag per look
+    for _ in range(60):
+        tracker.observe(step, None)
+    assert epc in tracker.dropped and epc not in tracker.localization.estimates
+    assert fits[0] >= rf_tracking.MIN_RELOCALIZE_READS
+    assert all(b >= rf_tracking.REFIT_GROWTH * a for a, b in zip(fits[:-1], fits[1:], strict=True))
+    assert 2 <= len(fits) <= 5  # not one fit per look

@@ -9,10 +9,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from scipy import ndimage
 
-from fusebot.geometry import points_from_depth
+from fusebot.geometry import check_pose
 from fusebot.robot import RGBDFrame
 
 
@@ -59,37 +60,65 @@ def heightmap_from_frame(
     frame: RGBDFrame, lower_xy_m: np.ndarray, upper_xy_m: np.ndarray, cell_m: float = 0.004
 ) -> HeightMap:
     """Project a frame's points onto a grid over [lower_xy_m, upper_xy_m] keeping the highest
-    point per cell; holes of one or two cells between seen cells are filled by a 5x5 max of
-    their neighbours (stereo dropouts), larger ones stay NaN."""
+    point per cell (its color from that point; of equal heights, the last pixel in row-major
+    order); holes of one or two cells between seen cells are filled by a 5x5 max of their
+    neighbours (stereo dropouts), larger ones stay NaN.
+
+    Raises:
+        ValueError: a non-positive ``cell_m``, a depth image that does not match the
+            intrinsics, or a pose that is not one.
+    """
     if not cell_m > 0:
         raise ValueError(f"cell_m: must be positive, got {cell_m}")
+    K = frame.intrinsics
+    if frame.depth_m.shape != (K.height, K.width):
+        raise ValueError(f"frame.depth_m: expected shape {(K.height, K.width)}, "
+                         f"got {frame.depth_m.shape}")  # fmt: skip
+    T = check_pose(frame.T_world_cam, "frame.T_world_cam")
     lo, hi = np.asarray(lower_xy_m, float), np.asarray(upper_xy_m, float)
-    shape = np.maximum(np.ceil((hi - lo) / cell_m).astype(int), 1)
-    pts = points_from_depth(frame.depth_m, frame.intrinsics, frame.T_world_cam)
-    valid = np.isfinite(frame.depth_m)
-    colors = (
-        frame.rgb.reshape(-1, 3)[valid.reshape(-1)] if frame.rgb.shape[:2] == valid.shape else None
-    )
-    col = np.floor((pts[:, 0] - lo[0]) / cell_m).astype(int)
-    row = np.floor((pts[:, 1] - lo[1]) / cell_m).astype(int)
-    inside = (row >= 0) & (row < shape[1]) & (col >= 0) & (col < shape[0])
-    row, col, z = row[inside], col[inside], np.maximum(pts[inside, 2], 0.0)
-    flat = row * shape[0] + col
-    height = np.full(shape[1] * shape[0], -np.inf)
-    np.maximum.at(height, flat, z)
-    rgb = np.zeros((shape[1] * shape[0], 3), np.uint8)
-    if colors is not None:
-        top = z >= height[flat] - 1e-9
-        rgb[flat[top]] = colors[inside][top]
-    height = height.reshape(shape[1], shape[0])
-    rgb = rgb.reshape(shape[1], shape[0], 3)
+    cols, rows = np.maximum(np.ceil((hi - lo) / cell_m).astype(int), 1)
+    height = np.full((rows, cols), -np.inf)
+    rgb = np.zeros((rows, cols, 3), np.uint8)
+    colors = frame.rgb if frame.rgb.shape[:2] == frame.depth_m.shape else None
+    _project_highest(np.asarray(frame.depth_m), colors if colors is not None else rgb[:0, :0],
+                     np.array([K.fx, K.fy, K.cx, K.cy]), np.ascontiguousarray(T, float),
+                     float(lo[0]), float(lo[1]), float(cell_m), height, rgb)  # fmt: skip
     seen = np.isfinite(height)
     filled = ndimage.maximum_filter(np.where(seen, height, -np.inf), size=5)
     hole = ~seen & np.isfinite(filled) & (ndimage.uniform_filter(seen.astype(float), 5) > 0.5)
-    height[hole] = filled[hole]
-    rgb[hole] = ndimage.maximum_filter(rgb, size=(5, 5, 1))[hole]
+    if hole.any():
+        height[hole] = filled[hole]
+        rgb[hole] = ndimage.maximum_filter(rgb, size=(5, 5, 1))[hole]
     height[~np.isfinite(height)] = np.nan
     return HeightMap((float(lo[0]), float(lo[1])), float(cell_m), height.astype(np.float32), rgb)
+
+
+@numba.njit(cache=True, nogil=True)
+def _project_highest(depth, colors, K, T, lo_x, lo_y, cell, height, rgb):  # pragma: no cover
+    """Back-project every valid pixel of ``depth`` (H, W) through the pinhole ``K`` = (fx,
+    fy, cx, cy) and the (4, 4) pose ``T`` and keep, per cell of ``height`` (rows along y
+    from ``lo_y``, columns along x from ``lo_x``, edge ``cell``), the highest world z
+    (clipped at the table, 0) and its pixel's color from ``colors`` (H, W, 3) into ``rgb``
+    (an empty ``colors``: no color). One pass, no point array (the numpy version spent
+    ~30 ms a frame in ``np.maximum.at``)."""
+    fx, fy, cx, cy = K[0], K[1], K[2], K[3]
+    n_rows, n_cols = height.shape
+    has_color = colors.shape[0] > 0
+    for v in range(depth.shape[0]):
+        ray_y = (v + 0.5 - cy) / fy
+        for u in range(depth.shape[1]):
+            z = depth[v, u]
+            if not np.isfinite(z):
+                continue
+            px, py = (u + 0.5 - cx) / fx * z, ray_y * z
+            x = T[0, 0] * px + T[0, 1] * py + T[0, 2] * z + T[0, 3]
+            y = T[1, 0] * px + T[1, 1] * py + T[1, 2] * z + T[1, 3]
+            w = max(T[2, 0] * px + T[2, 1] * py + T[2, 2] * z + T[2, 3], 0.0)
+            col, row = int(np.floor((x - lo_x) / cell)), int(np.floor((y - lo_y) / cell))
+            if 0 <= row < n_rows and 0 <= col < n_cols and w >= height[row, col]:
+                height[row, col] = w
+                if has_color:
+                    rgb[row, col, :] = colors[v, u, :]
 
 
 def top_surface(

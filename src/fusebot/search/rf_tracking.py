@@ -26,6 +26,10 @@ MIN_BATCH_READS = 20
 SILENT_GRASPS = 2
 #: Reads of a possibly moved tag needed before it is localized again.
 MIN_RELOCALIZE_READS = 64
+#: A fit that did not fix a moved tag is tried again once its reads have grown by this
+#: factor (a few more reads from a look rarely settle what many could not: without it
+#: the same tag was refitted on every move, ~50 ms each).
+REFIT_GROWTH = 2.0
 
 
 @dataclass
@@ -43,6 +47,7 @@ class TagTracker:
     dropped: dict[str, str] = field(default_factory=dict)
     _silent: dict[str, int] = field(default_factory=dict)
     _moved: dict[str, list[RFIDReads]] = field(default_factory=dict)
+    _tried_reads: dict[str, int] = field(default_factory=dict)
 
     def observe(self, reads: RFIDReads, overburden: ExcessModel | None) -> bool:
         """Reads from moves that changed nothing in the pile (the looks): kept for the tags
@@ -74,6 +79,7 @@ class TagTracker:
                 del estimates[epc]
                 self.dropped[epc] = "moved, not yet re-localized"
                 self._moved[epc] = [reads.select(reads.epc == epc)]
+                self._tried_reads.pop(epc, None)
             else:
                 self._silent[epc] = 0
         if len(estimates) != len(self.localization.estimates):
@@ -82,19 +88,22 @@ class TagTracker:
         return changed
 
     def _relocalize(self, reads: RFIDReads, overburden: ExcessModel | None) -> bool:
-        """Add ``reads`` to each possibly moved tag's and localize those that have enough;
-        a tag fixed (quality ok) returns to the map."""
+        """Add ``reads`` to each possibly moved tag's and localize those that have enough
+        (at least :data:`MIN_RELOCALIZE_READS`, and :data:`REFIT_GROWTH` times as many as
+        at a failed try); a tag fixed (quality ok) returns to the map."""
         fixed = {}
         for epc, batches in list(self._moved.items()):
             batches.append(reads.select(reads.epc == epc))
             mine = RFIDReads.concatenate(batches)
-            if len(mine) < MIN_RELOCALIZE_READS:
+            needed = max(MIN_RELOCALIZE_READS, REFIT_GROWTH * self._tried_reads.get(epc, 0))
+            if len(mine) < needed:
                 continue
+            self._tried_reads[epc] = len(mine)
             est = localize_tag(mine.antenna_m, mine.frequency_hz, mine.phase_rad, self.volume,
                                epc, overburden=overburden)  # fmt: skip
             if est.quality is Quality.OK:
                 fixed[epc] = est
-                del self._moved[epc]
+                del self._moved[epc], self._tried_reads[epc]
                 self.dropped.pop(epc, None)
         if fixed:
             estimates = self.localization.estimates | fixed
