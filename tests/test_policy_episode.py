@@ -6,7 +6,13 @@ import pytest
 from fusebot.geometry import D415_640x480, VoxelGrid, Workspace
 from fusebot.mapping import OccupancyMap
 from fusebot.perception import AnalyticGrasps, DepthSegmenter, GraspMap, HeightMap, RedDetector
-from fusebot.policy import FuseBotPolicy, WorkAreaView, mask_scores
+from fusebot.policy import (
+    ExpectedPayoffPolicy,
+    FuseBotPolicy,
+    GraspSuccess,
+    WorkAreaView,
+    mask_scores,
+)
 from fusebot.rf import TagDatabase
 from fusebot.robot import GraspFeedback, RFIDReads, RGBDFrame
 from fusebot.search import run_scan
@@ -58,6 +64,29 @@ def test_tau_selects_among_good_grasps_and_falls_back_to_the_best_score():
     assert policy.choose(_two_masks(0.95, 0.9), rng).mask == 1  # both do: the best score
     fallback = policy.choose(_two_masks(0.5, 0.3), rng)  # neither: best score regardless
     assert fallback.mask == 1 and fallback.grasp_quality == pytest.approx(0.5)
+
+
+def test_expected_payoff_weighs_the_score_by_the_calibrated_chance_of_holding():
+    """Mask 1 holds 3x mask 2's mass; at qualities 0.35 and 0.85, raw quality would pick
+    mask 1 (0.35 x 3 > 0.85), the calibrated chances (0.22 against 0.81) pick mask 2."""
+    policy, rng = ExpectedPayoffPolicy(), np.random.default_rng(0)
+    chance = policy.grasp_success
+    assert chance(0.35) == pytest.approx(0.22) and chance(0.85) == pytest.approx(0.81)
+    assert chance(0.0) == pytest.approx(0.05) and chance(1.0) == pytest.approx(0.89)
+    choice = policy.choose(_two_masks(0.35, 0.85), rng)
+    assert choice.mask == 2
+    assert choice.scores[1] == pytest.approx(choice.scores[2] * 3 * 0.22 / 0.81, rel=1e-3)
+    raw = ExpectedPayoffPolicy(grasp_success=GraspSuccess((0.0, 1.0), (0.0, 1.0)))
+    assert raw.choose(_two_masks(0.35, 0.85), rng).mask == 1
+    assert policy.choose(_two_masks(0.95, 0.9), rng).mask == 1
+
+
+@pytest.mark.parametrize("knots", [((0.0,), (0.5,)), ((0.0, 1.0), (0.5, 0.4)),
+                                   ((0.0, 1.0), (0.0, float("nan"))), ((0.5, 0.2), (0.1, 0.2)),
+                                   ((0.0, 1.5), (0.0, 1.0))])  # fmt: skip
+def test_a_grasp_calibration_that_is_not_one_is_refused(knots):
+    with pytest.raises(ValueError, match="quality"):
+        GraspSuccess(*knots)
 
 
 class BlockRobot:

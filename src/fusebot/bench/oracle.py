@@ -18,12 +18,16 @@ PROBES_PER_MASK = 12
 @dataclass(frozen=True)
 class OraclePolicy:
     """Looks at the target and removes, among the masks in view, one showing an object that
-    covers it: lying directly on it first, else on such an object; the best grasp breaks
-    ties. It goes through
-    the same perception and grasping as every policy, so it is an executed bound, not a
-    count: :func:`fusebot.sim.truth.oracle_actions` is the count."""
+    covers it, ranked as Eq. 3 with the true score: among masks whose best grasp beats
+    ``tau`` (FuseBot's), one lying directly on the target first, else one on such an
+    object, the best grasp breaking ties; with no grasp above ``tau``, the same order over
+    all (a direct cover with a hopeless grasp no longer blocks a good grasp of the object
+    on it, which has to go too). It goes through the same perception and grasping as every
+    policy, so it is an executed bound, not a count: :func:`fusebot.sim.truth.oracle_actions`
+    is the count."""
 
     world: World
+    tau: float = 0.8
     name: str = "oracle"
     uses_rf: bool = False
 
@@ -33,14 +37,14 @@ class OraclePolicy:
     def choose(self, view: WorkAreaView, rng: np.random.Generator) -> Choice | None:
         direct = objects_above(self.world, 0)
         covers = direct | covering_objects(self.world)
-        best: tuple[tuple[bool, float], Choice] | None = None
+        best: tuple[tuple[bool, bool, float], Choice] | None = None
         for mask, (command, quality) in graspable_masks(view).items():
             shown = self.shown_object(view, mask)
             if shown not in covers:
                 continue
-            rank = (shown in direct, quality)
+            rank = (quality > self.tau, shown in direct, quality)
             if best is None or rank > best[0]:
-                best = (rank, Choice(command, mask, float(rank[0]), quality))
+                best = (rank, Choice(command, mask, float(rank[1]), quality))
         return None if best is None else best[1]
 
     def shown_object(self, view: WorkAreaView, mask: int) -> int:

@@ -15,7 +15,7 @@ from fusebot.policy.base import (
     heap_mask,
 )
 from fusebot.policy.fusebot import FuseBotPolicy, candidate_looks, mask_scores
-from fusebot.policy.payoff import ExpectedPayoffPolicy
+from fusebot.policy.payoff import ExpectedPayoffPolicy, GraspSuccess
 from fusebot.policy.simple import LargestFirstPolicy, NaivePolicy, RandomPolicy
 from fusebot.policy.xray import XRayPolicy, xray_distribution
 
@@ -23,6 +23,7 @@ __all__ = [
     "Choice",
     "ExpectedPayoffPolicy",
     "FuseBotPolicy",
+    "GraspSuccess",
     "LargestFirstPolicy",
     "NaivePolicy",
     "Policy",

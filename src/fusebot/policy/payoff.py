@@ -7,16 +7,19 @@ removed item re-observed, tags that left the pile gone), two choices change:
   their mean (the paper's rule ranks a small dense pocket above a pile holding most of the
   mass).
 - **What to remove**: the mask with the largest expected payoff, the target mass it would
-  uncover (Eq. 1's score) times the chance its grasp succeeds (its predicted quality),
-  rather than Eq. 3's hard threshold. With each action costing one and a failed grasp
-  uncovering nothing, the one-step lookahead on the expected number of remaining actions,
-  ``1 + (1 - q s / S) E`` for a remaining cost ``E`` that no single removal changes much,
-  is minimised by the same mask, so the lookahead adds no rule of its own here.
+  uncover (Eq. 1's score) times the chance its grasp succeeds, rather than Eq. 3's hard
+  threshold. The chance is the grasp's predicted quality mapped through a calibration
+  measured on development runs (:class:`GraspSuccess`): predicted quality is not a
+  probability (a 0.2-quality grasp holds something about 1 time in 10, not 2). With each
+  action costing one and a failed grasp uncovering nothing, the one-step lookahead on the
+  expected number of remaining actions, ``1 + (1 - p s / S) E`` for a remaining cost ``E``
+  that no single removal changes much, is minimised by the same mask, so the lookahead
+  adds no rule of its own here.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -26,11 +29,44 @@ from fusebot.policy.fusebot import mask_scores
 
 
 @dataclass(frozen=True)
+class GraspSuccess:
+    """The chance that a grasp holds something, given its predicted quality: linear
+    between knots ``quality`` (ascending, in [0, 1]) and their ``success`` (non-decreasing,
+    in [0, 1]).
+
+    The default is the analytic grasp predictor's, measured with
+    ``benchmarks/calibrate_grasps.py`` on the table1 progress run of issue 14 (development
+    seed 0, 3878 grasps by six policies, ``docs/results/table1-issue14-progress``): the rate
+    per 0.1-wide quality bin at the bin's center, made monotone (isotonic). Recalibrate for
+    another grasp network with the same script on its own runs.
+    """
+
+    quality: tuple[float, ...] = (0.05, 0.15, 0.25, 0.35, 0.45, 0.55, 0.65, 0.75, 0.85, 0.95)
+    success: tuple[float, ...] = (0.05, 0.09, 0.14, 0.22, 0.46, 0.53, 0.76, 0.76, 0.81, 0.89)
+
+    def __post_init__(self) -> None:
+        q, s = np.asarray(self.quality, float), np.asarray(self.success, float)
+        if q.shape != s.shape or q.size < 2:
+            raise ValueError("quality, success: need two or more knots of each, as many")
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(s))):
+            raise ValueError("quality, success: must be finite")
+        if np.any(np.diff(q) <= 0) or np.any(np.diff(s) < 0):
+            raise ValueError("quality must increase and success must not decrease")
+        if q.min() < 0 or q.max() > 1 or s.min() < 0 or s.max() > 1:
+            raise ValueError("quality, success: must lie in [0, 1]")
+
+    def __call__(self, quality: float) -> float:
+        """The chance a grasp of this predicted quality holds something."""
+        return float(np.interp(quality, self.quality, self.success))
+
+
+@dataclass(frozen=True)
 class ExpectedPayoffPolicy:
-    """Look where the most probability mass is; remove the mask maximising score x grasp
-    quality (ties: the lowest label)."""
+    """Look where the most probability mass is; remove the mask maximising score x
+    calibrated grasp success (ties: the lowest label)."""
 
     gamma: float = 0.95
+    grasp_success: GraspSuccess = field(default_factory=GraspSuccess)
     name: str = "expected-payoff"
     uses_rf: bool = True
 
@@ -43,7 +79,7 @@ class ExpectedPayoffPolicy:
         if not grasps:
             return None
         scores = mask_scores(view, self.gamma)
-        payoff = {m: scores[m] * q for m, (_, q) in grasps.items()}
+        payoff = {m: scores[m] * self.grasp_success(q) for m, (_, q) in grasps.items()}
         chosen = max(payoff, key=lambda m: payoff[m])
         command, quality = grasps[chosen]
         return Choice(command, chosen, payoff[chosen], quality, payoff)
