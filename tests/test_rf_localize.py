@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from fusebot.geometry import sample_polyline
+from fusebot.geometry import Workspace, sample_polyline
 from fusebot.perception import HeightMap
 from fusebot.rf import (
     LocalizerConfig,
@@ -118,6 +118,42 @@ def test_several_tags_and_an_unknown_epc():
     assert loc.unknown_epcs == ("E2B",)
     for epc, tag in truth.items():
         assert np.linalg.norm(loc.estimates[epc].position_m - tag) < 1e-3
+
+
+def test_a_tag_that_cannot_be_fitted_fails_alone_with_its_reason():
+    rng = np.random.default_rng(5)
+    batches = []
+    for epc, tag in {"E2A": (0.1, 0.1, 0.05), "E2B": (-0.2, 0.05, 0.1)}.items():
+        a, f, th = measure(square_path(), np.array(tag), rng)
+        if epc == "E2B":
+            th[7] = np.nan  # a reader that lost one phase
+        batches.append(RFIDReads(np.full(len(a), epc), a, f, th, np.full(len(a), -50.0)))
+    loc = localize_tags(RFIDReads.concatenate(batches), VOLUME, config=FREE_SPACE)
+    assert loc.estimates["E2A"].quality is Quality.OK
+    failed = loc.estimates["E2B"]
+    assert failed.quality is Quality.FAILED and failed.position_m is None
+    assert "phase_rad" in failed.reason and failed.n_reads == len(batches[1])
+
+
+def test_a_tag_at_the_edge_of_a_large_workspace_is_localized():
+    """The coarse grid's last row fell a rounding outside a 1.2 m workspace's volume and
+    the fit refused its seed (``Initial guess is outside of provided bounds``)."""
+    volume = SearchVolume.above(Workspace.centered(1.2, 1.2))
+    tag = np.array([0.1, 0.595, 0.03])
+    a, f, th = measure(square_path(half=(0.55, 0.55)), tag, np.random.default_rng(0))
+    est = localize_tag(a, f, th, volume, "E2", FREE_SPACE)
+    assert est.quality is Quality.OK and np.linalg.norm(est.position_m - tag) < 1e-3
+
+
+def test_a_channel_left_out_of_the_coarse_subsample_is_no_division_by_zero():
+    """A read alone on its channel, skipped by the hologram's subsample: that channel's
+    offset sum is zero there (warnings are errors in the tests)."""
+    tag = np.array([0.1, 0.0, 0.05])
+    a, f, th = measure(square_path(), tag, np.random.default_rng(0))
+    a, f, th = np.insert(a, 1, a[0], axis=0), np.insert(f, 1, 901e6), np.insert(th, 1, 0.3)
+    assert len(a) > LocalizerConfig().coarse_max_reads
+    est = localize_tag(a, f, th, VOLUME, "E2", FREE_SPACE)
+    assert est.quality is Quality.OK and np.linalg.norm(est.position_m - tag) < 0.005
 
 
 def test_two_ray_model_removes_the_table_bias():

@@ -60,6 +60,7 @@ class Quality(StrEnum):
     OK = "ok"
     AMBIGUOUS = "ambiguous"
     TOO_FEW_READS = "too_few_reads"
+    FAILED = "failed"  # the reads could not be fitted (see TagEstimate.reason)
 
 
 @dataclass(frozen=True)
@@ -89,12 +90,15 @@ class TagEstimate:
 
     Attributes:
         epc: the tag.
-        position_m: (3,) estimate in the world frame; None when ``quality`` is too_few_reads.
+        position_m: (3,) estimate in the world frame; None when ``quality`` is
+            too_few_reads or failed.
         covariance_m2: (3, 3) covariance of ``position_m`` (None with no estimate).
         residual_rad: RMS phase residual at the estimate.
         n_reads: reads used.
-        quality: ok, ambiguous (an unobservable direction or a rival peak) or too_few_reads.
+        quality: ok, ambiguous (an unobservable direction or a rival peak), too_few_reads
+            or failed.
         hologram_peak: normalised hologram value at the estimate, in [0, 1].
+        reason: why there is no estimate (too_few_reads, failed), else None.
     """
 
     epc: str
@@ -104,6 +108,7 @@ class TagEstimate:
     n_reads: int
     quality: Quality
     hologram_peak: float = 0.0
+    reason: str | None = None
 
     @property
     def std_m(self) -> np.ndarray | None:
@@ -261,7 +266,8 @@ def _projected(x, antenna_m, frequency_hz, phasor, channel, n_channels, table_z_
     their (N, len(x)) derivatives (the offsets' dependence on ``x`` included)."""
     model, d_model = _model_phasor(x, antenna_m, frequency_hz, table_z_m, excess, with_jacobian)
     corr = _channel_sums(phasor * model.conj(), channel, n_channels)
-    unit = (corr / np.abs(corr))[channel]
+    size = np.abs(corr)  # 0 for a channel none of these reads is on
+    unit = np.divide(corr, size, out=np.ones_like(corr), where=size > 0)[channel]
     residual = phasor - model * unit
     if not with_jacobian:
         return residual, None
@@ -269,7 +275,7 @@ def _projected(x, antenna_m, frequency_hz, phasor, channel, n_channels, table_z_
         [_channel_sums(phasor * np.conj(col), channel, n_channels) for col in d_model.T], axis=1
     )  # (K, P)
     d_unit = 1j * unit[:, None] * (np.conj(unit)[:, None] * d_corr[channel]).imag
-    d_unit /= np.abs(corr)[channel, None]
+    d_unit /= size[channel, None]  # > 0: every read's channel has a read
     return residual, -(d_model * unit[:, None] + model[:, None] * d_unit)
 
 
@@ -294,6 +300,9 @@ def _jacobian(x, *args):
 
 
 def _refine(args, x0, lower, upper, cfg):
+    """The robust fit from ``x0``, moved into [``lower``, ``upper``] first (grid points and
+    restarts can fall a rounding outside the volume)."""
+    x0 = np.clip(x0, lower, upper)
     return least_squares(_residuals, x0, jac=_jacobian, args=args, bounds=(lower, upper),
                          loss="soft_l1", f_scale=cfg.soft_l1_scale, x_scale=0.01,
                          ftol=cfg.tolerance, xtol=cfg.tolerance, gtol=cfg.tolerance)  # fmt: skip
@@ -328,7 +337,9 @@ def localize_tag(
     a, f, th = _check_reads(antenna_m, frequency_hz, phase_rad)
     aperture = float(np.linalg.norm(a.max(axis=0) - a.min(axis=0)))
     if len(a) < MIN_READS or aperture < MIN_APERTURE_M:
-        return TagEstimate(epc, None, None, float("nan"), len(a), Quality.TOO_FEW_READS)
+        return TagEstimate(epc, None, None, float("nan"), len(a), Quality.TOO_FEW_READS,
+                           reason=f"{len(a)} reads (at least {MIN_READS}) over "
+                                  f"{aperture:.3f} m (at least {MIN_APERTURE_M} m)")  # fmt: skip
     freqs, channel = np.unique(f, return_inverse=True)
     k = 4 * np.pi * f / C_M_S
     phasor = np.exp(1j * th)
@@ -465,12 +476,18 @@ def localize_tags(
     config: LocalizerConfig | None = None,
     overburden: ExcessModel | None = None,
 ) -> Localization:
-    """Localize every tag in ``reads`` (see :func:`localize_tag`)."""
+    """Localize every tag in ``reads`` (see :func:`localize_tag`). A tag whose reads cannot
+    be fitted (malformed, say NaN phases, or a numerical failure) comes back failed with the
+    reason; the others are localized as usual."""
     estimates = {}
     for epc in sorted(set(reads.epc.tolist())):
         mine = reads.select(reads.epc == epc)
-        estimates[epc] = localize_tag(
-            mine.antenna_m, mine.frequency_hz, mine.phase_rad, volume, epc, config, overburden
-        )
+        try:
+            estimates[epc] = localize_tag(
+                mine.antenna_m, mine.frequency_hz, mine.phase_rad, volume, epc, config, overburden
+            )
+        except (ValueError, FloatingPointError, np.linalg.LinAlgError) as error:
+            estimates[epc] = TagEstimate(epc, None, None, float("nan"), len(mine),
+                                         Quality.FAILED, reason=str(error))  # fmt: skip
     unknown = tuple(e for e in estimates if database is not None and e not in database)
     return Localization(estimates, unknown)
