@@ -14,6 +14,8 @@ from fusebot.rf import (
     TaggedItem,
     localize_tag,
     localize_tags,
+    offset_groups,
+    remove_offsets,
 )
 from fusebot.rf.localize import C_M_S
 from fusebot.robot import RFIDReads
@@ -156,6 +158,49 @@ def test_a_channel_left_out_of_the_coarse_subsample_is_no_division_by_zero():
     assert est.quality is Quality.OK and np.linalg.norm(est.position_m - tag) < 0.005
 
 
+def test_phases_reported_modulo_pi_are_localized_with_the_pi_period():
+    """Some readers report phase modulo pi: told so, the localizer fits doubled phases and
+    finds the tag; fitting them as phases over 2 pi does not."""
+    tag = np.array([0.1, -0.05, 0.05])
+    a, f, th = measure(square_path(), tag, np.random.default_rng(0), noise_rad=0.02)
+    folded = np.mod(th, np.pi)
+    pi_period = LocalizerConfig(table_z_m=None, phase_period_rad=np.pi)
+    est = localize_tag(a, f, folded, VOLUME, "E2", pi_period)
+    assert est.quality is Quality.OK and np.linalg.norm(est.position_m - tag) < 0.003
+    assert est.residual_rad < 0.05  # in the phase's own units
+    wrong = localize_tag(a, f, folded, VOLUME, "E2", FREE_SPACE)
+    assert wrong.position_m is None or np.linalg.norm(wrong.position_m - tag) > 0.01
+    with pytest.raises(ValueError, match="phase_period_rad"):
+        LocalizerConfig(phase_period_rad=1.0)
+
+
+def test_known_reader_offsets_are_removed_and_two_antenna_ports_fit_apart():
+    """Two antenna ports with their own channel offsets: a calibration removes them, and
+    the fit then needs one offset per port; a read with no calibration is refused."""
+    tag = np.array([0.05, 0.1, 0.08])
+    rng = np.random.default_rng(6)
+    batches, offsets = [], {}
+    for port in (0, 1):
+        a = np.repeat(square_path(z=0.5 + 0.1 * port), len(FREQS), axis=0)
+        f = np.tile(FREQS, len(a) // len(FREQS))
+        reader = rng.uniform(0, 2 * np.pi, len(FREQS))
+        offsets |= {(port, float(fk)): float(o) for fk, o in zip(FREQS, reader, strict=True)}
+        chip = rng.uniform(0, 2 * np.pi)  # the tag's own offset, unknown
+        th = 4 * np.pi * f * np.linalg.norm(a - tag, axis=1) / C_M_S + chip
+        th = np.mod(th + np.tile(reader, len(a) // len(FREQS)), 2 * np.pi)
+        batches.append(RFIDReads(np.full(len(a), "E2"), a, f, th, np.full(len(a), -50.0),
+                                 np.arange(len(a)) * 0.01, np.full(len(a), port)))  # fmt: skip
+    reads = RFIDReads.concatenate(batches)
+    assert len(np.unique(offset_groups(reads))) == 2 * len(FREQS)
+    clean = remove_offsets(reads, offsets)
+    assert len(np.unique(offset_groups(clean, calibrated=True))) == 2
+    for r, calibrated in ((reads, False), (clean, True)):
+        est = localize_tags(r, VOLUME, config=FREE_SPACE, calibrated=calibrated).estimates["E2"]
+        assert est.quality is Quality.OK and np.linalg.norm(est.position_m - tag) < 1e-3
+    with pytest.raises(ValueError, match="offsets_rad"):
+        remove_offsets(reads, {k: v for k, v in offsets.items() if k[0] == 0})
+
+
 def test_two_ray_model_removes_the_table_bias():
     """A table reflection biases a free-space fit; the two-ray refinement removes it."""
     from fusebot.rf.localize import _model_phasor
@@ -257,7 +302,7 @@ def test_excess_gradient_matches_finite_differences():
         np.testing.assert_allclose(grad, numeric, atol=1e-3 * np.abs(numeric).max())
 
 
-@pytest.mark.parametrize("model", ["free_space", "two_ray", "two_ray_overburden"])
+@pytest.mark.parametrize("model", ["free_space", "two_ray", "two_ray_overburden", "two_ray_pi"])
 def test_fit_jacobian_matches_finite_differences(model):
     """The refinement's analytic Jacobian, offsets projected out, is the residuals'
     derivative."""
@@ -269,8 +314,9 @@ def test_fit_jacobian_matches_finite_differences(model):
     _, channel = np.unique(f, return_inverse=True)
     excess = _excess_fn(Overburden(bumpy_surface(rng)), a) if "overburden" in model else None
     x = tag + 0.01 if model == "free_space" else np.append(tag + 0.01, -0.25)
-    args = (a, f, np.exp(1j * th), channel, len(FREQS),
-            None if model == "free_space" else 0.0, excess)  # fmt: skip
+    harmonic = 2 if model.endswith("_pi") else 1
+    args = (a, f, np.exp(1j * harmonic * th), channel, len(FREQS),
+            None if model == "free_space" else 0.0, excess, harmonic)  # fmt: skip
     h = 1e-7
     numeric = np.stack([(_residuals(x + h * e, *args) - _residuals(x - h * e, *args)) / (2 * h)
                         for e in np.eye(len(x))], axis=1)  # fmt: skip

@@ -83,6 +83,9 @@ class RFIDReads:
         phase_rad: (N,) backscatter phase in [0, 2 pi); grows with distance
             (theta = 4 pi f d / c + an unknown offset per channel).
         rssi_dbm: (N,) received signal strength.
+        timestamp_s: (N,) reader time of each read, seconds (NaN when not reported).
+        antenna_port: (N,) int reader antenna port of each read (0 when not reported);
+            phase offsets are per port and channel.
     """
 
     epc: np.ndarray
@@ -90,6 +93,15 @@ class RFIDReads:
     frequency_hz: np.ndarray
     phase_rad: np.ndarray
     rssi_dbm: np.ndarray
+    timestamp_s: np.ndarray | None = None
+    antenna_port: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        n = len(self.epc)
+        if self.timestamp_s is None:
+            object.__setattr__(self, "timestamp_s", np.full(n, np.nan))
+        if self.antenna_port is None:
+            object.__setattr__(self, "antenna_port", np.zeros(n, dtype=int))
 
     def __len__(self) -> int:
         return len(self.epc)
@@ -111,7 +123,8 @@ class RFIDReads:
                          np.zeros(0))  # fmt: skip
 
 
-_READ_FIELDS = ("epc", "antenna_m", "frequency_hz", "phase_rad", "rssi_dbm")
+_READ_FIELDS = ("epc", "antenna_m", "frequency_hz", "phase_rad", "rssi_dbm", "timestamp_s",
+                "antenna_port")  # fmt: skip
 
 
 @runtime_checkable

@@ -12,6 +12,8 @@ from fusebot.rf.localize import (
     TagEstimate,
     localize_tag,
     localize_tags,
+    offset_groups,
+    remove_offsets,
 )
 from fusebot.rf.overburden import EFFECTIVE_INDEX, ExcessModel, Overburden
 
@@ -28,4 +30,6 @@ __all__ = [
     "TaggedItem",
     "localize_tag",
     "localize_tags",
+    "offset_groups",
+    "remove_offsets",
 ]

@@ -28,6 +28,7 @@ carries, to first order, how far the excess model's own error moves the fit
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from enum import StrEnum
 
@@ -141,6 +142,9 @@ class LocalizerConfig:
             started from above settles in a twin minimum several cm too high.
         tolerance: the fits stop when the cost, the position (relative to its norm: 1e-4
             is 0.03 mm here) or the gradient change by less than this.
+        phase_period_rad: the reported phase is modulo this: 2 pi, or pi for readers with
+            the pi ambiguity (the fits then compare doubled phases, exp(2 j theta), whose
+            offsets per channel are as unknown as the phases' own).
         excess_scale_std, excess_tilt_std_m: how wrong the overburden's excess paths are
             for one tag, carried into the covariance (not fitted): a factor
             ``1 + N(0, excess_scale_std^2)`` on all of them, plus ``N(0, excess_tilt_std_m^2)``
@@ -160,6 +164,16 @@ class LocalizerConfig:
     tolerance: float = 1e-4
     excess_scale_std: float = 0.75
     excess_tilt_std_m: float = 0.004
+    phase_period_rad: float = 2 * np.pi
+
+    def __post_init__(self) -> None:
+        if not any(np.isclose(self.phase_period_rad, p) for p in (np.pi, 2 * np.pi)):
+            raise ValueError(f"phase_period_rad: pi or 2 pi, got {self.phase_period_rad}")
+
+    @property
+    def harmonic(self) -> int:
+        """1 for phases over 2 pi, 2 for phases modulo pi (the fits use exp(j h theta))."""
+        return int(round(2 * np.pi / self.phase_period_rad))
 
 
 def _check_reads(antenna_m, frequency_hz, phase_rad):
@@ -260,11 +274,16 @@ def _model_phasor(x, antenna_m, frequency_hz, table_z_m, excess=None, with_jacob
 
 
 def _projected(x, antenna_m, frequency_hz, phasor, channel, n_channels, table_z_m,
-               excess=None, with_jacobian=False):  # fmt: skip
+               excess=None, harmonic=1, with_jacobian=False):  # fmt: skip
     """Complex residuals ``phasor - model * exp(j o_k)`` with the offsets ``o_k`` solved in
     closed form, o_k = angle(c_k), c_k = sum_{n in k} phasor_n conj(model_n), and, when asked,
-    their (N, len(x)) derivatives (the offsets' dependence on ``x`` included)."""
+    their (N, len(x)) derivatives (the offsets' dependence on ``x`` included). With
+    ``harmonic`` h, ``phasor`` is exp(j h theta) and the model is raised to h likewise."""
     model, d_model = _model_phasor(x, antenna_m, frequency_hz, table_z_m, excess, with_jacobian)
+    if harmonic != 1:
+        if with_jacobian:
+            d_model = harmonic * (model ** (harmonic - 1))[:, None] * d_model
+        model = model**harmonic
     corr = _channel_sums(phasor * model.conj(), channel, n_channels)
     size = np.abs(corr)  # 0 for a channel none of these reads is on
     unit = np.divide(corr, size, out=np.ones_like(corr), where=size > 0)[channel]
@@ -316,6 +335,7 @@ def localize_tag(
     epc: str = "",
     config: LocalizerConfig | None = None,
     overburden: ExcessModel | None = None,
+    offset_group: np.ndarray | None = None,
 ) -> TagEstimate:
     """Localize one tag from its reads.
 
@@ -329,6 +349,8 @@ def localize_tag(
             (:class:`~fusebot.rf.overburden.Overburden`; any
             :class:`~fusebot.rf.overburden.ExcessModel`); the final fits then charge the
             delay through them. None: nothing over any tag.
+        offset_group: (N,) labels of the reads that share one unknown phase offset
+            (:func:`offset_groups`); default: the reads on one frequency.
 
     Raises:
         ValueError: malformed input (wrong shapes, NaN or inf, no reads), naming the argument.
@@ -340,9 +362,16 @@ def localize_tag(
         return TagEstimate(epc, None, None, float("nan"), len(a), Quality.TOO_FEW_READS,
                            reason=f"{len(a)} reads (at least {MIN_READS}) over "
                                   f"{aperture:.3f} m (at least {MIN_APERTURE_M} m)")  # fmt: skip
-    freqs, channel = np.unique(f, return_inverse=True)
-    k = 4 * np.pi * f / C_M_S
-    phasor = np.exp(1j * th)
+    if offset_group is None:
+        offset_group = f
+    elif np.shape(offset_group) != (len(a),):
+        raise ValueError(f"offset_group: expected shape ({len(a)},), got {np.shape(offset_group)}")
+    _, channel = np.unique(offset_group, return_inverse=True)
+    channel = channel.ravel()
+    n_groups = int(channel.max()) + 1
+    m = cfg.harmonic
+    k = m * 4 * np.pi * f / C_M_S
+    phasor = np.exp(1j * m * th)
 
     lo, hi = np.asarray(volume.lower_m), np.asarray(volume.upper_m)
     top = hi.copy()
@@ -351,16 +380,16 @@ def localize_tag(
     axes = [np.arange(lo[i], top[i] + 1e-9, cfg.coarse_step_m) for i in range(3)]
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
     sub = np.linspace(0, len(a) - 1, min(len(a), cfg.coarse_max_reads)).astype(int)
-    holo = hologram(grid.reshape(-1, 3), a[sub], k[sub], phasor[sub], channel[sub], len(freqs))
+    holo = hologram(grid.reshape(-1, 3), a[sub], k[sub], phasor[sub], channel[sub], n_groups)
     holo = holo.reshape(grid.shape[:3])
     peaks = np.flatnonzero((holo == ndimage.maximum_filter(holo, size=3)).ravel())
     peaks = peaks[np.argsort(holo.ravel()[peaks])[::-1][: cfg.n_peaks]]
 
     # Free-space fits, then the final channel model, screened on the hologram's reads; the
     # two best candidates are refined on all reads.
-    few = (a[sub], f[sub], phasor[sub], channel[sub], len(freqs))
-    seeds = sorted((_refine((*few, None), grid.reshape(-1, 3)[idx], lo, hi, cfg) for idx in peaks),
-                   key=lambda ft: ft.cost)[:2]  # fmt: skip
+    few = (a[sub], f[sub], phasor[sub], channel[sub], n_groups)
+    seeds = sorted((_refine((*few, None, None, m), grid.reshape(-1, 3)[idx], lo, hi, cfg)
+                    for idx in peaks), key=lambda ft: ft.cost)[:2]  # fmt: skip
     starts, bounds = [ft.x for ft in seeds], (lo, hi)
     if cfg.table_z_m is not None:
         # The reflection coefficient is fitted within its range.
@@ -373,9 +402,9 @@ def localize_tag(
     if overburden is not None:
         excess = _excess_fn(overburden, a)
         few_excess = _excess_fn(overburden, a[sub])
-    candidates = sorted((_refine((*few, cfg.table_z_m, few_excess), x0, *bounds, cfg)
+    candidates = sorted((_refine((*few, cfg.table_z_m, few_excess, m), x0, *bounds, cfg)
                          for x0 in starts), key=lambda ft: ft.cost)[:2]  # fmt: skip
-    args = (a, f, phasor, channel, len(freqs), cfg.table_z_m, excess)
+    args = (a, f, phasor, channel, n_groups, cfg.table_z_m, excess, m)
     fits = [_refine(args, ft.x, *bounds, cfg) for ft in candidates]
     fits.sort(key=lambda ft: ft.cost)
     best = fits[0]
@@ -384,14 +413,14 @@ def localize_tag(
         and np.linalg.norm(fit.x[:3] - best.x[:3]) > PEAK_SEPARATION_M
         for fit in fits[1:]
     )
-    score = float(hologram(best.x[None, :3], a, k, phasor, channel, len(freqs))[0])
+    score = float(hologram(best.x[None, :3], a, k, phasor, channel, n_groups)[0])
     r = _residuals(best.x, *args)
-    dof = max(len(r) - len(best.x) - len(freqs), 1)
-    sigma2 = max(float(r @ r) / dof, PHASE_NOISE_FLOOR_RAD**2)
+    dof = max(len(r) - len(best.x) - n_groups, 1)
+    sigma2 = max(float(r @ r) / dof, (m * PHASE_NOISE_FLOOR_RAD) ** 2)
     # Multipath residuals are correlated over about half a wavelength of antenna motion:
     # count independent reads as channels x (path length / (lambda / 2)), not N.
     path_m = float(np.linalg.norm(np.diff(a, axis=0), axis=1).sum())
-    n_eff = len(freqs) * max(path_m / (C_M_S / f.max() / 2), 1.0)
+    n_eff = len(np.unique(f)) * max(path_m / (C_M_S / f.max() / 2), 1.0)
     sigma2 *= max(len(a) / n_eff, 1.0)
     # Position covariance, the reflection coefficient marginalised out, plus what the
     # excess model's own error moves the estimate by.
@@ -404,7 +433,7 @@ def localize_tag(
     var = np.clip(w3, 0.0, span2)
     cov = (V3 * var) @ V3.T
     chordal = np.sqrt(r[: len(a)] ** 2 + r[len(a) :] ** 2)
-    residual = float(np.sqrt(np.mean((2 * np.arcsin(np.clip(chordal / 2, 0, 1))) ** 2)))
+    residual = float(np.sqrt(np.mean((2 * np.arcsin(np.clip(chordal / 2, 0, 1))) ** 2))) / m
     ambiguous = rival or float(np.sqrt(var.max())) > AMBIGUOUS_STD_M
     return TagEstimate(
         epc, best.x[:3].copy(), cov, residual, len(a),
@@ -414,11 +443,11 @@ def localize_tag(
 
 def _excess_model_covariance(x, args, cfg: LocalizerConfig) -> np.ndarray:
     """(3, 3) covariance, m^2, of the position fitted at ``x`` (``args`` as
-    :func:`_residuals`'s, their last the excess) that comes from the excess model's error
+    :func:`_residuals`'s, the seventh the excess) that comes from the excess model's error
     (``LocalizerConfig.excess_scale_std``, ``excess_tilt_std_m``), to first order: each
     error pattern ``delta`` of the (N,) excess paths moves the least-squares fit by
     ``-pinv(J) dr/d(delta)``."""
-    antenna_m, excess = args[0], args[-1]
+    antenna_m, excess = args[0], args[6]
     toward = antenna_m - x[:3]
     toward /= np.linalg.norm(toward, axis=1, keepdims=True)
     at_x = excess(x[:3])
@@ -428,7 +457,7 @@ def _excess_model_covariance(x, args, cfg: LocalizerConfig) -> np.ndarray:
     step = 1e-3  # of each pattern; the residuals are smooth in the excess
     cov = np.zeros((3, 3))
     for delta in patterns:
-        up, down = (_residuals(x, *args[:-1], _fixed(at_x + sign * step * delta))
+        up, down = (_residuals(x, *args[:6], _fixed(at_x + sign * step * delta), *args[7:])
                     for sign in (1, -1))  # fmt: skip
         move = np.linalg.lstsq(jac, (up - down) / (2 * step), rcond=None)[0][:3]
         cov += np.outer(move, move)
@@ -469,23 +498,57 @@ class Localization:
     unknown_epcs: tuple[str, ...]
 
 
+def offset_groups(reads: RFIDReads, calibrated: bool = False) -> np.ndarray:
+    """(N,) int labels of the reads that share one unknown phase offset: one per antenna
+    port and channel (the reader's chain and the tag's chip at that frequency), or, with
+    the reader's offsets already removed (:func:`remove_offsets`), one per antenna port
+    (the tag's chip, taken as flat over the band)."""
+    if calibrated:
+        return np.asarray(reads.antenna_port, dtype=int)
+    keys = np.column_stack([reads.antenna_port, reads.frequency_hz])
+    return np.unique(keys, axis=0, return_inverse=True)[1].ravel()
+
+
+def remove_offsets(reads: RFIDReads, offsets_rad: dict[tuple[int, float], float]) -> RFIDReads:
+    """``reads`` with a known phase offset per (antenna port, frequency in Hz) subtracted
+    (a calibration of the reader: measured once with a tag at a known place).
+
+    Raises:
+        ValueError: a read's port and frequency has no offset, or an offset is not finite.
+    """
+    known = {(int(p), float(f)): float(o) for (p, f), o in offsets_rad.items()}
+    if not all(np.isfinite(v) for v in known.values()):
+        raise ValueError("offsets_rad: every offset must be finite")
+    pairs = [(int(p), float(f)) for p, f in zip(reads.antenna_port, reads.frequency_hz,
+                                                 strict=True)]  # fmt: skip
+    missing = sorted(set(pairs) - set(known))
+    if missing:
+        raise ValueError(f"offsets_rad: no offset for antenna port, frequency {missing[0]}")
+    offset = np.array([known[pair] for pair in pairs])
+    return dataclasses.replace(reads, phase_rad=np.mod(reads.phase_rad - offset, 2 * np.pi))
+
+
 def localize_tags(
     reads: RFIDReads,
     volume: SearchVolume,
     database: TagDatabase | None = None,
     config: LocalizerConfig | None = None,
     overburden: ExcessModel | None = None,
+    calibrated: bool = False,
 ) -> Localization:
-    """Localize every tag in ``reads`` (see :func:`localize_tag`). A tag whose reads cannot
-    be fitted (malformed, say NaN phases, or a numerical failure) comes back failed with the
+    """Localize every tag in ``reads`` (see :func:`localize_tag`), one unknown phase
+    offset per antenna port and channel (per port only when ``calibrated``: the reads'
+    reader offsets were removed, :func:`remove_offsets`). A tag whose reads cannot be
+    fitted (malformed, say NaN phases, or a numerical failure) comes back failed with the
     reason; the others are localized as usual."""
     estimates = {}
     for epc in sorted(set(reads.epc.tolist())):
         mine = reads.select(reads.epc == epc)
         try:
             estimates[epc] = localize_tag(
-                mine.antenna_m, mine.frequency_hz, mine.phase_rad, volume, epc, config, overburden
-            )
+                mine.antenna_m, mine.frequency_hz, mine.phase_rad, volume, epc, config,
+                overburden, offset_groups(mine, calibrated),
+            )  # fmt: skip
         except (ValueError, FloatingPointError, np.linalg.LinAlgError) as error:
             estimates[epc] = TagEstimate(epc, None, None, float("nan"), len(mine),
                                          Quality.FAILED, reason=str(error))  # fmt: skip
