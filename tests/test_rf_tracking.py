@@ -77,7 +77,11 @@ def test_a_tag_where_the_grasp_changed_the_scene_is_localized_again(scanned):
     assert np.linalg.norm(again.position_m - truth) < 0.05
 
 
-def test_a_tag_that_the_reads_cannot_fix_is_refitted_only_as_its_reads_double(scanned, monkeypatch):
+@pytest.mark.parametrize("quality", [Quality.FAILED, Quality.AMBIGUOUS])
+def test_a_tag_the_reads_cannot_fix_is_refitted_only_as_its_reads_double(scanned, quality,
+                                                                         monkeypatch):
+    """Without a position it stays out of the map; with an ambiguous one it is back in it
+    (weighted down); either way it is refitted as its reads double, not on every look."""
     robot, mapping, index = scanned
     epc, est = next(
         (e, x)
@@ -92,7 +96,9 @@ def test_a_tag_that_the_reads_cannot_fix_is_refitted_only_as_its_reads_double(sc
 
     def unfixable(antenna_m, *args, **kwargs):
         fits.append(len(antenna_m))
-        return dataclasses.replace(est, quality=Quality.AMBIGUOUS)
+        if quality is Quality.FAILED:
+            return dataclasses.replace(est, position_m=None, covariance_m2=None, quality=quality)
+        return dataclasses.replace(est, quality=quality)
 
     monkeypatch.setattr(rf_tracking, "localize_tag", unfixable)
     box = est.position_m - 0.05, est.position_m + 0.05
@@ -100,7 +106,11 @@ def test_a_tag_that_the_reads_cannot_fix_is_refitted_only_as_its_reads_double(sc
     step = mine.select(np.arange(len(mine)) < 8)  # 8 reads of the tag per look
     for _ in range(60):
         tracker.observe(step, None)
-    assert epc in tracker.dropped and epc not in tracker.localization.estimates
+    back = tracker.localization.estimates.get(epc)
+    if quality is Quality.FAILED:
+        assert epc in tracker.dropped and back is None
+    else:
+        assert epc not in tracker.dropped and back.quality is Quality.AMBIGUOUS
     assert fits[0] >= rf_tracking.MIN_RELOCALIZE_READS
     assert all(b >= rf_tracking.REFIT_GROWTH * a for a, b in zip(fits[:-1], fits[1:], strict=True))
     assert 2 <= len(fits) <= 5  # not one fit per look

@@ -37,12 +37,14 @@ def configs() -> dict[str, dict]:
     from fusebot.search.episode import EpisodeConfig
     from fusebot.sim.camera import DepthNoise
     from fusebot.sim.motion import MotionModel
+    from fusebot.sim.reader import READERS
     from fusebot.sim.rf_channel import ChannelConfig
     from fusebot.sim.world import SettleTolerance
 
     classes = (EpisodeConfig, LocalizerConfig, ChannelConfig, DepthNoise, MotionModel,
                SettleTolerance)  # fmt: skip
-    return {c.__name__: dataclasses.asdict(c()) for c in classes}
+    return {c.__name__: dataclasses.asdict(c()) for c in classes} | {
+        "ReaderModel": dataclasses.asdict(READERS["fcc"])}
 
 
 def provenance() -> dict:

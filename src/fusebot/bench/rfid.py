@@ -1,5 +1,9 @@
 """The RFID localization benchmark: random piles, the search's scan, error against truth.
 
+Every pile set is scanned once per *setting*: a reader model of the world
+(:data:`~fusebot.sim.reader.READERS`; the default world's is ``fcc``) and a world variant
+(:data:`SETTINGS`), each with a fresh channel draw.
+
 The same reads are localized twice: with the overburden the scan's frames saw (what the
 search uses) and in free space (the pile ignored), so the gain is measured, not assumed.
 Every tag placed counts in ``read_fraction``; errors are over tags that gave an estimate
@@ -20,17 +24,31 @@ from pathlib import Path
 import numpy as np
 
 from fusebot.geometry import square_scan_poses
-from fusebot.rf import EFFECTIVE_INDEX, Quality, SearchVolume, localize_tags
+from fusebot.rf import EFFECTIVE_INDEX, LocalizerConfig, Quality, SearchVolume, localize_tags
 from fusebot.search import run_scan
 from fusebot.search.scan import scan_overburden
+from fusebot.sim.reader import READERS, ReaderModel
 from fusebot.sim.rf_channel import ChannelConfig, RFChannel, tag_face_normal, tag_pose_m
 from fusebot.sim.robot import SimRobot
 from fusebot.sim.scenario import Scenario
 from fusebot.sim.world import World
 
-#: Phase-noise floors (rad) and occluder refractive indices the sensitivity runs use.
-NOISE_LEVELS_RAD = (0.01, 0.05, 0.1, 0.2)
-OCCLUDER_INDICES = (1.0, 1.15, 1.5)
+#: The settings every pile set is scanned in: name -> (what it is, reader model name,
+#: changes to the world's ChannelConfig, changes to the reader). The first is the default
+#: world's.
+SETTINGS: dict[str, tuple[str, str, dict, dict]] = {
+    "fcc": ("the default world: FCC hopping reader", "fcc", {}, {}),
+    "idealized": ("all 16 channels over 860-960 MHz every 2 cm (the world before)",
+                  "idealized", {}, {}),
+    "etsi": ("ETSI hopping reader: 4 channels, 4 s dwell", "etsi", {}, {}),
+    "fcc-pi": ("FCC reader reporting phase modulo pi (the localizer told so)", "fcc", {},
+               {"phase_period_rad": np.pi}),
+    "fcc-noise-0.1": ("FCC reader, phase noise floor 0.1 rad", "fcc", {},
+                      {"phase_noise_floor_rad": 0.1}),
+    "fcc-index-1.0": ("items RF-transparent with no delay (index 1.0)", "fcc",
+                      {"occluder_index": 1.0}, {}),
+    "fcc-index-1.5": ("items of index 1.5", "fcc", {"occluder_index": 1.5}, {}),
+}  # fmt: skip
 #: The localizers compared on the same reads: name -> effective index of the overburden
 #: (None: free space, the pile ignored).
 LOCALIZERS: dict[str, float | None] = {"overburden": EFFECTIVE_INDEX, "free_space": None}
@@ -44,14 +62,24 @@ def bench_scenario(seed: int, world_index: int) -> Scenario:
                     seed=seed * 1000 + world_index)  # fmt: skip
 
 
+def setting(name: str) -> tuple[ChannelConfig, ReaderModel]:
+    """The world's channel and reader of setting ``name`` (a key of :data:`SETTINGS`)."""
+    _, reader, channel_changes, reader_changes = SETTINGS[name]
+    return (dataclasses.replace(ChannelConfig(), **channel_changes),
+            dataclasses.replace(READERS[reader], **reader_changes))  # fmt: skip
+
+
 def localization_rows(
     robot: SimRobot, channel: ChannelConfig, seed: int, label: dict,
-    localizers: dict[str, float | None],
+    localizers: dict[str, float | None], reader: ReaderModel | None = None,
 ) -> list[dict]:  # fmt: skip
-    """Run the search's scan with a fresh channel, localize with each of ``localizers``
-    (see :data:`LOCALIZERS`) and compare with the truth: one row per tag placed and
-    localizer."""
-    robot.channel = RFChannel(robot.generated.world, channel, np.random.default_rng(seed))
+    """Run the search's scan with a fresh channel (and ``reader``, default the robot's),
+    localize with each of ``localizers`` (see :data:`LOCALIZERS`) and compare with the
+    truth: one row per tag placed and localizer. The localizer is told the reader's phase
+    period (a data-sheet fact), nothing else about the world."""
+    robot.channel = RFChannel(robot.generated.world, channel, np.random.default_rng(seed),
+                              reader or robot.channel.reader)  # fmt: skip
+    config = LocalizerConfig(phase_period_rad=robot.channel.reader.phase_period_rad)
     scan = run_scan(robot)
     overburden = scan_overburden(scan, robot.workspace)
     volume = SearchVolume.above(robot.workspace)
@@ -67,7 +95,7 @@ def localization_rows(
     for name, index in localizers.items():
         ob = None if index is None else dataclasses.replace(overburden, effective_index=index)
         t0 = time.process_time()
-        loc = localize_tags(scan.reads, volume, robot.tag_database(), overburden=ob)
+        loc = localize_tags(scan.reads, volume, robot.tag_database(), config, ob)
         cpu_s = (time.process_time() - t0) / max(len(loc.estimates), 1)
         for obj, truth, occluded, face in tags:
             more = {**label, "localizer": name, "cpu_s": cpu_s, "mount_face": face}
@@ -144,59 +172,40 @@ def run_rfid_bench(
     out.mkdir(parents=True, exist_ok=True)
     rows_path = out / "tags.jsonl"
     rows_path.write_text("")
-    default = ChannelConfig()
-    settings = [("default", default)]
-    settings += [(f"noise_{n}", dataclasses.replace(default, phase_noise_floor_rad=n))
-                 for n in NOISE_LEVELS_RAD if n != default.phase_noise_floor_rad]  # fmt: skip
-    settings += [(f"occluder_{n}", dataclasses.replace(default, occluder_index=n))
-                 for n in OCCLUDER_INDICES if n != default.occluder_index]  # fmt: skip
-    rows: dict[str, list[dict]] = {name: [] for name, _ in settings}
+    rows: dict[str, list[dict]] = {name: [] for name in SETTINGS}
+    default = next(iter(SETTINGS))
     t_start = time.perf_counter()
     world_index = 0
-    while len(rows["default"]) // len(LOCALIZERS) < n_tags:
+    while len(rows[default]) // len(LOCALIZERS) < n_tags:
         scenario = bench_scenario(seed, world_index)
         with SimRobot(scenario) as robot:
-            for name, cfg in settings:
+            for name in SETTINGS:
                 label = {"setting": name, "world_seed": scenario.seed}
-                new = localization_rows(robot, cfg, scenario.seed, label, LOCALIZERS)
+                channel, reader = setting(name)
+                new = localization_rows(robot, channel, scenario.seed, label, LOCALIZERS,
+                                        reader)  # fmt: skip
                 rows[name].extend(new)
                 with rows_path.open("a") as fh:
                     fh.writelines(json.dumps(r) + "\n" for r in new)
         world_index += 1
         if progress is not None:
-            progress(min(len(rows["default"]) // len(LOCALIZERS), n_tags), n_tags)
-    default_rows = rows["default"]
-    cpu = [r["cpu_s"] for r in default_rows if r["n_reads"] > 0 and r["localizer"] == "overburden"]
+            progress(min(len(rows[default]) // len(LOCALIZERS), n_tags), n_tags)
+    channel, reader = setting(default)
     summary = {
-        **_both(default_rows),
+        **_both(rows[default]),
         "by_mount_face": {
-            face: accuracy([r for r in default_rows if r["mount_face"] == face])
+            face: accuracy([r for r in rows[default] if r["mount_face"] == face])
             for face in MOUNT_FACES
         },
         "effective_index": EFFECTIVE_INDEX,
-        "mean_time_per_tag_s": float(np.mean(cpu)) if cpu else None,
-        "noise_levels": [
-            {
-                "phase_noise_floor_rad": n,
-                **_both(rows["default" if n == default.phase_noise_floor_rad else f"noise_{n}"]),
-            }
-            for n in NOISE_LEVELS_RAD
-        ],
-        "occluder_index": [
-            {
-                "occluder_index": n,
-                **_both(rows["default" if n == default.occluder_index else f"occluder_{n}"]),
-            }
-            for n in OCCLUDER_INDICES
-        ],
-        "channel": {k: v for k, v in dataclasses.asdict(default).items() if k != "frequencies_hz"}
-        | {
-            "frequencies_hz": [
-                min(default.frequencies_hz),
-                max(default.frequencies_hz),
-                len(default.frequencies_hz),
-            ]
-        },  # fmt: skip
+        "mean_time_per_tag_s": _time_per_tag(rows[default]),
+        "settings": [{"setting": name, "about": SETTINGS[name][0], "reader": SETTINGS[name][1],
+                      **_both(rows[name]), "mean_time_per_tag_s": _time_per_tag(rows[name])}
+                     for name in SETTINGS],  # fmt: skip
+        "channel": dataclasses.asdict(channel),
+        "reader": {k: v for k, v in dataclasses.asdict(reader).items() if k != "frequencies_hz"}
+        | {"frequencies_hz": [min(reader.frequencies_hz), max(reader.frequencies_hz),
+                              len(reader.frequencies_hz)]},  # fmt: skip
         "worlds": world_index,
         "seed": seed,
         "wall_time_s": time.perf_counter() - t_start,
@@ -204,8 +213,14 @@ def run_rfid_bench(
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     _plot_cdf(rows, out / "error_cdf.png")
-    _plot_error_vs_std(default_rows, out / "error_vs_std.png")
+    _plot_error_vs_std(rows[default], out / "error_vs_std.png")
     return summary
+
+
+def _time_per_tag(rows: list[dict]) -> float | None:
+    """Mean CPU seconds per localized tag of the overburden localizer's rows."""
+    cpu = [r["cpu_s"] for r in rows if r["n_reads"] > 0 and r["localizer"] == "overburden"]
+    return float(np.mean(cpu)) if cpu else None
 
 
 def _plot_cdf(rows: dict[str, list[dict]], path: Path) -> None:
@@ -222,7 +237,8 @@ def _plot_cdf(rows: dict[str, list[dict]], path: Path) -> None:
             e = np.sort([x for x in e if x is not None]) * 100
             if len(e):
                 ax.plot(e, np.arange(1, len(e) + 1) / len(e), style, color=color,
-                        label=f"{name}, {localizer}", lw=2 if name == "default" else 1)  # fmt: skip
+                        label=f"{name}, {localizer}",
+                        lw=2 if name == next(iter(SETTINGS)) else 1)  # fmt: skip
     for target in (1.5, 3.0):
         ax.axvline(target, color="gray", lw=0.8)
     ax.set_xlabel("3D localization error (cm); gray: the 1.5 and 3 cm targets")

@@ -4,8 +4,11 @@ The reader keeps reading on every move after the scan. After each grasp a tag th
 longer answers has most likely left the pile with the gripper, so its kernel goes: the
 region under it must not stay "occupied by a tagged item" once that item is in the bin. A
 tag that still answers but lay where the grasp changed the scene may have moved: it is
-localized again from the reads heard since that grasp, and left out of the map until they
-fix it.
+localized again from the reads heard since that grasp and left out of the map until they
+give a position. An ambiguous position goes back into the map (weighted down and widened
+by its covariance, as after the scan) and is refitted as its reads grow until it is ok: a
+hopping reader hears a few channels per move, so a tag's new fit firms up over several
+moves.
 """
 
 from __future__ import annotations
@@ -90,7 +93,8 @@ class TagTracker:
     def _relocalize(self, reads: RFIDReads, overburden: ExcessModel | None) -> bool:
         """Add ``reads`` to each possibly moved tag's and localize those that have enough
         (at least :data:`MIN_RELOCALIZE_READS`, and :data:`REFIT_GROWTH` times as many as
-        at a failed try); a tag fixed (quality ok) returns to the map."""
+        at the last try); a fit with a position (ok or ambiguous) returns the tag to the
+        map, and an ok one ends its refits."""
         fixed = {}
         for epc, batches in list(self._moved.items()):
             batches.append(reads.select(reads.epc == epc))
@@ -101,10 +105,11 @@ class TagTracker:
             self._tried_reads[epc] = len(mine)
             est = localize_tag(mine.antenna_m, mine.frequency_hz, mine.phase_rad, self.volume,
                                epc, overburden=overburden)  # fmt: skip
-            if est.quality is Quality.OK:
+            if est.quality in (Quality.OK, Quality.AMBIGUOUS):
                 fixed[epc] = est
-                del self._moved[epc], self._tried_reads[epc]
                 self.dropped.pop(epc, None)
+            if est.quality is Quality.OK:
+                del self._moved[epc], self._tried_reads[epc]
         if fixed:
             estimates = self.localization.estimates | fixed
             self.localization = dataclasses.replace(self.localization, estimates=estimates)

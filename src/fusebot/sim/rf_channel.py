@@ -10,18 +10,20 @@ Per tag and antenna position, for every channel of the reader:
 - items on the straight path: RF-transparent ones add delay ``(n - 1) * thickness`` and a
   loss per cm; metal or liquid ones block the read; a tag stuck on metal or liquid is
   detuned and never answers;
-- the tag answers only if the power reaching it (transmit power, gains, path loss,
-  occluder loss, polarization mismatch) exceeds its sensitivity, and then with
-  probability ``read_rate`` per channel (inventory collisions);
-- reported phase ``theta = -angle(h) + offset_k + noise`` with an unknown offset per
-  channel and tag, noise ``sqrt(floor^2 + 1/(2 SNR))`` (SNR from the backscattered power
-  over the reader's noise floor), optionally quantized; RSSI in 0.5 dB steps.
+- the tag is powered only if the power reaching it (transmit power, gains, path loss,
+  occluder loss, polarization mismatch) exceeds its sensitivity; when and on which channel
+  the reader listens, and how many powered tags a slot decodes, is the reader's
+  (:mod:`fusebot.sim.reader`);
+- reported phase ``theta = -angle(h) + offset + noise``: the offset is the reader's for
+  the channel (and the hop, for readers that relock) plus the tag chip's, which drifts
+  slowly with frequency; noise ``sqrt(floor^2 + 1/(2 SNR))`` (SNR from the backscattered
+  power over the reader's noise floor); then quantized and folded to the reader's period;
+  RSSI in the reader's steps.
 
-Defaults: a software-radio reader hopping 16 channels over 860-960 MHz (the worldwide UHF
-RFID band; the paper's BladeRF front end, RFind-style), 20 dBm into a 6 dBi antenna, a
-dogbone tag (2 dBi, Impinj Monza R6 sensitivity -20 dBm). Per-read phase noise lands at
-0.01-0.07 rad, as in public Impinj logs (0.015 rad median, 0.07 on weak tags); multipath
-then dominates, as real fit residuals of 0.1-0.25 rad show.
+Defaults: 20 dBm into a 6 dBi antenna, a dogbone tag (2 dBi, Impinj Monza R6 sensitivity
+-20 dBm). Per-read phase noise lands at 0.01-0.07 rad, as in public Impinj logs (0.015
+rad median, 0.07 on weak tags); multipath then dominates, as real fit residuals of
+0.1-0.25 rad show.
 """
 
 from __future__ import annotations
@@ -34,9 +36,12 @@ import numpy as np
 from fusebot.robot import RFIDReads
 from fusebot.sim.catalog import RFMaterial
 from fusebot.sim.model import GROUP_DISTRACTOR, GROUP_TARGET
+from fusebot.sim.reader import READERS, ReaderModel, ReadSlots
 from fusebot.sim.world import World
 
 C_M_S = 299_792_458.0
+#: The antenna path is ray cast for occluding items once per cell of this size, meters.
+MATERIAL_CELL_M = 0.01
 
 
 @dataclass(frozen=True)
@@ -44,15 +49,13 @@ class ChannelConfig:
     """The reader, antenna, tags and environment. Powers in dBm, gains in dBi, SI units.
 
     Attributes:
-        frequencies_hz: reader channels.
         tx_power_dbm: conducted transmit power.
         antenna_gain_dbi, tag_gain_dbi: boresight gains.
         cable_loss_db: one-way loss between radio and antenna.
         modulation_loss_db: backscatter modulation efficiency loss.
         tag_sensitivity_dbm: power a tag needs to wake up.
-        noise_floor_dbm: the reader's effective noise floor (self-interference limited).
-        phase_noise_floor_rad: phase noise that remains at high SNR.
-        phase_quantization_rad: reported phase step (0: none; Impinj: 2 pi / 4096).
+        chip_phase_slope_std_rad: spread over tags of how much the chip's phase offset
+            changes over 100 MHz.
         table_reflection: one-way amplitude reflection coefficient of the table top: a
             dielectric seen near normal incidence, (1 - sqrt(eps)) / (1 + sqrt(eps)), about
             -0.2 to -0.4 for wood or laminate (eps 2-4).
@@ -63,20 +66,16 @@ class ChannelConfig:
         polarization: "circular" (commercial reader antennas: 3 dB loss, nulls only along
             the tag's dipole axis) or "linear" along the camera x axis (the paper's
             log-periodic antennas: nulls when the tag's dipole is crossed).
-        read_rate: chance that a powered tag's reply is decoded on one channel.
         max_range_m: no read beyond this distance.
     """
 
-    frequencies_hz: tuple[float, ...] = tuple(np.linspace(860e6, 960e6, 16))
     tx_power_dbm: float = 20.0
     antenna_gain_dbi: float = 6.0
     tag_gain_dbi: float = 2.0
     cable_loss_db: float = 2.0
     modulation_loss_db: float = 8.0
     tag_sensitivity_dbm: float = -20.0
-    noise_floor_dbm: float = -70.0
-    phase_noise_floor_rad: float = 0.01
-    phase_quantization_rad: float = 0.0
+    chip_phase_slope_std_rad: float = 0.5
     table_reflection: float = -0.3
     ricean_k_db_at_0m: float = 30.0
     ricean_k_db_per_m: float = -2.4
@@ -84,25 +83,11 @@ class ChannelConfig:
     occluder_index: float = 1.15
     occluder_loss_db_per_cm: float = 0.5
     polarization: str = "circular"
-    read_rate: float = 0.9
     max_range_m: float = 6.0
 
     def __post_init__(self) -> None:
         if self.polarization not in ("circular", "linear"):
             raise ValueError(f"polarization: 'circular' or 'linear', got {self.polarization!r}")
-        if not self.frequencies_hz or min(self.frequencies_hz) <= 0:
-            raise ValueError("frequencies_hz: need at least one positive frequency")
-
-
-@dataclass(frozen=True)
-class _TagState:
-    epc: str
-    index: int  # object index
-    position_m: np.ndarray  # (3,) world
-    dipole: np.ndarray  # (3,) unit dipole axis, world
-    offsets_rad: np.ndarray  # (K,) unknown per-channel phase offsets
-    scatterers_m: np.ndarray  # (S, 3)
-    scatter_amp: np.ndarray  # (S,) complex, one way
 
 
 def _mount_axes(world: World, index: int) -> tuple[np.ndarray, int, int, np.ndarray]:
@@ -135,16 +120,22 @@ def tag_face_normal(world: World, index: int) -> np.ndarray:
 class RFChannel:
     """Simulates what the reader reports for every tag in a world."""
 
-    def __init__(self, world: World, config: ChannelConfig, rng: np.random.Generator) -> None:
+    def __init__(self, world: World, config: ChannelConfig, rng: np.random.Generator,
+                 reader: ReaderModel | None = None) -> None:  # fmt: skip
         self.world = world
         self.config = config
+        self.reader = reader or READERS["fcc"]
         self._rng = rng
-        self._freqs = np.asarray(config.frequencies_hz, dtype=float)
+        self._freqs = np.asarray(self.reader.frequencies_hz, dtype=float)
+        tagged = [o.index for o in world.objects if o.tag is not None]
+        self._reader_offsets = rng.uniform(0, 2 * np.pi, len(self._freqs))
+        span = (self._freqs - self._freqs.mean()) / 100e6
         self._offsets = {
-            o.index: rng.uniform(0, 2 * np.pi, len(self._freqs))
-            for o in world.objects
-            if o.tag is not None
-        }
+            i: self._reader_offsets + rng.uniform(0, 2 * np.pi)
+            + rng.normal(scale=config.chip_phase_slope_std_rad) * span
+            for i in tagged
+        }  # fmt: skip
+        self._hop_offsets: dict[int, float] = {}
         center = world.workspace.center_m
         self._scatterers = center + rng.normal(size=(config.n_scatterers, 3)) * [1.5, 1.5, 0.7]
         self._scatter_phase = rng.uniform(0, 2 * np.pi, config.n_scatterers)
@@ -196,81 +187,115 @@ class RFChannel:
             thickness += through
         return thickness, blocked
 
-    def reads(self, antenna_m: np.ndarray, polarization_axis: np.ndarray) -> RFIDReads:
-        """Reads of every tag at each of the (M, 3) antenna positions on all channels.
+    def reads(self, slots: ReadSlots, polarization_axis: np.ndarray,
+              reported_antenna_m: np.ndarray | None = None) -> RFIDReads:  # fmt: skip
+        """What the reader reports over ``slots`` (:func:`~fusebot.sim.reader.slots_along`).
 
         Args:
-            antenna_m: (M, 3) antenna positions, world.
+            slots: when, where and on which channel the reader listens (M slots).
             polarization_axis: (M, 3) unit vectors of the antenna's linear polarization
                 (used when ``config.polarization == "linear"``).
+            reported_antenna_m: (M, 3) where the arm says the antenna was (the true
+                positions when None).
         """
-        cfg, rng = self.config, self._rng
-        k1 = 2 * np.pi * self._freqs / C_M_S  # one-way wavenumbers (K,)
+        reader, rng = self.reader, self._rng
+        answers = [(index, *self._response(index, slots, polarization_axis))
+                   for index in self.tagged_objects()
+                   if self.world.objects[index].kind.rf_material is RFMaterial.TRANSPARENT]
+        # A tag stuck on metal or liquid is detuned and never answers.
+        if not answers:
+            return RFIDReads.empty()
+        powered = np.array([a[1] for a in answers])  # (T, M)
+        decoded = rng.random(powered.shape) < reader.read_rate
+        if slots.one_tag:  # one reply per slot, from a powered tag chosen at random
+            pick = np.argmax(np.where(powered, rng.random(powered.shape), -1.0), axis=0)
+            chosen = np.zeros_like(powered)
+            chosen[pick, np.arange(powered.shape[1])] = True
+            heard = chosen & powered & decoded[0]
+        else:
+            heard = powered & decoded
+        antenna = slots.antenna_m if reported_antenna_m is None else reported_antenna_m
         batches = []
-        for index in self.tagged_objects():
-            obj = self.world.objects[index]
-            if obj.kind.rf_material is not RFMaterial.TRANSPARENT:
-                continue  # detuned by the metal or liquid it is stuck on
-            p, dipole = tag_pose_m(self.world, index)
-            los = np.linalg.norm(antenna_m - p, axis=1)  # (M,)
-            img = np.linalg.norm(antenna_m - p * [1, 1, -1], axis=1)
-            occ = [self.path_materials(p, a) for a in antenna_m]
-            thick = np.array([t for t, _ in occ])
-            blocked = np.array([b for _, b in occ])
-            # Polarization mismatch (one way) from the dipole's projection.
-            u = (antenna_m - p) / los[:, None]
-            dip_perp = dipole - (u @ dipole)[:, None] * u
-            if cfg.polarization == "circular":
-                plf = 0.5 * np.sum(dip_perp**2, axis=1)
-            else:
-                plf = (np.sum(dip_perp * polarization_axis, axis=1)) ** 2
-            # One-way channel (M, K): line of sight, table image, scatterers.
-            k_db = cfg.ricean_k_db_at_0m + cfg.ricean_k_db_per_m * los
-            diffuse = np.zeros((len(antenna_m), len(self._freqs)), dtype=complex)
-            to_s = np.linalg.norm(antenna_m[:, None] - self._scatterers[None], axis=2)
-            from_s = np.linalg.norm(self._scatterers - p, axis=1)
-            lengths = to_s + from_s[None]  # (M, S)
-            amp = 1.0 / (to_s * from_s[None])
-            for s in range(cfg.n_scatterers):
-                phase = k1[None] * lengths[:, s, None] + self._scatter_phase[s]
-                diffuse += amp[:, s, None] * np.exp(-1j * phase)
-            diffuse_power = np.mean(np.abs(diffuse) ** 2, axis=1, keepdims=True)
-            los_power = 1.0 / los[:, None] ** 2
-            scale = np.sqrt(los_power / (10 ** (k_db[:, None] / 10)) / diffuse_power)
-            excess = (cfg.occluder_index - 1.0) * thick
-            h1 = (
-                np.exp(-1j * k1[None] * (los + excess)[:, None]) / los[:, None]
-                + cfg.table_reflection * np.exp(-1j * k1[None] * img[:, None]) / img[:, None]
-                + scale * diffuse
-            )
-            occ_loss_db = cfg.occluder_loss_db_per_cm * thick * 100
-            gain_db = cfg.antenna_gain_dbi + cfg.tag_gain_dbi - cfg.cable_loss_db - occ_loss_db
-            lam = C_M_S / self._freqs
-            path_db = 20 * np.log10(np.abs(h1) * lam[None] / (4 * np.pi))  # (M, K), <= 0
-            plf_db = 10 * np.log10(np.maximum(plf, 1e-12))[:, None]
-            p_tag = cfg.tx_power_dbm + gain_db[:, None] + path_db + plf_db
-            p_rx = p_tag + gain_db[:, None] + path_db + plf_db - cfg.modulation_loss_db
-            ok = (
-                (p_tag >= cfg.tag_sensitivity_dbm)
-                & ~blocked[:, None]
-                & (los[:, None] <= cfg.max_range_m)
-                & (rng.random(p_tag.shape) < cfg.read_rate)
-            )
-            snr = 10 ** ((p_rx - cfg.noise_floor_dbm) / 10)
-            sigma = np.sqrt(cfg.phase_noise_floor_rad**2 + 1 / (2 * snr))
-            h = h1**2
-            phase = -np.angle(h) + self._offsets[index][None] + rng.normal(size=h.shape) * sigma
-            if cfg.phase_quantization_rad > 0:
-                phase = np.round(phase / cfg.phase_quantization_rad) * cfg.phase_quantization_rad
-            rssi = np.round((p_rx + rng.normal(scale=0.5, size=h.shape)) * 2) / 2
-            mi, ki = np.nonzero(ok)
-            batches.append(
-                RFIDReads(
-                    epc=np.full(len(mi), obj.tag.epc),
-                    antenna_m=antenna_m[mi].copy(),
-                    frequency_hz=self._freqs[ki],
-                    phase_rad=np.mod(phase[mi, ki], 2 * np.pi),
-                    rssi_dbm=rssi[mi, ki],
-                )
-            )
-        return RFIDReads.concatenate(batches)
+        for (index, _, phase, rssi), mine in zip(answers, heard, strict=True):
+            offset = self._offsets[index][slots.channel] + self._hop_offset(slots.hop)
+            theta = phase + offset
+            if reader.phase_quantization_rad > 0:
+                step = reader.phase_quantization_rad
+                theta = np.round(theta / step) * step
+            batches.append(RFIDReads(
+                epc=np.full(int(mine.sum()), self.world.objects[index].tag.epc),
+                antenna_m=antenna[mine].copy(),
+                frequency_hz=self._freqs[slots.channel[mine]],
+                phase_rad=np.mod(theta[mine], reader.phase_period_rad),
+                rssi_dbm=np.round(rssi[mine] / reader.rssi_step_db) * reader.rssi_step_db,
+                timestamp_s=slots.time_s[mine].copy(),
+            ))  # fmt: skip
+        reads = RFIDReads.concatenate(batches)
+        return reads.select(np.argsort(reads.timestamp_s, kind="stable"))
+
+    def _hop_offset(self, hop: np.ndarray) -> np.ndarray:
+        """(M,) the reader's extra offset of each slot's dwell (zero unless it relocks with
+        a random phase on every hop)."""
+        if not self.reader.per_hop_offsets:
+            return np.zeros(len(hop))
+        for h in np.unique(hop):
+            if int(h) not in self._hop_offsets:
+                self._hop_offsets[int(h)] = float(self._rng.uniform(0, 2 * np.pi))
+        return np.array([self._hop_offsets[int(h)] for h in hop])
+
+    def _response(self, index: int, slots: ReadSlots, polarization_axis: np.ndarray,
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+        """For tag ``index`` at each of the M slots: (powered (M,) bool, the channel's
+        phase -angle(h) with noise (M,) rad, RSSI (M,) dBm before the reader's step)."""
+        cfg, reader, rng = self.config, self.reader, self._rng
+        antenna_m = slots.antenna_m
+        k1 = 2 * np.pi * self._freqs[slots.channel] / C_M_S  # one-way wavenumbers (M,)
+        p, dipole = tag_pose_m(self.world, index)
+        los = np.linalg.norm(antenna_m - p, axis=1)  # (M,)
+        img = np.linalg.norm(antenna_m - p * [1, 1, -1], axis=1)
+        thick, blocked = self._materials(p, antenna_m)
+        # Polarization mismatch (one way) from the dipole's projection.
+        u = (antenna_m - p) / los[:, None]
+        dip_perp = dipole - (u @ dipole)[:, None] * u
+        if cfg.polarization == "circular":
+            plf = 0.5 * np.sum(dip_perp**2, axis=1)
+        else:
+            plf = (np.sum(dip_perp * polarization_axis, axis=1)) ** 2
+        # One-way channel (M,): line of sight, table image, scatterers scaled to the
+        # Ricean K (their expected power, the incoherent sum, over the line of sight's).
+        k_db = cfg.ricean_k_db_at_0m + cfg.ricean_k_db_per_m * los
+        to_s = np.linalg.norm(antenna_m[:, None] - self._scatterers[None], axis=2)  # (M, S)
+        from_s = np.linalg.norm(self._scatterers - p, axis=1)
+        amp = 1.0 / (to_s * from_s[None])
+        phase_s = k1[:, None] * (to_s + from_s[None]) + self._scatter_phase[None]
+        diffuse = np.sum(amp * np.exp(-1j * phase_s), axis=1)
+        diffuse_power = np.sum(amp**2, axis=1)
+        scale = np.sqrt(1.0 / los**2 / (10 ** (k_db / 10)) / diffuse_power)
+        excess = (cfg.occluder_index - 1.0) * thick
+        h1 = (np.exp(-1j * k1 * (los + excess)) / los
+              + cfg.table_reflection * np.exp(-1j * k1 * img) / img + scale * diffuse)  # fmt: skip
+        occ_loss_db = cfg.occluder_loss_db_per_cm * thick * 100
+        gain_db = cfg.antenna_gain_dbi + cfg.tag_gain_dbi - cfg.cable_loss_db - occ_loss_db
+        lam = C_M_S / self._freqs[slots.channel]
+        path_db = 20 * np.log10(np.abs(h1) * lam / (4 * np.pi))  # (M,), <= 0
+        plf_db = 10 * np.log10(np.maximum(plf, 1e-12))
+        p_tag = cfg.tx_power_dbm + gain_db + path_db + plf_db
+        p_rx = p_tag + gain_db + path_db + plf_db - cfg.modulation_loss_db
+        powered = (p_tag >= cfg.tag_sensitivity_dbm) & ~blocked & (los <= cfg.max_range_m)
+        snr = 10 ** ((p_rx - reader.noise_floor_dbm) / 10)
+        sigma = np.sqrt(reader.phase_noise_floor_rad**2 + 1 / (2 * snr))
+        phase = -np.angle(h1**2) + rng.normal(size=len(h1)) * sigma
+        rssi = p_rx + rng.normal(scale=0.5, size=len(h1))
+        return powered, phase, rssi
+
+    def _materials(self, tag_m: np.ndarray, antenna_m: np.ndarray,
+                   ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+        """(M,) RF-transparent thickness and (M,) blocked on the path from the tag to each
+        antenna position, ray cast once per distinct 1 cm cell of the antenna's path (the
+        items along the path change over centimetres, not over the slots' millimetres)."""
+        cells, inverse = np.unique(np.round(antenna_m / MATERIAL_CELL_M), axis=0,
+                                   return_inverse=True)  # fmt: skip
+        found = [self.path_materials(tag_m, c * MATERIAL_CELL_M) for c in cells]
+        thick = np.array([t for t, _ in found])[inverse.ravel()]
+        blocked = np.array([b for _, b in found])[inverse.ravel()]
+        return thick, blocked

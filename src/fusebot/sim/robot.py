@@ -15,7 +15,6 @@ from fusebot.geometry import (
     Workspace,
     check_pose,
     pose_look_down,
-    sample_polyline,
 )
 from fusebot.rf import TagDatabase, TaggedItem
 from fusebot.robot import GraspCommand, GraspFeedback, RFIDReads, RGBDFrame
@@ -23,6 +22,7 @@ from fusebot.sim.camera import DepthNoise
 from fusebot.sim.generate import GeneratedWorld, generate_world
 from fusebot.sim.gripper import GraspOutcome, execute_grasp
 from fusebot.sim.motion import MotionModel
+from fusebot.sim.reader import READERS, ReaderModel, slots_along
 from fusebot.sim.rf_channel import ChannelConfig, RFChannel
 from fusebot.sim.scenario import Scenario
 from fusebot.sim.world import SettleTolerance
@@ -30,8 +30,6 @@ from fusebot.task import TargetDescription
 
 #: The wrist antenna's phase center in the camera frame, meters.
 ANTENNA_IN_CAMERA_M = np.array([0.06, 0.0, 0.0])
-#: Spacing of the RF reads collected along a wrist motion, meters.
-RF_SAMPLE_SPACING_M = 0.02
 
 
 class SimRobot:
@@ -47,6 +45,9 @@ class SimRobot:
         world_time_s: this machine's wall time spent simulating, by part: ``render``
             (RGB-D frames and their noise), ``physics`` (grasps and resettling) and ``rf``
             (the channel's reads along each move), seconds.
+        antenna_track: (motion clock s, (3,) reported antenna position) at each camera
+            move's start, end of the starting pause, end of travel and end: linear in
+            between, what the arm's own pose log would say (for reader-log samples).
     """
 
     def __init__(
@@ -57,9 +58,12 @@ class SimRobot:
         tol: SettleTolerance | None = None,
         channel: ChannelConfig | None = None,
         built: GeneratedWorld | None = None,
+        reader: ReaderModel | None = None,
     ) -> None:
         """``built``: a world already generated for ``scenario``; the robot searches a fork
-        of it (so one build serves every policy) instead of generating its own."""
+        of it (so one build serves every policy) instead of generating its own.
+        ``reader``: the RFID reader (default: the FCC hopping reader, ``READERS["fcc"]``).
+        """
         self.scenario = scenario
         self.generated: GeneratedWorld = (
             generate_world(scenario, noise=noise, tol=tol) if built is None else built.fork(noise)
@@ -69,13 +73,16 @@ class SimRobot:
         seed = np.random.SeedSequence([scenario.seed, self.generated.attempt, 1])
         self._sensor_rng = np.random.default_rng(seed)
         rf_seed = np.random.SeedSequence([scenario.seed, self.generated.attempt, 2])
-        self.channel = RFChannel(
-            self.generated.world, channel or ChannelConfig(), np.random.default_rng(rf_seed)
-        )
+        self.channel = RFChannel(self.generated.world, channel or ChannelConfig(),
+                                 np.random.default_rng(rf_seed), reader or READERS["fcc"])
+        arm_seed = np.random.SeedSequence([scenario.seed, self.generated.attempt, 4])
+        self._arm_rng = np.random.default_rng(arm_seed)
         self._reads: list[RFIDReads] = []
         self._T_world_cam = pose_look_down(scenario.workspace.center_m + [0.0, 0.0, SCAN_HEIGHT_M])
         self._tool_m = self._T_world_cam[:3, 3].copy()
         self._motion_time_s = 0.0
+        self._antenna_error_m = self._kinematic_error_m(self._T_world_cam)
+        self.antenna_track: list[tuple[float, np.ndarray]] = []
         self.outcomes: list[GraspOutcome] = []
         self.world_time_s: dict[str, float] = defaultdict(float)
 
@@ -110,15 +117,35 @@ class SimRobot:
         return self._motion_time_s
 
     def move_camera(self, T_world_cam: np.ndarray) -> None:
+        """Move, the reader listening all along (its slots timed by the motion model)."""
         T = check_pose(T_world_cam, "T_world_cam")
-        self._motion_time_s += self._motion.move_s(self._tool_m, T[:3, 3])
-        ends = [self.antenna_position_m(self._T_world_cam), self.antenna_position_m(T)]
-        along = sample_polyline(np.array(ends), RF_SAMPLE_SPACING_M)
-        polarization = np.repeat(T[None, :3, 1], len(along), axis=0)
+        t0, duration = self._motion_time_s, self._motion.move_s(self._tool_m, T[:3, 3])
+        self._motion_time_s += duration
+        pause = self._motion.move_overhead_s if duration > 0 else 0.0
+        start, end = self.antenna_position_m(self._T_world_cam), self.antenna_position_m(T)
+        slots = slots_along(self.channel.reader, start, end, t0, duration - pause, pause)
+        error_end = self._kinematic_error_m(T)
+        reported = slots.antenna_m + (self._antenna_error_m
+                                      + slots.step[:, None] * (error_end - self._antenna_error_m))
+        polarization = np.repeat(T[None, :3, 1], len(slots.antenna_m), axis=0)
         with self._clock("rf"):
-            self._reads.append(self.channel.reads(along, polarization))
-        self._T_world_cam = T
+            self._reads.append(self.channel.reads(slots, polarization, reported))
+        if duration > 0:
+            seen_from, seen_to = start + self._antenna_error_m, end + error_end
+            self.antenna_track += [(t0, seen_from), (t0 + pause / 2, seen_from),
+                                   (t0 + duration - pause / 2, seen_to), (t0 + duration, seen_to)]
+        self._T_world_cam, self._antenna_error_m = T, error_end
         self._tool_m = T[:3, 3].copy()
+
+    def _kinematic_error_m(self, T_world_cam: np.ndarray) -> np.ndarray:
+        """(3,) how far the antenna's reported position is from the truth with the arm at
+        ``T_world_cam``: a position error and a small rotation of the tool (the reader's
+        ``antenna_position_error_m``, ``antenna_rotation_error_rad``), drawn per stop."""
+        reader = self.channel.reader
+        shift = self._arm_rng.normal(scale=reader.antenna_position_error_m, size=3)
+        turn = self._arm_rng.normal(scale=reader.antenna_rotation_error_rad, size=3)
+        lever = T_world_cam[:3, :3] @ ANTENNA_IN_CAMERA_M
+        return shift + np.cross(turn, lever)
 
     def read_rfid(self) -> RFIDReads:
         reads, self._reads = RFIDReads.concatenate(self._reads), []
