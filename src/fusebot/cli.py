@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import sys
 from datetime import UTC
 from pathlib import Path
@@ -185,6 +186,7 @@ def _cmd_map(args: argparse.Namespace) -> int:
 def _cmd_rfid_bench(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+    from rich.table import Table
 
     from fusebot.bench.rfid import run_rfid_bench
 
@@ -213,15 +215,76 @@ def _cmd_rfid_bench(args: argparse.Namespace) -> int:
     free = summary["free_space"]
     console.print(f"  same reads, pile ignored (free space): median {cm(free['median_error_m'])}, "
                   f"p90 {cm(free['p90_error_m'])}")  # fmt: skip
-    for level in summary["noise_levels"]:
-        console.print(f"  phase noise floor {level['phase_noise_floor_rad']:.2f} rad: median "
-                      f"{cm(level['median_error_m'])}, p90 {cm(level['p90_error_m'])}")  # fmt: skip
-    for level in summary["occluder_index"]:
-        console.print(f"  occluder index {level['occluder_index']:.2f}: median "
-                      f"{cm(level['median_error_m'])}, p90 {cm(level['p90_error_m'])}")  # fmt: skip
+    table = Table(title="by reader model and world variant (overburden localizer)")
+    for column in ("setting", "median", "p90", "occluded p90", "within 3 std", "s / tag"):
+        table.add_column(column, justify="left" if column == "setting" else "right")
+    for row in summary["settings"]:
+        within = row["within_k_std"]["3"]
+        table.add_row(row["setting"], cm(row["median_error_m"]), cm(row["p90_error_m"]),
+                      cm(row["p90_error_occluded_m"]),
+                      "n/a" if within is None else f"{within:.2f}",
+                      "n/a" if row["mean_time_per_tag_s"] is None
+                      else f"{row['mean_time_per_tag_s']:.3f}")  # fmt: skip
+    console.print(table)
     console.print(f"wrote {Path(args.out) / 'summary.json'}, tags.jsonl, error_cdf.png, "
                   "error_vs_std.png")  # fmt: skip
     return 0
+
+
+def _cmd_rf_localize(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    from fusebot.adapters import READER_UNITS, load_reads
+    from fusebot.rf import LocalizerConfig, SearchVolume, localize_tags
+
+    units = READER_UNITS[args.units]
+    reads, dropped = load_reads(args.reads, args.poses, units, args.clock_offset,
+                                args.antenna_offset)  # fmt: skip
+    if args.volume is not None:
+        volume = SearchVolume(tuple(args.volume[:3]), tuple(args.volume[3:]))
+    else:  # under the antenna's path, 0.3 m around it, from the table up
+        lo, hi = reads.antenna_m.min(axis=0), reads.antenna_m.max(axis=0)
+        volume = SearchVolume((lo[0] - 0.3, lo[1] - 0.3, 0.0),
+                              (hi[0] + 0.3, hi[1] + 0.3, max(lo[2] - 0.05, 0.01)))  # fmt: skip
+    config = LocalizerConfig(table_z_m=None if args.free_space else 0.0,
+                             phase_period_rad=units.phase_period_rad)  # fmt: skip
+    loc = localize_tags(reads, volume, config=config)
+    rows = [_estimate_json(est) for est in loc.estimates.values()]
+    console = Console()
+    model = "free space" if args.free_space else "a table at z = 0"
+    console.print(f"{len(reads)} reads of {len(rows)} tags ({dropped} outside the pose log's "
+                  f"span dropped), localized in {model}")  # fmt: skip
+    table = Table()
+    for column in ("EPC", "x, y, z (cm)", "std (cm), largest last", "quality", "reads"):
+        table.add_column(column)
+    def cm(values, sep, digits):
+        return "-" if values is None else sep.join(f"{v * 100:.{digits}f}" for v in values)
+
+    for row in rows:
+        table.add_row(row["epc"], cm(row["position_m"], ", ", 1), cm(row["std_m"], " / ", 2),
+                      row["quality"] + (f": {row['reason']}" if row["reason"] else ""),
+                      str(row["n_reads"]))  # fmt: skip
+    console.print(table)
+    if args.out:
+        result = {"tags": rows, "dropped_reads": dropped, "free_space": args.free_space,
+                  "volume_m": [volume.lower_m, volume.upper_m]}  # fmt: skip
+        Path(args.out).write_text(json.dumps(result, indent=2))
+        console.print(f"wrote {args.out}")
+    return 0
+
+
+def _estimate_json(est) -> dict:
+    """A :class:`~fusebot.rf.TagEstimate` as plain JSON types (meters, radians)."""
+    import numpy as np
+
+    def plain(a):
+        return None if a is None else np.asarray(a).tolist()
+
+    return {"epc": est.epc, "quality": est.quality.value, "reason": est.reason,
+            "n_reads": est.n_reads, "residual_rad": est.residual_rad,
+            "position_m": plain(est.position_m), "std_m": plain(est.std_m),
+            "covariance_m2": plain(est.covariance_m2)}  # fmt: skip
 
 
 def _positive_float(text: str) -> float:
@@ -346,7 +409,40 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=_non_negative_int, default=0)
     s.add_argument("--out", default="out/rfid-bench", help="output folder")
     s.set_defaults(func=_cmd_rfid_bench)
+
+    rf = sub.add_parser("rf", help="RFID tools for real data").add_subparsers(
+        dest="rf_command", required=True)  # fmt: skip
+    s = rf.add_parser("localize", help="localize the tags of a reader log with the arm's poses")
+    s.add_argument("--reads", required=True, help="reads CSV (see fusebot.adapters.reader_log)")
+    s.add_argument("--poses", required=True, help="antenna pose CSV, on the reader's clock")
+    s.add_argument("--units", choices=sorted(READER_UNIT_NAMES), default="impinj",
+                   help="the reader's units (default impinj: LLRP)")  # fmt: skip
+    s.add_argument("--free-space", action="store_true", help="no table under the tags")
+    s.add_argument("--clock-offset", type=_finite_float, default=0.0,
+                   help="seconds added to the reader's timestamps")  # fmt: skip
+    s.add_argument("--antenna-offset", type=_finite_float, nargs=3, default=None,
+                   metavar=("X", "Y", "Z"), help="antenna in the tool frame, m (tool poses)")
+    s.add_argument("--volume", type=_finite_float, nargs=6, default=None,
+                   metavar=("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
+                   help="where the tags may be, m (default: 0.3 m around the antenna's path, "
+                   "from the table to below it)")  # fmt: skip
+    s.add_argument("--out", default=None, help="write the estimates as JSON here")
+    s.set_defaults(func=_cmd_rf_localize)
     return p
+
+
+#: Reader unit conventions ``fusebot rf localize --units`` accepts (fusebot.adapters).
+READER_UNIT_NAMES = ("impinj", "impinj-etsi", "thingmagic", "si")
+
+
+def _finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text}")
+    return value
 
 
 def _non_negative_int(text: str) -> int:

@@ -1,0 +1,265 @@
+"""Reads from a real RFID reader's log, with the arm's poses, as :class:`RFIDReads`.
+
+Two CSV files, each with a header row:
+
+- **reads**: ``timestamp, epc, antenna, channel`` *or* ``frequency``, ``phase, rssi``, one
+  row per read, in the reader's own units (:data:`READER_UNITS`): for an Impinj reader
+  over LLRP, the read's ``FirstSeenTimestampUTC`` (microseconds), its EPC (hex), the
+  1-based ``AntennaID``, the 1-based ``ChannelIndex`` into the region's channel table,
+  ``ImpinjRFPhaseAngle`` (0-4095 over 2 pi) and ``ImpinjPeakRSSI`` (centi-dBm); for a
+  ThingMagic reader (Mercury API), ``getTime()`` (milliseconds), the 1-based antenna,
+  ``getFrequency()`` (kHz), ``getPhase()`` (degrees, 0-180: the pi ambiguity) and
+  ``getRssi()`` (dBm); ``si`` is seconds, Hz, radians and dBm.
+- **poses**: ``timestamp_s, x_m, y_m, z_m`` of the reader antenna's phase center in the
+  world frame (the table's, z up from its top), optionally with ``qx, qy, qz, qw``, the
+  tool's orientation, when the positions are the tool's and the antenna sits at a fixed
+  offset from it. Rows in time order, on the reader's clock (shift it with
+  ``clock_offset_s``).
+
+Each read's antenna position is the pose log interpolated at its time (linear in
+position, spherical in orientation); reads outside the pose log's time span are dropped
+and counted. Bad input is a ``ValueError`` naming the file, the line and the column.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
+
+from fusebot.robot import RFIDReads
+
+#: The FCC channel table (ChannelIndex 1 ... 50), Hz.
+FCC_CHANNELS_HZ = tuple(902.75e6 + 0.5e6 * i for i in range(50))
+#: The ETSI lower-band high-power channel table (ChannelIndex 1 ... 4), Hz.
+ETSI_CHANNELS_HZ = (865.7e6, 866.3e6, 866.9e6, 867.5e6)
+
+
+@dataclass(frozen=True)
+class ReaderUnits:
+    """How a reader reports: each column's unit, as a factor to SI.
+
+    Attributes:
+        timestamp_s: seconds per timestamp unit.
+        phase_rad: radians per phase unit.
+        phase_period_rad: the reported phase's period (pi for readers with the pi
+            ambiguity); tell the localizer (``LocalizerConfig.phase_period_rad``).
+        rssi_db: dB per RSSI unit.
+        frequency_hz: Hz per frequency unit (for a ``frequency`` column).
+        channels_hz: the channel table a ``channel`` column indexes (1-based), if any.
+        first_antenna: the number of the first antenna port (it becomes port 0).
+    """
+
+    timestamp_s: float
+    phase_rad: float
+    phase_period_rad: float
+    rssi_db: float
+    frequency_hz: float
+    channels_hz: tuple[float, ...] | None
+    first_antenna: int
+
+
+#: Unit conventions by reader family; ``impinj-etsi`` indexes the ETSI table.
+READER_UNITS: dict[str, ReaderUnits] = {
+    "impinj": ReaderUnits(1e-6, 2 * np.pi / 4096, 2 * np.pi, 0.01, 1.0, FCC_CHANNELS_HZ, 1),
+    "impinj-etsi": ReaderUnits(1e-6, 2 * np.pi / 4096, 2 * np.pi, 0.01, 1.0, ETSI_CHANNELS_HZ,
+                               1),  # fmt: skip
+    "thingmagic": ReaderUnits(1e-3, np.pi / 180, np.pi, 1.0, 1e3, None, 1),
+    "si": ReaderUnits(1.0, 1.0, 2 * np.pi, 1.0, 1.0, None, 0),
+}
+
+
+@dataclass(frozen=True)
+class PoseLog:
+    """The antenna's (or the tool's) poses over time.
+
+    Attributes:
+        time_s: (P,) increasing timestamps, seconds.
+        position_m: (P, 3) world positions.
+        rotation: the tool's orientations at those times, or None (positions are the
+            antenna's own).
+    """
+
+    time_s: np.ndarray
+    position_m: np.ndarray
+    rotation: Rotation | None = None
+
+    def antenna_at(self, time_s: np.ndarray, offset_m=None) -> tuple[np.ndarray, np.ndarray]:
+        """((N, 3) antenna positions at ``time_s`` (N,), (N,) bool inside the log's span):
+        the position interpolated, plus the tool-frame ``offset_m`` (3,) rotated by the
+        interpolated orientation when given (it needs orientations)."""
+        t = np.asarray(time_s, float)
+        inside = (t >= self.time_s[0]) & (t <= self.time_s[-1])
+        tc = np.clip(t, self.time_s[0], self.time_s[-1])
+        pos = np.column_stack([np.interp(tc, self.time_s, self.position_m[:, i])
+                               for i in range(3)])  # fmt: skip
+        if offset_m is not None:
+            if self.rotation is None:
+                raise ValueError("antenna offset: the pose log has no orientations (qx..qw)")
+            pos = pos + Slerp(self.time_s, self.rotation)(tc).apply(np.asarray(offset_m, float))
+        return pos, inside
+
+
+def read_pose_log(path: str | Path) -> PoseLog:
+    """The pose log at ``path`` (module doc)."""
+    rows, names = _rows(path, ("timestamp_s", "x_m", "y_m", "z_m"))
+    quat = ("qx", "qy", "qz", "qw")
+    has_rotation = all(q in names for q in quat)
+    time, position, quats = [], [], []
+    for line, row in rows:
+        time.append(_number(path, line, row, "timestamp_s"))
+        position.append([_number(path, line, row, c) for c in ("x_m", "y_m", "z_m")])
+        if has_rotation:
+            quats.append([_number(path, line, row, q) for q in quat])
+    if len(time) < 2:
+        raise ValueError(f"{path}: need at least 2 poses, got {len(time)}")
+    time_s = np.asarray(time)
+    if np.any(np.diff(time_s) <= 0):
+        bad = int(np.argmax(np.diff(time_s) <= 0)) + 1
+        raise ValueError(f"{path} line {rows[bad][0]}: timestamp_s: not after the row before")
+    rotation = None
+    if has_rotation:
+        q = np.asarray(quats)
+        norms = np.linalg.norm(q, axis=1)
+        if np.any(np.abs(norms - 1) > 1e-3):
+            bad = int(np.argmax(np.abs(norms - 1) > 1e-3))
+            raise ValueError(f"{path} line {rows[bad][0]}: qx..qw: not a unit quaternion")
+        rotation = Rotation.from_quat(q)
+    return PoseLog(time_s, np.asarray(position), rotation)
+
+
+def read_reader_log(path: str | Path, units: ReaderUnits) -> RFIDReads:
+    """The reads at ``path`` (module doc) in SI units; ``antenna_m`` is NaN (the pose log
+    fills it in, :func:`load_reads`)."""
+    rows, names = _rows(path, ("timestamp", "epc", "antenna", "phase", "rssi"))
+    by_channel = "channel" in names
+    if not by_channel and "frequency" not in names:
+        raise ValueError(f"{path}: needs a 'channel' or a 'frequency' column")
+    if by_channel and units.channels_hz is None:
+        raise ValueError(f"{path}: a 'channel' column needs a reader with a channel table "
+                         "(impinj, impinj-etsi)")  # fmt: skip
+    columns: dict[str, list] = {k: [] for k in ("epc", "t", "port", "f", "phase", "rssi")}
+    for line, row in rows:
+        epc = row["epc"].strip()
+        if not epc:
+            raise ValueError(f"{path} line {line}: epc: empty")
+        antenna = _number(path, line, row, "antenna")
+        if antenna != int(antenna) or antenna < units.first_antenna:
+            raise ValueError(f"{path} line {line}: antenna: not a port number >= "
+                             f"{units.first_antenna}: {row['antenna']!r}")  # fmt: skip
+        if by_channel:
+            index = _number(path, line, row, "channel")
+            if index != int(index) or not 1 <= index <= len(units.channels_hz):
+                raise ValueError(f"{path} line {line}: channel: not an index 1-"
+                                 f"{len(units.channels_hz)}: {row['channel']!r}")  # fmt: skip
+            frequency = units.channels_hz[int(index) - 1]
+        else:
+            frequency = _number(path, line, row, "frequency") * units.frequency_hz
+            if frequency <= 0:
+                raise ValueError(f"{path} line {line}: frequency: must be positive")
+        columns["epc"].append(epc)
+        columns["t"].append(_number(path, line, row, "timestamp") * units.timestamp_s)
+        columns["port"].append(int(antenna) - units.first_antenna)
+        columns["f"].append(frequency)
+        columns["phase"].append(_number(path, line, row, "phase") * units.phase_rad)
+        columns["rssi"].append(_number(path, line, row, "rssi") * units.rssi_db)
+    n = len(columns["epc"])
+    return RFIDReads(np.array(columns["epc"], dtype=str), np.full((n, 3), np.nan),
+                     np.array(columns["f"]), np.mod(columns["phase"], units.phase_period_rad),
+                     np.array(columns["rssi"]), np.array(columns["t"]),
+                     np.array(columns["port"], dtype=int))  # fmt: skip
+
+
+def load_reads(
+    reads_path: str | Path, poses_path: str | Path, units: ReaderUnits,
+    clock_offset_s: float = 0.0, antenna_offset_m=None,
+) -> tuple[RFIDReads, int]:  # fmt: skip
+    """The reader log's reads with each antenna position from the pose log at the read's
+    time (``clock_offset_s`` added to the reader's timestamps first; ``antenna_offset_m``
+    (3,): the antenna in the tool frame, for a log of tool poses). Returns (the reads
+    inside the pose log's span, how many were dropped outside it).
+
+    Raises:
+        ValueError: a malformed file (named, with the line and column), or no read within
+            the pose log's span.
+    """
+    if not np.isfinite(clock_offset_s):
+        raise ValueError(f"clock_offset_s: must be finite, got {clock_offset_s}")
+    if antenna_offset_m is not None:
+        offset = np.asarray(antenna_offset_m, float)
+        if offset.shape != (3,) or not np.all(np.isfinite(offset)):
+            raise ValueError(f"antenna_offset_m: expected 3 finite numbers, got {offset}")
+    reads = read_reader_log(reads_path, units)
+    reads = RFIDReads(reads.epc, reads.antenna_m, reads.frequency_hz, reads.phase_rad,
+                      reads.rssi_dbm, reads.timestamp_s + clock_offset_s, reads.antenna_port)
+    position, inside = read_pose_log(poses_path).antenna_at(reads.timestamp_s, antenna_offset_m)
+    if not inside.any():
+        raise ValueError(f"{reads_path}: no read falls within the pose log's time span "
+                         f"({poses_path}); check the clocks (clock_offset_s)")  # fmt: skip
+    located = RFIDReads(reads.epc, position, reads.frequency_hz, reads.phase_rad,
+                        reads.rssi_dbm, reads.timestamp_s, reads.antenna_port)
+    return located.select(inside), int((~inside).sum())
+
+
+def write_reader_log(reads: RFIDReads, path: str | Path, units: ReaderUnits) -> None:
+    """Write ``reads`` as a reads CSV in ``units`` (a ``channel`` column when the units
+    have a channel table, every frequency in it, else ``frequency``): the inverse of
+    :func:`read_reader_log`, for sample logs and tests."""
+    if units.channels_hz is not None:
+        table = np.asarray(units.channels_hz)
+        index = np.argmin(np.abs(reads.frequency_hz[:, None] - table[None]), axis=1)
+        if np.any(np.abs(table[index] - reads.frequency_hz) > 1.0):
+            raise ValueError("reads.frequency_hz: not all in the reader's channel table")
+        channel_column, channel_values = "channel", (index + 1).astype(str)
+    else:
+        channel_column = "frequency"
+        channel_values = [f"{f / units.frequency_hz:.6f}" for f in reads.frequency_hz]
+    with open(path, "w", newline="") as fh:
+        out = csv.writer(fh)
+        out.writerow(["timestamp", "epc", "antenna", channel_column, "phase", "rssi"])
+        for i in range(len(reads)):
+            out.writerow([f"{reads.timestamp_s[i] / units.timestamp_s:.6f}", reads.epc[i],
+                          int(reads.antenna_port[i]) + units.first_antenna, channel_values[i],
+                          f"{reads.phase_rad[i] / units.phase_rad:.6f}",
+                          f"{reads.rssi_dbm[i] / units.rssi_db:.3f}"])  # fmt: skip
+
+
+def write_pose_log(time_s: np.ndarray, position_m: np.ndarray, path: str | Path) -> None:
+    """Write a pose log of antenna positions (P,) times, (P, 3) world positions."""
+    with open(path, "w", newline="") as fh:
+        out = csv.writer(fh)
+        out.writerow(["timestamp_s", "x_m", "y_m", "z_m"])
+        for t, p in zip(time_s, position_m, strict=True):
+            out.writerow([f"{t:.6f}", *(f"{v:.6f}" for v in p)])
+
+
+def _rows(path: str | Path, required: tuple[str, ...]) -> tuple[list[tuple[int, dict]], list]:
+    """((line number, row) for every data row, the header's column names) of a CSV file
+    that must have the ``required`` columns."""
+    with open(path, newline="") as fh:
+        reader = csv.DictReader(fh)
+        names = [n.strip() for n in reader.fieldnames or []]
+        reader.fieldnames = names
+        missing = [c for c in required if c not in names]
+        if missing:
+            raise ValueError(f"{path}: missing column(s) {', '.join(missing)} "
+                             f"(has {', '.join(names) or 'no header'})")  # fmt: skip
+        rows = [(reader.line_num, row) for row in reader]
+    if not rows:
+        raise ValueError(f"{path}: no rows")
+    return rows, names
+
+
+def _number(path, line: int, row: dict, column: str) -> float:
+    """``row[column]`` as a finite float, else a ValueError naming the place."""
+    text = row.get(column)
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        raise ValueError(f"{path} line {line}: {column}: not a number: {text!r}") from None
+    if not np.isfinite(value):
+        raise ValueError(f"{path} line {line}: {column}: not finite: {text!r}")
+    return value

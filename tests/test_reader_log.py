@@ -1,0 +1,90 @@
+"""Real reader logs in: the sample log the world wrote (tests/data/make_reader_log.py),
+unit conversions, and bad files refused in one line."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fusebot.adapters import READER_UNITS, load_reads, read_reader_log, write_reader_log
+from fusebot.cli import READER_UNIT_NAMES, main
+from fusebot.robot import RFIDReads
+
+DATA = Path(__file__).parent / "data"
+READS, POSES = DATA / "reader_log_reads.csv", DATA / "reader_log_poses.csv"
+
+
+@pytest.mark.parametrize("free_space", [False, True])
+def test_the_localize_command_finds_the_tags_of_the_sample_log(tmp_path, free_space):
+    out = tmp_path / "estimates.json"
+    args = ["rf", "localize", "--reads", str(READS), "--poses", str(POSES), "--out", str(out)]
+    assert main(args + (["--free-space"] if free_space else [])) == 0
+    result = json.loads(out.read_text())
+    truth = json.loads((DATA / "reader_log_truth.json").read_text())
+    assert result["dropped_reads"] == 0 and result["free_space"] is free_space
+    found = {t["epc"]: t for t in result["tags"]}
+    assert set(found) == set(truth)
+    for epc, where in truth.items():
+        assert found[epc]["quality"] == "ok"
+        assert np.linalg.norm(np.subtract(found[epc]["position_m"], where)) < 0.02
+
+
+def test_the_pose_log_gives_each_read_its_antenna_position_and_the_clock_offset_shifts_it():
+    reads, dropped = load_reads(READS, POSES, READER_UNITS["impinj"])
+    assert dropped == 0 and np.all(np.isfinite(reads.antenna_m))
+    assert np.all(reads.antenna_port == 0) and len(np.unique(reads.frequency_hz)) == 50
+    assert np.all((reads.phase_rad >= 0) & (reads.phase_rad < 2 * np.pi))
+    late, dropped_late = load_reads(READS, POSES, READER_UNITS["impinj"], clock_offset_s=5.0)
+    assert dropped_late > 0 and len(late) == len(reads) - dropped_late
+
+
+@pytest.mark.parametrize("units", sorted(READER_UNITS))
+def test_a_log_written_in_a_readers_units_reads_back(tmp_path, units):
+    unit = READER_UNITS[units]
+    table = unit.channels_hz or (902.75e6, 915.25e6)
+    rng = np.random.default_rng(0)
+    n = 40
+    reads = RFIDReads(np.array(["E2AA", "E2BB"] * (n // 2)), np.full((n, 3), np.nan),
+                      rng.choice(table, n), rng.uniform(0, unit.phase_period_rad, n),
+                      rng.uniform(-70, -40, n), np.sort(rng.uniform(0, 10, n)),
+                      rng.integers(0, 2, n))  # fmt: skip
+    path = tmp_path / "reads.csv"
+    write_reader_log(reads, path, unit)
+    back = read_reader_log(path, unit)
+    np.testing.assert_array_equal(back.epc, reads.epc)
+    np.testing.assert_array_equal(back.antenna_port, reads.antenna_port)
+    np.testing.assert_allclose(back.frequency_hz, reads.frequency_hz, atol=1.0)
+    np.testing.assert_allclose(back.timestamp_s, reads.timestamp_s, atol=1e-6)
+    step = np.angle(np.exp(1j * (back.phase_rad - reads.phase_rad)))
+    assert np.abs(step).max() < 1e-5 and np.abs(back.rssi_dbm - reads.rssi_dbm).max() < 1e-3
+
+
+def test_the_command_line_knows_every_reader_unit_convention():
+    assert set(READER_UNIT_NAMES) == set(READER_UNITS)
+
+
+def _bad(tmp_path, name, text):
+    path = tmp_path / name
+    path.write_text(text)
+    return str(path)
+
+
+@pytest.mark.parametrize("reads_text, poses_text, message", [
+    ("timestamp,epc,antenna,channel,phase,rssi\n0,E2,1,3,nan,-4000\n",
+     None, "line 2: phase: not finite"),
+    ("timestamp,epc,antenna,phase,rssi\n0,E2,1,100,-4000\n", None, "'channel' or a 'frequency'"),
+    ("timestamp,epc,antenna,channel,phase,rssi\n0,E2,1,51,100,-4000\n", None,
+     "channel: not an index"),
+    ("timestamp,epc,antenna,channel,phase,rssi\n0,E2,0,3,100,-4000\n", None, "antenna: not a port"),
+    ("timestamp,epc,antenna,channel,phase,rssi\n99e9,E2,1,3,100,-4000\n", None, "time span"),
+    (None, "timestamp_s,x_m,y_m,z_m\n0,0,0,0.5\n0,0,0,0.6\n", "line 3: timestamp_s: not after"),
+    (None, "timestamp_s,x_m,y_m\n0,0,0\n1,0,0\n", "missing column(s) z_m"),
+])  # fmt: skip
+def test_a_bad_log_is_one_line_naming_the_place(tmp_path, capsys, reads_text, poses_text,
+                                                message):  # fmt: skip
+    reads = str(READS) if reads_text is None else _bad(tmp_path, "reads.csv", reads_text)
+    poses = str(POSES) if poses_text is None else _bad(tmp_path, "poses.csv", poses_text)
+    assert main(["rf", "localize", "--reads", reads, "--poses", poses]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and message in err and "Traceback" not in err
