@@ -338,3 +338,24 @@ def test_hologram_is_the_formula():
     direct = np.array(direct) / (np.bincount(channel) ** 2).sum()
     got = hologram(points, a, k, np.exp(1j * th), channel, len(FREQS))
     np.testing.assert_allclose(got, direct, atol=1e-5)
+
+
+def test_a_reader_that_relocks_on_every_hop_gets_an_offset_per_stay():
+    """Each stay on a channel has its own random offset: one offset per channel cannot fit
+    it, one per stay does."""
+    rng = np.random.default_rng(8)
+    tag = np.array([0.1, 0.05, 0.06])
+    path = square_path()
+    a = np.repeat(path, 4, axis=0)  # a stay of 10 positions (20 cm) on one channel
+    stay = np.arange(len(a)) // 40
+    f = FREQS[stay % 4]  # 12 stays on 4 channels: each channel visited three times
+    th = 4 * np.pi * f * np.linalg.norm(a - tag, axis=1) / C_M_S
+    th = np.mod(th + rng.uniform(0, 2 * np.pi, stay.max() + 1)[stay], 2 * np.pi)
+    reads = RFIDReads(np.full(len(a), "E2"), a, f, th, np.full(len(a), -50.0),
+                      np.arange(len(a)) * 0.01)  # fmt: skip
+    groups = offset_groups(reads, per_visit=True)
+    assert len(np.unique(groups)) == stay.max() + 1
+    relocked = localize_tags(reads, VOLUME, config=FREE_SPACE, per_visit=True).estimates["E2"]
+    assert np.linalg.norm(relocked.position_m - tag) < 2e-3
+    fixed = localize_tags(reads, VOLUME, config=FREE_SPACE).estimates["E2"]
+    assert np.linalg.norm(fixed.position_m - tag) > 5 * np.linalg.norm(relocked.position_m - tag)

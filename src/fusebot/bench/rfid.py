@@ -43,6 +43,8 @@ SETTINGS: dict[str, tuple[str, str, dict, dict]] = {
     "etsi": ("ETSI hopping reader: 4 channels, 4 s dwell", "etsi", {}, {}),
     "fcc-pi": ("FCC reader reporting phase modulo pi (the localizer told so)", "fcc", {},
                {"phase_period_rad": np.pi}),
+    "fcc-relock": ("FCC reader with a new phase offset on every hop (the localizer told so)",
+                   "fcc", {}, {"per_hop_offsets": True}),
     "fcc-noise-0.1": ("FCC reader, phase noise floor 0.1 rad", "fcc", {},
                       {"phase_noise_floor_rad": 0.1}),
     "fcc-index-1.0": ("items RF-transparent with no delay (index 1.0)", "fcc",
@@ -76,7 +78,8 @@ def localization_rows(
     """Run the search's scan with a fresh channel (and ``reader``, default the robot's),
     localize with each of ``localizers`` (see :data:`LOCALIZERS`) and compare with the
     truth: one row per tag placed and localizer. The localizer is told the reader's phase
-    period (a data-sheet fact), nothing else about the world."""
+    period and whether it relocks on every hop (data-sheet facts), nothing else about the
+    world."""
     robot.channel = RFChannel(robot.generated.world, channel, np.random.default_rng(seed),
                               reader or robot.channel.reader)  # fmt: skip
     config = LocalizerConfig(phase_period_rad=robot.channel.reader.phase_period_rad)
@@ -95,7 +98,8 @@ def localization_rows(
     for name, index in localizers.items():
         ob = None if index is None else dataclasses.replace(overburden, effective_index=index)
         t0 = time.process_time()
-        loc = localize_tags(scan.reads, volume, robot.tag_database(), config, ob)
+        loc = localize_tags(scan.reads, volume, robot.tag_database(), config, ob,
+                            per_visit=robot.channel.reader.per_hop_offsets)  # fmt: skip
         cpu_s = (time.process_time() - t0) / max(len(loc.estimates), 1)
         for obj, truth, occluded, face in tags:
             more = {**label, "localizer": name, "cpu_s": cpu_s, "mount_face": face}

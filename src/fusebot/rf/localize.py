@@ -498,14 +498,25 @@ class Localization:
     unknown_epcs: tuple[str, ...]
 
 
-def offset_groups(reads: RFIDReads, calibrated: bool = False) -> np.ndarray:
+def offset_groups(reads: RFIDReads, calibrated: bool = False, per_visit: bool = False,
+                  ) -> np.ndarray:  # fmt: skip
     """(N,) int labels of the reads that share one unknown phase offset: one per antenna
-    port and channel (the reader's chain and the tag's chip at that frequency), or, with
-    the reader's offsets already removed (:func:`remove_offsets`), one per antenna port
-    (the tag's chip, taken as flat over the band)."""
-    if calibrated:
-        return np.asarray(reads.antenna_port, dtype=int)
-    keys = np.column_stack([reads.antenna_port, reads.frequency_hz])
+    port and channel (the reader's chain and the tag's chip at that frequency); with the
+    reader's offsets already removed (:func:`remove_offsets`), one per antenna port (the
+    tag's chip, taken as flat over the band); ``per_visit``, for a reader that relocks
+    with a new phase on every hop: one per stay on a channel (in time order, a new stay
+    wherever the channel changes), and per port."""
+    port = np.asarray(reads.antenna_port, dtype=int)
+    if per_visit:
+        order = np.argsort(reads.timestamp_s, kind="stable")
+        f = reads.frequency_hz[order]
+        visit = np.empty(len(f), dtype=int)
+        visit[order] = np.cumsum(np.r_[True, np.diff(f) != 0])
+        keys = np.column_stack([port, visit])
+    elif calibrated:
+        keys = port[:, None]
+    else:
+        keys = np.column_stack([port, reads.frequency_hz])
     return np.unique(keys, axis=0, return_inverse=True)[1].ravel()
 
 
@@ -535,10 +546,12 @@ def localize_tags(
     config: LocalizerConfig | None = None,
     overburden: ExcessModel | None = None,
     calibrated: bool = False,
+    per_visit: bool = False,
 ) -> Localization:
     """Localize every tag in ``reads`` (see :func:`localize_tag`), one unknown phase
     offset per antenna port and channel (per port only when ``calibrated``: the reads'
-    reader offsets were removed, :func:`remove_offsets`). A tag whose reads cannot be
+    reader offsets were removed, :func:`remove_offsets`; per stay on a channel with
+    ``per_visit``: see :func:`offset_groups`). A tag whose reads cannot be
     fitted (malformed, say NaN phases, or a numerical failure) comes back failed with the
     reason; the others are localized as usual."""
     estimates = {}
@@ -547,7 +560,7 @@ def localize_tags(
         try:
             estimates[epc] = localize_tag(
                 mine.antenna_m, mine.frequency_hz, mine.phase_rad, volume, epc, config,
-                overburden, offset_groups(mine, calibrated),
+                overburden, offset_groups(mine, calibrated, per_visit),
             )  # fmt: skip
         except (ValueError, FloatingPointError, np.linalg.LinAlgError) as error:
             estimates[epc] = TagEstimate(epc, None, None, float("nan"), len(mine),
