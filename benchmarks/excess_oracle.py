@@ -86,8 +86,8 @@ def pile_errors(seed: int, world_index: int, channel: ChannelConfig) -> list[dic
             positions = np.unique(mine.antenna_m, axis=0)
             models = {"surface": surface}
             for name, ignore in (("true", None), ("true_others", index)):
-                paths = [robot.channel.path_materials(truth, a, ignore) for a in positions]
-                excess = (channel.occluder_index - 1.0) * np.array([t for t, _ in paths])
+                excess = np.array([robot.channel.path_excess_m(truth, a, ignore)
+                                   for a in positions])  # fmt: skip
                 models[name] = FixedExcess(positions, excess, surface.top_m)
             row = {"face": mount_face(world, index),
                    **_excess_error(truth, positions, surface, models["true"].excess_m)}  # fmt: skip

@@ -25,9 +25,10 @@ def test_the_localize_command_finds_the_tags_of_the_sample_log(tmp_path, free_sp
     assert result["dropped_reads"] == 0 and result["free_space"] is free_space
     found = {t["epc"]: t for t in result["tags"]}
     assert set(found) == set(truth)
-    for epc, where in truth.items():
-        assert found[epc]["quality"] == "ok"
-        assert np.linalg.norm(np.subtract(found[epc]["position_m"], where)) < 0.02
+    for epc, where in truth.items():  # a tag under its own item reads a little high
+        error = np.linalg.norm(np.subtract(found[epc]["position_m"], where))
+        assert found[epc]["quality"] == "ok" and error < 0.03
+        assert free_space or error < 3 * found[epc]["std_m"][-1]
 
 
 def test_the_pose_log_gives_each_read_its_antenna_position_and_the_clock_offset_shifts_it():

@@ -73,7 +73,8 @@ def test_crossed_linear_polarization_is_a_null():
 
 def test_phase_noise_grows_as_the_tag_gets_farther():
     world = build_handmade([("toy_block", (0.0, 0.0)), ("sponge", (0.12, 0.0))], tagged=(1,))
-    cfg = ChannelConfig(table_reflection=0.0, ricean_k_db_at_0m=200.0, ricean_k_db_per_m=0.0)
+    cfg = ChannelConfig(table_permittivity=None, table_reflection=0.0, ricean_k_db_at_0m=200.0,
+                        ricean_k_db_per_m=0.0)  # fmt: skip
     quiet = dataclasses.replace(IDEAL, read_rate=1.0, phase_noise_floor_rad=0.0)
     spreads = []
     for z in (0.5, 3.0):

@@ -201,9 +201,11 @@ def test_known_reader_offsets_are_removed_and_two_antenna_ports_fit_apart():
         remove_offsets(reads, {k: v for k, v in offsets.items() if k[0] == 0})
 
 
-def test_two_ray_model_removes_the_table_bias():
-    """A table reflection biases a free-space fit; the two-ray refinement removes it."""
-    from fusebot.rf.localize import _model_phasor
+@pytest.mark.parametrize("fresnel, value", [(True, 3.3), (False, -0.3)])
+def test_two_ray_model_removes_the_table_bias(fresnel, value):
+    """A table reflection (a dielectric of permittivity 3.3, or one coefficient at every
+    angle) biases a free-space fit; the two-ray refinement of the same kind removes it."""
+    from fusebot.rf.localize import _model_phasor, _Table
 
     rng = np.random.default_rng(5)
     path = square_path()
@@ -211,9 +213,11 @@ def test_two_ray_model_removes_the_table_bias():
     f = np.tile(FREQS, len(path))
     tag = np.array([0.12, -0.08, 0.10])
     offsets = np.tile(rng.uniform(0, 2 * np.pi, len(FREQS)), len(path))
-    th = np.mod(np.angle(_model_phasor(np.append(tag, -0.3), a, f, 0.0)[0]) + offsets, 2 * np.pi)
+    model = _model_phasor(np.append(tag, value), a, f, _Table(0.0, fresnel))[0]
+    th = np.mod(np.angle(model) + offsets, 2 * np.pi)
     free = localize_tag(a, f, th, VOLUME, config=FREE_SPACE)
-    two_ray = localize_tag(a, f, th, VOLUME)
+    config = LocalizerConfig() if fresnel else LocalizerConfig(table_permittivity=None)
+    two_ray = localize_tag(a, f, th, VOLUME, config=config)
     assert np.linalg.norm(free.position_m - tag) > 0.01
     assert np.linalg.norm(two_ray.position_m - tag) < 1e-3
 
@@ -302,21 +306,23 @@ def test_excess_gradient_matches_finite_differences():
         np.testing.assert_allclose(grad, numeric, atol=1e-3 * np.abs(numeric).max())
 
 
-@pytest.mark.parametrize("model", ["free_space", "two_ray", "two_ray_overburden", "two_ray_pi"])
+@pytest.mark.parametrize("model", ["free_space", "two_ray", "two_ray_overburden", "two_ray_pi",
+                                   "fresnel", "fresnel_overburden"])
 def test_fit_jacobian_matches_finite_differences(model):
     """The refinement's analytic Jacobian, offsets projected out, is the residuals'
     derivative."""
-    from fusebot.rf.localize import _excess_fn, _jacobian, _residuals
+    from fusebot.rf.localize import _excess_fn, _jacobian, _residuals, _Table
 
     rng = np.random.default_rng(9)
     tag = np.array([0.1, -0.05, 0.04])
     a, f, th = measure(square_path(), tag, rng, noise_rad=0.2)
     _, channel = np.unique(f, return_inverse=True)
     excess = _excess_fn(Overburden(bumpy_surface(rng)), a) if "overburden" in model else None
-    x = tag + 0.01 if model == "free_space" else np.append(tag + 0.01, -0.25)
+    fresnel = model.startswith("fresnel")
+    x = tag + 0.01 if model == "free_space" else np.append(tag + 0.01, 3.2 if fresnel else -0.25)
     harmonic = 2 if model.endswith("_pi") else 1
-    args = (a, f, np.exp(1j * harmonic * th), channel, len(FREQS),
-            None if model == "free_space" else 0.0, excess, harmonic)  # fmt: skip
+    table = None if model == "free_space" else _Table(0.0, fresnel)
+    args = (a, f, np.exp(1j * harmonic * th), channel, len(FREQS), table, excess, harmonic)
     h = 1e-7
     numeric = np.stack([(_residuals(x + h * e, *args) - _residuals(x - h * e, *args)) / (2 * h)
                         for e in np.eye(len(x))], axis=1)  # fmt: skip

@@ -47,9 +47,20 @@ SETTINGS: dict[str, tuple[str, str, dict, dict]] = {
                    "fcc", {}, {"per_hop_offsets": True}),
     "fcc-noise-0.1": ("FCC reader, phase noise floor 0.1 rad", "fcc", {},
                       {"phase_noise_floor_rad": 0.1}),
-    "fcc-index-1.0": ("items RF-transparent with no delay (index 1.0)", "fcc",
-                      {"occluder_index": 1.0}, {}),
-    "fcc-index-1.5": ("items of index 1.5", "fcc", {"occluder_index": 1.5}, {}),
+    "index-by-material": ("each kind's index by its material, 1.05 (foam) to 1.6 (rubber)",
+                          "fcc", {"occluder_index": None}, {}),
+    "index-1.5": ("every item of index 1.5 (solid plastic)", "fcc", {"occluder_index": 1.5}, {}),
+    "constant-reflection": ("table reflection -0.3 at every angle (the world before; the fit "
+                            "still assumes a dielectric)", "fcc", {"table_permittivity": None},
+                            {}),
+    "reflected-delay": ("the table-bounced path delayed by the items too", "fcc",
+                        {"reflected_path_delay": True}, {}),
+    "tag-orientation": ("tag phase 0.5 rad from broadside to grazing", "fcc",
+                        {"tag_orientation_phase_rad": 0.5}, {}),
+    "tag-coupling": ("tags within 10 cm re-radiate (1 cm effective length)", "fcc",
+                     {"tag_coupling_m": 0.01}, {}),
+    "item-multipath": ("every item re-radiates (3 mm; metal and liquid 3 cm)", "fcc",
+                       {"item_scatter_m": 0.003, "metal_scatter_m": 0.03}, {}),
 }  # fmt: skip
 #: The localizers compared on the same reads: name -> effective index of the overburden
 #: (None: free space, the pile ignored).

@@ -131,12 +131,15 @@ class LocalizerConfig:
         soft_l1_scale: residual scale where the robust loss turns linear (chordal units).
         table_z_m: height of the flat table the tags lie on; the refinement then fits a
             two-ray channel (line of sight plus the table's image) and estimates the
-            table's reflection coefficient. None: free space.
-        table_reflection, table_reflection_tolerance: the coefficient is estimated within
-            this range only (a calibration of the table; -0.3 +- 0.1 for wood or laminate,
-            whose reflection is negative near normal incidence). Left free, the tag's height
-            and the coefficient trade off and the fit is flat over several cm of height;
-            multipath residuals are too correlated for a soft prior to break the tie.
+            table's reflection. None: free space.
+        table_permittivity: with a range (low, high), the table reflects as a dielectric
+            (Fresnel's coefficient for the wave polarized along it, at each read's angle of
+            incidence) whose permittivity is estimated within the range (2-5: wood,
+            laminate, particle board). None: one reflection coefficient for every angle,
+            estimated within ``table_reflection`` +- ``table_reflection_tolerance``.
+            Either way it is bounded: left free, the tag's height and the reflection trade
+            off and the fit is flat over several cm of height; multipath residuals are too
+            correlated for a soft prior to break the tie.
         lower_restarts_m: the best free-space fit also seeds two-ray fits this much lower.
             Near the table the line of sight and its image nearly coincide, and a fit
             started from above settles in a twin minimum several cm too high.
@@ -158,6 +161,7 @@ class LocalizerConfig:
     n_peaks: int = 3
     soft_l1_scale: float = 0.3
     table_z_m: float | None = 0.0
+    table_permittivity: tuple[float, float] | None = (2.0, 5.0)
     table_reflection: float = -0.3
     table_reflection_tolerance: float = 0.1
     lower_restarts_m: tuple[float, ...] = (0.04, 0.08)
@@ -169,11 +173,38 @@ class LocalizerConfig:
     def __post_init__(self) -> None:
         if not any(np.isclose(self.phase_period_rad, p) for p in (np.pi, 2 * np.pi)):
             raise ValueError(f"phase_period_rad: pi or 2 pi, got {self.phase_period_rad}")
+        eps = self.table_permittivity
+        if eps is not None and not (len(eps) == 2 and 1.0 < eps[0] < eps[1] < np.inf):
+            raise ValueError(f"table_permittivity: need 1 < low < high, got {eps}")
 
     @property
     def harmonic(self) -> int:
         """1 for phases over 2 pi, 2 for phases modulo pi (the fits use exp(j h theta))."""
         return int(round(2 * np.pi / self.phase_period_rad))
+
+    def table(self) -> _Table | None:
+        """The table model the final fits use (None: free space)."""
+        if self.table_z_m is None:
+            return None
+        return _Table(self.table_z_m, self.table_permittivity is not None)
+
+    def table_bounds(self) -> tuple[float, float, float]:
+        """(start, lower, upper) of the table's fitted parameter: its permittivity (a
+        Fresnel table) or its reflection coefficient."""
+        if self.table_permittivity is not None:
+            low, high = self.table_permittivity
+            return float(np.sqrt(low * high)), low, high
+        g0, dg = self.table_reflection, self.table_reflection_tolerance
+        return g0, g0 - dg, g0 + dg
+
+
+@dataclass(frozen=True)
+class _Table:
+    """The table in the final fits: its height, and whether x[3] is its permittivity
+    (Fresnel's TE coefficient at each read's incidence) or one reflection coefficient."""
+
+    z_m: float
+    fresnel: bool
 
 
 def _check_reads(antenna_m, frequency_hz, phase_rad):
@@ -230,12 +261,14 @@ def hologram(
     return out / float((counts**2).sum())
 
 
-def _model_phasor(x, antenna_m, frequency_hz, table_z_m, excess=None, with_jacobian=False):
+def _model_phasor(x, antenna_m, frequency_hz, table, excess=None, with_jacobian=False):
     """Unit phasors exp(j theta) the channel model predicts, offsets excluded.
 
-    ``x`` is (3,) a position, or (4,) a position and the table's one-way reflection
-    coefficient when ``table_z_m`` is set (two-ray channel: line of sight plus the image in
-    the plane z = table_z_m; round trip = one way squared). ``excess``, if given, maps the
+    ``x`` is (3,) a position, or (4,) a position and the table's parameter when ``table``
+    (a :class:`_Table`) is given: two-ray channel, line of sight plus the image in the
+    plane z = table.z_m, round trip = one way squared; the image is weighted by the
+    one-way reflection coefficient x[3], or by Fresnel's TE coefficient of a dielectric of
+    permittivity x[3] at the image path's angle of incidence. ``excess``, if given, maps the
     position (and a flag asking for the (N, 3) gradient too) to the (N,) extra one-way
     electrical length of the line of sight through the items over the tag
     (:class:`~fusebot.rf.overburden.Overburden`); the short reflected path is kept in free
@@ -254,32 +287,49 @@ def _model_phasor(x, antenna_m, frequency_hz, table_z_m, excess=None, with_jacob
         d, grad_d = d + e, grad_d + grad_e
     elif excess is not None:
         d = d + excess(x[:3])
-    if table_z_m is None:
+    if table is None:
         model = np.exp(2j * k1 * d)
         return model, (2j * k1 * model)[:, None] * grad_d if with_jacobian else None
-    image = np.array([x[0], x[1], 2 * table_z_m - x[2]]) - antenna_m
+    image = np.array([x[0], x[1], 2 * table.z_m - x[2]]) - antenna_m
     d_img = np.linalg.norm(image, axis=1)
     direct = np.exp(-1j * k1 * d) / d
     mirrored = np.exp(-1j * k1 * d_img) / d_img
-    one_way = direct + x[3] * mirrored
+    if table.fresnel:  # TE coefficient at incidence cos_i = -image_z / d_img
+        cos_i = -image[:, 2] / d_img
+        root = np.sqrt(x[3] - 1.0 + cos_i**2)
+        gamma = (cos_i - root) / (cos_i + root)
+    else:
+        gamma = np.full(len(d), x[3])
+    one_way = direct + gamma * mirrored
     model = (np.conj(one_way) / np.abs(one_way)) ** 2  # the phase of one_way**2, negated
     if not with_jacobian:
         return model, None
+    d_img_dp = image * [1, 1, -1] / d_img[:, None]  # (N, 3): d(d_img)/d(x[:3])
+    d_mirrored = ((-1j * k1 - 1 / d_img) * mirrored)[:, None] * d_img_dp
+    if table.fresnel:
+        denominator = root * (cos_i + root) ** 2
+        d_gamma_d_cos = 2 * (x[3] - 1.0) / denominator
+        d_gamma_d_eps = -cos_i / denominator
+        d_cos_dp = -cos_i[:, None] * d_img_dp / d_img[:, None]
+        d_cos_dp[:, 2] += 1.0 / d_img
+        d_gamma_dp = d_gamma_d_cos[:, None] * d_cos_dp
+    else:
+        d_gamma_dp, d_gamma_d_eps = np.zeros((len(d), 3)), np.ones(len(d))
     d_one_way = np.concatenate([
-        ((-1j * k1 - 1 / d) * direct)[:, None] * grad_d
-        + (x[3] * (-1j * k1 - 1 / d_img) * mirrored / d_img)[:, None] * image * [1, 1, -1],
-        mirrored[:, None],
+        ((-1j * k1 - 1 / d) * direct)[:, None] * grad_d + gamma[:, None] * d_mirrored
+        + d_gamma_dp * mirrored[:, None],
+        (d_gamma_d_eps * mirrored)[:, None],
     ], axis=1)  # fmt: skip
     return model, -2j * model[:, None] * (d_one_way / one_way[:, None]).imag
 
 
-def _projected(x, antenna_m, frequency_hz, phasor, channel, n_channels, table_z_m,
+def _projected(x, antenna_m, frequency_hz, phasor, channel, n_channels, table,
                excess=None, harmonic=1, with_jacobian=False):  # fmt: skip
     """Complex residuals ``phasor - model * exp(j o_k)`` with the offsets ``o_k`` solved in
     closed form, o_k = angle(c_k), c_k = sum_{n in k} phasor_n conj(model_n), and, when asked,
     their (N, len(x)) derivatives (the offsets' dependence on ``x`` included). With
     ``harmonic`` h, ``phasor`` is exp(j h theta) and the model is raised to h likewise."""
-    model, d_model = _model_phasor(x, antenna_m, frequency_hz, table_z_m, excess, with_jacobian)
+    model, d_model = _model_phasor(x, antenna_m, frequency_hz, table, excess, with_jacobian)
     if harmonic != 1:
         if with_jacobian:
             d_model = harmonic * (model ** (harmonic - 1))[:, None] * d_model
@@ -322,8 +372,10 @@ def _refine(args, x0, lower, upper, cfg):
     """The robust fit from ``x0``, moved into [``lower``, ``upper``] first (grid points and
     restarts can fall a rounding outside the volume)."""
     x0 = np.clip(x0, lower, upper)
+    scale = np.full(len(x0), 0.01)  # 1 cm; the table's parameter: 5 % of its range
+    scale[3:] = 0.05 * (np.asarray(upper)[3:] - np.asarray(lower)[3:])
     return least_squares(_residuals, x0, jac=_jacobian, args=args, bounds=(lower, upper),
-                         loss="soft_l1", f_scale=cfg.soft_l1_scale, x_scale=0.01,
+                         loss="soft_l1", f_scale=cfg.soft_l1_scale, x_scale=scale,
                          ftol=cfg.tolerance, xtol=cfg.tolerance, gtol=cfg.tolerance)  # fmt: skip
 
 
@@ -391,20 +443,21 @@ def localize_tag(
     seeds = sorted((_refine((*few, None, None, m), grid.reshape(-1, 3)[idx], lo, hi, cfg)
                     for idx in peaks), key=lambda ft: ft.cost)[:2]  # fmt: skip
     starts, bounds = [ft.x for ft in seeds], (lo, hi)
-    if cfg.table_z_m is not None:
-        # The reflection coefficient is fitted within its range.
-        g0, dg = cfg.table_reflection, cfg.table_reflection_tolerance
+    table = cfg.table()
+    if table is not None:
+        # The table's permittivity or reflection coefficient is fitted within its range.
+        g0, g_low, g_high = cfg.table_bounds()
         starts = [np.append(x, g0) for x in starts]
         starts += [np.r_[starts[0][:2], max(starts[0][2] - dz, lo[2]), g0]
                    for dz in cfg.lower_restarts_m]  # fmt: skip
-        bounds = (np.append(lo, g0 - dg), np.append(hi, g0 + dg))
+        bounds = (np.append(lo, g_low), np.append(hi, g_high))
     excess = few_excess = None
     if overburden is not None:
         excess = _excess_fn(overburden, a)
         few_excess = _excess_fn(overburden, a[sub])
-    candidates = sorted((_refine((*few, cfg.table_z_m, few_excess, m), x0, *bounds, cfg)
+    candidates = sorted((_refine((*few, table, few_excess, m), x0, *bounds, cfg)
                          for x0 in starts), key=lambda ft: ft.cost)[:2]  # fmt: skip
-    args = (a, f, phasor, channel, n_groups, cfg.table_z_m, excess, m)
+    args = (a, f, phasor, channel, n_groups, table, excess, m)
     fits = [_refine(args, ft.x, *bounds, cfg) for ft in candidates]
     fits.sort(key=lambda ft: ft.cost)
     best = fits[0]

@@ -42,6 +42,20 @@ from fusebot.sim.world import World
 C_M_S = 299_792_458.0
 #: The antenna path is ray cast for occluding items once per cell of this size, meters.
 MATERIAL_CELL_M = 0.01
+#: Refractive index at UHF of each transparent kind's material, from its permittivity
+#: (n = sqrt(eps)): foam and stuffed or hollow items near air, cloth 1.1-1.2, paper and
+#: cardboard 1.2-1.5, wood and solid plastics 1.4-1.6, rubber 1.6.
+INDEX_BY_KIND: dict[str, float] = {
+    "glove": 1.15, "beanie": 1.1, "sock": 1.15, "stuffed_animal": 1.05, "thread_skein": 1.2,
+    "tissue_pack": 1.1, "sticky_notes": 1.45, "notebook": 1.5, "small_box": 1.05,
+    "stapler": 1.55, "marker": 1.3, "eraser": 1.6, "door_wedge": 1.6, "tape_roll": 1.4,
+    "toy_block": 1.45, "toy_ball": 1.2, "toy_car": 1.4, "rubber_duck": 1.1, "sponge": 1.05,
+    "pencil_case": 1.15, "pencil_holder": 1.25,
+}  # fmt: skip
+#: The index of a transparent kind missing from :data:`INDEX_BY_KIND`.
+DEFAULT_ITEM_INDEX = 1.2
+#: Tags nearer than this couple (``ChannelConfig.tag_coupling_m``), meters.
+COUPLING_RANGE_M = 0.1
 
 
 @dataclass(frozen=True)
@@ -56,12 +70,26 @@ class ChannelConfig:
         tag_sensitivity_dbm: power a tag needs to wake up.
         chip_phase_slope_std_rad: spread over tags of how much the chip's phase offset
             changes over 100 MHz.
-        table_reflection: one-way amplitude reflection coefficient of the table top: a
-            dielectric seen near normal incidence, (1 - sqrt(eps)) / (1 + sqrt(eps)), about
-            -0.2 to -0.4 for wood or laminate (eps 2-4).
+        table_permittivity: relative permittivity of the table top (wood or laminate:
+            2-4); its reflection then follows Fresnel's coefficient for the wave polarized
+            along the table (TE) at each path's angle of incidence: -0.27 at normal
+            incidence for 3, growing toward -1 at grazing. None: ``table_reflection`` at
+            every angle.
+        table_reflection: one-way amplitude reflection coefficient of the table top when
+            ``table_permittivity`` is None.
         ricean_k_db_at_0m, ricean_k_db_per_m: K = k0 + slope * distance, dB.
         n_scatterers: fixed random scatterers making the diffuse multipath.
-        occluder_index: refractive index of RF-transparent items (cloth, paper, plastic).
+        occluder_index: one refractive index for every RF-transparent item (cloth, paper
+            and plastic average about 1.15); None: each kind's by its material
+            (:data:`INDEX_BY_KIND`, 1.05 for foam to 1.6 for rubber), a variant.
+        reflected_path_delay: the path that bounces off the table is delayed by the items
+            it crosses too (below the tag and on the way up), not only the direct one.
+        tag_orientation_phase_rad: the tag's backscatter phase grows by this much from
+            broadside to grazing (its antenna's phase center moves with the angle).
+        tag_coupling_m: a tag within 10 cm of another re-radiates its field: a scatterer at
+            the neighbour with this effective length (0: none).
+        item_scatter_m, metal_scatter_m: every item re-radiates from its center, with these
+            effective lengths for transparent and for metal or liquid items (0: none).
         occluder_loss_db_per_cm: their one-way attenuation.
         polarization: "circular" (commercial reader antennas: 3 dB loss, nulls only along
             the tag's dipole axis) or "linear" along the camera x axis (the paper's
@@ -76,14 +104,20 @@ class ChannelConfig:
     modulation_loss_db: float = 8.0
     tag_sensitivity_dbm: float = -20.0
     chip_phase_slope_std_rad: float = 0.5
+    table_permittivity: float | None = 3.0
     table_reflection: float = -0.3
     ricean_k_db_at_0m: float = 30.0
     ricean_k_db_per_m: float = -2.4
     n_scatterers: int = 12
-    occluder_index: float = 1.15
+    occluder_index: float | None = 1.15
     occluder_loss_db_per_cm: float = 0.5
     polarization: str = "circular"
     max_range_m: float = 6.0
+    reflected_path_delay: bool = False
+    tag_orientation_phase_rad: float = 0.0
+    tag_coupling_m: float = 0.0
+    item_scatter_m: float = 0.0
+    metal_scatter_m: float = 0.0
 
     def __post_init__(self) -> None:
         if self.polarization not in ("circular", "linear"):
@@ -146,10 +180,9 @@ class RFChannel:
         """Indices of the objects with tags that are still on the table."""
         return [i for i in self._offsets if not self.world.removed[i]]
 
-    def path_materials(
-        self, start: np.ndarray, end: np.ndarray, ignore: int | None = None
-    ) -> tuple[float, bool]:
-        """(total RF-transparent thickness in m, blocked by metal/liquid) on the segment,
+    def crossings(self, start: np.ndarray, end: np.ndarray, ignore: int | None = None,
+                  ) -> dict[int, float]:  # fmt: skip
+        """Object index -> length (m) of the segment from ``start`` to ``end`` inside it,
         object ``ignore`` (an index) left out.
 
         Rays are cast from both ends; an item's thickness is the segment length minus the
@@ -174,18 +207,39 @@ class RFChannel:
                     hits[side] = travelled
                 exclude = int(m.geom_bodyid[geom[0]])
                 p = origin + (travelled + 1e-6) * direction
-        thickness, blocked = 0.0, False
+        inside = {}
         for obj, (from_start, from_end) in first.items():
             if from_end is None or from_start is None or obj == ignore:
                 continue  # grazed by one ray only, or left out
             if from_start + from_end >= length - 1e-4:
-                through = from_start  # start is inside the item
+                inside[obj] = from_start  # start is inside the item
             else:
-                through = length - from_end - from_start
-            if through > 0 and w.objects[obj].kind.rf_material is not RFMaterial.TRANSPARENT:
-                blocked = True
-            thickness += through
-        return thickness, blocked
+                inside[obj] = max(length - from_end - from_start, 0.0)
+        return inside
+
+    def path_materials(
+        self, start: np.ndarray, end: np.ndarray, ignore: int | None = None
+    ) -> tuple[float, bool]:
+        """(total RF-transparent thickness in m, blocked by metal/liquid) on the segment
+        (see :meth:`crossings`)."""
+        through = self.crossings(start, end, ignore)
+        blocked = any(t > 0 and self.world.objects[o].kind.rf_material is not RFMaterial.TRANSPARENT
+                      for o, t in through.items())  # fmt: skip
+        return float(sum(through.values())), blocked
+
+    def index_of(self, obj: int) -> float:
+        """The refractive index of object ``obj``'s material at UHF: the config's one
+        index for every item, or its kind's (:data:`INDEX_BY_KIND`)."""
+        if self.config.occluder_index is not None:
+            return self.config.occluder_index
+        return INDEX_BY_KIND.get(self.world.objects[obj].kind.name, DEFAULT_ITEM_INDEX)
+
+    def path_excess_m(self, start: np.ndarray, end: np.ndarray, ignore: int | None = None,
+                      ) -> float:  # fmt: skip
+        """Extra electrical length, m, the items on the segment add: sum of (n - 1) x
+        the length inside each (:meth:`crossings`, :meth:`index_of`)."""
+        return float(sum((self.index_of(o) - 1.0) * t
+                         for o, t in self.crossings(start, end, ignore).items()))  # fmt: skip
 
     def reads(self, slots: ReadSlots, polarization_axis: np.ndarray,
               reported_antenna_m: np.ndarray | None = None) -> RFIDReads:  # fmt: skip
@@ -253,7 +307,7 @@ class RFChannel:
         p, dipole = tag_pose_m(self.world, index)
         los = np.linalg.norm(antenna_m - p, axis=1)  # (M,)
         img = np.linalg.norm(antenna_m - p * [1, 1, -1], axis=1)
-        thick, blocked = self._materials(p, antenna_m)
+        thick, excess, excess_img, blocked = self._materials(index, p, antenna_m)
         # Polarization mismatch (one way) from the dipole's projection.
         u = (antenna_m - p) / los[:, None]
         dip_perp = dipole - (u @ dipole)[:, None] * u
@@ -271,9 +325,9 @@ class RFChannel:
         diffuse = np.sum(amp * np.exp(-1j * phase_s), axis=1)
         diffuse_power = np.sum(amp**2, axis=1)
         scale = np.sqrt(1.0 / los**2 / (10 ** (k_db / 10)) / diffuse_power)
-        excess = (cfg.occluder_index - 1.0) * thick
         h1 = (np.exp(-1j * k1 * (los + excess)) / los
-              + cfg.table_reflection * np.exp(-1j * k1 * img) / img + scale * diffuse)  # fmt: skip
+              + self._table_reflection(p, antenna_m, img) * np.exp(-1j * k1 * (img + excess_img))
+              / img + scale * diffuse + self._reradiated(index, p, antenna_m, k1))  # fmt: skip
         occ_loss_db = cfg.occluder_loss_db_per_cm * thick * 100
         gain_db = cfg.antenna_gain_dbi + cfg.tag_gain_dbi - cfg.cable_loss_db - occ_loss_db
         lam = C_M_S / self._freqs[slots.channel]
@@ -285,17 +339,72 @@ class RFChannel:
         snr = 10 ** ((p_rx - reader.noise_floor_dbm) / 10)
         sigma = np.sqrt(reader.phase_noise_floor_rad**2 + 1 / (2 * snr))
         phase = -np.angle(h1**2) + rng.normal(size=len(h1)) * sigma
+        if cfg.tag_orientation_phase_rad:
+            facing = np.abs(u @ tag_face_normal(self.world, index))
+            phase += cfg.tag_orientation_phase_rad * (1.0 - facing)
         rssi = p_rx + rng.normal(scale=0.5, size=len(h1))
         return powered, phase, rssi
 
-    def _materials(self, tag_m: np.ndarray, antenna_m: np.ndarray,
-                   ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-        """(M,) RF-transparent thickness and (M,) blocked on the path from the tag to each
-        antenna position, ray cast once per distinct 1 cm cell of the antenna's path (the
-        items along the path change over centimetres, not over the slots' millimetres)."""
+    def _materials(self, index: int, tag_m: np.ndarray, antenna_m: np.ndarray,
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+        """(M,) each: the RF-transparent thickness, the direct path's excess length, the
+        table-bounced path's excess length (0 unless ``reflected_path_delay``) and
+        blocked, from the tag of object ``index`` at ``tag_m`` to each antenna position;
+        ray cast once per distinct 1 cm cell of the antenna's path (the items along the
+        path change over centimetres, not over the slots' millimetres)."""
         cells, inverse = np.unique(np.round(antenna_m / MATERIAL_CELL_M), axis=0,
                                    return_inverse=True)  # fmt: skip
-        found = [self.path_materials(tag_m, c * MATERIAL_CELL_M) for c in cells]
-        thick = np.array([t for t, _ in found])[inverse.ravel()]
-        blocked = np.array([b for _, b in found])[inverse.ravel()]
-        return thick, blocked
+        rows = []
+        for cell in cells * MATERIAL_CELL_M:
+            through = self.crossings(tag_m, cell)
+            blocked = any(t > 0 and self.world.objects[o].kind.rf_material
+                          is not RFMaterial.TRANSPARENT for o, t in through.items())  # fmt: skip
+            excess = sum((self.index_of(o) - 1.0) * t for o, t in through.items())
+            bounced = 0.0
+            if self.config.reflected_path_delay:
+                image = tag_m * [1.0, 1.0, -1.0]
+                bounce = image + (cell - image) * (tag_m[2] / max(tag_m[2] + cell[2], 1e-9))
+                bounced = self.path_excess_m(tag_m, bounce) + self.path_excess_m(bounce, cell)
+            rows.append((sum(through.values()), excess, bounced, blocked))
+        thick, excess, bounced, blocked = (np.array(col) for col in zip(*rows, strict=True))
+        inverse = inverse.ravel()
+        return thick[inverse], excess[inverse], bounced[inverse], blocked[inverse]
+
+    def _table_reflection(self, tag_m: np.ndarray, antenna_m: np.ndarray, img: np.ndarray,
+                          ) -> np.ndarray | float:  # fmt: skip
+        """The table's one-way reflection coefficient for each (M,) image path of length
+        ``img``: Fresnel's TE coefficient at its angle of incidence, or the constant."""
+        eps = self.config.table_permittivity
+        if eps is None:
+            return self.config.table_reflection
+        cos_i = (antenna_m[:, 2] + tag_m[2]) / img
+        root = np.sqrt(eps - (1.0 - cos_i**2))
+        return (cos_i - root) / (cos_i + root)
+
+    def _reradiated(self, index: int, tag_m: np.ndarray, antenna_m: np.ndarray,
+                    k1: np.ndarray) -> np.ndarray | float:  # fmt: skip
+        """(M,) one-way field re-radiated toward the antenna by the tags near this one
+        (``tag_coupling_m``) and by every other item (``item_scatter_m``,
+        ``metal_scatter_m``): point scatterers with those effective lengths."""
+        cfg, world = self.config, self.world
+        sources: list[tuple[np.ndarray, float]] = []
+        if cfg.tag_coupling_m:
+            for other in self.tagged_objects():
+                q = tag_pose_m(world, other)[0]
+                if other != index and np.linalg.norm(q - tag_m) < COUPLING_RANGE_M:
+                    sources.append((q, cfg.tag_coupling_m))
+        if cfg.item_scatter_m or cfg.metal_scatter_m:
+            centers = world.positions_m()
+            for obj, c in enumerate(centers):
+                if obj == index or world.removed[obj]:
+                    continue
+                metal = world.objects[obj].kind.rf_material is not RFMaterial.TRANSPARENT
+                sources.append((c, cfg.metal_scatter_m if metal else cfg.item_scatter_m))
+        field = np.zeros(len(antenna_m), dtype=complex)
+        for q, length in sources:
+            if length <= 0:
+                continue
+            to_q = np.linalg.norm(antenna_m - q, axis=1)
+            from_q = max(float(np.linalg.norm(q - tag_m)), 0.01)
+            field += length * np.exp(-1j * k1 * (to_q + from_q)) / (to_q * from_q)
+        return field
