@@ -3,13 +3,21 @@
 import dataclasses
 
 import numpy as np
+import pytest
 from conftest import build_handmade
 
 from fusebot.bench.rfid import mount_face
 from fusebot.geometry import sample_polyline
 from fusebot.rf import SearchVolume, localize_tags
+from fusebot.sim.catalog import CATALOG, RFMaterial
 from fusebot.sim.reader import READERS, ReadSlots, slots_along
-from fusebot.sim.rf_channel import ChannelConfig, RFChannel, tag_face_normal, tag_pose_m
+from fusebot.sim.rf_channel import (
+    INDEX_BY_KIND,
+    ChannelConfig,
+    RFChannel,
+    tag_face_normal,
+    tag_pose_m,
+)
 
 VOLUME = SearchVolume((-0.3, -0.3, 0.0), (0.3, 0.3, 0.35))
 IDEAL = READERS["idealized"]
@@ -193,3 +201,34 @@ def test_the_search_scan_with_the_default_fcc_reader_localizes_the_tags():
     assert len(errors) >= 3 and np.median(errors) < 0.015 and max(errors) < 0.05
     hops = np.unique(np.floor(scan.reads.timestamp_s / 0.4))
     assert len(np.unique(scan.reads.frequency_hz)) == 50 and len(hops) > 50  # > 1 cycle
+
+
+def test_the_table_reflects_as_a_dielectric_and_every_transparent_kind_has_an_index():
+    world = build_handmade([("toy_block", (0.0, 0.0))], tagged=(0,))
+    channel = RFChannel(world, ChannelConfig(table_permittivity=4.0), np.random.default_rng(0))
+    tag = np.array([0.0, 0.0, 0.0])
+    above = np.array([[0.0, 0.0, 0.6], [50.0, 0.0, 0.01]])  # normal and near-grazing
+    gamma = channel._table_reflection(tag, above, np.linalg.norm(above - tag * [1, 1, -1], axis=1))
+    assert gamma[0] == pytest.approx((1 - 2.0) / (1 + 2.0)) and gamma[1] < -0.99
+    transparent = {k.name for k in CATALOG.values() if k.rf_material is RFMaterial.TRANSPARENT}
+    assert transparent <= set(INDEX_BY_KIND)
+    assert all(1.0 < n <= 1.6 for n in INDEX_BY_KIND.values())
+
+
+@pytest.mark.parametrize("variant", [{"tag_orientation_phase_rad": 0.5},
+                                     {"tag_coupling_m": 0.01},
+                                     {"item_scatter_m": 0.003, "metal_scatter_m": 0.03},
+                                     {"reflected_path_delay": True},
+                                     {"occluder_index": None}])  # fmt: skip
+def test_each_world_variant_changes_what_the_reader_hears(variant):
+    """Two tags 9 cm apart, one under a notebook, a soda can beside them: each variant
+    moves the phases the reader reports (same draws otherwise)."""
+    world = build_handmade([("toy_block", (0.0, 0.0)), ("sponge", (0.0, 0.07)),
+                            ("soda_can", (-0.12, 0.0)), ("notebook", (0.0, 0.0))],
+                           tagged=(0, 1))  # fmt: skip
+    a = square(half=0.25, n=20)
+    base = listen(world, a)
+    changed = listen(world, a, cfg=ChannelConfig(**variant))
+    assert len(base) == len(changed) > 100
+    moved = np.abs(np.angle(np.exp(1j * (changed.phase_rad - base.phase_rad))))
+    assert np.median(moved) > 0.005
