@@ -11,7 +11,7 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 #: Distributions whose versions change what an episode computes.
-PACKAGES = ("fusebot", "mujoco", "numpy", "scipy")
+PACKAGES = ("fusebot", "mujoco", "numpy", "scipy", "numba")
 
 
 def _git(*args: str) -> str | None:
