@@ -120,7 +120,7 @@ def test_bench_cli_writes_summary_and_report(tmp_path, monkeypatch):
     start, end = read_records(tmp_path / "runs.jsonl")  # written before and after the episodes
     assert start["run_id"] == end["run_id"] and end["finished"] and end["episodes_run"] == 2
     assert len(start["commit"]) == 40 and isinstance(start["dirty"], bool)
-    assert set(start["versions"]) == {"fusebot", "mujoco", "numpy", "scipy"}
+    assert set(start["versions"]) == {"fusebot", "mujoco", "numpy", "scipy", "numba"}
     assert start["configs"]["EpisodeConfig"]["max_actions"] == 15
     assert start["commit"][:10] in report
     episodes = read_records(tmp_path / "episodes.jsonl")
