@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from fusebot.adapters import READER_UNITS, load_reads, read_reader_log, write_reader_log
-from fusebot.cli import READER_UNIT_NAMES, main
+from fusebot.cli import READER_NAMES, READER_UNIT_NAMES, main
 from fusebot.robot import RFIDReads
 
 DATA = Path(__file__).parent / "data"
@@ -61,8 +61,11 @@ def test_a_log_written_in_a_readers_units_reads_back(tmp_path, units):
     assert np.abs(step).max() < 1e-5 and np.abs(back.rssi_dbm - reads.rssi_dbm).max() < 1e-3
 
 
-def test_the_command_line_knows_every_reader_unit_convention():
+def test_the_command_line_knows_every_reader_unit_convention_and_reader_model():
+    from fusebot.sim.reader import READERS
+
     assert set(READER_UNIT_NAMES) == set(READER_UNITS)
+    assert set(READER_NAMES) == set(READERS)
 
 
 def _bad(tmp_path, name, text):

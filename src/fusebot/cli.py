@@ -131,7 +131,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         save_step_figure(index, view, choice, out / f"step_{index + 1:02d}.png", truth.get("xy"))
 
     with console.status(f"{scenario.name} seed {scenario.seed}: build, scan, map, search"):
-        result = run_sim_episode(scenario, policy, on_step=on_step, truth_hook=remember_truth)
+        result = run_sim_episode(scenario, policy, on_step=on_step, truth_hook=remember_truth,
+                                 reader=args.reader)  # fmt: skip
     (out / "episode.json").write_text(json.dumps(result.to_json(), indent=2))
     verdict = "retrieved the target" if result.success else f"failed: {result.failure_reason}"
     console.print(f"{verdict} in {result.n_actions} actions (oracle count "
@@ -322,7 +323,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     suite = get_suite(args.suite)
     policies = parse_policies(args.policies) if args.policies else list(suite.policies)
     out = Path(args.out or f"out/bench/{suite.name}")
-    jobs = [Job(suite.name, args.seed, group, k, scenario, tuple(policies))
+    jobs = [Job(suite.name, args.seed, group, k, scenario, tuple(policies), args.reader)
             for group, k, scenario in suite.scenarios(args.episodes, args.seed)]  # fmt: skip
     episodes = out / "episodes.jsonl"
     already = {r["key"] for r in read_records(episodes)}
@@ -383,6 +384,8 @@ def _parser() -> argparse.ArgumentParser:
         help="fusebot, expected-payoff, fusebot-no-rf, xray, xray-gq, naive, largest, random "
         "or oracle"
     )
+    s.add_argument("--reader", choices=READER_NAMES, default="fcc",
+                   help="the world's RFID reader (default fcc: a hopping commercial reader)")
     s.add_argument("--out", default="out/demo", help="output folder")
     s.set_defaults(func=_cmd_demo)
 
@@ -401,6 +404,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--policies", default=None, help="comma-separated; default: the suite's")
     s.add_argument("--workers", type=_positive_int, default=1, help="episodes run in parallel")
     s.add_argument("--backend", choices=("local", "ray"), default="local")
+    s.add_argument("--reader", choices=READER_NAMES, default="fcc",
+                   help="the world's RFID reader (default fcc: a hopping commercial reader)")
     s.add_argument("--out", default=None, help="output folder (default out/bench/SUITE)")
     s.set_defaults(func=_cmd_bench)
 
@@ -431,6 +436,8 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+#: The world's reader models (fusebot.sim.reader.READERS), for ``--reader``.
+READER_NAMES = ("fcc", "etsi", "idealized")
 #: Reader unit conventions ``fusebot rf localize --units`` accepts (fusebot.adapters).
 READER_UNIT_NAMES = ("impinj", "impinj-etsi", "thingmagic", "si")
 

@@ -7,6 +7,7 @@ import numpy as np
 from fusebot.bench.policies import POLICIES
 from fusebot.search.episode import EpisodeConfig, EpisodeResult, StepHook, run_episode
 from fusebot.sim.generate import GeneratedWorld
+from fusebot.sim.reader import READERS
 from fusebot.sim.robot import SimRobot
 from fusebot.sim.scenario import Scenario
 from fusebot.sim.truth import oracle_actions
@@ -20,6 +21,7 @@ def run_sim_episode(
     truth_hook=None,
     built: GeneratedWorld | None = None,
     world_time_s: dict[str, float] | None = None,
+    reader: str = "fcc",
 ) -> EpisodeResult:
     """Build the scenario's world (or search a fork of ``built``, the same world already
     generated), search it with the policy named ``policy`` (a key of
@@ -28,8 +30,9 @@ def run_sim_episode(
 
     ``truth_hook(robot)`` is called once the world is built (pictures that need truth).
     ``world_time_s``, if given, is filled with the simulator's wall time by part
-    (:attr:`SimRobot.world_time_s`)."""
-    with SimRobot(scenario, built=built) as robot:
+    (:attr:`SimRobot.world_time_s`). ``reader``: the world's RFID reader, a key of
+    :data:`~fusebot.sim.reader.READERS`."""
+    with SimRobot(scenario, built=built, reader=READERS[reader]) as robot:
         world = robot.generated.world
         searcher = POLICIES[policy](robot)
         result = EpisodeResult(searcher.name, scenario.name, scenario.seed,

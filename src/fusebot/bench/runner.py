@@ -41,9 +41,13 @@ class Job:
     index: int
     scenario: Scenario
     policies: tuple[str, ...]
+    reader: str = "fcc"
 
     def key(self, policy: str) -> str:
-        return f"{self.suite}/seed{self.seed}/{self.group}/{self.index}/{policy}"
+        """The record's key; a world with another reader than the default's is another
+        episode (``.../policy@reader``)."""
+        tail = "" if self.reader == "fcc" else f"@{self.reader}"
+        return f"{self.suite}/seed{self.seed}/{self.group}/{self.index}/{policy}{tail}"
 
 
 def run_job(job: Job, run_id: str | None = None) -> list[dict]:
@@ -60,7 +64,7 @@ def run_job(job: Job, run_id: str | None = None) -> list[dict]:
     from fusebot.sim.generate import generate_world
 
     heads = {p: {"key": job.key(p), "run_id": run_id, "suite": job.suite, "seed": job.seed,
-                 "group": job.group, "index": job.index, "policy": p,
+                 "group": job.group, "index": job.index, "policy": p, "reader": job.reader,
                  "scenario": job.scenario.model_dump(mode="json")}
              for p in job.policies}  # fmt: skip
     t0 = time.perf_counter()
@@ -76,7 +80,8 @@ def run_job(job: Job, run_id: str | None = None) -> list[dict]:
         for policy in job.policies:
             t = time.perf_counter()
             world_s: dict[str, float] = {}
-            result = run_sim_episode(job.scenario, policy, built=built, world_time_s=world_s)
+            result = run_sim_episode(job.scenario, policy, built=built, world_time_s=world_s,
+                                     reader=job.reader)  # fmt: skip
             wall = time.perf_counter() - t
             parts = {f"{part}_s": world_s.get(part, 0.0) for part in WORLD_PARTS}
             parts["searcher_s"] = result.planning_time_s
