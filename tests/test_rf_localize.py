@@ -365,3 +365,18 @@ def test_a_reader_that_relocks_on_every_hop_gets_an_offset_per_stay():
     assert np.linalg.norm(relocked.position_m - tag) < 2e-3
     fixed = localize_tags(reads, VOLUME, config=FREE_SPACE).estimates["E2"]
     assert np.linalg.norm(fixed.position_m - tag) > 5 * np.linalg.norm(relocked.position_m - tag)
+
+
+def test_reads_count_as_independent_by_the_stretches_of_path_each_channel_covers():
+    """Residuals correlate over half a wavelength of motion: a reader on every channel
+    along 1 m counts channels x 1 m / (lambda / 2); one whose channels each cover two
+    10 cm stays counts a few per channel."""
+    from fusebot.rf.localize import _independent_reads
+
+    wavelength = 0.33
+    line = np.column_stack([np.linspace(0, 1, 101), np.zeros(101), np.full(101, 0.6)])
+    every = np.repeat(line, 4, axis=0), np.tile(np.arange(4), 101)
+    assert _independent_reads(*every, wavelength) == pytest.approx(4 * 1.0 / (wavelength / 2))
+    hops = np.arange(101) // 10 % 5  # stays of 10 positions (9 cm) on 5 channels, in turn
+    counted = _independent_reads(line, hops, wavelength)
+    assert counted == pytest.approx(11, abs=0.5)  # 11 stays, each under half a wavelength

@@ -471,10 +471,8 @@ def localize_tag(
     dof = max(len(r) - len(best.x) - n_groups, 1)
     sigma2 = max(float(r @ r) / dof, (m * PHASE_NOISE_FLOOR_RAD) ** 2)
     # Multipath residuals are correlated over about half a wavelength of antenna motion:
-    # count independent reads as channels x (path length / (lambda / 2)), not N.
-    path_m = float(np.linalg.norm(np.diff(a, axis=0), axis=1).sum())
-    n_eff = len(np.unique(f)) * max(path_m / (C_M_S / f.max() / 2), 1.0)
-    sigma2 *= max(len(a) / n_eff, 1.0)
+    # count independent reads as the half wavelengths each offset group's reads cover.
+    sigma2 *= max(len(a) / _independent_reads(a, channel, C_M_S / f.max()), 1.0)
     # Position covariance, the reflection coefficient marginalised out, plus what the
     # excess model's own error moves the estimate by.
     w, V = np.linalg.eigh(best.jac.T @ best.jac)
@@ -492,6 +490,22 @@ def localize_tag(
         epc, best.x[:3].copy(), cov, residual, len(a),
         Quality.AMBIGUOUS if ambiguous else Quality.OK, score,
     )  # fmt: skip
+
+
+def _independent_reads(antenna_m: np.ndarray, group: np.ndarray, wavelength_m: float) -> float:
+    """How many independent reads (N, 3) ``antenna_m`` in offset groups ``group`` (N,) are
+    worth when their residuals are correlated over half a wavelength of antenna motion:
+    per group, each continuous stretch of path (reads in order less than a quarter
+    wavelength apart) counts its length over half a wavelength, and at least one. A reader
+    that reads every channel along the whole path gets channels x path / (lambda / 2); a
+    hopping one, whose channels each cover a few short stays, far fewer."""
+    order = np.lexsort((np.arange(len(group)), group))
+    steps = np.linalg.norm(np.diff(antenna_m[order], axis=0), axis=1)
+    joined = (group[order][1:] == group[order][:-1]) & (steps < wavelength_m / 4)
+    stretch = np.concatenate([[0], np.cumsum(~joined)])
+    length = np.bincount(stretch[1:], weights=np.where(joined, steps, 0.0),
+                         minlength=stretch[-1] + 1)  # fmt: skip
+    return float(np.maximum(length / (wavelength_m / 2), 1.0).sum())
 
 
 def _excess_model_covariance(x, args, cfg: LocalizerConfig) -> np.ndarray:
