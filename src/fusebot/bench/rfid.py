@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fusebot.bench.provenance import provenance
 from fusebot.geometry import square_scan_poses
 from fusebot.rf import EFFECTIVE_INDEX, LocalizerConfig, Quality, SearchVolume, localize_tags
 from fusebot.search import run_scan
@@ -187,6 +188,7 @@ def run_rfid_bench(
     out.mkdir(parents=True, exist_ok=True)
     rows_path = out / "tags.jsonl"
     rows_path.write_text("")
+    run = provenance()  # before the first scan: what ran, from what
     rows: dict[str, list[dict]] = {name: [] for name in SETTINGS}
     default = next(iter(SETTINGS))
     t_start = time.perf_counter()
@@ -223,6 +225,7 @@ def run_rfid_bench(
                               len(reader.frequencies_hz)]},  # fmt: skip
         "worlds": world_index,
         "seed": seed,
+        "provenance": run,
         "wall_time_s": time.perf_counter() - t_start,
         "machine": f"{platform.machine()} {platform.system()}, {platform.python_version()}",
     }
