@@ -232,3 +232,12 @@ def test_each_world_variant_changes_what_the_reader_hears(variant):
     assert len(base) == len(changed) > 100
     moved = np.abs(np.angle(np.exp(1j * (changed.phase_rad - base.phase_rad))))
     assert np.median(moved) > 0.005
+
+
+def test_every_rfid_bench_setting_is_a_valid_world():
+    from fusebot.bench.rfid import SETTINGS, setting
+
+    assert next(iter(SETTINGS)) == "fcc"  # the default world's row comes first
+    for name in SETTINGS:
+        channel, reader = setting(name)
+        assert isinstance(channel, ChannelConfig) and reader.name == SETTINGS[name][1]
