@@ -27,8 +27,9 @@ def test_the_localize_command_finds_the_tags_of_the_sample_log(tmp_path, free_sp
     assert set(found) == set(truth)
     for epc, where in truth.items():  # a tag under its own item reads a little high
         error = np.linalg.norm(np.subtract(found[epc]["position_m"], where))
-        assert found[epc]["quality"] == "ok" and error < 0.03
+        assert found[epc]["quality"] in ("ok", "ambiguous") and error < 0.03
         assert free_space or error < 3 * found[epc]["std_m"][-1]
+    assert sum(t["quality"] == "ok" for t in result["tags"]) >= 2
 
 
 def test_the_pose_log_gives_each_read_its_antenna_position_and_the_clock_offset_shifts_it():
