@@ -78,6 +78,16 @@ def test_line_scan_reports_its_ambiguity():
     assert abs(V[0, -1]) < 0.2
 
 
+def test_an_estimate_stopped_at_the_volumes_face_says_so():
+    """A tag beyond the volume's +x face is fitted against it and flagged ``x+``; one inside
+    is not flagged."""
+    inside, beyond = np.array([0.1, 0.0, 0.05]), np.array([0.6, 0.0, 0.05])
+    for tag, faces in ((inside, ()), (beyond, ("x+",))):
+        a, f, th = measure(square_path(), tag, np.random.default_rng(2))
+        est = localize_tag(a, f, th, VOLUME, "E2", FREE_SPACE)
+        assert est.at_bounds == faces
+
+
 def test_too_few_reads_is_flagged_not_a_number():
     a, f, th = measure(square_path()[:2], np.array([0.0, 0.0, 0.1]), np.random.default_rng(3))
     est = localize_tag(a[:6], f[:6], th[:6], VOLUME)

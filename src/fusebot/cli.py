@@ -264,7 +264,9 @@ def _cmd_rf_localize(args: argparse.Namespace) -> int:
 
     for row in rows:
         table.add_row(row["epc"], cm(row["position_m"], ", ", 1), cm(row["std_m"], " / ", 2),
-                      row["quality"] + (f": {row['reason']}" if row["reason"] else ""),
+                      row["quality"] + (f": {row['reason']}" if row["reason"] else "")
+                      + (f", on the volume's {' '.join(row['at_bounds'])}" if row["at_bounds"]
+                         else ""),
                       str(row["n_reads"]))  # fmt: skip
     console.print(table)
     if args.out:
@@ -285,7 +287,8 @@ def _estimate_json(est) -> dict:
     return {"epc": est.epc, "quality": est.quality.value, "reason": est.reason,
             "n_reads": est.n_reads, "residual_rad": est.residual_rad,
             "position_m": plain(est.position_m), "std_m": plain(est.std_m),
-            "covariance_m2": plain(est.covariance_m2)}  # fmt: skip
+            "covariance_m2": plain(est.covariance_m2),
+            "at_bounds": list(est.at_bounds)}  # fmt: skip
 
 
 def _positive_float(text: str) -> float:

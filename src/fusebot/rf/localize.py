@@ -49,6 +49,8 @@ MIN_APERTURE_M = 0.05
 #: The phase noise the covariance assumes at least (phase quantization and thermal noise of
 #: real readers), radians; keeps unobservable directions visible on noise-free data.
 PHASE_NOISE_FLOOR_RAD = 0.01
+#: An estimate this close to a face of the search volume stands on it, meters.
+AT_BOUNDS_M = 1e-3
 #: An estimate whose largest standard deviation exceeds this is ambiguous, meters.
 AMBIGUOUS_STD_M = 0.03
 #: A refined hologram peak whose fit cost is within this factor of the best one, farther
@@ -100,6 +102,10 @@ class TagEstimate:
             or failed.
         hologram_peak: normalised hologram value at the estimate, in [0, 1].
         reason: why there is no estimate (too_few_reads, failed), else None.
+        at_bounds: the faces of the search volume the estimate stands on (within
+            :data:`AT_BOUNDS_M`), named ``x-``, ``x+``, ``y-``, ``y+``, ``z-``, ``z+``: the fit
+            was stopped there, so that coordinate says only "at least this far" (``z-`` is
+            the table when the volume starts at it).
     """
 
     epc: str
@@ -110,6 +116,7 @@ class TagEstimate:
     quality: Quality
     hologram_peak: float = 0.0
     reason: str | None = None
+    at_bounds: tuple[str, ...] = ()
 
     @property
     def std_m(self) -> np.ndarray | None:
@@ -489,7 +496,19 @@ def localize_tag(
     return TagEstimate(
         epc, best.x[:3].copy(), cov, residual, len(a),
         Quality.AMBIGUOUS if ambiguous else Quality.OK, score,
+        at_bounds=_faces_touched(best.x[:3], lo, hi),
     )  # fmt: skip
+
+
+def _faces_touched(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> tuple[str, ...]:
+    """The faces of the box [``lower``, ``upper``] (3,) that (3,) ``x`` stands on."""
+    faces = []
+    for axis, name in enumerate("xyz"):
+        if x[axis] - lower[axis] < AT_BOUNDS_M:
+            faces.append(f"{name}-")
+        if upper[axis] - x[axis] < AT_BOUNDS_M:
+            faces.append(f"{name}+")
+    return tuple(faces)
 
 
 def _independent_reads(antenna_m: np.ndarray, group: np.ndarray, wavelength_m: float) -> float:
