@@ -45,9 +45,6 @@ class SimRobot:
         world_time_s: this machine's wall time spent simulating, by part: ``render``
             (RGB-D frames and their noise), ``physics`` (grasps and resettling) and ``rf``
             (the channel's reads along each move), seconds.
-        antenna_track: (motion clock s, (3,) reported antenna position) at each camera
-            move's start, end of the starting pause, end of travel and end: linear in
-            between, what the arm's own pose log would say (for reader-log samples).
     """
 
     def __init__(
@@ -82,7 +79,6 @@ class SimRobot:
         self._tool_m = self._T_world_cam[:3, 3].copy()
         self._motion_time_s = 0.0
         self._antenna_error_m = self._kinematic_error_m(self._T_world_cam)
-        self.antenna_track: list[tuple[float, np.ndarray]] = []
         self.outcomes: list[GraspOutcome] = []
         self.world_time_s: dict[str, float] = defaultdict(float)
 
@@ -130,10 +126,6 @@ class SimRobot:
         polarization = np.repeat(T[None, :3, 1], len(slots.antenna_m), axis=0)
         with self._clock("rf"):
             self._reads.append(self.channel.reads(slots, polarization, reported))
-        if duration > 0:
-            seen_from, seen_to = start + self._antenna_error_m, end + error_end
-            self.antenna_track += [(t0, seen_from), (t0 + pause / 2, seen_from),
-                                   (t0 + duration - pause / 2, seen_to), (t0 + duration, seen_to)]
         self._T_world_cam, self._antenna_error_m = T, error_end
         self._tool_m = T[:3, 3].copy()
 
