@@ -63,10 +63,10 @@ def test_a_log_written_in_a_readers_units_reads_back(tmp_path, units):
 
 
 def test_the_command_line_knows_every_reader_unit_convention_and_reader_model():
-    from fusebot.sim.reader import READERS
+    from fusebot.sim.reader import DEFAULT_READER, READERS
 
     assert set(READER_UNIT_NAMES) == set(READER_UNITS)
-    assert set(READER_NAMES) == set(READERS)
+    assert set(READER_NAMES) == set(READERS) and READER_NAMES[0] == DEFAULT_READER
 
 
 def _bad(tmp_path, name, text):

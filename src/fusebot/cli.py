@@ -387,7 +387,7 @@ def _parser() -> argparse.ArgumentParser:
         help="fusebot, expected-payoff, fusebot-no-rf, xray, xray-gq, naive, largest, random "
         "or oracle"
     )
-    s.add_argument("--reader", choices=READER_NAMES, default="fcc",
+    s.add_argument("--reader", choices=READER_NAMES, default=READER_NAMES[0],
                    help="the world's RFID reader (default fcc: a hopping commercial reader)")
     s.add_argument("--out", default="out/demo", help="output folder")
     s.set_defaults(func=_cmd_demo)
@@ -407,7 +407,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--policies", default=None, help="comma-separated; default: the suite's")
     s.add_argument("--workers", type=_positive_int, default=1, help="episodes run in parallel")
     s.add_argument("--backend", choices=("local", "ray"), default="local")
-    s.add_argument("--reader", choices=READER_NAMES, default="fcc",
+    s.add_argument("--reader", choices=READER_NAMES, default=READER_NAMES[0],
                    help="the world's RFID reader (default fcc: a hopping commercial reader)")
     s.add_argument("--out", default=None, help="output folder (default out/bench/SUITE)")
     s.set_defaults(func=_cmd_bench)
@@ -439,7 +439,8 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-#: The world's reader models (fusebot.sim.reader.READERS), for ``--reader``.
+#: The world's reader models (fusebot.sim.reader.READERS, the default first), for
+#: ``--reader``; kept here so that parsing imports no simulator.
 READER_NAMES = ("fcc", "etsi", "idealized")
 #: Reader unit conventions ``fusebot rf localize --units`` accepts (fusebot.adapters).
 READER_UNIT_NAMES = ("impinj", "impinj-etsi", "thingmagic", "si")

@@ -7,7 +7,7 @@ import numpy as np
 from fusebot.bench.policies import POLICIES
 from fusebot.search.episode import EpisodeConfig, EpisodeResult, StepHook, run_episode
 from fusebot.sim.generate import GeneratedWorld
-from fusebot.sim.reader import READERS
+from fusebot.sim.reader import DEFAULT_READER, READERS
 from fusebot.sim.robot import SimRobot
 from fusebot.sim.scenario import Scenario
 from fusebot.sim.truth import oracle_actions
@@ -21,7 +21,7 @@ def run_sim_episode(
     truth_hook=None,
     built: GeneratedWorld | None = None,
     world_time_s: dict[str, float] | None = None,
-    reader: str = "fcc",
+    reader: str = DEFAULT_READER,
 ) -> EpisodeResult:
     """Build the scenario's world (or search a fork of ``built``, the same world already
     generated), search it with the policy named ``policy`` (a key of

@@ -17,6 +17,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+from fusebot.sim.reader import DEFAULT_READER
 from fusebot.sim.scenario import Scenario, ScenarioError
 
 #: Fields of a record that describe this run and machine, not the episode; they differ
@@ -41,12 +42,12 @@ class Job:
     index: int
     scenario: Scenario
     policies: tuple[str, ...]
-    reader: str = "fcc"
+    reader: str = DEFAULT_READER
 
     def key(self, policy: str) -> str:
         """The record's key; a world with another reader than the default's is another
         episode (``.../policy@reader``)."""
-        tail = "" if self.reader == "fcc" else f"@{self.reader}"
+        tail = "" if self.reader == DEFAULT_READER else f"@{self.reader}"
         return f"{self.suite}/seed{self.seed}/{self.group}/{self.index}/{policy}{tail}"
 
 

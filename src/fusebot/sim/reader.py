@@ -113,7 +113,9 @@ def _commercial(name: str, first_hz: float, step_hz: float, n: int, dwell_s: flo
                        antenna_rotation_error_rad=float(np.deg2rad(0.1)))  # fmt: skip
 
 
-#: The reader models by name; the world's default is ``fcc``.
+#: The world's reader unless a run says otherwise.
+DEFAULT_READER = "fcc"
+#: The reader models by name; the world's default is :data:`DEFAULT_READER`.
 READERS: dict[str, ReaderModel] = {
     "idealized": ReaderModel("idealized", tuple(float(f) for f in np.linspace(860e6, 960e6, 16)),
                              dwell_s=None, reads_per_s=1.0, read_rate=0.9),  # fmt: skip

@@ -36,7 +36,7 @@ import numpy as np
 from fusebot.robot import RFIDReads
 from fusebot.sim.catalog import RFMaterial
 from fusebot.sim.model import GROUP_DISTRACTOR, GROUP_TARGET
-from fusebot.sim.reader import READERS, ReaderModel, ReadSlots
+from fusebot.sim.reader import DEFAULT_READER, READERS, ReaderModel, ReadSlots
 from fusebot.sim.world import World
 
 C_M_S = 299_792_458.0
@@ -158,14 +158,14 @@ class RFChannel:
                  reader: ReaderModel | None = None) -> None:  # fmt: skip
         self.world = world
         self.config = config
-        self.reader = reader or READERS["fcc"]
+        self.reader = reader or READERS[DEFAULT_READER]
         self._rng = rng
         self._freqs = np.asarray(self.reader.frequencies_hz, dtype=float)
         tagged = [o.index for o in world.objects if o.tag is not None]
-        self._reader_offsets = rng.uniform(0, 2 * np.pi, len(self._freqs))
+        reader_offsets = rng.uniform(0, 2 * np.pi, len(self._freqs))
         span = (self._freqs - self._freqs.mean()) / 100e6
         self._offsets = {
-            i: self._reader_offsets + rng.uniform(0, 2 * np.pi)
+            i: reader_offsets + rng.uniform(0, 2 * np.pi)
             + rng.normal(scale=config.chip_phase_slope_std_rad) * span
             for i in tagged
         }  # fmt: skip
@@ -223,9 +223,17 @@ class RFChannel:
         """(total RF-transparent thickness in m, blocked by metal/liquid) on the segment
         (see :meth:`crossings`)."""
         through = self.crossings(start, end, ignore)
-        blocked = any(t > 0 and self.world.objects[o].kind.rf_material is not RFMaterial.TRANSPARENT
-                      for o, t in through.items())  # fmt: skip
-        return float(sum(through.values())), blocked
+        return float(sum(through.values())), self._blocked(through)
+
+    def _blocked(self, through: dict[int, float]) -> bool:
+        """Whether a metal or liquid item lies on a path (:meth:`crossings`'s answer)."""
+        return any(t > 0 and self.world.objects[o].kind.rf_material is not RFMaterial.TRANSPARENT
+                   for o, t in through.items())  # fmt: skip
+
+    def _excess(self, through: dict[int, float]) -> float:
+        """Extra electrical length, m, of a path (:meth:`crossings`'s answer): sum of
+        (n - 1) x the length inside each item (:meth:`index_of`)."""
+        return float(sum((self.index_of(o) - 1.0) * t for o, t in through.items()))
 
     def index_of(self, obj: int) -> float:
         """The refractive index of object ``obj``'s material at UHF: the config's one
@@ -236,10 +244,8 @@ class RFChannel:
 
     def path_excess_m(self, start: np.ndarray, end: np.ndarray, ignore: int | None = None,
                       ) -> float:  # fmt: skip
-        """Extra electrical length, m, the items on the segment add: sum of (n - 1) x
-        the length inside each (:meth:`crossings`, :meth:`index_of`)."""
-        return float(sum((self.index_of(o) - 1.0) * t
-                         for o, t in self.crossings(start, end, ignore).items()))  # fmt: skip
+        """Extra electrical length, m, the items on the segment add (:meth:`_excess`)."""
+        return self._excess(self.crossings(start, end, ignore))
 
     def reads(self, slots: ReadSlots, polarization_axis: np.ndarray,
               reported_antenna_m: np.ndarray | None = None) -> RFIDReads:  # fmt: skip
@@ -357,15 +363,13 @@ class RFChannel:
         rows = []
         for cell in cells * MATERIAL_CELL_M:
             through = self.crossings(tag_m, cell)
-            blocked = any(t > 0 and self.world.objects[o].kind.rf_material
-                          is not RFMaterial.TRANSPARENT for o, t in through.items())  # fmt: skip
-            excess = sum((self.index_of(o) - 1.0) * t for o, t in through.items())
             bounced = 0.0
             if self.config.reflected_path_delay:
                 image = tag_m * [1.0, 1.0, -1.0]
                 bounce = image + (cell - image) * (tag_m[2] / max(tag_m[2] + cell[2], 1e-9))
                 bounced = self.path_excess_m(tag_m, bounce) + self.path_excess_m(bounce, cell)
-            rows.append((sum(through.values()), excess, bounced, blocked))
+            rows.append((sum(through.values()), self._excess(through), bounced,
+                         self._blocked(through)))  # fmt: skip
         thick, excess, bounced, blocked = (np.array(col) for col in zip(*rows, strict=True))
         inverse = inverse.ravel()
         return thick[inverse], excess[inverse], bounced[inverse], blocked[inverse]

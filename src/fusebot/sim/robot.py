@@ -22,7 +22,7 @@ from fusebot.sim.camera import DepthNoise
 from fusebot.sim.generate import GeneratedWorld, generate_world
 from fusebot.sim.gripper import GraspOutcome, execute_grasp
 from fusebot.sim.motion import MotionModel
-from fusebot.sim.reader import READERS, ReaderModel, slots_along
+from fusebot.sim.reader import DEFAULT_READER, READERS, ReaderModel, slots_along
 from fusebot.sim.rf_channel import ChannelConfig, RFChannel
 from fusebot.sim.scenario import Scenario
 from fusebot.sim.world import SettleTolerance
@@ -59,7 +59,8 @@ class SimRobot:
     ) -> None:
         """``built``: a world already generated for ``scenario``; the robot searches a fork
         of it (so one build serves every policy) instead of generating its own.
-        ``reader``: the RFID reader (default: the FCC hopping reader, ``READERS["fcc"]``).
+        ``reader``: the RFID reader (default: :data:`~fusebot.sim.reader.DEFAULT_READER`'s,
+        the FCC hopping reader).
         """
         self.scenario = scenario
         self.generated: GeneratedWorld = (
@@ -71,7 +72,7 @@ class SimRobot:
         self._sensor_rng = np.random.default_rng(seed)
         rf_seed = np.random.SeedSequence([scenario.seed, self.generated.attempt, 2])
         self.channel = RFChannel(self.generated.world, channel or ChannelConfig(),
-                                 np.random.default_rng(rf_seed), reader or READERS["fcc"])
+                                 np.random.default_rng(rf_seed), reader or READERS[DEFAULT_READER])
         arm_seed = np.random.SeedSequence([scenario.seed, self.generated.attempt, 4])
         self._arm_rng = np.random.default_rng(arm_seed)
         self._reads: list[RFIDReads] = []
