@@ -24,6 +24,7 @@ and counted. Bad input is a ``ValueError`` naming the file, the line and the col
 from __future__ import annotations
 
 import csv
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -193,14 +194,12 @@ def load_reads(
         if offset.shape != (3,) or not np.all(np.isfinite(offset)):
             raise ValueError(f"antenna_offset_m: expected 3 finite numbers, got {offset}")
     reads = read_reader_log(reads_path, units)
-    reads = RFIDReads(reads.epc, reads.antenna_m, reads.frequency_hz, reads.phase_rad,
-                      reads.rssi_dbm, reads.timestamp_s + clock_offset_s, reads.antenna_port)
-    position, inside = read_pose_log(poses_path).antenna_at(reads.timestamp_s, antenna_offset_m)
+    time_s = reads.timestamp_s + clock_offset_s
+    position, inside = read_pose_log(poses_path).antenna_at(time_s, antenna_offset_m)
     if not inside.any():
         raise ValueError(f"{reads_path}: no read falls within the pose log's time span "
                          f"({poses_path}); check the clocks (clock_offset_s)")  # fmt: skip
-    located = RFIDReads(reads.epc, position, reads.frequency_hz, reads.phase_rad,
-                        reads.rssi_dbm, reads.timestamp_s, reads.antenna_port)
+    located = dataclasses.replace(reads, antenna_m=position, timestamp_s=time_s)
     return located.select(inside), int((~inside).sum())
 
 

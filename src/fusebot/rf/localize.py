@@ -518,7 +518,7 @@ def _independent_reads(antenna_m: np.ndarray, group: np.ndarray, wavelength_m: f
     wavelength apart) counts its length over half a wavelength, and at least one. A reader
     that reads every channel along the whole path gets channels x path / (lambda / 2); a
     hopping one, whose channels each cover a few short stays, far fewer."""
-    order = np.lexsort((np.arange(len(group)), group))
+    order = np.argsort(group, kind="stable")
     steps = np.linalg.norm(np.diff(antenna_m[order], axis=0), axis=1)
     joined = (group[order][1:] == group[order][:-1]) & (steps < wavelength_m / 4)
     stretch = np.concatenate([[0], np.cumsum(~joined)])

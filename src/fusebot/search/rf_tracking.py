@@ -18,7 +18,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fusebot.rf import ExcessModel, Localization, Quality, SearchVolume, localize_tag
+from fusebot.rf import (
+    ExcessModel,
+    Localization,
+    Quality,
+    SearchVolume,
+    localize_tag,
+    offset_groups,
+)
 from fusebot.robot import RFIDReads
 
 #: Reads a batch must hold (of any tag) before a tag's silence in it counts: a reader that
@@ -104,7 +111,8 @@ class TagTracker:
                 continue
             self._tried_reads[epc] = len(mine)
             est = localize_tag(mine.antenna_m, mine.frequency_hz, mine.phase_rad, self.volume,
-                               epc, overburden=overburden)  # fmt: skip
+                               epc, overburden=overburden,
+                               offset_group=offset_groups(mine))  # fmt: skip
             if est.quality in (Quality.OK, Quality.AMBIGUOUS):
                 fixed[epc] = est
                 self.dropped.pop(epc, None)
