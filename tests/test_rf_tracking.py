@@ -60,7 +60,7 @@ def test_a_lifted_tag_loses_its_kernel_and_the_others_keep_theirs(scanned):
 def test_a_tag_where_the_grasp_changed_the_scene_is_localized_again(scanned):
     robot, mapping, index = scanned
     located = {e: est for e, est in mapping.localization.estimates.items()
-               if est.position_m is not None and not robot.generated.world.removed[index[e]]}
+               if est.quality == Quality.OK and not robot.generated.world.removed[index[e]]}
     epc, est = sorted(located.items())[-1]
     tracker = TagTracker(mapping.localization, grid_volume(mapping.occupancy.grid))
     surface = Overburden(mapping.surface)

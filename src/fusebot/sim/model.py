@@ -26,7 +26,8 @@ PAD_HALF_M = (0.006, 0.011, 0.025)
 GRIP_FORCE_N = 20.0
 #: Finger pad contacts and finger limits as a direct spring-damper (N/m, N s/m): MuJoCo's
 #: default contacts are soft relative to body mass, and a 20 N squeeze on 0.1 kg fingers
-#: would push the pads through a light item. ``solmix`` lets the pads' setting dominate.
+#: would push the pads through a light item. The pads' ``priority`` makes their setting the
+#: contact's (``solmix``, which mixed it in, is gone from MuJoCo 4.1).
 PAD_SOLREF = "-20000 -80"
 #: Finger closing speed, m/s per finger (2F-85: 20-150 mm/s).
 FINGER_SPEED_M_S = 0.1
@@ -79,7 +80,7 @@ def _gripper_xml() -> str:
         '<joint name="finger_{side}" type="slide" axis="{ax} 0 0" range="0 0.0425" damping="5" '
         'solreflimit="{solref}"/>'
         '<geom name="pad_{side}" type="box" size="{px} {py} {pz}" mass="0.1" '
-        'friction="1.5 0.01 0.005" condim="6" solref="{solref}" solmix="1000" '
+        'friction="1.5 0.01 0.005" condim="6" solref="{solref}" priority="1" '
         'rgba="0.2 0.2 0.2 1" group="3"/></body>'
     )
     open_x = 0.0425 + px
