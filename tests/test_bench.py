@@ -128,13 +128,17 @@ def test_bench_cli_writes_summary_and_report(tmp_path, monkeypatch):
 
 
 def test_rf_stats_count_the_errors_within_the_reported_std():
-    def row(error, std, reads=50):
+    def row(error, std, reads=50, unseen=0):
         return {"localizer": "overburden", "error_m": error, "std_max_m": std,
+                "axis_error_over_std": None if error is None else error / std / 2,
+                "n_unobservable": None if error is None else unseen,
                 "occluded": False, "n_reads": reads, "quality": "ok"}  # fmt: skip
 
     rows = [row(e, 0.02) for e in (0.01, 0.03, 0.05, 0.07)] + [row(None, None, reads=0)]
+    rows[0]["n_unobservable"] = 1
     stats = accuracy(rows)
     assert stats["within_k_std"] == {"1": 0.25, "2": 0.5, "3": 0.75}
+    assert stats["within_3_std_every_axis"] == 1.0 and stats["n_unobservable"] == 1
     assert stats["n_localized"] == 4 and stats["read_fraction"] == 0.8
 
 

@@ -6,6 +6,7 @@ import pytest
 from fusebot.geometry import Workspace, sample_polyline
 from fusebot.perception import HeightMap
 from fusebot.rf import (
+    AxisQuality,
     LocalizerConfig,
     Overburden,
     Quality,
@@ -67,15 +68,37 @@ def test_error_grows_smoothly_with_noise():
     assert medians[2] / medians[1] < 6 and medians[1] / medians[0] < 8
 
 
-def test_line_scan_reports_its_ambiguity():
+def test_a_line_scan_reports_the_ring_it_sees_and_the_angle_it_cannot():
+    """Along a straight line the phases depend only on the along-line position and the
+    distance from the line: the angle around it comes back unobservable (not as a huge or
+    a numerically tiny variance), the ring's two coordinates with stds that hold the error."""
     line = np.column_stack([np.linspace(-0.35, 0.35, 36), np.zeros(36), np.full(36, 0.6)])
-    a, f, th = measure(line, np.array([0.1, 0.1, 0.1]), np.random.default_rng(2), 0.02)
+    rng = np.random.default_rng(2)
+    exact = LocalizerConfig(table_z_m=None, model_error_std_m=(0.0, 0.0))  # the model is right
+    normalized = []
+    for tag in rng.uniform([-0.3, -0.3, 0.0], [0.3, 0.3, 0.25], size=(12, 3)):
+        a, f, th = measure(line, tag, rng, 0.05)
+        est = localize_tag(a, f, th, VOLUME, config=exact)
+        assert est.quality is Quality.AMBIGUOUS
+        (unseen,) = est.unobservable  # one direction: around the line, where it stands
+        p = est.position_m
+        radial = (p - [p[0], 0.0, 0.6]) / np.linalg.norm(p[1:] - [0.0, 0.6])
+        assert abs(unseen[0]) < 0.05 and abs(unseen @ radial) < 0.1
+        assert [ax.quality for ax in est.axes][-1] is AxisQuality.UNOBSERVABLE
+        assert np.isinf(est.std_m[-1]) and 1e-4 < est.observable_std_m < 0.03
+        ring = est.line
+        assert ring is not None and abs(ring.direction[0]) > 0.999
+        normalized.append((ring.of(tag) - [ring.along_m, ring.radius_m]) / ring.std_m)
+    normalized = np.abs(normalized)
+    assert np.mean(normalized <= 3) >= 0.9
+    assert 0.4 < np.sqrt(np.mean(normalized**2)) < 2.5  # neither inflated nor overconfident
+
+
+def test_a_planar_scan_sees_every_direction():
+    a, f, th = measure(square_path(), np.array([0.1, 0.1, 0.1]), np.random.default_rng(2), 0.02)
     est = localize_tag(a, f, th, VOLUME, config=FREE_SPACE)
-    assert est.quality is Quality.AMBIGUOUS
-    assert est.std_m[-1] > 0.05  # the rotation about the scan line is not observed
-    # The direction it is unsure about is perpendicular to the line.
-    w, V = np.linalg.eigh(est.covariance_m2)
-    assert abs(V[0, -1]) < 0.2
+    assert est.unobservable.shape == (0, 3) and est.line is None
+    assert all(ax.quality is AxisQuality.OK for ax in est.axes)
 
 
 def test_an_estimate_stopped_at_the_volumes_face_says_so():
@@ -277,14 +300,16 @@ def test_covariance_predicts_the_move_an_excess_model_error_causes(error):
 
     a, f, th = measure(square_path(), tag, rng, delay=delay)
     told = LocalizerConfig(table_z_m=None, excess_scale_std=0.3 if error == "scale" else 0.0,
-                           excess_tilt_std_m=0.007 if error == "tilt" else 0.0)  # fmt: skip
+                           excess_tilt_std_m=0.007 if error == "tilt" else 0.0,
+                           model_error_std_m=(0.0, 0.0))  # fmt: skip
     est = localize_tag(a, f, th, VOLUME, config=told, overburden=over)
     move = est.position_m - tag
     size = np.linalg.norm(move)
     along = move / size
     assert size > 0.004
     assert np.sqrt(along @ est.covariance_m2 @ along) == pytest.approx(size, rel=0.15)
-    untold = LocalizerConfig(table_z_m=None, excess_scale_std=0.0, excess_tilt_std_m=0.0)
+    untold = LocalizerConfig(table_z_m=None, excess_scale_std=0.0, excess_tilt_std_m=0.0,
+                             model_error_std_m=(0.0, 0.0))  # fmt: skip
     untold = localize_tag(a, f, th, VOLUME, config=untold, overburden=over)
     assert np.sqrt(along @ untold.covariance_m2 @ along) < 0.5 * size
 

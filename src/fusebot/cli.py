@@ -257,18 +257,30 @@ def _cmd_rf_localize(args: argparse.Namespace) -> int:
     console.print(f"{len(reads)} reads of {len(rows)} tags ({dropped} outside the pose log's "
                   f"span dropped), localized in {model}")  # fmt: skip
     table = Table()
-    for column in ("EPC", "x, y, z (cm)", "std (cm), largest last", "quality", "reads"):
+    line = any(row["line"] for row in rows)
+    columns = ["EPC", "x, y, z (cm)", "std (cm), largest last", "quality", "reads"]
+    for column in columns + ["along, from line (cm) +- std"] * line:
         table.add_column(column)
     def cm(values, sep, digits):
-        return "-" if values is None else sep.join(f"{v * 100:.{digits}f}" for v in values)
+        return "-" if values is None else sep.join(
+            "unobservable" if v is None else f"{v * 100:.{digits}f}" for v in values)
 
     for row in rows:
-        table.add_row(row["epc"], cm(row["position_m"], ", ", 1), cm(row["std_m"], " / ", 2),
-                      row["quality"] + (f": {row['reason']}" if row["reason"] else "")
-                      + (f", on the volume's {' '.join(row['at_bounds'])}" if row["at_bounds"]
-                         else ""),
-                      str(row["n_reads"]))  # fmt: skip
+        cells = [row["epc"], cm(row["position_m"], ", ", 1), cm(row["std_m"], " / ", 2),
+                 row["quality"] + (f": {row['reason']}" if row["reason"] else "")
+                 + (f", on the volume's {' '.join(row['at_bounds'])}" if row["at_bounds"]
+                    else ""),
+                 str(row["n_reads"])]  # fmt: skip
+        if line:
+            ring = row["line"]
+            cells.append("-" if ring is None else
+                         f"{cm([ring['along_m'], ring['radius_m']], ', ', 1)} +- "
+                         f"{cm(ring['std_m'], ' / ', 2)}")  # fmt: skip
+        table.add_row(*cells)
     console.print(table)
+    if line:
+        console.print("along a straight-line scan the angle around the line is unobservable: "
+                      "the tag is on the ring of that radius")  # fmt: skip
     if args.out:
         result = {"tags": rows, "dropped_reads": dropped, "free_space": args.free_space,
                   "volume_m": [volume.lower_m, volume.upper_m]}  # fmt: skip
@@ -284,10 +296,22 @@ def _estimate_json(est) -> dict:
     def plain(a):
         return None if a is None else np.asarray(a).tolist()
 
+    def finite(std):  # an unobservable direction's std (inf) as null
+        return None if not np.isfinite(std) else float(std)
+
+    ring = est.line
     return {"epc": est.epc, "quality": est.quality.value, "reason": est.reason,
             "n_reads": est.n_reads, "residual_rad": est.residual_rad,
-            "position_m": plain(est.position_m), "std_m": plain(est.std_m),
+            "position_m": plain(est.position_m),
+            "std_m": None if est.std_m is None else [finite(v) for v in est.std_m],
+            "axes": [{"direction": plain(ax.direction), "std_m": finite(ax.std_m),
+                      "quality": ax.quality.value} for ax in est.axes],
             "covariance_m2": plain(est.covariance_m2),
+            "unobservable": plain(est.unobservable),
+            "line": None if ring is None else {
+                "origin_m": plain(ring.origin_m), "direction": plain(ring.direction),
+                "along_m": ring.along_m, "radius_m": ring.radius_m,
+                "std_m": plain(ring.std_m), "covariance_m2": plain(ring.covariance_m2)},
             "at_bounds": list(est.at_bounds)}  # fmt: skip
 
 

@@ -24,8 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from fusebot.bench.provenance import provenance
-from fusebot.geometry import square_scan_poses
+from fusebot.geometry import SCAN_HEIGHT_M, pose_look_down, square_scan_poses
 from fusebot.rf import EFFECTIVE_INDEX, LocalizerConfig, Quality, SearchVolume, localize_tags
+from fusebot.robot import RFIDReads
 from fusebot.search import run_scan
 from fusebot.search.scan import scan_overburden
 from fusebot.sim.reader import READERS, ReaderModel
@@ -62,7 +63,12 @@ SETTINGS: dict[str, tuple[str, str, dict, dict]] = {
                      {"tag_coupling_m": 0.01}, {}),
     "item-multipath": ("every item re-radiates (3 mm; metal and liquid 3 cm)", "fcc",
                        {"item_scatter_m": 0.003, "metal_scatter_m": 0.03}, {}),
+    "fcc-line": ("the default world read along one straight line over the workspace's middle "
+                 "(errors and stds in the line's coordinates)", "fcc", {}, {}),
 }  # fmt: skip
+#: The settings whose reads come from a straight line at the scan's height along x through
+#: the workspace's center (the frames, for the overburden, still from the search's scan).
+LINE_SCAN_SETTINGS = frozenset({"fcc-line"})
 #: The localizers compared on the same reads: name -> effective index of the overburden
 #: (None: free space, the pile ignored).
 LOCALIZERS: dict[str, float | None] = {"overburden": EFFECTIVE_INDEX, "free_space": None}
@@ -86,16 +92,19 @@ def setting(name: str) -> tuple[ChannelConfig, ReaderModel]:
 def localization_rows(
     robot: SimRobot, channel: ChannelConfig, seed: int, label: dict,
     localizers: dict[str, float | None], reader: ReaderModel | None = None,
+    line_scan: bool = False,
 ) -> list[dict]:  # fmt: skip
     """Run the search's scan with a fresh channel (and ``reader``, default the robot's),
     localize with each of ``localizers`` (see :data:`LOCALIZERS`) and compare with the
     truth: one row per tag placed and localizer. The localizer is told the reader's phase
     period and whether it relocks on every hop (data-sheet facts), nothing else about the
-    world."""
+    world. With ``line_scan`` the reads are those of :func:`read_along_line` instead."""
     robot.channel = RFChannel(robot.generated.world, channel, np.random.default_rng(seed),
                               reader or robot.channel.reader)  # fmt: skip
     config = LocalizerConfig(phase_period_rad=robot.channel.reader.phase_period_rad)
     scan = run_scan(robot)
+    if line_scan:
+        scan = dataclasses.replace(scan, reads=read_along_line(robot))
     overburden = scan_overburden(scan, robot.workspace)
     volume = SearchVolume.above(robot.workspace)
     world = robot.generated.world
@@ -119,6 +128,18 @@ def localization_rows(
     return rows
 
 
+def read_along_line(robot: SimRobot) -> RFIDReads:
+    """The reads of one straight pass at the scan's height along x through the workspace's
+    center, 0.1 m in from its edges."""
+    ws = robot.workspace
+    ends = [ws.center_m + [sign * (ws.size_m[0] / 2 - 0.1), 0.0, SCAN_HEIGHT_M]
+            for sign in (-1, 1)]  # fmt: skip
+    robot.move_camera(pose_look_down(ends[0]))
+    robot.read_rfid()  # not the way there
+    robot.move_camera(pose_look_down(ends[1]))
+    return robot.read_rfid()
+
+
 def mount_face(world: World, index: int) -> str:
     """Which way the face object ``index``'s tag is on looks: ``top`` or ``bottom`` when its
     outward normal is within 45 degrees of up or of down, else ``side``."""
@@ -130,14 +151,25 @@ def _row(obj, truth: np.ndarray, occluded: bool, est, label: dict) -> dict:
     row = {**label, "epc": obj.tag.epc, "item": obj.kind.name,
            "material": obj.kind.rf_material.value, "occluded": bool(occluded),
            "truth_m": truth.tolist(), "n_reads": 0, "quality": "not_read",
-           "error_m": None, "error_xy_m": None, "error_z_m": None, "std_max_m": None}  # fmt: skip
-    if est is not None:
-        row.update(n_reads=est.n_reads, quality=est.quality.value)
-        if est.position_m is not None:
-            d = est.position_m - truth
-            row.update(error_m=float(np.linalg.norm(d)),
-                       error_xy_m=float(np.linalg.norm(d[:2])), error_z_m=float(d[2]),
-                       std_max_m=float(est.std_m[-1]))  # fmt: skip
+           "error_m": None, "error_xy_m": None, "error_z_m": None, "std_max_m": None,
+           "axis_error_over_std": None, "n_unobservable": None, "line": False}  # fmt: skip
+    if est is None:
+        return row
+    row.update(n_reads=est.n_reads, quality=est.quality.value)
+    if est.position_m is None:
+        return row
+    d = est.position_m - truth
+    row.update(error_m=float(np.linalg.norm(d)), error_xy_m=float(np.linalg.norm(d[:2])),
+               error_z_m=float(d[2]), std_max_m=est.observable_std_m,
+               n_unobservable=len(est.unobservable),
+               axis_error_over_std=max(abs(float(d @ ax.direction)) / ax.std_m
+                                       for ax in est.axes if np.isfinite(ax.std_m)))  # fmt: skip
+    if est.line is not None:  # what a line scan sees: along-line position, distance from it
+        ring = np.abs(est.line.of(truth) - [est.line.along_m, est.line.radius_m])
+        row.update(line=True, error_m=float(np.linalg.norm(ring)),
+                   along_error_m=float(ring[0]), radius_error_m=float(ring[1]),
+                   std_max_m=float(est.line.std_m.max()),
+                   axis_error_over_std=float((ring / est.line.std_m).max()))  # fmt: skip
     return row
 
 
@@ -146,6 +178,7 @@ def accuracy(rows: list[dict], localizer: str = "overburden") -> dict:
     rows = [r for r in rows if r["localizer"] == localizer]
     errs = np.array([r["error_m"] for r in rows if r["error_m"] is not None])
     stds = np.array([r["std_max_m"] for r in rows if r["error_m"] is not None])
+    per_axis = np.array([r["axis_error_over_std"] for r in rows if r["error_m"] is not None])
     occ = np.array([r["error_m"] for r in rows if r["error_m"] is not None and r["occluded"]])
 
     def pct(a, q):
@@ -161,10 +194,14 @@ def accuracy(rows: list[dict], localizer: str = "overburden") -> dict:
         "n_occluded": len(occ),
         "read_fraction": float(np.mean([r["n_reads"] > 0 for r in rows])) if rows else None,
         # How honest the reported uncertainty is: the fraction of tags whose error is
-        # within 1, 2, 3 times the largest standard deviation of their covariance.
+        # within 1, 2, 3 times the largest standard deviation of their covariance (along
+        # the directions the scan sees), and whose error along every principal direction
+        # seen is within 3 times its own standard deviation.
         "within_k_std": {
             str(k): float(np.mean(errs <= k * stds)) if len(errs) else None for k in (1, 2, 3)
         },
+        "within_3_std_every_axis": float(np.mean(per_axis <= 3)) if len(errs) else None,
+        "n_unobservable": sum(r["n_unobservable"] or 0 for r in rows),
         "quality_counts": {
             q: sum(r["quality"] == q for r in rows)
             for q in [*(x.value for x in Quality), "not_read"]
@@ -200,7 +237,7 @@ def run_rfid_bench(
                 label = {"setting": name, "world_seed": scenario.seed}
                 channel, reader = setting(name)
                 new = localization_rows(robot, channel, scenario.seed, label, LOCALIZERS,
-                                        reader)  # fmt: skip
+                                        reader, name in LINE_SCAN_SETTINGS)  # fmt: skip
                 rows[name].extend(new)
                 with rows_path.open("a") as fh:
                     fh.writelines(json.dumps(r) + "\n" for r in new)

@@ -5,6 +5,9 @@ Searcher code: never imports the world.
 
 from fusebot.rf.database import TagDatabase, TaggedItem
 from fusebot.rf.localize import (
+    Axis,
+    AxisQuality,
+    LineCoordinates,
     Localization,
     LocalizerConfig,
     Quality,
@@ -18,8 +21,11 @@ from fusebot.rf.localize import (
 from fusebot.rf.overburden import EFFECTIVE_INDEX, ExcessModel, Overburden
 
 __all__ = [
+    "Axis",
+    "AxisQuality",
     "EFFECTIVE_INDEX",
     "ExcessModel",
+    "LineCoordinates",
     "Localization",
     "LocalizerConfig",
     "Overburden",

@@ -19,11 +19,15 @@ unknown offset of channel ``k`` (reader chain and tag chip). Two steps:
    (``LocalizerConfig.lower_restarts_m``) on the hologram's subset of reads, then its two
    best fits on all reads; the lowest cost wins.
 
-The covariance comes from the Jacobian at the solution: a direction the scan cannot
-observe (along a line scan's normal plane) gets a large variance, and the estimate is
-flagged ambiguous instead of being reported as confident. With an overburden it also
-carries, to first order, how far the excess model's own error moves the fit
-(``LocalizerConfig.excess_scale_std``, ``excess_tilt_std_m``).
+The covariance comes from the Jacobian at the solution, the table's parameter
+marginalised out. A direction the reads cannot see (the angle around a straight-line
+scan) is reported as unobservable (``TagEstimate.unobservable``, ``axes``), not as a huge
+or a numerically tiny variance, and the estimate is flagged ambiguous; a line scan's
+estimate also comes in the coordinates it does see (``TagEstimate.line``: along the line,
+distance from it). Along the directions seen, the covariance also carries, to first
+order, how far the excess model's own error moves the fit
+(``LocalizerConfig.excess_scale_std``, ``excess_tilt_std_m``), and the error the channel
+model misses, calibrated (``model_error_std_m``).
 """
 
 from __future__ import annotations
@@ -53,6 +57,12 @@ PHASE_NOISE_FLOOR_RAD = 0.01
 AT_BOUNDS_M = 1e-3
 #: An estimate whose largest standard deviation exceeds this is ambiguous, meters.
 AMBIGUOUS_STD_M = 0.03
+#: A direction along which the reads alone leave a standard deviation above this is
+#: unobservable (the scan cannot see it: the ring around a line scan), meters.
+UNOBSERVABLE_STD_M = 0.2
+#: Antenna positions whose RMS distance from their best-fit line is below this are a line
+#: scan: the estimate also comes as along-line position and distance from the line, meters.
+LINE_SPREAD_M = 0.01
 #: A refined hologram peak whose fit cost is within this factor of the best one, farther
 #: than PEAK_SEPARATION_M from it, makes the estimate ambiguous.
 RIVAL_COST_RATIO = 1.1
@@ -64,6 +74,60 @@ class Quality(StrEnum):
     AMBIGUOUS = "ambiguous"
     TOO_FEW_READS = "too_few_reads"
     FAILED = "failed"  # the reads could not be fitted (see TagEstimate.reason)
+
+
+class AxisQuality(StrEnum):
+    """How well the reads fix the estimate along one direction."""
+
+    OK = "ok"  # standard deviation at most AMBIGUOUS_STD_M
+    WEAK = "weak"  # seen, but with a larger standard deviation
+    UNOBSERVABLE = "unobservable"  # not seen at all (UNOBSERVABLE_STD_M)
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One principal direction of an estimate's uncertainty.
+
+    Attributes:
+        direction: (3,) unit vector, world frame.
+        std_m: standard deviation along it, meters (inf when unobservable).
+        quality: see :class:`AxisQuality`.
+    """
+
+    direction: np.ndarray
+    std_m: float
+    quality: AxisQuality
+
+
+@dataclass(frozen=True)
+class LineCoordinates:
+    """An estimate from a straight-line scan in the coordinates the scan sees: the reads
+    fix where along the line the tag is and how far from it, not the angle around it.
+
+    Attributes:
+        origin_m: (3,) a point of the line (the antennas' mean position), world frame.
+        direction: (3,) unit vector along the line.
+        along_m: the tag's position along the line from ``origin_m``, meters.
+        radius_m: the tag's distance from the line, meters.
+        covariance_m2: (2, 2) covariance of (along_m, radius_m).
+    """
+
+    origin_m: np.ndarray
+    direction: np.ndarray
+    along_m: float
+    radius_m: float
+    covariance_m2: np.ndarray
+
+    @property
+    def std_m(self) -> np.ndarray:
+        """(2,) standard deviations of along_m and radius_m."""
+        return np.sqrt(np.diag(self.covariance_m2))
+
+    def of(self, point_m: np.ndarray) -> np.ndarray:
+        """(2,) along-line position and distance from the line of (3,) ``point_m``."""
+        offset = np.asarray(point_m, float) - self.origin_m
+        along = float(offset @ self.direction)
+        return np.array([along, float(np.linalg.norm(offset - along * self.direction))])
 
 
 @dataclass(frozen=True)
@@ -106,6 +170,10 @@ class TagEstimate:
             :data:`AT_BOUNDS_M`), named ``x-``, ``x+``, ``y-``, ``y+``, ``z-``, ``z+``: the fit
             was stopped there, so that coordinate says only "at least this far" (``z-`` is
             the table when the volume starts at it).
+        unobservable: (K, 3) unit directions, K in 0..3, the reads do not fix (the
+            covariance gives them the search volume's squared diagonal: anywhere in it).
+        line: the estimate in a line scan's own coordinates (None unless the antennas
+            moved along a straight line, :data:`LINE_SPREAD_M`).
     """
 
     epc: str
@@ -117,13 +185,37 @@ class TagEstimate:
     hologram_peak: float = 0.0
     reason: str | None = None
     at_bounds: tuple[str, ...] = ()
+    unobservable: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 3)))
+    line: LineCoordinates | None = None
+
+    @property
+    def axes(self) -> tuple[Axis, ...]:
+        """The covariance's principal directions, largest standard deviation last (the
+        unobservable ones, std inf); empty with no estimate."""
+        if self.covariance_m2 is None:
+            return ()
+        w, V = np.linalg.eigh(self.covariance_m2)
+        axes = []
+        for var, direction in zip(w, V.T, strict=True):
+            if len(self.unobservable) and np.abs(self.unobservable @ direction).max() > 0.5:
+                axes.append(Axis(direction, float("inf"), AxisQuality.UNOBSERVABLE))
+                continue
+            std = float(np.sqrt(max(var, 0.0)))
+            good = AxisQuality.OK if std <= AMBIGUOUS_STD_M else AxisQuality.WEAK
+            axes.append(Axis(direction, std, good))
+        return tuple(sorted(axes, key=lambda ax: ax.std_m))
 
     @property
     def std_m(self) -> np.ndarray | None:
-        """(3,) standard deviations along the covariance's principal axes, largest last."""
-        if self.covariance_m2 is None:
-            return None
-        return np.sqrt(np.clip(np.linalg.eigvalsh(self.covariance_m2), 0.0, None))
+        """(3,) standard deviations along the covariance's principal axes, largest last
+        (inf along an unobservable direction)."""
+        return None if self.covariance_m2 is None else np.array([ax.std_m for ax in self.axes])
+
+    @property
+    def observable_std_m(self) -> float | None:
+        """The largest standard deviation along a direction the reads see, meters."""
+        seen = [ax.std_m for ax in self.axes if ax.quality != AxisQuality.UNOBSERVABLE]
+        return max(seen) if seen else None
 
 
 @dataclass(frozen=True)
@@ -161,6 +253,12 @@ class LocalizerConfig:
             times each path's unit direction along x and along y (the tag's own item on one
             side of it). Measured against the world's true excess on the seed-1 piles by
             ``benchmarks/excess_oracle.py``, the search's scan: 0.75 and 0.38 cm RMS.
+        model_error_std_m: (horizontal, vertical) standard deviation of what the channel
+            model misses (multipath off items and the arm, the tag's pattern, the arm's
+            pose error), added to the covariance of every estimate; estimated by
+            ``benchmarks/calibrate_rf_uncertainty.py`` on development piles as the error
+            the rest of the covariance does not explain (seed 1, pile sets 100-107, 70
+            tags: 0.74 and 0.81 cm).
     """
 
     coarse_step_m: float = 0.04
@@ -175,6 +273,7 @@ class LocalizerConfig:
     tolerance: float = 1e-4
     excess_scale_std: float = 0.75
     excess_tilt_std_m: float = 0.004
+    model_error_std_m: tuple[float, float] = (0.0074, 0.0081)
     phase_period_rad: float = 2 * np.pi
 
     def __post_init__(self) -> None:
@@ -475,29 +574,71 @@ def localize_tag(
     )
     score = float(hologram(best.x[None, :3], a, k, phasor, channel, n_groups)[0])
     r = _residuals(best.x, *args)
-    dof = max(len(r) - len(best.x) - n_groups, 1)
+    cov, unseen = _position_covariance(best, r, args, cfg, float(np.linalg.norm(hi - lo)))
+    chordal = np.sqrt(r[: len(a)] ** 2 + r[len(a) :] ** 2)
+    residual = float(np.sqrt(np.mean((2 * np.arcsin(np.clip(chordal / 2, 0, 1))) ** 2))) / m
+    ambiguous = rival or float(np.sqrt(np.linalg.eigvalsh(cov).max())) > AMBIGUOUS_STD_M
+    return TagEstimate(
+        epc, best.x[:3].copy(), cov, residual, len(a),
+        Quality.AMBIGUOUS if ambiguous else Quality.OK, score,
+        at_bounds=_faces_touched(best.x[:3], lo, hi), unobservable=unseen,
+        line=_line_coordinates(a, best.x[:3], cov, unseen),
+    )  # fmt: skip
+
+
+def _line_coordinates(antenna_m: np.ndarray, position_m: np.ndarray, cov: np.ndarray,
+                      unseen: np.ndarray) -> LineCoordinates | None:  # fmt: skip
+    """``position_m`` (3,) with covariance ``cov`` (3, 3) in the coordinates of the line
+    the (N, 3) ``antenna_m`` lie on (None when they are not on one, :data:`LINE_SPREAD_M`).
+    Of the (K, 3) ``unseen`` directions, those around the line are left out of the
+    covariance; one along the line or away from it keeps its volume-sized variance."""
+    origin = antenna_m.mean(axis=0)
+    _, spread, Vt = np.linalg.svd(antenna_m - origin, full_matrices=False)
+    if spread[1] / np.sqrt(len(antenna_m)) >= LINE_SPREAD_M:
+        return None
+    direction = Vt[0]
+    offset = position_m - origin
+    along = float(offset @ direction)
+    radial = offset - along * direction
+    radius = float(np.linalg.norm(radial))
+    jac = np.stack([direction, radial / max(radius, 1e-9)])  # d(along, radius)/d(position)
+    around = unseen[np.abs(unseen @ jac.T).max(axis=1) < 0.3] if len(unseen) else unseen
+    keep = np.eye(3) - around.T @ around
+    return LineCoordinates(origin, direction, along, radius, jac @ keep @ cov @ keep @ jac.T)
+
+
+def _position_covariance(fit, r, args, cfg: LocalizerConfig, span_m: float,
+                         ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The (3, 3) covariance, m^2, of the position of ``fit`` (a least-squares result whose
+    residuals are (2N,) ``r``; ``args`` as :func:`_residuals`'s), and the (K, 3) unit
+    directions the reads cannot see (:data:`UNOBSERVABLE_STD_M`).
+
+    Along the directions seen: the Jacobian's covariance (the table's parameter
+    marginalised out), plus what the excess model's own error moves the estimate by, plus
+    the model's error (``LocalizerConfig.model_error_std_m``). Along an unseen direction
+    the variance is ``span_m`` squared: anywhere in the search volume."""
+    a, f, channel, n_groups, excess, m = args[0], args[1], args[3], args[4], args[6], args[7]
+    dof = max(len(r) - len(fit.x) - n_groups, 1)
     sigma2 = max(float(r @ r) / dof, (m * PHASE_NOISE_FLOOR_RAD) ** 2)
     # Multipath residuals are correlated over about half a wavelength of antenna motion:
     # count independent reads as the half wavelengths each offset group's reads cover.
     sigma2 *= max(len(a) / _independent_reads(a, channel, C_M_S / f.max()), 1.0)
-    # Position covariance, the reflection coefficient marginalised out, plus what the
-    # excess model's own error moves the estimate by.
-    w, V = np.linalg.eigh(best.jac.T @ best.jac)
-    full = (V / np.maximum(w, 1e-12)) @ V.T * sigma2
+    info = fit.jac.T @ fit.jac
+    position = info[:3, :3]
+    if len(info) > 3 and info[3, 3] > 0:  # the table's parameter, marginalised out
+        position = position - np.outer(info[:3, 3], info[3, :3]) / info[3, 3]
+    w, V = np.linalg.eigh(position)
+    seen = w * UNOBSERVABLE_STD_M**2 > sigma2
+    basis = V[:, seen]
+    cov = (basis / w[seen]) @ basis.T * sigma2
+    xy, z = cfg.model_error_std_m
+    extra = np.diag([xy**2, xy**2, z**2])
     if excess is not None:
-        full[:3, :3] += _excess_model_covariance(best.x, args, cfg)
-    span2 = float(((hi - lo) ** 2).sum())
-    w3, V3 = np.linalg.eigh(full[:3, :3])
-    var = np.clip(w3, 0.0, span2)
-    cov = (V3 * var) @ V3.T
-    chordal = np.sqrt(r[: len(a)] ** 2 + r[len(a) :] ** 2)
-    residual = float(np.sqrt(np.mean((2 * np.arcsin(np.clip(chordal / 2, 0, 1))) ** 2))) / m
-    ambiguous = rival or float(np.sqrt(var.max())) > AMBIGUOUS_STD_M
-    return TagEstimate(
-        epc, best.x[:3].copy(), cov, residual, len(a),
-        Quality.AMBIGUOUS if ambiguous else Quality.OK, score,
-        at_bounds=_faces_touched(best.x[:3], lo, hi),
-    )  # fmt: skip
+        extra = extra + _excess_model_covariance(fit.x, args, cfg)
+    project = basis @ basis.T
+    cov += project @ extra @ project
+    unseen = V[:, ~seen]
+    return cov + unseen @ unseen.T * span_m**2, unseen.T
 
 
 def _faces_touched(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> tuple[str, ...]:
