@@ -28,8 +28,29 @@ def test_the_localize_command_finds_the_tags_of_the_sample_log(tmp_path, free_sp
     for epc, where in truth.items():  # a tag under its own item reads a little high
         error = np.linalg.norm(np.subtract(found[epc]["position_m"], where))
         assert found[epc]["quality"] in ("ok", "ambiguous") and error < 0.03
-        assert free_space or error < 3 * found[epc]["std_m"][-1]
+        assert error < 3 * found[epc]["std_m"][-1]
+        assert found[epc]["unobservable"] == [] and found[epc]["line"] is None
     assert sum(t["quality"] == "ok" for t in result["tags"]) >= 2
+
+
+def test_a_line_scans_log_gives_the_ring_around_the_line_with_honest_stds(tmp_path):
+    """Along one straight line (free space, no table to break the symmetry) each tag comes
+    back with the angle around the line unobservable, and its along-line position and
+    distance from the line within 3 reported std of the truth's."""
+    out = tmp_path / "estimates.json"
+    assert main(["rf", "localize", "--reads", str(DATA / "reader_log_line_reads.csv"),
+                 "--poses", str(DATA / "reader_log_line_poses.csv"), "--free-space",
+                 "--out", str(out)]) == 0  # fmt: skip
+    truth = json.loads((DATA / "reader_log_truth.json").read_text())
+    for tag in json.loads(out.read_text())["tags"]:
+        assert tag["quality"] == "ambiguous" and len(tag["unobservable"]) == 1
+        assert tag["std_m"][-1] is None  # JSON has no inf: the unobservable direction's
+        ring = tag["line"]
+        offset = np.subtract(truth[tag["epc"]], ring["origin_m"])
+        along = offset @ ring["direction"]
+        radius = np.linalg.norm(offset - along * np.asarray(ring["direction"]))
+        error = np.abs([along - ring["along_m"], radius - ring["radius_m"]])
+        assert np.all(error < 3 * np.asarray(ring["std_m"])) and np.all(error < 0.03)
 
 
 def test_the_pose_log_gives_each_read_its_antenna_position_and_the_clock_offset_shifts_it():
