@@ -156,7 +156,7 @@ def _row(obj, truth: np.ndarray, occluded: bool, est, label: dict) -> dict:
     if est is None:
         return row
     row.update(n_reads=est.n_reads, quality=est.quality.value)
-    if est.position_m is None:
+    if est.position_m is None or est.observable_std_m is None:  # nothing seen: no estimate
         return row
     d = est.position_m - truth
     row.update(error_m=float(np.linalg.norm(d)), error_xy_m=float(np.linalg.norm(d[:2])),
