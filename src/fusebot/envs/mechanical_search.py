@@ -1,0 +1,205 @@
+"""Mechanical search as a Gymnasium environment: find and retrieve the target from a pile.
+
+An episode is one world of a scenario (its seed from ``reset(seed=...)``), scanned as the
+searcher scans it (:func:`~fusebot.search.run_scan`: the camera's views and the reader
+all along the square path). Then each step is one grasp.
+
+**Action**: a top-down grasp, ``Box(5)`` = (x, y, z) of the point between the finger tips
+at the bottom of the approach (world frame, m, within the workspace), the closing axis'
+yaw about world z (rad, in [-pi, pi]) and the opening (m, in [0.01, 0.085]). A grasp, not a
+mask of the current segmentation: a policy then brings its own segmentation and grasp
+network (or none), and is scored by the same physics as every policy of the benchmark.
+After the grasp the camera looks down again from over the grasp point, as the searcher
+does.
+
+**Observation** (``Dict``):
+
+- ``rgb`` (H, W, 3) uint8 and ``depth_m`` (H, W) float32 (meters along the optical axis,
+  0 for no return) of the current view; ``camera_pose`` (4, 4) ``T_world_cam`` (OpenCV
+  camera frame). Intrinsics are in ``info["intrinsics"]`` (fx, fy, cx, cy).
+- the RF reads so far, the newest ``max_reads`` of them, oldest first, padded at the end:
+  ``rf_count`` (number of valid rows), ``rf_tag`` (M,) int64 index into
+  ``info["epcs"]`` (-1 padding), ``rf_antenna_m`` (M, 3), ``rf_frequency_hz`` (M,),
+  ``rf_phase_rad`` (M,) in [0, 2 pi), ``rf_rssi_dbm`` (M,). ``info["target_epc"]`` is the
+  target's EPC when it is tagged.
+
+**Reward and termination** match the benchmark (:class:`~fusebot.search.EpisodeConfig`):
+every grasp costs ``1 / max_actions``; the grasp that carries the target off the table
+earns 1 and terminates (ground truth, as the benchmark scores it); ``max_consecutive_failures``
+grasps in a row that hold nothing terminate; after ``max_actions`` grasps the episode is
+truncated. A return is ``success - actions / max_actions``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from fusebot.geometry import D415_640x480, pose_look_down
+from fusebot.robot import MAX_OPENING_M, GraspCommand, RFIDReads, RGBDFrame
+from fusebot.search import run_scan
+from fusebot.search.episode import EpisodeConfig
+from fusebot.sim.reader import DEFAULT_READER, READERS
+from fusebot.sim.robot import SimRobot
+from fusebot.sim.scenario import Scenario, ScenarioError, load_scenario
+
+#: Smallest opening an action may ask for, m.
+MIN_OPENING_M = 0.01
+#: Worlds tried per reset: a scenario seed whose world cannot be built is replaced by the
+#: next one derived from it, the same way every time.
+MAX_BUILD_TRIES = 8
+#: Largest number of distinct tags an episode's ``info["epcs"]`` indexes.
+MAX_TAGS = 64
+#: Bound of every length in the observation (depth, poses, antenna positions), m.
+MAX_RANGE_M = 10.0
+
+
+class MechanicalSearchEnv(gym.Env):
+    """See the module docstring.
+
+    Args:
+        scenario: a bundled scenario's name, a TOML file, or a
+            :class:`~fusebot.sim.scenario.Scenario`; each reset replaces its seed.
+        reader: the world's RFID reader, a key of :data:`~fusebot.sim.reader.READERS`.
+        max_reads: RF reads kept in the observation (the newest).
+        config: the benchmark's limits (``max_actions``, ``max_consecutive_failures``,
+            ``view_height_m``).
+        render_mode: None or ``"rgb_array"`` (the current view).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 1}
+
+    def __init__(self, scenario: str | Scenario = "paper-1pile", reader: str = DEFAULT_READER,
+                 max_reads: int = 16384, config: EpisodeConfig | None = None,
+                 render_mode: str | None = None) -> None:  # fmt: skip
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode: None or 'rgb_array', got {render_mode!r}")
+        if reader not in READERS:
+            raise ValueError(f"reader: one of {', '.join(READERS)}, got {reader!r}")
+        if max_reads < 1:
+            raise ValueError(f"max_reads: must be >= 1, got {max_reads}")
+        self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+        self.reader = reader
+        self.max_reads = max_reads
+        self.config = config or EpisodeConfig()
+        self.render_mode = render_mode
+        self._robot: SimRobot | None = None
+        ws = self.scenario.workspace
+        self.action_space = spaces.Box(
+            np.array([ws.x_min_m, ws.y_min_m, 0.0, -np.pi, MIN_OPENING_M], np.float32),
+            np.array([ws.x_max_m, ws.y_max_m, ws.height_m, np.pi, MAX_OPENING_M], np.float32),
+        )
+        h, w = D415_640x480.height, D415_640x480.width
+        m = max_reads
+        self.observation_space = spaces.Dict({
+            "rgb": spaces.Box(0, 255, (h, w, 3), np.uint8),
+            "depth_m": spaces.Box(0.0, MAX_RANGE_M, (h, w), np.float32),
+            "camera_pose": spaces.Box(-MAX_RANGE_M, MAX_RANGE_M, (4, 4), np.float64),
+            "rf_count": spaces.Box(0, m, (), np.int64),
+            "rf_tag": spaces.Box(-1, MAX_TAGS - 1, (m,), np.int64),
+            "rf_antenna_m": spaces.Box(-MAX_RANGE_M, MAX_RANGE_M, (m, 3), np.float32),
+            "rf_frequency_hz": spaces.Box(0.0, 6e9, (m,), np.float64),
+            "rf_phase_rad": spaces.Box(0.0, 2 * np.pi, (m,), np.float32),
+            "rf_rssi_dbm": spaces.Box(-150.0, 30.0, (m,), np.float32),
+        })  # fmt: skip
+
+    # -- Gymnasium API ---------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        self.close()
+        base = int(self.np_random.integers(2**31)) if seed is None else int(seed)
+        self._robot = self._build(base)
+        scan = run_scan(self._robot)
+        self._reads = scan.reads
+        self._frame = scan.frames[-1]
+        database = self._robot.tag_database()
+        self._epcs = sorted({*(t.epc for t in database), *scan.reads.epc.tolist()})[:MAX_TAGS]
+        self._actions = self._failures = 0
+        return self._observation(), self._info()
+
+    def step(self, action):
+        if self._robot is None:
+            raise RuntimeError("step: call reset first")
+        a = np.asarray(action, dtype=float)
+        if a.shape != (5,) or not np.all(np.isfinite(a)):
+            raise ValueError(f"action: expected 5 finite numbers, got {a.shape} {a.tolist()}")
+        a = np.clip(a, self.action_space.low, self.action_space.high)
+        robot, world = self._robot, self._robot.generated.world
+        feedback = robot.grasp(GraspCommand(tuple(a[:3]), float(a[3]), float(a[4])))
+        self._actions += 1
+        self._failures = 0 if feedback.holding else self._failures + 1
+        robot.move_camera(pose_look_down(np.array([a[0], a[1], self.config.view_height_m])))
+        self._frame = robot.capture()
+        self._reads = RFIDReads.concatenate([self._reads, robot.read_rfid()])
+        success = bool(world.removed[0])
+        reward = float(success) - 1.0 / self.config.max_actions
+        terminated = success or self._failures >= self.config.max_consecutive_failures
+        truncated = not terminated and self._actions >= self.config.max_actions
+        info = self._info() | {"holding": feedback.holding,
+                               "finger_width_m": feedback.finger_width_m,
+                               "lifted": [world.objects[i].name
+                                          for i in robot.outcomes[-1].lifted]}  # fmt: skip
+        return self._observation(), reward, terminated, truncated, info
+
+    def render(self):
+        return None if self._robot is None else self._frame.rgb.copy()
+
+    def close(self) -> None:
+        if self._robot is not None:
+            self._robot.close()
+            self._robot = None
+
+    # -- internals -------------------------------------------------------------------------
+
+    def _build(self, seed: int) -> SimRobot:
+        """The robot in the world of the scenario with ``seed``, or with the next seed
+        derived from it when that world cannot be built."""
+        reason = ""
+        for attempt in range(MAX_BUILD_TRIES):
+            world_seed = seed if attempt == 0 else int(
+                np.random.SeedSequence([seed, attempt]).generate_state(1)[0] >> 1)
+            scenario = self.scenario.model_copy(update={"seed": world_seed})
+            try:
+                return SimRobot(scenario, reader=READERS[self.reader])
+            except ScenarioError as error:
+                reason = str(error)
+        raise RuntimeError(f"reset: no world of {MAX_BUILD_TRIES} seeds from {seed}: {reason}")
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        frame: RGBDFrame = self._frame
+        reads = self._reads
+        keep = slice(max(len(reads) - self.max_reads, 0), len(reads))
+        n, m = keep.stop - keep.start, self.max_reads
+        index = {epc: i for i, epc in enumerate(self._epcs)}
+
+        def padded(values, fill, dtype, shape=()):
+            out = np.full((m, *shape), fill, dtype=dtype)
+            out[:n] = values[keep]
+            return out
+
+        tags = np.array([index.get(e, -1) for e in reads.epc[keep]], dtype=np.int64)
+        return {
+            "rgb": frame.rgb.copy(),
+            "depth_m": np.clip(np.nan_to_num(frame.depth_m, nan=0.0), 0.0, MAX_RANGE_M
+                               ).astype(np.float32),  # fmt: skip
+            "camera_pose": np.asarray(frame.T_world_cam, dtype=np.float64).copy(),
+            "rf_count": np.array(n, dtype=np.int64),
+            "rf_tag": np.concatenate([tags, np.full(m - n, -1, np.int64)]),
+            "rf_antenna_m": padded(reads.antenna_m, 0.0, np.float32, (3,)),
+            "rf_frequency_hz": padded(reads.frequency_hz, 0.0, np.float64),
+            "rf_phase_rad": padded(np.mod(reads.phase_rad, 2 * np.pi), 0.0, np.float32),
+            "rf_rssi_dbm": padded(reads.rssi_dbm, 0.0, np.float32),
+        }
+
+    def _info(self) -> dict[str, Any]:
+        robot = self._robot
+        k = robot.intrinsics
+        target = robot.target_description()
+        return {"epcs": list(self._epcs), "target_epc": target.epc, "n_actions": self._actions,
+                "success": bool(robot.generated.world.removed[0]),
+                "scenario_seed": robot.scenario.seed,
+                "intrinsics": (k.fx, k.fy, k.cx, k.cy)}  # fmt: skip
