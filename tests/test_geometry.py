@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from fusebot.geometry import (
+    CameraIntrinsics,
     D415_640x480,
     Workspace,
     check_pose,
@@ -29,8 +30,8 @@ def test_points_from_depth_inverts_projection():
     assert pts.shape == (K.height * K.width - 1, 3)
     # Every point re-projects to the pixel it came from.
     p_cam = (pts - T[:3, 3]) @ T[:3, :3]
-    u = p_cam[:, 0] / p_cam[:, 2] * K.fx + K.cx - 0.5
-    v = p_cam[:, 1] / p_cam[:, 2] * K.fy + K.cy - 0.5
+    u = p_cam[:, 0] / p_cam[:, 2] * K.fx + K.cx  # OpenCV: pixel centers at integers
+    v = p_cam[:, 1] / p_cam[:, 2] * K.fy + K.cy
     vv, uu = np.nonzero(np.isfinite(depth))
     np.testing.assert_allclose(u, uu, atol=1e-6)
     np.testing.assert_allclose(v, vv, atol=1e-6)
@@ -45,6 +46,20 @@ def test_points_from_depth_inverts_projection():
 def test_check_pose_names_the_problem(T, message):
     with pytest.raises(ValueError, match=f"T_test.*{message}"):
         check_pose(T, "T_test")
+
+
+def test_a_real_cameras_intrinsics_plug_in_unchanged():
+    """OpenCV's convention, with a RealSense's factory intrinsics (off-center principal
+    point, fx != fy): the point back-projected from pixel (u, v) projects through the
+    camera matrix K onto (u, v) itself."""
+    K = CameraIntrinsics(640, 480, fx=616.4, fy=616.1, cx=318.2, cy=243.9)  # a D415's
+    T = pose_look_down(np.array([0.1, 0.0, 0.6]), 0.5)
+    depth = np.full((K.height, K.width), np.nan, np.float32)
+    depth[37, 501], depth[400, 12] = 0.55, 0.31
+    points = points_from_depth(depth, K, T)
+    p_cam = (points - T[:3, 3]) @ T[:3, :3]
+    pixels = (K.matrix() @ p_cam.T).T
+    np.testing.assert_allclose(pixels[:, :2] / pixels[:, 2:], [[501, 37], [12, 400]], atol=1e-6)
 
 
 def test_points_from_depth_rejects_wrong_shape():

@@ -6,7 +6,13 @@ from conftest import build_handmade
 from scipy import ndimage
 from scipy.spatial.transform import Rotation
 
-from fusebot.geometry import D415_640x480, VoxelGrid, points_from_depth, pose_look_down
+from fusebot.geometry import (
+    CameraIntrinsics,
+    D415_640x480,
+    VoxelGrid,
+    points_from_depth,
+    pose_look_down,
+)
 from fusebot.mapping import (
     AMBIGUOUS_WEIGHT,
     OccupancyMap,
@@ -55,6 +61,29 @@ def test_box_hides_exactly_its_underside(box_world, perfect_camera):
     # Hidden volume in view is the items' columns, not more: a view from straight above
     # casts no shadow beyond the footprint.
     assert np.mean(vm.state[in_view] == UNKNOWN) < 0.05
+
+
+def test_the_rendered_camera_projects_as_opencv_does(box_world, perfect_camera):
+    """The box's top face, seen from off its axis, is centered on the pixel OpenCV's
+    pinhole formula (u = fx x / z + cx, pixel centers at integers) gives its center."""
+    camera = perfect_camera(box_world)
+    T = pose_look_down(np.array([0.08, -0.05, 0.6]), 0.4)
+    depth = camera.true_depth(T)
+    lo, hi = box_world.aabbs_m()[1]
+    center_cam = np.linalg.inv(T) @ [*(lo[:2] + hi[:2]) / 2, hi[2], 1.0]
+    top = np.abs(depth - center_cam[2]) < 1e-3
+    rows, cols = np.nonzero(top)
+    K = camera.intrinsics
+    u = K.fx * center_cam[0] / center_cam[2] + K.cx
+    v = K.fy * center_cam[1] / center_cam[2] + K.cy
+    assert top.sum() > 500
+    assert abs(cols.mean() - u) < 0.2 and abs(rows.mean() - v) < 0.2
+
+
+def test_the_simulated_camera_refuses_intrinsics_it_cannot_render(box_world):
+    off_center = CameraIntrinsics(640, 480, 615.0, 615.0, 318.2, 243.9)
+    with pytest.raises(ValueError, match="intrinsics: .*principal"):
+        WristCamera(box_world, off_center)
 
 
 def test_oblique_view_adds_the_shadow(box_world, perfect_camera):

@@ -16,7 +16,10 @@ class CameraIntrinsics:
     Attributes:
         width, height: image size in pixels.
         fx, fy: focal lengths in pixels.
-        cx, cy: principal point in pixels (origin at the top-left pixel's corner).
+        cx, cy: principal point in pixels, OpenCV's convention (ROS ``CameraInfo``,
+            RealSense ``rs2_intrinsics``): the top-left pixel's center is (0, 0), so a
+            point at camera coordinates (x, y, z) lands on column ``fx x / z + cx`` and row
+            ``fy y / z + cy``; an undistorted camera's intrinsics plug in unchanged.
     """
 
     width: int
@@ -37,8 +40,9 @@ class CameraIntrinsics:
 
 
 #: Intel RealSense D415 color/aligned-depth stream at 640 x 480 (typical factory values:
-#: ~69 deg x 42 deg FOV; the depth stream is aligned to it, as the paper's pipeline does).
-D415_640x480 = CameraIntrinsics(width=640, height=480, fx=615.0, fy=615.0, cx=320.0, cy=240.0)
+#: ~69 deg x 42 deg FOV; the depth stream is aligned to it, as the paper's pipeline does),
+#: its principal point at the image's center as the simulated camera renders it.
+D415_640x480 = CameraIntrinsics(width=640, height=480, fx=615.0, fy=615.0, cx=319.5, cy=239.5)
 
 
 def points_from_depth(
@@ -62,7 +66,7 @@ def points_from_depth(
     T = check_pose(T_world_cam, "T_world_cam")
     v, u = np.nonzero(np.isfinite(depth_m))
     z = depth_m[v, u]
-    x = (u + 0.5 - intrinsics.cx) / intrinsics.fx * z
-    y = (v + 0.5 - intrinsics.cy) / intrinsics.fy * z
+    x = (u - intrinsics.cx) / intrinsics.fx * z
+    y = (v - intrinsics.cy) / intrinsics.fy * z
     p_cam = np.column_stack([x, y, z])
     return p_cam @ T[:3, :3].T + T[:3, 3]

@@ -105,12 +105,12 @@ def _project_highest(depth, colors, K, T, lo_x, lo_y, cell, height, rgb):  # pra
     n_rows, n_cols = height.shape
     has_color = colors.shape[0] > 0
     for v in range(depth.shape[0]):
-        ray_y = (v + 0.5 - cy) / fy
+        ray_y = (v - cy) / fy
         for u in range(depth.shape[1]):
             z = depth[v, u]
             if not np.isfinite(z):
                 continue
-            px, py = (u + 0.5 - cx) / fx * z, ray_y * z
+            px, py = (u - cx) / fx * z, ray_y * z
             x = T[0, 0] * px + T[0, 1] * py + T[0, 2] * z + T[0, 3]
             y = T[1, 0] * px + T[1, 1] * py + T[1, 2] * z + T[1, 3]
             w = max(T[2, 0] * px + T[2, 1] * py + T[2, 2] * z + T[2, 3], 0.0)

@@ -73,6 +73,20 @@ class DepthNoise:
         return noisy.astype(np.float32)
 
 
+def check_renderable(intrinsics: CameraIntrinsics) -> None:
+    """MuJoCo's camera renders square pixels around the image's center: refuse intrinsics
+    it cannot (a real camera's, with its own principal point, belong to the searcher).
+
+    Raises:
+        ValueError: fx != fy, or the principal point is not ((W - 1) / 2, (H - 1) / 2).
+    """
+    k = intrinsics
+    center = ((k.width - 1) / 2, (k.height - 1) / 2)
+    if not np.isclose(k.fx, k.fy) or not np.allclose((k.cx, k.cy), center):
+        raise ValueError(f"intrinsics: the simulated camera renders fx = fy and the principal "
+                         f"point at {center}, got fx {k.fx}, fy {k.fy}, cx {k.cx}, cy {k.cy}")
+
+
 class WristCamera:
     """Renders RGB, depth and ground-truth segmentation from any pose above the workspace.
 
@@ -83,6 +97,7 @@ class WristCamera:
     def __init__(
         self, world: World, intrinsics: CameraIntrinsics, noise: DepthNoise | None = None
     ) -> None:
+        check_renderable(intrinsics)
         self.world = world
         self.intrinsics = intrinsics
         self.noise = noise or DepthNoise()
