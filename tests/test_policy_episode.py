@@ -194,14 +194,36 @@ def test_cli_demo_and_map_write_their_files(tmp_path):
                         'tagged_distractors = 2\ntarget = "toy_block"\n'
                         'target_visibility = "visible"\nseed = 1\n')  # fmt: skip
     out = tmp_path / "demo"
-    assert main(["demo", "--scenario", str(scenario), "--out", str(out)]) == 0
+    rrd = out / "episode.rrd"
+    assert main(["demo", "--scenario", str(scenario), "--out", str(out), "--rrd", str(rrd)]) == 0
     record = json.loads((out / "episode.json").read_text(), parse_constant=_reject)
     assert record["success"] and record["n_actions"] == len(record["actions"]) >= 1
     assert {"motion_time_s", "planning_time_s", "oracle_actions", "policy", "seed",
             "scenario", "failure_reason"} <= set(record)  # fmt: skip
     assert len(list(out.glob("step_*.png"))) == record["n_actions"]
-    assert main(["map", "--scenario", str(scenario), "--out", str(tmp_path / "map")]) == 0
+    # The 3D recording holds every frame (the scan's 9, one after each grasp, the looks),
+    # every grasp, and the map and tags at each step, on the world's clock.
+    rows = _rerun_rows(rrd)
+    assert rows["/world/camera/rgb"] >= 9 + record["n_actions"]
+    assert rows["/world/grasps"] == record["n_actions"]
+    for entity in ("/world/map/occupied", "/world/map/distribution", "/world/tags",
+                   "/world/antenna_path", "/world/camera/depth"):
+        assert rows[entity] >= 1, entity
+    bt = tmp_path / "map" / "visual.bt"
+    assert main(["map", "--scenario", str(scenario), "--out", str(tmp_path / "map"),
+                 "--octomap", str(bt), "--rrd", str(tmp_path / "map" / "map.rrd")]) == 0
     assert (tmp_path / "map" / "rf_visual_map.png").stat().st_size > 10_000
+    assert bt.stat().st_size > 100 and _rerun_rows(tmp_path / "map" / "map.rrd")["/world/tags"]
+
+
+def _rerun_rows(path) -> dict[str, int]:
+    """Rows logged per entity path in a Rerun recording."""
+    from rerun.chunk import RrdReader
+
+    rows: dict[str, int] = {}
+    for chunk in RrdReader(path).stream():
+        rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
+    return rows
 
 
 def _reject(constant):

@@ -8,6 +8,7 @@ import logging
 import math
 import sys
 from datetime import UTC
+from functools import partial
 from pathlib import Path
 
 
@@ -124,15 +125,23 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     def remember_truth(robot):
         truth["xy"] = robot.generated.world.positions_m()[0, :2].copy()
 
+    recorder = _recorder(args.rrd)
+
     def on_step(index, view, choice, mapping):
         kind = "the target" if choice.mask == -1 else f"mask {choice.mask}"
         console.print(f"step {index + 1}: grasp {kind}, score {choice.score:.4f}, "
                       f"quality {choice.grasp_quality:.2f}")  # fmt: skip
         save_step_figure(index, view, choice, out / f"step_{index + 1:02d}.png", truth.get("xy"))
+        if recorder is not None:
+            _record_mapping(recorder, mapping)
 
+    wrap = None if recorder is None else partial(_recording_robot, recorder=recorder)
     with console.status(f"{scenario.name} seed {scenario.seed}: build, scan, map, search"):
         result = run_sim_episode(scenario, policy, on_step=on_step, truth_hook=remember_truth,
-                                 reader=args.reader)  # fmt: skip
+                                 reader=args.reader, wrap_robot=wrap)  # fmt: skip
+    if recorder is not None:
+        recorder.close()
+        console.print(f"wrote {args.rrd} (Rerun: rerun {args.rrd})")
     (out / "episode.json").write_text(json.dumps(result.to_json(), indent=2))
     verdict = "retrieved the target" if result.success else f"failed: {result.failure_reason}"
     console.print(f"{verdict} in {result.n_actions} actions (oracle count "
@@ -156,13 +165,14 @@ def _cmd_map(args: argparse.Namespace) -> int:
 
     console = Console()
     scenario = load_scenario(args.scenario, seed=args.seed)
+    recorder = _recorder(args.rrd)
     with console.status(f"building {scenario.name} (seed {scenario.seed})"):
         robot = SimRobot(scenario)
     with robot:
         target = robot.target_description()
         t0 = time.perf_counter()
         with console.status("scanning: 9 RGB-D frames, RFID reads along the path"):
-            scan = run_scan(robot)
+            scan = run_scan(robot if recorder is None else _recording_robot(robot, recorder))
         with console.status("RF-Visual mapping"):
             mapping = map_scan(scan, robot.workspace, robot.tag_database(), target,
                                voxel_size_m=args.voxel)  # fmt: skip
@@ -172,6 +182,14 @@ def _cmd_map(args: argparse.Namespace) -> int:
         truth = robot.generated.world.positions_m()[0]  # ground truth, for the picture only
         out = Path(args.out)
         path = save_map_figure(mapping.occupancy, out / "rf_visual_map.png", tags, truth, areas)
+        if args.octomap:
+            from fusebot.adapters.octomap import write_octomap
+
+            console.print(f"wrote {write_octomap(mapping.visual, args.octomap)} (OctoMap)")
+        if recorder is not None:
+            _record_mapping(recorder, mapping)
+            recorder.close()
+            console.print(f"wrote {args.rrd} (Rerun: rerun {args.rrd})")
     console.print(f"{len(scan.reads)} RF reads, {len(mapping.localization.estimates)} tags "
                   f"heard, {len(tags)} kernels; scan + map in {elapsed:.2f} s")  # fmt: skip
     for rank, a in enumerate(areas[:5], start=1):
@@ -182,6 +200,28 @@ def _cmd_map(args: argparse.Namespace) -> int:
                       f"{a.total_probability:.2f}, {d:.2f} m from the target (truth)")  # fmt: skip
     console.print(f"wrote {path}")
     return 0
+
+
+def _recorder(path: str | None):
+    """A Rerun recorder writing to ``path`` (None: no recording)."""
+    if path is None:
+        return None
+    from fusebot.adapters.rerun_recording import RerunRecorder
+
+    return RerunRecorder(path)
+
+
+def _recording_robot(robot, recorder):
+    from fusebot.adapters.rerun_recording import RecordingRobot
+
+    return RecordingRobot(robot, recorder)
+
+
+def _record_mapping(recorder, mapping) -> None:
+    """The visual map, the distribution and the tag estimates of ``mapping``, now."""
+    recorder.visual_map(mapping.visual)
+    recorder.distribution(mapping.occupancy)
+    recorder.tags(mapping.localization)
 
 
 def _cmd_rfid_bench(args: argparse.Namespace) -> int:
@@ -414,6 +454,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--reader", choices=READER_NAMES, default=READER_NAMES[0],
                    help="the world's RFID reader (default fcc: a hopping commercial reader)")
     s.add_argument("--out", default="out/demo", help="output folder")
+    s.add_argument("--rrd", default=None, metavar="FILE.rrd",
+                   help="also record the episode in 3D for Rerun")
     s.set_defaults(func=_cmd_demo)
 
     s = sub.add_parser("map", help="scan a scenario and write its RF-Visual map (Fig. 3)")
@@ -421,6 +463,10 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=_non_negative_int, default=None, help="override the seed")
     s.add_argument("--voxel", type=_positive_float, default=0.025, help="voxel size (m)")
     s.add_argument("--out", default="out/map", help="output folder")
+    s.add_argument("--octomap", default=None, metavar="FILE.bt",
+                   help="also write the visual map as a binary OctoMap")
+    s.add_argument("--rrd", default=None, metavar="FILE.rrd",
+                   help="also record the scan and the map for Rerun")
     s.set_defaults(func=_cmd_map)
 
     s = sub.add_parser("bench", help="policies against each other on a suite of seeded worlds")

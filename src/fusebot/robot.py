@@ -162,3 +162,35 @@ class Robot(Protocol):
     def motion_time_s(self) -> float:
         """Total time the arm has spent moving since the episode began, in seconds."""
         ...
+
+
+class RobotWrapper:
+    """A :class:`Robot` that passes every call to ``robot``; subclasses override the calls
+    they watch (timing, recording)."""
+
+    def __init__(self, robot: Robot) -> None:
+        self._robot = robot
+
+    @property
+    def workspace(self) -> Workspace:
+        return self._robot.workspace
+
+    @property
+    def intrinsics(self) -> CameraIntrinsics:
+        return self._robot.intrinsics
+
+    @property
+    def motion_time_s(self) -> float:
+        return self._robot.motion_time_s
+
+    def move_camera(self, T_world_cam: np.ndarray) -> None:
+        self._robot.move_camera(T_world_cam)
+
+    def capture(self) -> RGBDFrame:
+        return self._robot.capture()
+
+    def read_rfid(self) -> RFIDReads:
+        return self._robot.read_rfid()
+
+    def grasp(self, command: GraspCommand) -> GraspFeedback:
+        return self._robot.grasp(command)

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from fusebot.bench.policies import POLICIES
+from fusebot.robot import Robot
 from fusebot.search.episode import EpisodeConfig, EpisodeResult, StepHook, run_episode
 from fusebot.sim.generate import GeneratedWorld
 from fusebot.sim.reader import DEFAULT_READER, READERS
@@ -22,6 +25,7 @@ def run_sim_episode(
     built: GeneratedWorld | None = None,
     world_time_s: dict[str, float] | None = None,
     reader: str = DEFAULT_READER,
+    wrap_robot: Callable[[Robot], Robot] | None = None,
 ) -> EpisodeResult:
     """Build the scenario's world (or search a fork of ``built``, the same world already
     generated), search it with the policy named ``policy`` (a key of
@@ -31,7 +35,8 @@ def run_sim_episode(
     ``truth_hook(robot)`` is called once the world is built (pictures that need truth).
     ``world_time_s``, if given, is filled with the simulator's wall time by part
     (:attr:`SimRobot.world_time_s`). ``reader``: the world's RFID reader, a key of
-    :data:`~fusebot.sim.reader.READERS`."""
+    :data:`~fusebot.sim.reader.READERS`. ``wrap_robot(robot)``, if given, is the robot the
+    searcher talks to (a recorder around it, say)."""
     with SimRobot(scenario, built=built, reader=READERS[reader]) as robot:
         world = robot.generated.world
         searcher = POLICIES[policy](robot)
@@ -40,8 +45,9 @@ def run_sim_episode(
         if truth_hook is not None:
             truth_hook(robot)
         rng = np.random.default_rng(np.random.SeedSequence([scenario.seed, 3]))
-        run_episode(robot, robot.target_description(), robot.tag_database(), searcher, result,
-                    rng, config, on_step=on_step)  # fmt: skip
+        searched = robot if wrap_robot is None else wrap_robot(robot)
+        run_episode(searched, robot.target_description(), robot.tag_database(), searcher,
+                    result, rng, config, on_step=on_step)  # fmt: skip
         for record, outcome in zip(result.actions, robot.outcomes, strict=True):
             record.lifted = [world.objects[i].name for i in outcome.lifted]
         if world_time_s is not None:

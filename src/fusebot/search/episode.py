@@ -23,7 +23,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from scipy import ndimage
 
-from fusebot.geometry import SCAN_HEIGHT_M, CameraIntrinsics, Workspace, pose_look_down
+from fusebot.geometry import SCAN_HEIGHT_M, Workspace, pose_look_down
 from fusebot.perception import (
     AnalyticGrasps,
     DepthSegmenter,
@@ -35,7 +35,14 @@ from fusebot.perception import (
 )
 from fusebot.policy import Choice, FuseBotPolicy, Policy, SearchMaps, WorkAreaView, best_grasp_in
 from fusebot.rf import Overburden, TagDatabase
-from fusebot.robot import GraspCommand, GraspFeedback, RFIDReads, RGBDFrame, Robot
+from fusebot.robot import (
+    GraspCommand,
+    GraspFeedback,
+    RFIDReads,
+    RGBDFrame,
+    Robot,
+    RobotWrapper,
+)
 from fusebot.search.rf_tracking import TagTracker
 from fusebot.search.scan import RFVisualMapping, Scan, grid_volume, map_scan, remap, run_scan
 from fusebot.task import TargetDescription
@@ -119,12 +126,12 @@ class Perception:
     detector: RedDetector = field(default_factory=RedDetector)
 
 
-class TimedRobot:
+class TimedRobot(RobotWrapper):
     """A :class:`~fusebot.robot.Robot` that counts the wall time spent inside its calls
     (``robot_time_s``), so the searcher's own compute is the rest."""
 
     def __init__(self, robot: Robot) -> None:
-        self._robot = robot
+        super().__init__(robot)
         self.robot_time_s = 0.0
 
     def _timed(self, call, *args):
@@ -134,29 +141,17 @@ class TimedRobot:
         finally:
             self.robot_time_s += time.perf_counter() - t0
 
-    @property
-    def workspace(self) -> Workspace:
-        return self._robot.workspace
-
-    @property
-    def intrinsics(self) -> CameraIntrinsics:
-        return self._robot.intrinsics
-
-    @property
-    def motion_time_s(self) -> float:
-        return self._robot.motion_time_s
-
     def move_camera(self, T_world_cam: np.ndarray) -> None:
-        self._timed(self._robot.move_camera, T_world_cam)
+        self._timed(super().move_camera, T_world_cam)
 
     def capture(self) -> RGBDFrame:
-        return self._timed(self._robot.capture)
+        return self._timed(super().capture)
 
     def read_rfid(self) -> RFIDReads:
-        return self._timed(self._robot.read_rfid)
+        return self._timed(super().read_rfid)
 
     def grasp(self, command: GraspCommand) -> GraspFeedback:
-        return self._timed(self._robot.grasp, command)
+        return self._timed(super().grasp, command)
 
 
 #: How any policy clears items off a target that shows but cannot be grasped.
