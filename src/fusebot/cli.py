@@ -152,6 +152,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_map(args: argparse.Namespace) -> int:
+    import contextlib
     import time
 
     import numpy as np
@@ -159,46 +160,95 @@ def _cmd_map(args: argparse.Namespace) -> int:
 
     from fusebot.mapping import candidate_areas
     from fusebot.search import map_scan, run_scan
-    from fusebot.sim.robot import SimRobot
-    from fusebot.sim.scenario import load_scenario
     from fusebot.viz import save_map_figure
 
     console = Console()
-    scenario = load_scenario(args.scenario, seed=args.seed)
     recorder = _recorder(args.rrd)
-    with console.status(f"building {scenario.name} (seed {scenario.seed})"):
-        robot = SimRobot(scenario)
-    with robot:
-        target = robot.target_description()
+    with contextlib.ExitStack() as stack:
+        if args.bag is not None:  # a recording, real or simulated: no ground truth
+            from fusebot.adapters.rosbag import BagRobot
+
+            robot = BagRobot(args.bag)
+            target, database, truth = robot.target, robot.database, None
+            source = f"the bag {args.bag}"
+        else:
+            from fusebot.sim.robot import SimRobot
+            from fusebot.sim.scenario import load_scenario
+
+            scenario = load_scenario(args.scenario, seed=args.seed)
+            with console.status(f"building {scenario.name} (seed {scenario.seed})"):
+                robot = stack.enter_context(SimRobot(scenario))
+            target, database = robot.target_description(), robot.tag_database()
+            truth = robot.generated.world.positions_m()[0]  # ground truth, for the picture
+            source = "9 RGB-D frames, RFID reads along the path"
         t0 = time.perf_counter()
-        with console.status("scanning: 9 RGB-D frames, RFID reads along the path"):
+        with console.status(f"scanning: {source}"):
             scan = run_scan(robot if recorder is None else _recording_robot(robot, recorder))
         with console.status("RF-Visual mapping"):
-            mapping = map_scan(scan, robot.workspace, robot.tag_database(), target,
+            mapping = map_scan(scan, robot.workspace, database, target,
                                voxel_size_m=args.voxel)  # fmt: skip
         elapsed = time.perf_counter() - t0
-        areas = candidate_areas(mapping.occupancy)
-        tags = [mapping.localization.estimates[e].position_m for e in mapping.kernel_tags]
-        truth = robot.generated.world.positions_m()[0]  # ground truth, for the picture only
-        out = Path(args.out)
-        path = save_map_figure(mapping.occupancy, out / "rf_visual_map.png", tags, truth, areas)
-        if args.octomap:
-            from fusebot.adapters.octomap import write_octomap
+    areas = candidate_areas(mapping.occupancy)
+    tags = [mapping.localization.estimates[e].position_m for e in mapping.kernel_tags]
+    path = save_map_figure(mapping.occupancy, Path(args.out) / "rf_visual_map.png", tags, truth,
+                           areas)  # fmt: skip
+    if args.octomap:
+        from fusebot.adapters.octomap import write_octomap
 
-            console.print(f"wrote {write_octomap(mapping.visual, args.octomap)} (OctoMap)")
-        if recorder is not None:
-            _record_mapping(recorder, mapping)
-            recorder.close()
-            console.print(f"wrote {args.rrd} (Rerun: rerun {args.rrd})")
-    console.print(f"{len(scan.reads)} RF reads, {len(mapping.localization.estimates)} tags "
-                  f"heard, {len(tags)} kernels; scan + map in {elapsed:.2f} s")  # fmt: skip
+        console.print(f"wrote {write_octomap(mapping.visual, args.octomap)} (OctoMap)")
+    if recorder is not None:
+        _record_mapping(recorder, mapping)
+        recorder.close()
+        console.print(f"wrote {args.rrd} (Rerun: rerun {args.rrd})")
+    console.print(f"{len(scan.frames)} frames, {len(scan.reads)} RF reads, "
+                  f"{len(mapping.localization.estimates)} tags heard, {len(tags)} kernels; "
+                  f"scan + map in {elapsed:.2f} s")  # fmt: skip
     for rank, a in enumerate(areas[:5], start=1):
-        d = float(np.hypot(*(a.center_m[:2] - truth[:2])))
         x, y, z = a.center_m
+        where = "" if truth is None else (
+            f", {float(np.hypot(*(a.center_m[:2] - truth[:2]))):.2f} m from the target (truth)")
         console.print(f"  area {rank}: center ({x:+.3f}, {y:+.3f}, {z:.3f}) m, {a.n_voxels} "
                       f"voxels, mean p {a.mean_probability:.2e}, share "
-                      f"{a.total_probability:.2f}, {d:.2f} m from the target (truth)")  # fmt: skip
+                      f"{a.total_probability:.2f}{where}")  # fmt: skip
     console.print(f"wrote {path}")
+    return 0
+
+
+def _episode_arguments(s: argparse.ArgumentParser) -> None:
+    """The arguments of one simulated episode: scenario, seed, policy, reader."""
+    s.add_argument("--scenario", default="paper-2piles-20", help="bundled name or TOML file")
+    s.add_argument("--seed", type=_non_negative_int, default=None, help="override the seed")
+    s.add_argument(
+        "--policy", default="fusebot",
+        help="fusebot, expected-payoff, fusebot-no-rf, xray, xray-gq, naive, largest, random "
+        "or oracle"
+    )
+    s.add_argument("--reader", choices=READER_NAMES, default=READER_NAMES[0],
+                   help="the world's RFID reader (default fcc: a hopping commercial reader)")
+
+
+def _cmd_record(args: argparse.Namespace) -> int:
+    from rich.console import Console
+
+    from fusebot.adapters.rosbag import BagRecordingRobot, BagWriter
+    from fusebot.bench.episode import run_sim_episode
+    from fusebot.bench.policies import parse_policies
+    from fusebot.sim.scenario import load_scenario
+
+    console = Console()
+    scenario = load_scenario(args.scenario, seed=args.seed)
+    (policy,) = parse_policies(args.policy)
+    with BagWriter(args.out) as writer:
+        def recording(robot):
+            return BagRecordingRobot(robot, writer, robot.target_description(),
+                                     robot.tag_database())  # fmt: skip
+
+        with console.status(f"{scenario.name} seed {scenario.seed}: the episode, recorded"):
+            result = run_sim_episode(scenario, policy, reader=args.reader,
+                                     wrap_robot=recording)  # fmt: skip
+    verdict = "retrieved the target" if result.success else f"failed: {result.failure_reason}"
+    console.print(f"{verdict} in {result.n_actions} actions; wrote the bag {args.out} (replay "
+                  f"its scan: fusebot map --bag {args.out})")  # fmt: skip
     return 0
 
 
@@ -444,15 +494,7 @@ def _parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_scene)
 
     s = sub.add_parser("demo", help="run one search episode and write a picture per step")
-    s.add_argument("--scenario", default="paper-2piles-20", help="bundled name or TOML file")
-    s.add_argument("--seed", type=_non_negative_int, default=None, help="override the seed")
-    s.add_argument(
-        "--policy", default="fusebot",
-        help="fusebot, expected-payoff, fusebot-no-rf, xray, xray-gq, naive, largest, random "
-        "or oracle"
-    )
-    s.add_argument("--reader", choices=READER_NAMES, default=READER_NAMES[0],
-                   help="the world's RFID reader (default fcc: a hopping commercial reader)")
+    _episode_arguments(s)
     s.add_argument("--out", default="out/demo", help="output folder")
     s.add_argument("--rrd", default=None, metavar="FILE.rrd",
                    help="also record the episode in 3D for Rerun")
@@ -467,7 +509,15 @@ def _parser() -> argparse.ArgumentParser:
                    help="also write the visual map as a binary OctoMap")
     s.add_argument("--rrd", default=None, metavar="FILE.rrd",
                    help="also record the scan and the map for Rerun")
+    s.add_argument("--bag", default=None, metavar="DIR",
+                   help="replay a rosbag2 recording's scan instead of building a scenario")
     s.set_defaults(func=_cmd_map)
+
+    s = sub.add_parser("record", help="run one search episode, recording its sensor streams "
+                       "as a ROS 2 bag (MCAP)")  # fmt: skip
+    _episode_arguments(s)
+    s.add_argument("--out", required=True, metavar="DIR", help="the new bag directory")
+    s.set_defaults(func=_cmd_record)
 
     s = sub.add_parser("bench", help="policies against each other on a suite of seeded worlds")
     s.add_argument("--suite", required=True, help="table1, table1-tagged, complexity, num-tags, "
