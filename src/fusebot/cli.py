@@ -137,8 +137,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     wrap = None if recorder is None else partial(_recording_robot, recorder=recorder)
     with console.status(f"{scenario.name} seed {scenario.seed}: build, scan, map, search"):
-        result = run_sim_episode(scenario, policy, on_step=on_step, truth_hook=remember_truth,
-                                 reader=args.reader, wrap_robot=wrap)  # fmt: skip
+        result = run_sim_episode(scenario, policy, _run_config(args), on_step=on_step,
+                                 truth_hook=remember_truth, wrap_robot=wrap)  # fmt: skip
     if recorder is not None:
         recorder.close()
         console.print(f"wrote {args.rrd} (Rerun: rerun {args.rrd})")
@@ -163,6 +163,7 @@ def _cmd_map(args: argparse.Namespace) -> int:
     from fusebot.viz import save_map_figure
 
     console = Console()
+    config = _run_config(args)
     recorder = _recorder(args.rrd)
     with contextlib.ExitStack() as stack:
         if args.bag is not None:  # a recording, real or simulated: no ground truth
@@ -177,7 +178,9 @@ def _cmd_map(args: argparse.Namespace) -> int:
 
             scenario = load_scenario(args.scenario, seed=args.seed)
             with console.status(f"building {scenario.name} (seed {scenario.seed})"):
-                robot = stack.enter_context(SimRobot(scenario))
+                robot = stack.enter_context(SimRobot(
+                    scenario, config.depth_noise, config.motion, channel=config.channel,
+                    reader=config.reader_preset()))  # fmt: skip
             target, database = robot.target_description(), robot.tag_database()
             truth = robot.generated.world.positions_m()[0]  # ground truth, for the picture
             source = "9 RGB-D frames, RFID reads along the path"
@@ -185,8 +188,8 @@ def _cmd_map(args: argparse.Namespace) -> int:
         with console.status(f"scanning: {source}"):
             scan = run_scan(robot if recorder is None else _recording_robot(robot, recorder))
         with console.status("RF-Visual mapping"):
-            mapping = map_scan(scan, robot.workspace, database, target,
-                               voxel_size_m=args.voxel)  # fmt: skip
+            mapping = map_scan(scan, robot.workspace, database, target, args.voxel,
+                               config.episode.localizer)  # fmt: skip
         elapsed = time.perf_counter() - t0
     areas = candidate_areas(mapping.occupancy)
     tags = [mapping.localization.estimates[e].position_m for e in mapping.kernel_tags]
@@ -223,8 +226,26 @@ def _episode_arguments(s: argparse.ArgumentParser) -> None:
         help="fusebot, expected-payoff, fusebot-no-rf, xray, xray-gq, naive, largest, random "
         "or oracle"
     )
-    s.add_argument("--reader", choices=READER_NAMES, default=READER_NAMES[0],
+    _settings_arguments(s)
+
+
+def _settings_arguments(s: argparse.ArgumentParser) -> None:
+    """The run's settings: the world's reader and a configuration file."""
+    s.add_argument("--reader", choices=READER_NAMES, default=None,
                    help="the world's RFID reader (default fcc: a hopping commercial reader)")
+    s.add_argument("--config", default=None, metavar="FILE.toml",
+                   help="every other setting (fusebot.bench.config), e.g. the localizer's")
+
+
+def _run_config(args: argparse.Namespace):
+    """The run's settings: ``--config``'s file (default: the benchmark's), its reader
+    replaced by ``--reader`` when given."""
+    import dataclasses
+
+    from fusebot.bench.config import RunConfig, load_config
+
+    config = load_config(args.config) if args.config else RunConfig()
+    return config if args.reader is None else dataclasses.replace(config, reader=args.reader)
 
 
 def _cmd_record(args: argparse.Namespace) -> int:
@@ -244,7 +265,7 @@ def _cmd_record(args: argparse.Namespace) -> int:
                                      robot.tag_database())  # fmt: skip
 
         with console.status(f"{scenario.name} seed {scenario.seed}: the episode, recorded"):
-            result = run_sim_episode(scenario, policy, reader=args.reader,
+            result = run_sim_episode(scenario, policy, _run_config(args),
                                      wrap_robot=recording)  # fmt: skip
     verdict = "retrieved the target" if result.success else f"failed: {result.failure_reason}"
     console.print(f"{verdict} in {result.n_actions} actions; wrote the bag {args.out} (replay "
@@ -434,22 +455,26 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from fusebot.bench.provenance import provenance
     from fusebot.bench.report import write_report
     from fusebot.bench.runner import Job, append_record, read_records, run_jobs
-    from fusebot.bench.suites import get_suite
+    from fusebot.bench.suites import get_suite, scenario_files_suite
     from fusebot.bench.summary import summarize
 
-    suite = get_suite(args.suite)
+    if (args.suite is None) == (args.scenarios is None):
+        raise ValueError("bench: give --suite or --scenarios, one of them")
+    suite = get_suite(args.suite) if args.suite else scenario_files_suite(args.scenarios)
     policies = parse_policies(args.policies) if args.policies else list(suite.policies)
     out = Path(args.out or f"out/bench/{suite.name}")
-    jobs = [Job(suite.name, args.seed, group, k, scenario, tuple(policies), args.reader)
+    config = _run_config(args)
+    jobs = [Job(suite.name, args.seed, group, k, scenario, tuple(policies), config)
             for group, k, scenario in suite.scenarios(args.episodes, args.seed)]  # fmt: skip
     episodes = out / "episodes.jsonl"
     already = {r["key"] for r in read_records(episodes)}
     todo = sum(j.key(p) not in already for j in jobs for p in j.policies)
     started, t0 = datetime.now(UTC).isoformat(timespec="seconds"), time.perf_counter()
     machine = f"{os.cpu_count()} cores, {platform.machine()}, Python {platform.python_version()}"
-    run = provenance() | {"command": "fusebot " + " ".join(sys.argv[1:]), "started": started,
-                          "machine": f"{machine}, {args.workers} worker(s), {args.backend}",
-                          "episodes_to_run": todo}  # fmt: skip
+    run = provenance(config) | {
+        "command": "fusebot " + " ".join(sys.argv[1:]), "started": started,
+        "machine": f"{machine}, {args.workers} worker(s), {args.backend}",
+        "episodes_to_run": todo}  # fmt: skip
     out.mkdir(parents=True, exist_ok=True)
     append_record(out / "runs.jsonl", run)  # before the first episode: what ran, from what
     columns = (*Progress.get_default_columns()[:2], MofNCompleteColumn(), TimeRemainingColumn())
@@ -511,6 +536,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="also record the scan and the map for Rerun")
     s.add_argument("--bag", default=None, metavar="DIR",
                    help="replay a rosbag2 recording's scan instead of building a scenario")
+    _settings_arguments(s)
     s.set_defaults(func=_cmd_map)
 
     s = sub.add_parser("record", help="run one search episode, recording its sensor streams "
@@ -520,15 +546,17 @@ def _parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_record)
 
     s = sub.add_parser("bench", help="policies against each other on a suite of seeded worlds")
-    s.add_argument("--suite", required=True, help="table1, table1-tagged, complexity, num-tags, "
+    s.add_argument("--suite", default=None, help="table1, table1-tagged, complexity, num-tags, "
                    "tag-distance or policy-ablation")  # fmt: skip
+    s.add_argument("--scenarios", nargs="+", default=None, metavar="FILE.toml",
+                   help="your own scenario files instead of a suite: one group per file, "
+                        "--episodes seeds from each file's")  # fmt: skip
     s.add_argument("--episodes", type=_positive_int, default=10, help="scenarios per group")
     s.add_argument("--seed", type=_non_negative_int, default=0)
     s.add_argument("--policies", default=None, help="comma-separated; default: the suite's")
     s.add_argument("--workers", type=_positive_int, default=1, help="episodes run in parallel")
     s.add_argument("--backend", choices=("local", "ray"), default="local")
-    s.add_argument("--reader", choices=READER_NAMES, default=READER_NAMES[0],
-                   help="the world's RFID reader (default fcc: a hopping commercial reader)")
+    _settings_arguments(s)
     s.add_argument("--out", default=None, help="output folder (default out/bench/SUITE)")
     s.set_defaults(func=_cmd_bench)
 

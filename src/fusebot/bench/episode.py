@@ -6,11 +6,11 @@ from collections.abc import Callable
 
 import numpy as np
 
+from fusebot.bench.config import RunConfig
 from fusebot.bench.policies import POLICIES
 from fusebot.robot import Robot
-from fusebot.search.episode import EpisodeConfig, EpisodeResult, StepHook, run_episode
+from fusebot.search.episode import EpisodeResult, StepHook, run_episode
 from fusebot.sim.generate import GeneratedWorld
-from fusebot.sim.reader import DEFAULT_READER, READERS
 from fusebot.sim.robot import SimRobot
 from fusebot.sim.scenario import Scenario
 from fusebot.sim.truth import oracle_actions
@@ -19,12 +19,11 @@ from fusebot.sim.truth import oracle_actions
 def run_sim_episode(
     scenario: Scenario,
     policy: str,
-    config: EpisodeConfig | None = None,
+    config: RunConfig | None = None,
     on_step: StepHook | None = None,
     truth_hook=None,
     built: GeneratedWorld | None = None,
     world_time_s: dict[str, float] | None = None,
-    reader: str = DEFAULT_READER,
     wrap_robot: Callable[[Robot], Robot] | None = None,
 ) -> EpisodeResult:
     """Build the scenario's world (or search a fork of ``built``, the same world already
@@ -32,12 +31,14 @@ def run_sim_episode(
     :data:`~fusebot.bench.policies.POLICIES`), then add the truth: what each
     grasp lifted, whether the target left the table, and the oracle's count.
 
+    ``config``: the world's and the searcher's settings (default: the benchmark's).
     ``truth_hook(robot)`` is called once the world is built (pictures that need truth).
     ``world_time_s``, if given, is filled with the simulator's wall time by part
-    (:attr:`SimRobot.world_time_s`). ``reader``: the world's RFID reader, a key of
-    :data:`~fusebot.sim.reader.READERS`. ``wrap_robot(robot)``, if given, is the robot the
+    (:attr:`SimRobot.world_time_s`). ``wrap_robot(robot)``, if given, is the robot the
     searcher talks to (a recorder around it, say)."""
-    with SimRobot(scenario, built=built, reader=READERS[reader]) as robot:
+    cfg = config or RunConfig()
+    with SimRobot(scenario, noise=cfg.depth_noise, motion=cfg.motion, channel=cfg.channel,
+                  built=built, reader=cfg.reader_preset()) as robot:  # fmt: skip
         world = robot.generated.world
         searcher = POLICIES[policy](robot)
         result = EpisodeResult(searcher.name, scenario.name, scenario.seed,
@@ -47,7 +48,7 @@ def run_sim_episode(
         rng = np.random.default_rng(np.random.SeedSequence([scenario.seed, 3]))
         searched = robot if wrap_robot is None else wrap_robot(robot)
         run_episode(searched, robot.target_description(), robot.tag_database(), searcher,
-                    result, rng, config, on_step=on_step)  # fmt: skip
+                    result, rng, cfg.episode, cfg.perception(), on_step)  # fmt: skip
         for record, outcome in zip(result.actions, robot.outcomes, strict=True):
             record.lifted = [world.objects[i].name for i in outcome.lifted]
         if world_time_s is not None:

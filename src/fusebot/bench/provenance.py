@@ -31,26 +31,28 @@ def _version(package: str) -> str | None:
         return None
 
 
-def configs() -> dict[str, dict]:
-    """Every setting an episode runs with, at its default, by the class that holds it."""
-    from fusebot.rf import LocalizerConfig
-    from fusebot.search.episode import EpisodeConfig
-    from fusebot.sim.camera import DepthNoise
-    from fusebot.sim.motion import MotionModel
-    from fusebot.sim.reader import READERS
-    from fusebot.sim.rf_channel import ChannelConfig
+def configs(config=None) -> dict[str, dict]:
+    """Every setting an episode runs with, by the class that holds it: ``config``'s (a
+    :class:`~fusebot.bench.config.RunConfig`; default the benchmark's)."""
+    from fusebot.bench.config import RunConfig
     from fusebot.sim.world import SettleTolerance
 
-    classes = (EpisodeConfig, LocalizerConfig, ChannelConfig, DepthNoise, MotionModel,
-               SettleTolerance)  # fmt: skip
-    return {c.__name__: dataclasses.asdict(c()) for c in classes} | {
-        "ReaderModel": dataclasses.asdict(READERS["fcc"])}
+    cfg = config or RunConfig()
+    return {"EpisodeConfig": dataclasses.asdict(cfg.episode),
+            "LocalizerConfig": dataclasses.asdict(cfg.episode.localizer),
+            "ChannelConfig": dataclasses.asdict(cfg.channel),
+            "DepthNoise": dataclasses.asdict(cfg.depth_noise),
+            "MotionModel": dataclasses.asdict(cfg.motion),
+            "SettleTolerance": dataclasses.asdict(SettleTolerance()),
+            "ReaderModel": dataclasses.asdict(cfg.reader_preset()),
+            "perception": {name: dataclasses.asdict(getattr(cfg, name))
+                           for name in ("segmenter", "grasps", "detector")}}  # fmt: skip
 
 
-def provenance() -> dict:
+def provenance(config=None) -> dict:
     """A fresh run id, the commit (None outside a git checkout), ``dirty`` (tracked files
     changed since that commit; None when unknown), Python and package versions, and
-    :func:`configs`."""
+    :func:`configs` of ``config``."""
     commit = _git("rev-parse", "HEAD")
     status = _git("status", "--porcelain", "--untracked-files=no")
     return {
@@ -59,5 +61,5 @@ def provenance() -> dict:
         "dirty": None if status is None or not commit else bool(status),
         "python": platform.python_version(),
         "versions": {p: _version(p) for p in PACKAGES},
-        "configs": configs(),
+        "configs": configs(config),
     }

@@ -270,7 +270,8 @@ def _plot_groups(by_group: dict, suite: str, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    groups = [g for g in SUITES[suite].groups if g in by_group]  # the suite's order
+    order = SUITES[suite].groups if suite in SUITES else sorted(by_group)  # the suite's
+    groups = [g for g in order if g in by_group]
     policies = sorted({p for g in groups for p in by_group[g]})
     width = 0.8 / max(len(policies), 1)
     fig, ax = plt.subplots(figsize=(6.4, 3.6))

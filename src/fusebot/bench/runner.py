@@ -14,10 +14,10 @@ import json
 import os
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
-from fusebot.sim.reader import DEFAULT_READER
+from fusebot.bench.config import RunConfig
 from fusebot.sim.scenario import Scenario, ScenarioError
 
 #: Fields of a record that describe this run and machine, not the episode; they differ
@@ -42,12 +42,14 @@ class Job:
     index: int
     scenario: Scenario
     policies: tuple[str, ...]
-    reader: str = DEFAULT_READER
+    config: RunConfig = field(default_factory=RunConfig)
 
     def key(self, policy: str) -> str:
-        """The record's key; a world with another reader than the default's is another
-        episode (``.../policy@reader``)."""
-        tail = "" if self.reader == DEFAULT_READER else f"@{self.reader}"
+        """The record's key; other settings than the benchmark's make another episode
+        (``.../policy@label``, :meth:`RunConfig.label`: the reader's name when only it
+        differs)."""
+        label = self.config.label()
+        tail = f"@{label}" if label else ""
         return f"{self.suite}/seed{self.seed}/{self.group}/{self.index}/{policy}{tail}"
 
 
@@ -65,7 +67,8 @@ def run_job(job: Job, run_id: str | None = None) -> list[dict]:
     from fusebot.sim.generate import generate_world
 
     heads = {p: {"key": job.key(p), "run_id": run_id, "suite": job.suite, "seed": job.seed,
-                 "group": job.group, "index": job.index, "policy": p, "reader": job.reader,
+                 "group": job.group, "index": job.index, "policy": p,
+                 "reader": job.config.reader, "config": job.config.to_json(),
                  "scenario": job.scenario.model_dump(mode="json")}
              for p in job.policies}  # fmt: skip
     t0 = time.perf_counter()
@@ -81,8 +84,8 @@ def run_job(job: Job, run_id: str | None = None) -> list[dict]:
         for policy in job.policies:
             t = time.perf_counter()
             world_s: dict[str, float] = {}
-            result = run_sim_episode(job.scenario, policy, built=built, world_time_s=world_s,
-                                     reader=job.reader)  # fmt: skip
+            result = run_sim_episode(job.scenario, policy, job.config, built=built,
+                                     world_time_s=world_s)  # fmt: skip
             wall = time.perf_counter() - t
             parts = {f"{part}_s": world_s.get(part, 0.0) for part in WORLD_PARTS}
             parts["searcher_s"] = result.planning_time_s

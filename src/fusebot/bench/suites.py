@@ -7,6 +7,7 @@ from __future__ import annotations
 import hashlib
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -134,6 +135,44 @@ SUITES = {
         Suite("policy-ablation", 4, ("untagged",), ("fusebot", "naive", "oracle"), _mixed),
     ]
 }  # fmt: skip
+
+
+#: The suite name of a user's scenario files (``fusebot bench --scenarios FILE...``).
+FILES_SUITE = "scenarios"
+
+
+@dataclass(frozen=True)
+class ScenarioFiles(Suite):
+    """A suite of a user's own scenario files: one group per file, named by its stem;
+    scenario ``k`` of a group is the file's with seed ``file seed + 1000 * seed + k``."""
+
+    files: tuple[tuple[str, Scenario], ...] = ()
+
+    def scenario(self, group: str, index: int, seed: int) -> Scenario:
+        base = dict(self.files)[group]
+        return base.model_copy(update={"seed": base.seed + 1000 * seed + index,
+                                       "name": f"{group}/{index:03d}"})  # fmt: skip
+
+
+def scenario_files_suite(paths, policies: tuple[str, ...] = ("fusebot", "xray"),
+                         ) -> ScenarioFiles:  # fmt: skip
+    """The suite of the scenario files at ``paths`` (validated on loading).
+
+    Raises:
+        ScenarioError: a file that is not a valid scenario, or two files of one stem.
+    """
+    files = []
+    for path in paths:
+        stem = Path(path).stem
+        if stem in dict(files):
+            raise ScenarioError(f"scenarios: two files named {stem!r}; stems name the groups")
+        files.append((stem, load_scenario(path)))
+    return ScenarioFiles(FILES_SUITE, 1, tuple(s for s, _ in files), policies, _no_draw,
+                         tuple(files))  # fmt: skip
+
+
+def _no_draw(group: str, rng: np.random.Generator, name: str) -> Scenario:
+    raise AssertionError("a file suite's scenarios are its files")  # pragma: no cover
 
 
 def get_suite(name: str) -> Suite:

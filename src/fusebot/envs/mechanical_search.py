@@ -23,7 +23,8 @@ does.
   ``rf_phase_rad`` (M,) in [0, 2 pi), ``rf_rssi_dbm`` (M,). ``info["target_epc"]`` is the
   target's EPC when it is tagged.
 
-**Reward and termination** match the benchmark (:class:`~fusebot.search.EpisodeConfig`):
+**Reward and termination** match the benchmark (the limits of ``config.episode``,
+:class:`~fusebot.search.episode.EpisodeConfig`):
 every grasp costs ``1 / max_actions``; the grasp that carries the target off the table
 earns 1 and terminates (ground truth, as the benchmark scores it); ``max_consecutive_failures``
 grasps in a row that hold nothing terminate; after ``max_actions`` grasps the episode is
@@ -38,11 +39,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from fusebot.bench.config import RunConfig
 from fusebot.geometry import D415_640x480, pose_look_down
 from fusebot.robot import MAX_OPENING_M, GraspCommand, RFIDReads, RGBDFrame
 from fusebot.search import run_scan
-from fusebot.search.episode import EpisodeConfig
-from fusebot.sim.reader import DEFAULT_READER, READERS
 from fusebot.sim.robot import SimRobot
 from fusebot.sim.scenario import Scenario, ScenarioError, load_scenario
 
@@ -63,28 +63,27 @@ class MechanicalSearchEnv(gym.Env):
     Args:
         scenario: a bundled scenario's name, a TOML file, or a
             :class:`~fusebot.sim.scenario.Scenario`; each reset replaces its seed.
-        reader: the world's RFID reader, a key of :data:`~fusebot.sim.reader.READERS`.
+        config: the world's and the episode's settings (:class:`~fusebot.bench.config.RunConfig`,
+            default the benchmark's; a TOML file's: ``load_config``): the reader, channel,
+            camera noise and motion of the world, and the limits (``max_actions``,
+            ``max_consecutive_failures``, ``view_height_m``).
         max_reads: RF reads kept in the observation (the newest).
-        config: the benchmark's limits (``max_actions``, ``max_consecutive_failures``,
-            ``view_height_m``).
         render_mode: None or ``"rgb_array"`` (the current view).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 1}
 
-    def __init__(self, scenario: str | Scenario = "paper-1pile", reader: str = DEFAULT_READER,
-                 max_reads: int = 16384, config: EpisodeConfig | None = None,
+    def __init__(self, scenario: str | Scenario = "paper-1pile",
+                 config: RunConfig | None = None, max_reads: int = 16384,
                  render_mode: str | None = None) -> None:  # fmt: skip
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode: None or 'rgb_array', got {render_mode!r}")
-        if reader not in READERS:
-            raise ValueError(f"reader: one of {', '.join(READERS)}, got {reader!r}")
         if max_reads < 1:
             raise ValueError(f"max_reads: must be >= 1, got {max_reads}")
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-        self.reader = reader
+        self.run_config = config or RunConfig()
+        self.config = self.run_config.episode
         self.max_reads = max_reads
-        self.config = config or EpisodeConfig()
         self.render_mode = render_mode
         self._robot: SimRobot | None = None
         ws = self.scenario.workspace
@@ -163,8 +162,10 @@ class MechanicalSearchEnv(gym.Env):
             world_seed = seed if attempt == 0 else int(
                 np.random.SeedSequence([seed, attempt]).generate_state(1)[0] >> 1)
             scenario = self.scenario.model_copy(update={"seed": world_seed})
+            cfg = self.run_config
             try:
-                return SimRobot(scenario, reader=READERS[self.reader])
+                return SimRobot(scenario, cfg.depth_noise, cfg.motion, channel=cfg.channel,
+                                reader=cfg.reader_preset())  # fmt: skip
             except ScenarioError as error:
                 reason = str(error)
         raise RuntimeError(f"reset: no world of {MAX_BUILD_TRIES} seeds from {seed}: {reason}")

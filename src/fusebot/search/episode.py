@@ -34,7 +34,7 @@ from fusebot.perception import (
     heightmap_from_frame,
 )
 from fusebot.policy import Choice, FuseBotPolicy, Policy, SearchMaps, WorkAreaView, best_grasp_in
-from fusebot.rf import Overburden, TagDatabase
+from fusebot.rf import LocalizerConfig, Overburden, TagDatabase
 from fusebot.robot import (
     GraspCommand,
     GraspFeedback,
@@ -50,11 +50,12 @@ from fusebot.task import TargetDescription
 
 @dataclass(frozen=True)
 class EpisodeConfig:
-    """Limits (paper Sec. VII-C) and perception settings.
+    """Limits (paper Sec. VII-C), perception and localization settings.
 
     ``local_update_half_m`` is the paper's cube around the grasp point (half its edge); the
     update also covers the grasped mask's footprint. A mask within ``touch_m`` of a pinned
-    target touches it and may be removed to clear it.
+    target touches it and may be removed to clear it. ``localizer``: the tags' localization,
+    in the scan and when moved tags are localized again.
     """
 
     max_actions: int = 15
@@ -67,6 +68,7 @@ class EpisodeConfig:
     min_target_grasp_quality: float = 0.3
     max_looks: int = 3
     failed_grasp_radius_m: float = 0.02
+    localizer: LocalizerConfig = field(default_factory=LocalizerConfig)
 
 
 @dataclass
@@ -197,8 +199,10 @@ def run_episode(
     scan = run_scan(robot, rf_loop=policy.uses_rf)
     if not policy.uses_rf:
         scan = Scan(scan.frames, RFIDReads.empty())
-    mapping = map_scan(scan, robot.workspace, database, target, cfg.voxel_size_m)
-    tracker = TagTracker(mapping.localization, grid_volume(mapping.occupancy.grid))
+    mapping = map_scan(scan, robot.workspace, database, target, cfg.voxel_size_m,
+                       cfg.localizer)  # fmt: skip
+    tracker = TagTracker(mapping.localization, grid_volume(mapping.occupancy.grid),
+                         cfg.localizer)  # fmt: skip
     failures = 0
     failed: list[np.ndarray] = []  # xy of grasps that took nothing
     showing: WorkAreaView | None = None  # the look-again view, when it shows the target

@@ -21,6 +21,7 @@ import numpy as np
 from fusebot.rf import (
     ExcessModel,
     Localization,
+    LocalizerConfig,
     Quality,
     SearchVolume,
     localize_tag,
@@ -49,11 +50,13 @@ class TagTracker:
     Attributes:
         localization: the current estimates (a tag that left the map is not in it).
         volume: where a tag may be, for re-localization.
+        config: the localizer's settings, the scan's.
         dropped: EPC -> why it left the map ("silent" or "moved, not yet re-localized").
     """
 
     localization: Localization
     volume: SearchVolume
+    config: LocalizerConfig = field(default_factory=LocalizerConfig)
     dropped: dict[str, str] = field(default_factory=dict)
     _silent: dict[str, int] = field(default_factory=dict)
     _moved: dict[str, list[RFIDReads]] = field(default_factory=dict)
@@ -111,7 +114,7 @@ class TagTracker:
                 continue
             self._tried_reads[epc] = len(mine)
             est = localize_tag(mine.antenna_m, mine.frequency_hz, mine.phase_rad, self.volume,
-                               epc, overburden=overburden,
+                               epc, self.config, overburden=overburden,
                                offset_group=offset_groups(mine))  # fmt: skip
             if est.quality in (Quality.OK, Quality.AMBIGUOUS):
                 fixed[epc] = est

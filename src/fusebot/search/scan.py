@@ -23,6 +23,7 @@ from fusebot.mapping import (
 from fusebot.perception import HeightMap, top_surface, update_surface
 from fusebot.rf import (
     Localization,
+    LocalizerConfig,
     Overburden,
     Quality,
     SearchVolume,
@@ -123,9 +124,11 @@ def map_scan(
     database: TagDatabase,
     target: TargetDescription,
     voxel_size_m: float = 0.025,
+    localizer: LocalizerConfig | None = None,
 ) -> RFVisualMapping:
-    """Localize the tags (charging the delay through the pile the frames saw), integrate
-    the frames, and build the occupancy distribution.
+    """Localize the tags (charging the delay through the pile the frames saw; ``localizer``
+    the settings, default :class:`~fusebot.rf.LocalizerConfig`'s), integrate the frames,
+    and build the occupancy distribution.
 
     Tags that gave a position (ok or ambiguous) and are in the database get a kernel; the
     target's own tag, if heard, gives the positive kernel instead.
@@ -134,7 +137,7 @@ def map_scan(
     visual = VisualMap(grid)
     visual.integrate(scan.frames)
     surface = scan_surface(scan, workspace)
-    localization = localize_tags(scan.reads, grid_volume(grid), database,
+    localization = localize_tags(scan.reads, grid_volume(grid), database, localizer,
                                  overburden=Overburden(surface))  # fmt: skip
     occupancy, used = _distribution(grid, visual, localization, database, target)
     return RFVisualMapping(visual, localization, occupancy, used, surface)

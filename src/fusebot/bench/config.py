@@ -1,0 +1,187 @@
+"""Every setting of a simulated run from one TOML file (``--config``), validated like a
+scenario file: an unknown section or field, a wrong type, NaN or inf is one line naming it.
+
+Sections (all optional; a field left out keeps its default):
+
+.. code-block:: toml
+
+    reader = "fcc"            # the world's RFID reader: a key of fusebot.sim.reader.READERS
+    [reader_model]            # fields of that reader's ReaderModel, changed
+    [channel]                 # fusebot.sim.rf_channel.ChannelConfig: the RF world
+    [depth_noise]             # fusebot.sim.camera.DepthNoise: the camera
+    [motion]                  # fusebot.sim.motion.MotionModel: the arm's timing
+    [episode]                 # fusebot.search.episode.EpisodeConfig: limits and perception
+    [episode.localizer]       # fusebot.rf.LocalizerConfig: the searcher's localizer
+    [perception.segmenter]    # fusebot.perception.DepthSegmenter
+    [perception.grasps]       # fusebot.perception.AnalyticGrasps
+    [perception.detector]     # fusebot.perception.RedDetector
+
+The world's sections (reader, channel, depth noise, motion) and the searcher's (episode,
+localizer, perception) are apart on purpose: setting one never sets the other.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import tomllib
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pydantic import ConfigDict, ValidationError, create_model
+
+from fusebot.perception import AnalyticGrasps, DepthSegmenter, RedDetector
+from fusebot.rf import LocalizerConfig
+from fusebot.search.episode import EpisodeConfig, Perception
+from fusebot.sim.camera import DepthNoise
+from fusebot.sim.motion import MotionModel
+from fusebot.sim.reader import DEFAULT_READER, READERS, ReaderModel
+from fusebot.sim.rf_channel import ChannelConfig
+
+
+class ConfigError(ValueError):
+    """A configuration file that cannot be used; the message names the field."""
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """The world's and the searcher's settings for a simulated run (defaults: the
+    benchmark's).
+
+    Attributes:
+        reader: the world's RFID reader, a key of :data:`~fusebot.sim.reader.READERS`.
+        reader_model: fields of that reader's :class:`~fusebot.sim.reader.ReaderModel`
+            changed (plain values).
+        channel, depth_noise, motion: the world's RF channel, depth camera and arm.
+        episode: the searcher's limits, perception and localizer settings.
+        segmenter, grasps, detector: the searcher's default perception, tuned.
+    """
+
+    reader: str = DEFAULT_READER
+    reader_model: tuple[tuple[str, object], ...] = ()
+    channel: ChannelConfig = field(default_factory=ChannelConfig)
+    depth_noise: DepthNoise = field(default_factory=DepthNoise)
+    motion: MotionModel = field(default_factory=MotionModel)
+    episode: EpisodeConfig = field(default_factory=EpisodeConfig)
+    segmenter: DepthSegmenter = field(default_factory=DepthSegmenter)
+    grasps: AnalyticGrasps = field(default_factory=AnalyticGrasps)
+    detector: RedDetector = field(default_factory=RedDetector)
+
+    def reader_preset(self) -> ReaderModel:
+        """The world's reader: the preset with :attr:`reader_model`'s changes."""
+        return dataclasses.replace(READERS[self.reader], **dict(self.reader_model))
+
+    def perception(self) -> Perception:
+        return Perception(self.segmenter, self.grasps, self.detector)
+
+    def to_json(self) -> dict:
+        """Plain JSON types; what every episode record carries."""
+        out = dataclasses.asdict(self)
+        out["reader_model"] = dict(self.reader_model)
+        return json.loads(json.dumps(out, default=str))
+
+    def label(self) -> str:
+        """'' for the benchmark's settings, the reader's name when only it differs, else
+        the reader's name and a digest of the settings (what a record's key carries, so
+        runs with other settings never resume each other's episodes)."""
+        if self == RunConfig():
+            return ""
+        if self == RunConfig(reader=self.reader):
+            return self.reader
+        digest = hashlib.sha256(json.dumps(self.to_json(), sort_keys=True).encode())
+        return f"{self.reader}-{digest.hexdigest()[:8]}"
+
+
+#: TOML section -> (RunConfig field, the dataclass it fills).
+SECTIONS = {"channel": ChannelConfig, "depth_noise": DepthNoise, "motion": MotionModel}
+PERCEPTION = {"segmenter": DepthSegmenter, "grasps": AnalyticGrasps, "detector": RedDetector}
+
+
+def load_config(path: str | Path) -> RunConfig:
+    """The run settings of the TOML file at ``path``.
+
+    Raises:
+        ConfigError: a missing or malformed file, an unknown section or field, a wrong type,
+            NaN or inf; one line naming it.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config: no such file {str(path)!r}")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"{path}: not valid TOML ({err})") from None
+    return config_from_dict(data, str(path))
+
+
+def config_from_dict(data: dict, source: str = "config") -> RunConfig:
+    """Validate ``data`` (a parsed TOML file, see the module doc) into a :class:`RunConfig`."""
+    data = dict(data)
+    known = {"reader", "reader_model", "episode", "perception", *SECTIONS}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ConfigError(f"{source}: {unknown[0]}: unknown section (known: "
+                          f"{', '.join(sorted(known))})")  # fmt: skip
+    reader = data.get("reader", DEFAULT_READER)
+    if reader not in READERS:
+        raise ConfigError(f"{source}: reader: one of {', '.join(READERS)}, got {reader!r}")
+    preset = READERS[reader]
+    changes = _table(data, "reader_model", source)
+    model = _validated(ReaderModel, {**_fields(preset), **changes}, f"{source}: reader_model")
+    values = {"reader": reader,
+              "reader_model": tuple((k, getattr(model, k)) for k in sorted(changes))}  # fmt: skip
+    for name, cls in SECTIONS.items():
+        values[name] = _validated(cls, _table(data, name, source), f"{source}: {name}")
+    episode = _table(data, "episode", source)
+    localizer = _validated(LocalizerConfig, _table(episode, "localizer", f"{source}: episode"),
+                           f"{source}: episode.localizer")  # fmt: skip
+    values["episode"] = _validated(EpisodeConfig, {**episode, "localizer": localizer},
+                                   f"{source}: episode")  # fmt: skip
+    perception = _table(data, "perception", source)
+    unknown = sorted(set(perception) - set(PERCEPTION))
+    if unknown:
+        raise ConfigError(f"{source}: perception.{unknown[0]}: unknown section")
+    for name, cls in PERCEPTION.items():
+        values[name] = _validated(cls, _table(perception, name, f"{source}: perception"),
+                                  f"{source}: perception.{name}")  # fmt: skip
+    return RunConfig(**values)
+
+
+def _table(data: dict, name: str, source: str) -> dict:
+    value = data.pop(name, {}) if isinstance(data, dict) else {}
+    if not isinstance(value, dict):
+        raise ConfigError(f"{source}: {name}: expected a table")
+    return value
+
+
+def _fields(instance) -> dict:
+    return {f.name: getattr(instance, f.name) for f in dataclasses.fields(instance)}
+
+
+def _validated(cls, values: dict, where: str):
+    """``cls(**values)`` with every field type-checked by pydantic (unknown fields, wrong
+    types, NaN and inf refused) and the dataclass's own checks."""
+    hints = typing.get_type_hints(cls)
+    fields = {}
+    for f in dataclasses.fields(cls):
+        if not f.init:
+            continue
+        default = (f.default if f.default is not dataclasses.MISSING
+                   else f.default_factory() if f.default_factory is not dataclasses.MISSING
+                   else ...)  # fmt: skip
+        fields[f.name] = (hints[f.name], default)
+    model = create_model(cls.__name__, __config__=ConfigDict(
+        extra="forbid", allow_inf_nan=False, arbitrary_types_allowed=True), **fields)  # fmt: skip
+    try:
+        checked = model.model_validate(values)
+    except ValidationError as err:
+        e = err.errors()[0]
+        loc = ".".join(str(p) for p in e["loc"])
+        msg = "unknown field" if e["type"] == "extra_forbidden" else e["msg"]
+        raise ConfigError(f"{where}.{loc}: {msg}") from None
+    try:
+        return cls(**{name: getattr(checked, name) for name in fields})
+    except (ValueError, TypeError) as err:
+        raise ConfigError(f"{where}: {err}") from None
