@@ -34,3 +34,12 @@ def perfect_camera():
     yield make
     for c in cams:
         c.close()
+
+
+def write_small_scenario(path, target: str = "toy_block", seed: int = 1):
+    """A scenario file of one pile of 10 items (2 tagged) in a 60 cm workspace, the target
+    in view: worlds that build and search in seconds. Returns ``path``."""
+    path.write_text('workspace_size_m = [0.6, 0.6]\npiles = 1\ndistractors = 10\n'
+                    f'tagged_distractors = 2\ntarget = "{target}"\n'
+                    f'target_visibility = "visible"\nseed = {seed}\n')  # fmt: skip
+    return path

@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import pytest
+from conftest import write_small_scenario
 
 from fusebot.bench.config import ConfigError, RunConfig, config_from_dict, load_config
 from fusebot.bench.runner import Job, read_records, run_job
@@ -68,11 +69,7 @@ def test_a_config_reaches_the_episode_and_is_in_its_record():
 def test_bench_runs_a_users_scenario_files_paired_across_policies(tmp_path):
     files = []
     for name, target in (("block", "toy_block"), ("box", "small_box")):
-        path = tmp_path / f"{name}.toml"
-        path.write_text('workspace_size_m = [0.6, 0.6]\npiles = 1\ndistractors = 10\n'
-                        f'tagged_distractors = 2\ntarget = "{target}"\n'
-                        'target_visibility = "visible"\nseed = 4\n')  # fmt: skip
-        files.append(str(path))
+        files.append(str(write_small_scenario(tmp_path / f"{name}.toml", target, seed=4)))
     out = tmp_path / "bench"
     assert main(["bench", "--scenarios", *files, "--policies", "fusebot,xray", "--episodes", "1",
                  "--out", str(out)]) == 0  # fmt: skip

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from conftest import write_small_scenario
 
 from fusebot.geometry import D415_640x480, VoxelGrid, Workspace
 from fusebot.mapping import OccupancyMap
@@ -189,10 +190,7 @@ def test_cli_demo_and_map_write_their_files(tmp_path):
 
     from fusebot.cli import main
 
-    scenario = tmp_path / "small.toml"
-    scenario.write_text('workspace_size_m = [0.6, 0.6]\npiles = 1\ndistractors = 10\n'
-                        'tagged_distractors = 2\ntarget = "toy_block"\n'
-                        'target_visibility = "visible"\nseed = 1\n')  # fmt: skip
+    scenario = write_small_scenario(tmp_path / "small.toml")
     out = tmp_path / "demo"
     rrd = out / "episode.rrd"
     assert main(["demo", "--scenario", str(scenario), "--out", str(out), "--rrd", str(rrd)]) == 0

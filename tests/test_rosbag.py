@@ -3,6 +3,7 @@ the searcher's scan, localization and map gives the live run's map."""
 
 import numpy as np
 import pytest
+from conftest import write_small_scenario
 
 pytest.importorskip("rosbags")
 
@@ -72,10 +73,7 @@ def test_a_folder_that_is_not_a_bag_is_refused_in_one_line(tmp_path):
 def test_record_then_map_from_the_bag_on_the_command_line(tmp_path):
     from fusebot.cli import main
 
-    scenario = tmp_path / "small.toml"
-    scenario.write_text('workspace_size_m = [0.6, 0.6]\npiles = 1\ndistractors = 10\n'
-                        'tagged_distractors = 2\ntarget = "toy_block"\n'
-                        'target_visibility = "visible"\nseed = 1\n')  # fmt: skip
+    scenario = write_small_scenario(tmp_path / "small.toml")
     bag = tmp_path / "episode"
     assert main(["record", "--scenario", str(scenario), "--out", str(bag)]) == 0
     assert main(["map", "--bag", str(bag), "--out", str(tmp_path / "map")]) == 0
