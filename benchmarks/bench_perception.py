@@ -1,13 +1,15 @@
-"""Depth segmentation against the world's ground truth (issue 5).
+"""Segmentation against the world's ground truth (issues 5 and 17), depth alone and depth
+with color edges side by side.
 
-    .venv/bin/python benchmarks/bench_perception.py [--scenes 6]
+    .venv/bin/python benchmarks/bench_perception.py [--scenes 6] [--first-seed 0]
 
-For every scan pose of several seeded scenes: the height map of the frame, the depth
+For every scan pose of several seeded scenes (seeds ``first-seed`` on; 0-5 are the ones
+the segmenter was designed on, so report on others): the height map of the frame, each
 segmenter's masks, and the ground-truth labels on the same cells (the ground-truth
 segmentation image is projected exactly like the color image). Objects with fewer than
 60 visible cells (about 10 cm^2) are not counted. Reports recall (ground-truth objects
 matched at IoU >= 0.5), precision (masks matching an object at IoU >= 0.5) and the mean
-best IoU of the objects, and the segmenter's time per height map.
+best IoU of the objects, and each segmenter's time per height map.
 """
 
 from __future__ import annotations
@@ -51,11 +53,13 @@ def scores(pred: np.ndarray, truth: np.ndarray) -> tuple[list[float], int, int]:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--scenes", type=int, default=6)
+    p.add_argument("--first-seed", type=int, default=0)
     args = p.parse_args()
-    segmenter = DepthSegmenter()
-    all_ious, n_matched, n_masks, seg_s = [], 0, 0, []
+    segmenters = {"depth only": DepthSegmenter(color_jump=0.0),
+                  "depth + color edges": DepthSegmenter()}  # fmt: skip
+    stats = {name: ([], [0], [0], []) for name in segmenters}  # ious, matched, masks, times
     names = ["paper-2piles-20", "paper-3piles-25", "paper-3piles-42"]
-    for k in range(args.scenes):
+    for k in range(args.first_seed, args.first_seed + args.scenes):
         with SimRobot(load_scenario(names[k % 3], seed=k)) as robot:
             ws = robot.workspace
             lo, hi = (ws.x_min_m, ws.y_min_m), (ws.x_max_m, ws.y_max_m)
@@ -70,19 +74,23 @@ def main() -> None:
                     RGBDFrame(coded, frame.depth_m, T, frame.intrinsics), lo, hi
                 )
                 hm = heightmap_from_frame(frame, lo, hi)
-                t = time.perf_counter()
-                pred = segmenter.segment(hm)
-                seg_s.append(time.perf_counter() - t)
                 truth = truth_hm.rgb[..., 0].astype(int) * np.isfinite(hm.height_m)
-                ious, matched, masks = scores(pred, truth)
-                all_ious += ious
-                n_matched += matched
-                n_masks += masks
-    ious = np.array(all_ious)
-    print(f"{len(ious)} objects, {n_masks} masks over {args.scenes} scenes x 8 views")
-    recall, precision = np.mean(ious >= 0.5), n_matched / n_masks
-    print(f"recall@0.5 {recall:.3f}  precision@0.5 {precision:.3f}  mean IoU {ious.mean():.3f}"
-          f"  segmentation {np.median(seg_s) * 1000:.0f} ms/view")  # fmt: skip
+                for name, segmenter in segmenters.items():
+                    all_ious, n_matched, n_masks, seg_s = stats[name]
+                    t = time.perf_counter()
+                    pred = segmenter.segment(hm)
+                    seg_s.append(time.perf_counter() - t)
+                    ious, matched, masks = scores(pred, truth)
+                    all_ious += ious
+                    n_matched[0] += matched
+                    n_masks[0] += masks
+    seeds = f"seeds {args.first_seed}-{args.first_seed + args.scenes - 1}"
+    for name, (all_ious, n_matched, n_masks, seg_s) in stats.items():
+        ious = np.array(all_ious)
+        recall, precision = np.mean(ious >= 0.5), n_matched[0] / max(n_masks[0], 1)
+        print(f"{name:20s} {seeds}: {len(ious)} objects, {n_masks[0]} masks; recall@0.5 "
+              f"{recall:.3f}  precision@0.5 {precision:.3f}  mean IoU {ious.mean():.3f}  "
+              f"{np.median(seg_s) * 1000:.0f} ms/view")  # fmt: skip
 
 
 if __name__ == "__main__":

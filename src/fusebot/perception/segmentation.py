@@ -1,10 +1,12 @@
 """Depth-based instance segmentation of the visible objects, with no learned weights.
 
 On the work-area height map: cells on the table are background; object boundaries are
-depth jumps between neighbouring cells and concave creases (where two items meet, the
-surface folds inward: a positive Laplacian of the smoothed height); the remaining
-foreground splits into connected components, small ones dropped, and boundary cells go
-to the nearest component. Replaceable: anything that maps a HeightMap to labels.
+depth jumps between neighbouring cells, concave creases (where two items meet, the
+surface folds inward: a positive Laplacian of the smoothed height) and color edges (a
+jump of chromaticity, the color with its brightness divided out, so shading does not
+count: touching items of one height but two colors); the remaining foreground splits
+into connected components, small ones dropped, and boundary cells go to the nearest
+component. Replaceable: anything that maps a HeightMap to labels.
 """
 
 from __future__ import annotations
@@ -29,11 +31,15 @@ class DepthSegmenter:
     """Attributes (meters): ``table_m`` heights below this are the table; ``jump_m`` a
     height step between neighbours that separates objects; ``crease`` the Laplacian (per
     cell^2, of the height smoothed by one cell) above which a fold is a boundary;
-    ``min_area_m2`` smaller components are dropped."""
+    ``color_jump`` the chromaticity step (r, g, b over their sum) between neighbours that
+    separates objects, 0 for depth alone (on development views it took recall at IoU 0.5
+    from 0.70 to 0.79, and on views of other worlds from 0.67 to 0.77:
+    ``benchmarks/bench_perception.py``); ``min_area_m2`` smaller components are dropped."""
 
     table_m: float = 0.008
     jump_m: float = 0.008
     crease: float = 0.0035
+    color_jump: float = 0.08
     min_area_m2: float = 0.0008
 
     def segment(self, heightmap: HeightMap) -> np.ndarray:
@@ -41,9 +47,13 @@ class DepthSegmenter:
         seen = np.isfinite(h)
         filled = np.where(seen, h, 0.0)
         foreground = seen & (filled > self.table_m)
+        rgb = heightmap.rgb.astype(float)
+        chroma = rgb / (rgb.sum(axis=-1, keepdims=True) + 1.0)  # (H, W, 3), shading divided out
         jumps = np.zeros_like(foreground)
         for axis in (0, 1):
             step = np.abs(np.diff(filled, axis=axis)) > self.jump_m
+            if self.color_jump > 0:
+                step |= np.linalg.norm(np.diff(chroma, axis=axis), axis=-1) > self.color_jump
             lo = [slice(None)] * 2
             hi = [slice(None)] * 2
             lo[axis], hi[axis] = slice(None, -1), slice(1, None)
