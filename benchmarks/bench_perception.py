@@ -4,9 +4,10 @@ with color edges side by side.
     .venv/bin/python benchmarks/bench_perception.py [--scenes 6] [--first-seed 0]
 
 For every scan pose of several seeded scenes (seeds ``first-seed`` on; 0-5 are the ones
-the segmenter was designed on, so report on others): the height map of the frame, each
-segmenter's masks, and the ground-truth labels on the same cells (the ground-truth
-segmentation image is projected exactly like the color image). Objects with fewer than
+the segmenter was designed on and 100-105 were looked at while choosing it: report on
+others): the height map of the frame, each segmenter's masks, and the ground-truth labels
+on the same cells (the ground-truth segmentation image is projected exactly like the color
+image). Objects with fewer than
 60 visible cells (about 10 cm^2) are not counted. Reports recall (ground-truth objects
 matched at IoU >= 0.5), precision (masks matching an object at IoU >= 0.5) and the mean
 best IoU of the objects, and each segmenter's time per height map.
@@ -55,7 +56,8 @@ def main() -> None:
     p.add_argument("--scenes", type=int, default=6)
     p.add_argument("--first-seed", type=int, default=0)
     args = p.parse_args()
-    segmenters = {"depth only": DepthSegmenter(color_jump=0.0),
+    segmenters = {"depth only (issue 5)": DepthSegmenter(jump_m=0.008, crease=0.0035,
+                                                          color_jump=0.0),
                   "depth + color edges": DepthSegmenter()}  # fmt: skip
     stats = {name: ([], [0], [0], []) for name in segmenters}  # ious, matched, masks, times
     names = ["paper-2piles-20", "paper-3piles-25", "paper-3piles-42"]

@@ -1,10 +1,10 @@
 """Depth-based instance segmentation of the visible objects, with no learned weights.
 
 On the work-area height map: cells on the table are background; object boundaries are
-depth jumps between neighbouring cells, concave creases (where two items meet, the
-surface folds inward: a positive Laplacian of the smoothed height) and color edges (a
-jump of chromaticity, the color with its brightness divided out, so shading does not
-count: touching items of one height but two colors); the remaining foreground splits
+depth jumps between neighbouring cells, color edges (a jump of chromaticity, the color
+with its brightness divided out, so shading does not count: touching items of one height
+but two colors) and, optionally, concave creases (where two items meet, the surface folds
+inward: a positive Laplacian of the smoothed height); the remaining foreground splits
 into connected components, small ones dropped, and boundary cells go to the nearest
 component. Replaceable: anything that maps a HeightMap to labels.
 """
@@ -30,16 +30,20 @@ class Segmenter(Protocol):
 class DepthSegmenter:
     """Attributes (meters): ``table_m`` heights below this are the table; ``jump_m`` a
     height step between neighbours that separates objects; ``crease`` the Laplacian (per
-    cell^2, of the height smoothed by one cell) above which a fold is a boundary;
-    ``color_jump`` the chromaticity step (r, g, b over their sum) between neighbours that
-    separates objects, 0 for depth alone (on development views it took recall at IoU 0.5
-    from 0.70 to 0.79, and on views of other worlds from 0.67 to 0.77:
-    ``benchmarks/bench_perception.py``); ``min_area_m2`` smaller components are dropped."""
+    cell^2, of the height smoothed by one cell) above which a fold is a boundary, None for
+    none; ``color_jump`` the chromaticity step (r, g, b over their sum) between neighbours
+    that separates objects, 0 for depth alone; ``min_area_m2`` smaller components are
+    dropped.
+
+    The defaults are issue 17's, chosen on the views of scenes 0-5
+    (``benchmarks/bench_perception.py``): with the color edge, the crease (issue 5's
+    0.0035, with ``jump_m`` 0.008) split more items than it separated, and a 12 mm jump
+    did better than 8."""
 
     table_m: float = 0.008
-    jump_m: float = 0.008
-    crease: float = 0.0035
-    color_jump: float = 0.08
+    jump_m: float = 0.012
+    crease: float | None = None
+    color_jump: float = 0.06
     min_area_m2: float = 0.0008
 
     def segment(self, heightmap: HeightMap) -> np.ndarray:
@@ -59,8 +63,9 @@ class DepthSegmenter:
             lo[axis], hi[axis] = slice(None, -1), slice(1, None)
             jumps[tuple(lo)] |= step
             jumps[tuple(hi)] |= step
-        crease = ndimage.laplace(ndimage.gaussian_filter(filled, 1.0)) > self.crease
-        core = foreground & ~jumps & ~crease
+        core = foreground & ~jumps
+        if self.crease is not None:
+            core &= ndimage.laplace(ndimage.gaussian_filter(filled, 1.0)) <= self.crease
         labels, n = ndimage.label(core)
         sizes = ndimage.sum_labels(core, labels, np.arange(1, n + 1))
         keep = np.flatnonzero(sizes * heightmap.cell_m**2 >= self.min_area_m2) + 1
