@@ -165,6 +165,17 @@ def test_a_hopping_reader_reads_one_tag_per_slot_on_its_hop_schedule():
     np.testing.assert_allclose(steps, np.round(steps), atol=1e-6)  # Impinj's 4096 steps
 
 
+def test_a_move_too_short_for_one_slot_reads_nothing():
+    """A hopping reader over a move of no length and no pause has no slot: no reads (it
+    stopped the grasp benchmark with a traceback)."""
+    world = build_handmade([("sponge", (0.0, 0.0))], tagged=(0,))
+    fcc = READERS["fcc"]
+    slots = slots_along(fcc, np.zeros(3) + 0.5, np.zeros(3) + 0.5, 0.0, 0.0, 0.0)
+    assert len(slots.time_s) == 0
+    channel = RFChannel(world, ChannelConfig(), np.random.default_rng(0), fcc)
+    assert len(channel.reads(slots, np.zeros((0, 3)))) == 0
+
+
 def test_a_reader_with_the_pi_ambiguity_reports_the_same_phase_modulo_pi():
     world = build_handmade([("toy_block", (0.0, 0.0)), ("sponge", (0.12, 0.0))], tagged=(1,))
     fcc = READERS["fcc"]

@@ -259,6 +259,8 @@ class RFChannel:
                 positions when None).
         """
         reader, rng = self.reader, self._rng
+        if len(slots.time_s) == 0:  # a move too short for a single slot
+            return RFIDReads.empty()
         answers = [(index, *self._response(index, slots, polarization_axis))
                    for index in self.tagged_objects()
                    if self.world.objects[index].kind.rf_material is RFMaterial.TRANSPARENT]
