@@ -104,6 +104,10 @@ def test_bench_cli_rejects_bad_arguments(capsys):
     assert "suite: unknown 'table9'" in capsys.readouterr().err
     assert main(["bench", "--suite", "table1", "--policies", "fusebot,alphago"]) == 2
     assert "policies: unknown 'alphago'" in capsys.readouterr().err
+    assert main(["bench", "--suite", "table1", "--policies", "fusebot,,xray"]) == 2
+    assert "policies: an empty name" in capsys.readouterr().err
+    assert main(["bench", "--suite", "table1", "--policies", "xray,xray"]) == 2
+    assert "'xray' given twice" in capsys.readouterr().err
 
 
 def test_bench_cli_writes_summary_and_report(tmp_path, monkeypatch):

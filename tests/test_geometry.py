@@ -4,6 +4,7 @@ import pytest
 from fusebot.geometry import (
     CameraIntrinsics,
     D415_640x480,
+    VoxelGrid,
     Workspace,
     check_pose,
     points_from_depth,
@@ -60,6 +61,14 @@ def test_a_real_cameras_intrinsics_plug_in_unchanged():
     p_cam = (points - T[:3, 3]) @ T[:3, :3]
     pixels = (K.matrix() @ p_cam.T).T
     np.testing.assert_allclose(pixels[:, :2] / pixels[:, 2:], [[501, 37], [12, 400]], atol=1e-6)
+
+
+def test_a_voxel_larger_than_its_box_is_refused():
+    """A 1e9 m voxel over a 30 cm box asked for a 186 GiB localization grid."""
+    with pytest.raises(ValueError, match="voxel_size_m: 1000000000.0 m is larger"):
+        VoxelGrid.covering((0, 0, 0), (0.6, 0.6, 0.3), 1e9)
+    with pytest.raises(ValueError, match="must be finite"):
+        VoxelGrid.covering((0, 0, 0), (np.inf, 0.6, 0.3), 0.01)
 
 
 def test_points_from_depth_rejects_wrong_shape():

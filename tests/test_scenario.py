@@ -38,6 +38,8 @@ def _write(tmp_path, text):
         ("piles = [\n", "not valid TOML"),
         ("workspace_size_m = [0.3, 0.3]\npiles = 1\ndistractors = 45\n", "workspace_size_m:"),
         ("workspace_size_m = [-1.0, 0.8]\n", "workspace_size_m.0:"),
+        ("workspace_size_m = [inf, 0.8]\n", "workspace_size_m.0: Input should be a finite"),
+        ("workspace_size_m = [0.8, nan]\n", "workspace_size_m.1: Input should be a finite"),
         ("distractors = 50\n", "distractors:"),
         ("target = 'soda_can'\n", "target:"),
         ("piles = 1\ntag_placement = 'other_piles'\n", "tag_placement:"),

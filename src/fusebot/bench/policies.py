@@ -33,10 +33,16 @@ POLICIES: dict[str, Callable[[SimRobot], Policy]] = {
 
 
 def parse_policies(text: str) -> list[str]:
-    """Comma-separated policy names, checked; ValueError names the unknown one."""
-    names = [n.strip() for n in text.split(",") if n.strip()]
-    if not names:
+    """Comma-separated policy names, checked; ValueError names the unknown, empty or
+    repeated one."""
+    names = [n.strip() for n in text.split(",")]
+    if not any(names):
         raise ValueError("policies: give at least one name")
+    if not all(names):
+        raise ValueError(f"policies: an empty name in {text!r}")
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise ValueError(f"policies: {repeated[0]!r} given twice")
     for n in names:
         if n not in POLICIES:
             raise ValueError(f"policies: unknown {n!r}; choose from {', '.join(POLICIES)}")

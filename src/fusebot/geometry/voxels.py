@@ -33,8 +33,13 @@ class VoxelGrid:
         if not (np.isfinite(voxel_size_m) and voxel_size_m > 0):
             raise ValueError(f"voxel_size_m: must be positive, got {voxel_size_m}")
         lo, hi = np.asarray(lower_m, float), np.asarray(upper_m, float)
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            raise ValueError("lower_m, upper_m: must be finite")
         if np.any(hi <= lo):
             raise ValueError(f"upper_m {tuple(hi)} must exceed lower_m {tuple(lo)}")
+        if voxel_size_m > float(np.min(hi - lo)):
+            raise ValueError(f"voxel_size_m: {voxel_size_m} m is larger than the box's "
+                             f"smallest side, {float(np.min(hi - lo)):.3g} m")  # fmt: skip
         shape = np.maximum(np.ceil((hi - lo) / voxel_size_m - 1e-9).astype(int), 1)
         return cls(tuple(float(v) for v in lo), float(voxel_size_m), tuple(int(n) for n in shape))
 

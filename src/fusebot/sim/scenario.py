@@ -57,7 +57,8 @@ class Scenario(BaseModel):
     of them carry an RFID tag.
     """
 
-    model_config = ConfigDict(extra="forbid", frozen=True, use_enum_values=False)
+    model_config = ConfigDict(extra="forbid", frozen=True, use_enum_values=False,
+                              allow_inf_nan=False)
 
     name: str = "custom"
     seed: Annotated[int, Field(ge=0)] = 0
