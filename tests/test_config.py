@@ -39,6 +39,8 @@ def test_the_example_config_sets_the_world_and_the_searcher_apart():
     ({"perception": {"grasp": {}}}, "perception.grasp: unknown section"),
     ({"episode": {"localizer": {"phase_period_rad": 1.0}}}, "phase_period_rad: pi or 2 pi"),
     ({"motion": 3}, "motion: expected a table"),
+    ({"episode": {"localizer": {"model_error_std_m": [0.01, -0.01]}}},
+     "model_error_std_m: need"),
 ])  # fmt: skip
 def test_a_bad_setting_is_one_line_naming_it(data, message):
     with pytest.raises(ConfigError, match=message.replace("(", r"\(")):

@@ -282,6 +282,10 @@ class LocalizerConfig:
         eps = self.table_permittivity
         if eps is not None and not (len(eps) == 2 and 1.0 < eps[0] < eps[1] < np.inf):
             raise ValueError(f"table_permittivity: need 1 < low < high, got {eps}")
+        err = np.asarray(self.model_error_std_m, dtype=float)
+        if err.shape != (2,) or not np.all(np.isfinite(err)) or np.any(err < 0):
+            raise ValueError("model_error_std_m: need (horizontal, vertical), two finite "
+                             f"numbers >= 0, got {self.model_error_std_m}")  # fmt: skip
 
     @property
     def harmonic(self) -> int:
