@@ -1,0 +1,91 @@
+"""The benchmark killed with SIGKILL at several points and resumed loses and repeats no
+episode, and its summary is an uninterrupted run's; an --out it cannot write is one line."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from conftest import write_small_scenario
+
+from fusebot.bench.runner import read_records
+from fusebot.bench.summary import summarize
+from fusebot.cli import main
+
+#: Episodes the run holds: 2 scenario files x 2 seeds x 1 policy.
+EPISODES = 4
+
+
+@pytest.fixture(scope="module")
+def scenario_files(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("scenarios")
+    return [str(write_small_scenario(folder / f"{name}.toml", target, seed=3))
+            for name, target in (("block", "toy_block"), ("box", "small_box"))]  # fmt: skip
+
+
+def _bench(files, out) -> subprocess.Popen:
+    """``fusebot bench`` on ``files`` into ``out``, started; its errors go to
+    ``out``/../stderr.txt."""
+    cmd = [sys.executable, "-m", "fusebot.cli", "bench", "--scenarios", *files,
+           "--policies", "fusebot", "--episodes", "2", "--out", str(out)]  # fmt: skip
+    env = os.environ | {"OPENBLAS_NUM_THREADS": "1"}
+    with open(out.parent / "stderr.txt", "a") as err:
+        return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=err)
+
+
+def _comparable(records) -> dict:
+    """Each episode's outcome by key (what a rerun must reproduce), without timing."""
+    return {r["key"]: (r["result"]["success"], r["result"]["n_actions"],
+                       [a["position_m"] for a in r["result"]["actions"]]) for r in records}
+
+
+def _lines(path) -> int:
+    return len(path.read_text().splitlines()) if path.exists() else 0
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(scenario_files, tmp_path_factory):
+    out = tmp_path_factory.mktemp("whole") / "bench"
+    code = _bench(scenario_files, out).wait(timeout=600)
+    assert code == 0, (out.parent / "stderr.txt").read_text()
+    return read_records(out / "episodes.jsonl")
+
+
+@pytest.mark.parametrize("kill_after", [0, 1, 3])  # episodes written before the kill
+def test_a_killed_bench_resumes_without_losing_or_repeating_an_episode(
+        scenario_files, uninterrupted, tmp_path, kill_after):  # fmt: skip
+    out = tmp_path / "bench"
+    episodes = out / "episodes.jsonl"
+    run = _bench(scenario_files, out)
+    deadline = time.monotonic() + 600
+    while _lines(episodes) < kill_after and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)  # into the next episode, or its last write
+    run.send_signal(signal.SIGKILL)
+    run.wait()
+    before = {r["key"] for r in read_records(episodes)}
+    assert len(before) >= kill_after
+    assert _bench(scenario_files, out).wait(timeout=600) == 0
+    records = read_records(episodes)
+    keys = [r["key"] for r in records]
+    assert len(keys) == len(set(keys)) == EPISODES  # none lost, none repeated
+    assert before <= set(keys)
+    assert _comparable(records) == _comparable(uninterrupted)
+    runs = read_records(out / "runs.jsonl")
+    assert runs[-1]["finished"] and runs[-1]["episodes_run"] == EPISODES - len(before)
+    summary = json.loads((out / "summary.json").read_text())
+    for group in ("block", "box"):
+        assert summary["scenarios"][group]["fusebot"]["successes"] == \
+            summarize(uninterrupted)["scenarios"][group]["fusebot"]["successes"]  # fmt: skip
+
+
+def test_an_out_folder_it_cannot_write_is_one_line(scenario_files, tmp_path, capsys):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    assert main(["bench", "--scenarios", *scenario_files, "--policies", "fusebot",
+                 "--out", str(blocker / "bench")]) == 2  # fmt: skip
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("fusebot: error:") and "\n" not in err
