@@ -431,8 +431,8 @@ def _positive_float(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"must be finite and > 0, got {text}")
     return value
 
 
@@ -460,7 +460,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     if (args.suite is None) == (args.scenarios is None):
         raise ValueError("bench: give --suite or --scenarios, one of them")
-    suite = get_suite(args.suite) if args.suite else scenario_files_suite(args.scenarios)
+    suite = (get_suite(args.suite) if args.suite is not None
+             else scenario_files_suite(args.scenarios))  # fmt: skip
     policies = parse_policies(args.policies) if args.policies else list(suite.policies)
     out = Path(args.out or f"out/bench/{suite.name}")
     config = _run_config(args)
@@ -499,8 +500,24 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """Bad arguments in one line, naming the argument (the usage is in ``--help``); no
+    abbreviated options (``--su`` is not ``--suite``)."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, allow_abbrev=False, **kwargs)
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {_one_line(message)}\n")
+
+
+def _one_line(text: str) -> str:
+    """``text`` with its line breaks shown, not taken (a message quoting user input)."""
+    return text.replace("\r", "\\r").replace("\n", "\\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="fusebot", description="RF-Visual mechanical search.")
+    p = _Parser(prog="fusebot", description="RF-Visual mechanical search.")
     p.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
     sub = p.add_subparsers(dest="command", required=True)
 
@@ -621,10 +638,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except ValueError as err:  # ScenarioError and bad arguments found by the library
-        print(f"fusebot: error: {err}", file=sys.stderr)
+        print(f"fusebot: error: {_one_line(str(err))}", file=sys.stderr)
         return 2
     except OSError as err:
-        print(f"fusebot: error: {err.strerror or err}: {err.filename or ''}", file=sys.stderr)
+        print(f"fusebot: error: {_one_line(f'{err.strerror or err}: {err.filename or str()}')}",
+              file=sys.stderr)  # fmt: skip
         return 2
 
 

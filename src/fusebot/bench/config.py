@@ -125,7 +125,7 @@ def config_from_dict(data: dict, source: str = "config") -> RunConfig:
         raise ConfigError(f"{source}: {unknown[0]}: unknown section (known: "
                           f"{', '.join(sorted(known))})")  # fmt: skip
     reader = data.get("reader", DEFAULT_READER)
-    if reader not in READERS:
+    if not isinstance(reader, str) or reader not in READERS:
         raise ConfigError(f"{source}: reader: one of {', '.join(READERS)}, got {reader!r}")
     preset = READERS[reader]
     changes = _table(data, "reader_model", source)

@@ -1,0 +1,106 @@
+"""Hostile input, generated (hypothesis): scenario files, run configurations and command
+line arguments are taken or refused in one line naming what is wrong; never a traceback."""
+
+import argparse
+import json
+import math
+import os
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from fusebot.bench.config import ConfigError, config_from_dict
+from fusebot.cli import _finite_float, _non_negative_int, _positive_float, _positive_int, main
+from fusebot.sim.scenario import Scenario, ScenarioError, load_scenario
+
+SCENARIO_FIELDS = list(Scenario.model_fields)
+#: Values of every kind TOML has, NaN and inf included.
+VALUES = st.one_of(
+    st.integers(-10**6, 10**6), st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=12), st.booleans(),
+    st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=3),
+)  # fmt: skip
+#: Examples per property; FUSEBOT_EXAMPLES=1500 for a deeper search (taken before landing).
+SLOW = settings(max_examples=int(os.environ.get("FUSEBOT_EXAMPLES", 60)), deadline=None,
+                suppress_health_check=[HealthCheck.function_scoped_fixture])  # fmt: skip
+
+
+def toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf") \
+            if math.isinf(value) else repr(value)  # fmt: skip
+    if isinstance(value, list):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    if isinstance(value, str):
+        return json.dumps(value)
+    return str(value)
+
+
+def one_line(text: str) -> bool:
+    return text.strip() != "" and "\n" not in text.strip() and "Traceback" not in text
+
+
+@SLOW
+@given(st.dictionaries(st.sampled_from([*SCENARIO_FIELDS, "colour", "seeds"]), VALUES,
+                       max_size=5))  # fmt: skip
+def test_any_scenario_file_loads_or_is_refused_in_one_line_naming_a_field(tmp_path, data):
+    path = tmp_path / "s.toml"
+    path.write_text("".join(f"{k} = {toml_value(v)}\n" for k, v in data.items()))
+    try:
+        scenario = load_scenario(path)
+    except ScenarioError as err:
+        message = str(err)
+        assert one_line(message)
+        assert any(field in message for field in data) or "TOML" in message
+    else:
+        assert all(math.isfinite(v) for v in scenario.workspace_size_m)
+
+
+@SLOW
+@given(st.dictionaries(
+    st.sampled_from(["reader", "episode", "channel", "motion", "depth_noise", "perception",
+                     "reader_model", "extra"]),
+    st.one_of(VALUES, st.dictionaries(st.sampled_from(
+        ["max_actions", "tool_speed_m_s", "occluder_index", "localizer", "grasps",
+         "phase_noise_floor_rad", "random_dropout", "nope"]), VALUES, max_size=3)),
+    max_size=3))  # fmt: skip
+def test_any_configuration_is_taken_or_refused_in_one_line(data):
+    try:
+        config = config_from_dict(data, "c.toml")
+    except ConfigError as err:
+        assert one_line(str(err)) and str(err).startswith("c.toml: ")
+    else:
+        assert config.episode.max_actions >= 0
+
+
+@given(st.text(max_size=20))
+@pytest.mark.parametrize("parse", [_finite_float, _non_negative_int, _positive_float,
+                                   _positive_int])  # fmt: skip
+def test_a_number_argument_is_finite_and_in_range_or_refused(parse, text):
+    try:
+        value = parse(text)
+    except argparse.ArgumentTypeError as err:
+        assert one_line(str(err))
+    else:
+        assert math.isfinite(value)
+        if parse in (_non_negative_int, _positive_int):
+            assert value >= (1 if parse is _positive_int else 0)
+        if parse is _positive_float:
+            assert value > 0
+
+
+@SLOW
+@given(st.lists(st.one_of(st.text(max_size=8), st.sampled_from(
+    ["--episodes", "--seed", "--voxel", "--policies", "--workers", "--reader", "nan", "inf",
+     "-1", "0", "fusebot,,xray", "--suite", "table9"])), max_size=6))  # fmt: skip
+def test_bad_command_lines_end_in_one_line_and_code_2(capsys, argv):
+    """A bench on an unknown suite and anything after it: only ever refused, each refusal
+    one line on standard error (the parse error or the suite's)."""
+    with pytest.raises(SystemExit) as stop:
+        code = main(["bench", "--suite", "table9", *argv])
+        raise SystemExit(code)
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and one_line(err), err
