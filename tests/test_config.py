@@ -72,6 +72,9 @@ def test_bench_runs_a_users_scenario_files_paired_across_policies(tmp_path):
     files = []
     for name, target in (("block", "toy_block"), ("box", "small_box")):
         files.append(str(write_small_scenario(tmp_path / f"{name}.toml", target, seed=4)))
+    with open(files[0], "a") as fh:  # a name that would climb out of --out as a path
+        fh.write('name = "../../escaped"\n')
+    before = set(tmp_path.parent.iterdir())
     out = tmp_path / "bench"
     assert main(["bench", "--scenarios", *files, "--policies", "fusebot,xray", "--episodes", "1",
                  "--out", str(out)]) == 0  # fmt: skip
@@ -84,4 +87,5 @@ def test_bench_runs_a_users_scenario_files_paired_across_policies(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert {"block", "box"} <= set(summary["scenarios"])  # and "all"
     assert (out / "report.md").is_file()
+    assert set(tmp_path.parent.iterdir()) == before  # nothing written beside tmp_path
     assert main(["bench", "--scenarios", *files, "--suite", "table1"]) == 2  # one of them
