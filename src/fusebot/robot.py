@@ -164,6 +164,11 @@ class Robot(Protocol):
         ...
 
 
+class RobotError(RuntimeError):
+    """A call the robot could not complete (a driver that timed out, a lost connection);
+    nothing was done, and the call may be tried again."""
+
+
 class RobotWrapper:
     """A :class:`Robot` that passes every call to ``robot``; subclasses override the calls
     they watch (timing, recording)."""

@@ -10,13 +10,14 @@ Sections (all optional; a field left out keeps its default):
     [channel]                 # fusebot.sim.rf_channel.ChannelConfig: the RF world
     [depth_noise]             # fusebot.sim.camera.DepthNoise: the camera
     [motion]                  # fusebot.sim.motion.MotionModel: the arm's timing
+    [faults]                  # fusebot.sim.faults.Faults: what goes wrong (none by default)
     [episode]                 # fusebot.search.episode.EpisodeConfig: limits and perception
     [episode.localizer]       # fusebot.rf.LocalizerConfig: the searcher's localizer
     [perception.segmenter]    # fusebot.perception.DepthSegmenter
     [perception.grasps]       # fusebot.perception.AnalyticGrasps
     [perception.detector]     # fusebot.perception.RedDetector
 
-The world's sections (reader, channel, depth noise, motion) and the searcher's (episode,
+The world's sections (reader, channel, depth noise, motion, faults) and the searcher's (episode,
 localizer, perception) are apart on purpose: setting one never sets the other.
 """
 
@@ -36,6 +37,7 @@ from fusebot.perception import AnalyticGrasps, DepthSegmenter, RedDetector
 from fusebot.rf import LocalizerConfig
 from fusebot.search.episode import EpisodeConfig, Perception
 from fusebot.sim.camera import DepthNoise
+from fusebot.sim.faults import Faults
 from fusebot.sim.motion import MotionModel
 from fusebot.sim.reader import DEFAULT_READER, READERS, ReaderModel
 from fusebot.sim.rf_channel import ChannelConfig
@@ -55,6 +57,7 @@ class RunConfig:
         reader_model: fields of that reader's :class:`~fusebot.sim.reader.ReaderModel`
             changed (plain values).
         channel, depth_noise, motion: the world's RF channel, depth camera and arm.
+        faults: what goes wrong in the world (none by default).
         episode: the searcher's limits, perception and localizer settings.
         segmenter, grasps, detector: the searcher's default perception, tuned.
     """
@@ -64,6 +67,7 @@ class RunConfig:
     channel: ChannelConfig = field(default_factory=ChannelConfig)
     depth_noise: DepthNoise = field(default_factory=DepthNoise)
     motion: MotionModel = field(default_factory=MotionModel)
+    faults: Faults = field(default_factory=Faults)
     episode: EpisodeConfig = field(default_factory=EpisodeConfig)
     segmenter: DepthSegmenter = field(default_factory=DepthSegmenter)
     grasps: AnalyticGrasps = field(default_factory=AnalyticGrasps)
@@ -95,7 +99,8 @@ class RunConfig:
 
 
 #: TOML section -> (RunConfig field, the dataclass it fills).
-SECTIONS = {"channel": ChannelConfig, "depth_noise": DepthNoise, "motion": MotionModel}
+SECTIONS = {"channel": ChannelConfig, "depth_noise": DepthNoise, "motion": MotionModel,
+            "faults": Faults}
 PERCEPTION = {"segmenter": DepthSegmenter, "grasps": AnalyticGrasps, "detector": RedDetector}
 
 

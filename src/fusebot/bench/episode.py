@@ -38,7 +38,7 @@ def run_sim_episode(
     searcher talks to (a recorder around it, say)."""
     cfg = config or RunConfig()
     with SimRobot(scenario, noise=cfg.depth_noise, motion=cfg.motion, channel=cfg.channel,
-                  built=built, reader=cfg.reader_preset()) as robot:  # fmt: skip
+                  built=built, reader=cfg.reader_preset(), faults=cfg.faults) as robot:  # fmt: skip
         world = robot.generated.world
         searcher = POLICIES[policy](robot)
         result = EpisodeResult(searcher.name, scenario.name, scenario.seed,

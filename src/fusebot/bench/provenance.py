@@ -43,6 +43,7 @@ def configs(config=None) -> dict[str, dict]:
             "ChannelConfig": dataclasses.asdict(cfg.channel),
             "DepthNoise": dataclasses.asdict(cfg.depth_noise),
             "MotionModel": dataclasses.asdict(cfg.motion),
+            "Faults": dataclasses.asdict(cfg.faults),
             "SettleTolerance": dataclasses.asdict(SettleTolerance()),
             "ReaderModel": dataclasses.asdict(cfg.reader_preset()),
             "perception": {name: dataclasses.asdict(getattr(cfg, name))

@@ -165,7 +165,7 @@ class MechanicalSearchEnv(gym.Env):
             cfg = self.run_config
             try:
                 return SimRobot(scenario, cfg.depth_noise, cfg.motion, channel=cfg.channel,
-                                reader=cfg.reader_preset())  # fmt: skip
+                                reader=cfg.reader_preset(), faults=cfg.faults)  # fmt: skip
             except ScenarioError as error:
                 reason = str(error)
         raise RuntimeError(f"reset: no world of {MAX_BUILD_TRIES} seeds from {seed}: {reason}")

@@ -41,6 +41,7 @@ from fusebot.robot import (
     RFIDReads,
     RGBDFrame,
     Robot,
+    RobotError,
     RobotWrapper,
 )
 from fusebot.search.rf_tracking import TagTracker
@@ -98,7 +99,8 @@ class EpisodeResult:
     ``motion_time_s`` is the robot's motion (its clock); ``planning_time_s`` this machine's
     wall time in the searcher's own compute (perception, mapping, localization, policy);
     ``robot_time_s`` the wall time spent waiting inside the robot's calls (on the simulated
-    robot: rendering, physics and the RF channel), which planning excludes.
+    robot: rendering, physics and the RF channel), which planning excludes;
+    ``robot_errors`` the calls the robot could not complete (each tried once more).
     """
 
     policy: str
@@ -111,6 +113,7 @@ class EpisodeResult:
     motion_time_s: float = 0.0
     planning_time_s: float = 0.0
     robot_time_s: float = 0.0
+    robot_errors: int = 0
     oracle_actions: int | None = None
     segmentation: str = "depth"
     actions: list[ActionRecord] = field(default_factory=list)
@@ -128,18 +131,33 @@ class Perception:
     detector: RedDetector = field(default_factory=RedDetector)
 
 
+class EpisodeAborted(Exception):
+    """The robot failed the same call twice: the episode ends with this reason."""
+
+
 class TimedRobot(RobotWrapper):
     """A :class:`~fusebot.robot.Robot` that counts the wall time spent inside its calls
-    (``robot_time_s``), so the searcher's own compute is the rest."""
+    (``robot_time_s``), so the searcher's own compute is the rest, and tries a call the
+    robot could not complete (:class:`~fusebot.robot.RobotError`) once more before it
+    gives up (:class:`EpisodeAborted`); ``robot_errors`` counts them."""
 
     def __init__(self, robot: Robot) -> None:
         super().__init__(robot)
         self.robot_time_s = 0.0
+        self.robot_errors = 0
 
     def _timed(self, call, *args):
         t0 = time.perf_counter()
         try:
-            return call(*args)
+            try:
+                return call(*args)
+            except RobotError:
+                self.robot_errors += 1
+            try:
+                return call(*args)
+            except RobotError as again:
+                self.robot_errors += 1
+                raise EpisodeAborted(f"robot error, twice in a row: {again}") from again
         finally:
             self.robot_time_s += time.perf_counter() - t0
 
@@ -196,83 +214,87 @@ def run_episode(
         """Wall time since ``since_s`` less what the robot's calls took since then."""
         return time.perf_counter() - since_s - (robot.robot_time_s - robot_since_s)
 
-    scan = run_scan(robot, rf_loop=policy.uses_rf)
-    if not policy.uses_rf:
-        scan = Scan(scan.frames, RFIDReads.empty())
-    mapping = map_scan(scan, robot.workspace, database, target, cfg.voxel_size_m,
-                       cfg.localizer)  # fmt: skip
-    tracker = TagTracker(mapping.localization, grid_volume(mapping.occupancy.grid),
-                         cfg.localizer)  # fmt: skip
-    failures = 0
-    failed: list[np.ndarray] = []  # xy of grasps that took nothing
-    showing: WorkAreaView | None = None  # the look-again view, when it shows the target
-    while result.n_actions < cfg.max_actions:
-        t_plan, robot_plan = time.perf_counter(), robot.robot_time_s
-        choice = view = None
-        if showing is not None:  # grasp the target the moment a frame shows it
-            view = avoid_failed(showing, failed, cfg.failed_grasp_radius_m)
-            choice = _decide(view, policy, rng, cfg)
-        if choice is None:
-            maps = SearchMaps(mapping.occupancy, mapping.visual, mapping.surface)
-            looks = policy.looks(maps, rng)
-            for look_xy in [*looks[: cfg.max_looks], robot.workspace.center_m[:2]]:
-                robot.move_camera(pose_look_down(np.array([*look_xy, cfg.view_height_m])))
-                frame = robot.capture()
-                mapping.visual.integrate([frame])  # every frame the robot takes is mapped
-                mapping = remap(mapping, database, target, frame)
-                hm = workspace_heightmap(frame, robot.workspace, cfg.heightmap_cell_m)
-                view = avoid_failed(perceive(hm, mapping, perception), failed,
-                                    cfg.failed_grasp_radius_m)  # fmt: skip
+    try:
+        scan = run_scan(robot, rf_loop=policy.uses_rf)
+        if not policy.uses_rf:
+            scan = Scan(scan.frames, RFIDReads.empty())
+        mapping = map_scan(scan, robot.workspace, database, target, cfg.voxel_size_m,
+                           cfg.localizer)  # fmt: skip
+        tracker = TagTracker(mapping.localization, grid_volume(mapping.occupancy.grid),
+                             cfg.localizer)  # fmt: skip
+        failures = 0
+        failed: list[np.ndarray] = []  # xy of grasps that took nothing
+        showing: WorkAreaView | None = None  # the look-again view, when it shows the target
+        while result.n_actions < cfg.max_actions:
+            t_plan, robot_plan = time.perf_counter(), robot.robot_time_s
+            choice = view = None
+            if showing is not None:  # grasp the target the moment a frame shows it
+                view = avoid_failed(showing, failed, cfg.failed_grasp_radius_m)
                 choice = _decide(view, policy, rng, cfg)
-                if choice is not None:
-                    break
-        looks_reads = robot.read_rfid()  # the scene has not changed since the last grasp
-        if policy.uses_rf and tracker.observe(looks_reads, Overburden(mapping.surface)):
-            mapping = remap(mapping, database, target, localization=tracker.localization)
-            view = dataclasses.replace(view, occupancy=mapping.occupancy)
-            choice = _decide(view, policy, rng, cfg)
-        step_plan = searcher_s(t_plan, robot_plan)
-        if choice is None:
-            result.failure_reason = "nothing graspable at any look point"
-            break
-        if on_step is not None:
-            on_step(result.n_actions, view, choice, mapping)
-        feedback = robot.grasp(choice.command)
-        result.n_actions += 1
-        grasp_xy = np.asarray(choice.command.position_m[:2])
-        robot.move_camera(pose_look_down(np.array([*grasp_xy, cfg.view_height_m])))
-        after = robot.capture()
-        changed = changed_box(view, choice, cfg)
-        mapping.visual.local_update([after], *changed)
-        after_reads = robot.read_rfid()  # heard since the grasp
-        if policy.uses_rf:
-            tracker.after_grasp(after_reads, *changed, feedback.holding,
-                                Overburden(mapping.surface))  # fmt: skip
-        mapping = remap(mapping, database, target, after,
-                        tracker.localization if policy.uses_rf else None)  # fmt: skip
-        after_hm = workspace_heightmap(after, robot.workspace, cfg.heightmap_cell_m)
-        shown = perception.detector.detect(after_hm)
-        visible = shown is not None
-        showing = perceive(after_hm, mapping, perception, shown) if visible else None
-        c = choice.command
-        result.actions.append(ActionRecord(
-            result.n_actions - 1, "target" if choice.mask == -1 else "extract", choice.mask,
-            choice.score, choice.grasp_quality, list(c.position_m), c.yaw_rad, c.opening_m,
-            feedback.holding, feedback.finger_width_m, visible, step_plan,
-            choice.fallback))  # fmt: skip
-        failures = 0 if feedback.holding else failures + 1
-        if not feedback.holding:
-            failed.append(np.asarray(choice.command.position_m[:2]))
-        if choice.mask == -1 and feedback.holding and not visible:
-            result.believed_success = True  # holding, and the red item is gone from view
-            break
-        if failures >= cfg.max_consecutive_failures:
-            result.failure_reason = f"{failures} consecutive grasps took nothing"
-            break
-    else:
-        result.failure_reason = f"{cfg.max_actions} grasp actions without the target"
+            if choice is None:
+                maps = SearchMaps(mapping.occupancy, mapping.visual, mapping.surface)
+                looks = policy.looks(maps, rng)
+                for look_xy in [*looks[: cfg.max_looks], robot.workspace.center_m[:2]]:
+                    robot.move_camera(pose_look_down(np.array([*look_xy, cfg.view_height_m])))
+                    frame = robot.capture()
+                    mapping.visual.integrate([frame])  # every frame the robot takes is mapped
+                    mapping = remap(mapping, database, target, frame)
+                    hm = workspace_heightmap(frame, robot.workspace, cfg.heightmap_cell_m)
+                    view = avoid_failed(perceive(hm, mapping, perception), failed,
+                                        cfg.failed_grasp_radius_m)  # fmt: skip
+                    choice = _decide(view, policy, rng, cfg)
+                    if choice is not None:
+                        break
+            looks_reads = robot.read_rfid()  # the scene has not changed since the last grasp
+            if policy.uses_rf and tracker.observe(looks_reads, Overburden(mapping.surface)):
+                mapping = remap(mapping, database, target, localization=tracker.localization)
+                view = dataclasses.replace(view, occupancy=mapping.occupancy)
+                choice = _decide(view, policy, rng, cfg)
+            step_plan = searcher_s(t_plan, robot_plan)
+            if choice is None:
+                result.failure_reason = "nothing graspable at any look point"
+                break
+            if on_step is not None:
+                on_step(result.n_actions, view, choice, mapping)
+            feedback = robot.grasp(choice.command)
+            result.n_actions += 1
+            grasp_xy = np.asarray(choice.command.position_m[:2])
+            robot.move_camera(pose_look_down(np.array([*grasp_xy, cfg.view_height_m])))
+            after = robot.capture()
+            changed = changed_box(view, choice, cfg)
+            mapping.visual.local_update([after], *changed)
+            after_reads = robot.read_rfid()  # heard since the grasp
+            if policy.uses_rf:
+                tracker.after_grasp(after_reads, *changed, feedback.holding,
+                                    Overburden(mapping.surface))  # fmt: skip
+            mapping = remap(mapping, database, target, after,
+                            tracker.localization if policy.uses_rf else None)  # fmt: skip
+            after_hm = workspace_heightmap(after, robot.workspace, cfg.heightmap_cell_m)
+            shown = perception.detector.detect(after_hm)
+            visible = shown is not None
+            showing = perceive(after_hm, mapping, perception, shown) if visible else None
+            c = choice.command
+            result.actions.append(ActionRecord(
+                result.n_actions - 1, "target" if choice.mask == -1 else "extract", choice.mask,
+                choice.score, choice.grasp_quality, list(c.position_m), c.yaw_rad, c.opening_m,
+                feedback.holding, feedback.finger_width_m, visible, step_plan,
+                choice.fallback))  # fmt: skip
+            failures = 0 if feedback.holding else failures + 1
+            if not feedback.holding:
+                failed.append(np.asarray(choice.command.position_m[:2]))
+            if choice.mask == -1 and feedback.holding and not visible:
+                result.believed_success = True  # holding, and the red item is gone from view
+                break
+            if failures >= cfg.max_consecutive_failures:
+                result.failure_reason = f"{failures} consecutive grasps took nothing"
+                break
+        else:
+            result.failure_reason = f"{cfg.max_actions} grasp actions without the target"
+    except EpisodeAborted as abort:  # the robot failed a call twice: the episode ends
+        result.failure_reason = str(abort)
     result.motion_time_s = robot.motion_time_s
     result.robot_time_s = robot.robot_time_s
+    result.robot_errors = robot.robot_errors
     result.planning_time_s = searcher_s(t0, 0.0)
     return result
 

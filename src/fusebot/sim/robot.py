@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections import defaultdict
 from collections.abc import Iterator
@@ -19,11 +20,13 @@ from fusebot.geometry import (
 from fusebot.rf import TagDatabase, TaggedItem
 from fusebot.robot import GraspCommand, GraspFeedback, RFIDReads, RGBDFrame
 from fusebot.sim.camera import DepthNoise
+from fusebot.sim.catalog import RFMaterial
+from fusebot.sim.faults import Faults, faulty_depth, faulty_reads, maybe_time_out
 from fusebot.sim.generate import GeneratedWorld, generate_world
 from fusebot.sim.gripper import GraspOutcome, execute_grasp
 from fusebot.sim.motion import MotionModel
 from fusebot.sim.reader import DEFAULT_READER, READERS, ReaderModel, slots_along
-from fusebot.sim.rf_channel import ChannelConfig, RFChannel
+from fusebot.sim.rf_channel import ChannelConfig, RFChannel, tag_pose_m
 from fusebot.sim.scenario import Scenario
 from fusebot.sim.world import SettleTolerance
 from fusebot.task import TargetDescription
@@ -56,11 +59,12 @@ class SimRobot:
         channel: ChannelConfig | None = None,
         built: GeneratedWorld | None = None,
         reader: ReaderModel | None = None,
+        faults: Faults | None = None,
     ) -> None:
         """``built``: a world already generated for ``scenario``; the robot searches a fork
         of it (so one build serves every policy) instead of generating its own.
         ``reader``: the RFID reader (default: :data:`~fusebot.sim.reader.DEFAULT_READER`'s,
-        the FCC hopping reader).
+        the FCC hopping reader). ``faults``: what goes wrong (default: nothing).
         """
         self.scenario = scenario
         self.generated: GeneratedWorld = (
@@ -82,6 +86,22 @@ class SimRobot:
         self._antenna_error_m = self._kinematic_error_m(self._T_world_cam)
         self.outcomes: list[GraspOutcome] = []
         self.world_time_s: dict[str, float] = defaultdict(float)
+        self.faults = faults or Faults()
+        fault_seed = np.random.SeedSequence([scenario.seed, self.generated.attempt, 5])
+        self._fault_rng = np.random.default_rng(fault_seed)
+        self._silent, self._ghost = self._faulty_tags()
+
+    def _faulty_tags(self) -> tuple[set[str], tuple[str, np.ndarray] | None]:
+        """The EPCs the faults silence and the ghost tag with its true position."""
+        world = self.generated.world
+        answering = [i for i in self.channel.tagged_objects()
+                     if world.objects[i].kind.rf_material is RFMaterial.TRANSPARENT]  # fmt: skip
+        silent = {world.objects[i].tag.epc for i in answering[: self.faults.silent_tags]}
+        rest = answering[self.faults.silent_tags :]
+        ghost = None
+        if self.faults.ghost_tag and rest:
+            ghost = (world.objects[rest[0]].tag.epc, tag_pose_m(world, rest[0])[0])
+        return silent, ghost
 
     @contextmanager
     def _clock(self, part: str) -> Iterator[None]:
@@ -116,6 +136,7 @@ class SimRobot:
     def move_camera(self, T_world_cam: np.ndarray) -> None:
         """Move, the reader listening all along (its slots timed by the motion model)."""
         T = check_pose(T_world_cam, "T_world_cam")
+        maybe_time_out(self.faults, self._fault_rng, "move_camera")
         t0, duration = self._motion_time_s, self._motion.move_s(self._tool_m, T[:3, 3])
         self._motion_time_s += duration
         pause = self._motion.move_overhead_s if duration > 0 else 0.0
@@ -142,6 +163,9 @@ class SimRobot:
 
     def read_rfid(self) -> RFIDReads:
         reads, self._reads = RFIDReads.concatenate(self._reads), []
+        if self.faults.any:
+            reads = faulty_reads(reads, self.faults, self._silent, self._ghost,
+                                 self._fault_rng)  # fmt: skip
         return reads
 
     @staticmethod
@@ -167,17 +191,38 @@ class SimRobot:
     def capture(self) -> RGBDFrame:
         cam, T = self.generated.camera, self._T_world_cam
         with self._clock("render"):
-            return RGBDFrame(
-                rgb=cam.rgb(T, self._sensor_rng),
-                depth_m=cam.depth(T, self._sensor_rng),
-                T_world_cam=T.copy(),
-                intrinsics=cam.intrinsics,
-            )
+            rgb, depth = cam.rgb(T, self._sensor_rng), cam.depth(T, self._sensor_rng)
+        if self.faults.any:
+            depth = faulty_depth(depth, self.faults, self._fault_rng)
+        return RGBDFrame(rgb=rgb, depth_m=depth, T_world_cam=T.copy(), intrinsics=cam.intrinsics)
 
     def grasp(self, command: GraspCommand) -> GraspFeedback:
+        maybe_time_out(self.faults, self._fault_rng, "grasp")
         t, self._tool_m = self._motion.grasp_s(self._tool_m, np.asarray(command.position_m))
         self._motion_time_s += t
         with self._clock("physics"):
             outcome = execute_grasp(self.generated.world, command, self._tol)
+            if outcome.lifted and self.faults.any:
+                outcome = self._lose_the_hold(outcome, np.asarray(command.position_m[:2]))
         self.outcomes.append(outcome)
         return outcome.feedback
+
+    def _lose_the_hold(self, outcome: GraspOutcome, grasp_xy: np.ndarray) -> GraspOutcome:
+        """The grasp faults: what was lifted slips back near ``grasp_xy`` (the gripper then
+        holds nothing) or falls onto the table at a random place (it held it, then lost
+        it); the pile settles. The outcome keeps nothing lifted."""
+        world, rng, f = self.generated.world, self._fault_rng, self.faults
+        slip = rng.random() < f.grasp_slip
+        fall = not slip and rng.random() < f.drop_on_pile
+        if not (slip or fall):
+            return outcome
+        ws = self.workspace
+        for i in outcome.lifted:
+            world.removed[i] = False
+            xy = (grasp_xy + rng.normal(scale=0.02, size=2) if slip else
+                  rng.uniform([ws.x_min_m + 0.1, ws.y_min_m + 0.1],
+                              [ws.x_max_m - 0.1, ws.y_max_m - 0.1]))  # fmt: skip
+            world.drop_over(i, xy)
+        world.settle(self._tol)
+        feedback = GraspFeedback(0.0, False) if slip else outcome.feedback
+        return dataclasses.replace(outcome, feedback=feedback, lifted=())
