@@ -93,3 +93,15 @@ def test_a_driver_error_is_a_robot_error():
 def test_a_share_outside_0_1_is_refused(field):
     with pytest.raises(ValueError, match=f"faults.{field}"):
         Faults(**{field: 1.5})
+
+
+def test_the_faults_suite_pairs_every_fault_with_no_fault_on_the_same_worlds():
+    from fusebot.bench.suites import FAULT_GROUPS, get_suite
+
+    suite = get_suite("faults")
+    drawn = suite.scenarios(3, 5)
+    for group in FAULT_GROUPS:
+        seeds = [s.seed for g, _, s in drawn if g == group]
+        assert seeds == [s.seed for g, _, s in drawn if g == "none"]
+    assert suite.configure("none", RunConfig()) == RunConfig()
+    assert suite.configure("rf-drop-30", RunConfig()).faults == Faults(rf_drop=0.3)

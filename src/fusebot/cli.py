@@ -465,7 +465,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     policies = parse_policies(args.policies) if args.policies else list(suite.policies)
     out = Path(args.out or f"out/bench/{suite.name}")
     config = _run_config(args)
-    jobs = [Job(suite.name, args.seed, group, k, scenario, tuple(policies), config)
+    jobs = [Job(suite.name, args.seed, group, k, scenario, tuple(policies),
+                suite.configure(group, config))
             for group, k, scenario in suite.scenarios(args.episodes, args.seed)]  # fmt: skip
     episodes = out / "episodes.jsonl"
     already = {r["key"] for r in read_records(episodes)}

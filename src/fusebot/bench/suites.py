@@ -46,6 +46,11 @@ class Suite:
         return [(group, k, self.scenario(group, k, seed))
                 for group in self.groups for k in range(episodes)]  # fmt: skip
 
+    def configure(self, group: str, config):
+        """The run settings (a :class:`~fusebot.bench.config.RunConfig`) for ``group``:
+        ``config`` itself, unless the suite varies them by group."""
+        return config
+
     def scenario(self, group: str, index: int, seed: int) -> Scenario:
         """Scenario ``index`` of ``group``; redraws settings the workspace cannot hold."""
         key = [seed, _name_key(self.name), self.version, self.groups.index(group), index]
@@ -121,20 +126,36 @@ def _tag_distance(group: str, rng: np.random.Generator, name: str) -> Scenario:
                     tag_placement=TagPlacement(group))  # fmt: skip
 
 
-SUITES = {
-    s.name: s
-    for s in [
-        Suite("table1", 4, ("untagged",), ("fusebot", "expected-payoff", "fusebot-no-rf",
-                                           "xray", "xray-gq", "oracle"), _mixed),
-        Suite("table1-tagged", 4, ("tagged",), ("fusebot", "oracle"), _mixed),
-        Suite("complexity", 3, ("2piles-20", "3piles-25", "3piles-42"), ("fusebot", "xray"),
-              _complexity),
-        Suite("num-tags", 3, tuple(TAG_BINS), ("fusebot", "xray"), _num_tags),
-        Suite("tag-distance", 3, ("touching", "opposite", "other_piles"), ("fusebot", "xray"),
-              _tag_distance),
-        Suite("policy-ablation", 4, ("untagged",), ("fusebot", "naive", "oracle"), _mixed),
-    ]
-}  # fmt: skip
+
+#: The faults suite's groups: name -> the faults (fields of fusebot.sim.faults.Faults).
+FAULT_GROUPS: dict[str, dict] = {
+    "none": {},
+    "rf-drop-30": {"rf_drop": 0.3},
+    "silent-tag": {"silent_tags": 1},
+    "ghost-tag": {"ghost_tag": True},
+    "depth-holes-20": {"depth_holes": 0.2},
+    "lost-frames-10": {"lost_frames": 0.1},
+    "grasp-slip-20": {"grasp_slip": 0.2},
+    "drop-on-pile-20": {"drop_on_pile": 0.2},
+    "timeouts-5": {"timeouts": 0.05},
+}
+
+
+@dataclass(frozen=True)
+class FaultSuite(Suite):
+    """Every group searches the same worlds (table1's, tagged items around an untagged
+    target) with its own faults injected, so each fault is paired with no fault."""
+
+    def scenario(self, group: str, index: int, seed: int) -> Scenario:
+        base = SUITES["table1"].scenario("untagged", index, seed)
+        return base.model_copy(update={"name": f"{self.name}/{index:03d}"})
+
+    def configure(self, group: str, config):
+        """``config`` (a RunConfig) with ``group``'s faults."""
+        import dataclasses
+
+        faults = dataclasses.replace(config.faults, **FAULT_GROUPS[group])
+        return dataclasses.replace(config, faults=faults)
 
 
 #: The suite name of a user's scenario files (``fusebot bench --scenarios FILE...``).
@@ -173,6 +194,23 @@ def scenario_files_suite(paths, policies: tuple[str, ...] = ("fusebot", "xray"),
 
 def _no_draw(group: str, rng: np.random.Generator, name: str) -> Scenario:
     raise AssertionError("a file suite's scenarios are its files")  # pragma: no cover
+
+
+SUITES = {
+    s.name: s
+    for s in [
+        Suite("table1", 4, ("untagged",), ("fusebot", "expected-payoff", "fusebot-no-rf",
+                                           "xray", "xray-gq", "oracle"), _mixed),
+        Suite("table1-tagged", 4, ("tagged",), ("fusebot", "oracle"), _mixed),
+        Suite("complexity", 3, ("2piles-20", "3piles-25", "3piles-42"), ("fusebot", "xray"),
+              _complexity),
+        Suite("num-tags", 3, tuple(TAG_BINS), ("fusebot", "xray"), _num_tags),
+        Suite("tag-distance", 3, ("touching", "opposite", "other_piles"), ("fusebot", "xray"),
+              _tag_distance),
+        Suite("policy-ablation", 4, ("untagged",), ("fusebot", "naive", "oracle"), _mixed),
+        FaultSuite("faults", 1, tuple(FAULT_GROUPS), ("fusebot",), _no_draw),
+    ]
+}  # fmt: skip
 
 
 def get_suite(name: str) -> Suite:
