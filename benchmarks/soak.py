@@ -5,7 +5,8 @@ sampled after each (issue 18).
 
 Small worlds (one pile of 10 in a 60 cm workspace, the target occluded, three tagged
 items; a new seed per episode), FuseBot and X-Ray alternating, one process, the
-benchmark's own runner and record file. Writes ``DIR/soak.jsonl`` (episode, RSS in MiB,
+benchmark's own runner and record file. Writes ``DIR/runs.jsonl`` (the provenance: commit,
+dirty flag, versions), ``DIR/soak.jsonl`` (episode, RSS in MiB,
 open file descriptors, child processes, wall seconds), ``DIR/soak.png`` and prints the RSS
 growth after warm-up (the first 10 % of the episodes), the largest number of open files
 and of children.
@@ -22,7 +23,8 @@ from pathlib import Path
 import numpy as np
 
 import fusebot.sim  # noqa: F401  (GL backend)
-from fusebot.bench.runner import Job, run_jobs
+from fusebot.bench.provenance import provenance
+from fusebot.bench.runner import Job, append_record, run_jobs
 from fusebot.sim.scenario import Scenario
 
 
@@ -60,6 +62,7 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     samples = out / "soak.jsonl"
     samples.write_text("")
+    append_record(out / "runs.jsonl", provenance() | {"episodes": args.episodes})
     policies = ("fusebot", "xray")
     jobs = [Job("soak", 0, "small", k, Scenario(
         name=f"soak/{k}", seed=k, workspace_size_m=(0.6, 0.6), piles=1, distractors=10,
