@@ -186,9 +186,7 @@ def _run_ray(jobs: list[Job], workers: int, run_id: str | None) -> Iterator[list
         raise ValueError("backend: 'ray' needs Ray: pip install 'fusebot[ray]'") from None
     started = not ray.is_initialized()
     if started:
-        # Loopback only: a local cluster's services listen on no other interface.
-        ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
-                 _node_ip_address="127.0.0.1")  # fmt: skip
+        ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
     remote = ray.remote(num_cpus=1)(run_job)
     try:
         waiting = [remote.remote(j, run_id) for j in jobs]
