@@ -173,14 +173,11 @@ def _cmd_map(args: argparse.Namespace) -> int:
             target, database, truth = robot.target, robot.database, None
             source = f"the bag {args.bag}"
         else:
-            from fusebot.sim.robot import SimRobot
             from fusebot.sim.scenario import load_scenario
 
             scenario = load_scenario(args.scenario, seed=args.seed)
             with console.status(f"building {scenario.name} (seed {scenario.seed})"):
-                robot = stack.enter_context(SimRobot(
-                    scenario, config.depth_noise, config.motion, channel=config.channel,
-                    reader=config.reader_preset()))  # fmt: skip
+                robot = stack.enter_context(config.sim_robot(scenario))
             target, database = robot.target_description(), robot.tag_database()
             truth = robot.generated.world.positions_m()[0]  # ground truth, for the picture
             source = "9 RGB-D frames, RFID reads along the path"

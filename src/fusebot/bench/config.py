@@ -38,9 +38,12 @@ from fusebot.rf import LocalizerConfig
 from fusebot.search.episode import EpisodeConfig, Perception
 from fusebot.sim.camera import DepthNoise
 from fusebot.sim.faults import Faults
+from fusebot.sim.generate import GeneratedWorld
 from fusebot.sim.motion import MotionModel
 from fusebot.sim.reader import DEFAULT_READER, READERS, ReaderModel
 from fusebot.sim.rf_channel import ChannelConfig
+from fusebot.sim.robot import SimRobot
+from fusebot.sim.scenario import Scenario, first_error
 
 
 class ConfigError(ValueError):
@@ -80,6 +83,12 @@ class RunConfig:
     def perception(self) -> Perception:
         return Perception(self.segmenter, self.grasps, self.detector)
 
+    def sim_robot(self, scenario: Scenario, built: GeneratedWorld | None = None) -> SimRobot:
+        """The simulated robot in ``scenario``'s world (a fork of ``built`` when given)
+        with this run's reader, channel, depth noise, motion and faults."""
+        return SimRobot(scenario, self.depth_noise, self.motion, channel=self.channel,
+                        built=built, reader=self.reader_preset(), faults=self.faults)
+
     def to_json(self) -> dict:
         """Plain JSON types; what every episode record carries."""
         out = dataclasses.asdict(self)
@@ -98,7 +107,7 @@ class RunConfig:
         return f"{self.reader}-{digest.hexdigest()[:8]}"
 
 
-#: TOML section -> (RunConfig field, the dataclass it fills).
+#: The world's TOML sections: name (a RunConfig field) -> the dataclass it fills.
 SECTIONS = {"channel": ChannelConfig, "depth_noise": DepthNoise, "motion": MotionModel,
             "faults": Faults}
 PERCEPTION = {"segmenter": DepthSegmenter, "grasps": AnalyticGrasps, "detector": RedDetector}
@@ -134,7 +143,8 @@ def config_from_dict(data: dict, source: str = "config") -> RunConfig:
         raise ConfigError(f"{source}: reader: one of {', '.join(READERS)}, got {reader!r}")
     preset = READERS[reader]
     changes = _table(data, "reader_model", source)
-    model = _validated(ReaderModel, {**_fields(preset), **changes}, f"{source}: reader_model")
+    model = _validated(ReaderModel, {**dataclasses.asdict(preset), **changes},
+                       f"{source}: reader_model")  # fmt: skip
     values = {"reader": reader,
               "reader_model": tuple((k, getattr(model, k)) for k in sorted(changes))}  # fmt: skip
     for name, cls in SECTIONS.items():
@@ -161,10 +171,6 @@ def _table(data: dict, name: str, source: str) -> dict:
     return value
 
 
-def _fields(instance) -> dict:
-    return {f.name: getattr(instance, f.name) for f in dataclasses.fields(instance)}
-
-
 def _validated(cls, values: dict, where: str):
     """``cls(**values)`` with every field type-checked by pydantic (unknown fields, wrong
     types, NaN and inf refused) and the dataclass's own checks."""
@@ -182,10 +188,7 @@ def _validated(cls, values: dict, where: str):
     try:
         checked = model.model_validate(values)
     except ValidationError as err:
-        e = err.errors()[0]
-        loc = ".".join(str(p) for p in e["loc"])
-        msg = "unknown field" if e["type"] == "extra_forbidden" else e["msg"]
-        raise ConfigError(f"{where}.{loc}: {msg}") from None
+        raise ConfigError(f"{where}.{first_error(err)}") from None
     try:
         return cls(**{name: getattr(checked, name) for name in fields})
     except (ValueError, TypeError) as err:

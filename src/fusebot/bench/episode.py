@@ -11,7 +11,6 @@ from fusebot.bench.policies import POLICIES
 from fusebot.robot import Robot
 from fusebot.search.episode import EpisodeResult, StepHook, run_episode
 from fusebot.sim.generate import GeneratedWorld
-from fusebot.sim.robot import SimRobot
 from fusebot.sim.scenario import Scenario
 from fusebot.sim.truth import oracle_actions
 
@@ -37,8 +36,7 @@ def run_sim_episode(
     (:attr:`SimRobot.world_time_s`). ``wrap_robot(robot)``, if given, is the robot the
     searcher talks to (a recorder around it, say)."""
     cfg = config or RunConfig()
-    with SimRobot(scenario, noise=cfg.depth_noise, motion=cfg.motion, channel=cfg.channel,
-                  built=built, reader=cfg.reader_preset(), faults=cfg.faults) as robot:  # fmt: skip
+    with cfg.sim_robot(scenario, built) as robot:
         world = robot.generated.world
         searcher = POLICIES[policy](robot)
         result = EpisodeResult(searcher.name, scenario.name, scenario.seed,

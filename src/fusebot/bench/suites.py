@@ -126,7 +126,6 @@ def _tag_distance(group: str, rng: np.random.Generator, name: str) -> Scenario:
                     tag_placement=TagPlacement(group))  # fmt: skip
 
 
-
 #: The faults suite's groups: name -> the faults (fields of fusebot.sim.faults.Faults).
 FAULT_GROUPS: dict[str, dict] = {
     "none": {},
@@ -193,7 +192,7 @@ def scenario_files_suite(paths, policies: tuple[str, ...] = ("fusebot", "xray"),
 
 
 def _no_draw(group: str, rng: np.random.Generator, name: str) -> Scenario:
-    raise AssertionError("a file suite's scenarios are its files")  # pragma: no cover
+    raise AssertionError("this suite's scenario() gives its scenarios")  # pragma: no cover
 
 
 SUITES = {

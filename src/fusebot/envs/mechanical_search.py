@@ -81,8 +81,7 @@ class MechanicalSearchEnv(gym.Env):
         if max_reads < 1:
             raise ValueError(f"max_reads: must be >= 1, got {max_reads}")
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-        self.run_config = config or RunConfig()
-        self.config = self.run_config.episode
+        self.config = config or RunConfig()
         self.max_reads = max_reads
         self.render_mode = render_mode
         self._robot: SimRobot | None = None
@@ -131,13 +130,14 @@ class MechanicalSearchEnv(gym.Env):
         feedback = robot.grasp(GraspCommand(tuple(a[:3]), float(a[3]), float(a[4])))
         self._actions += 1
         self._failures = 0 if feedback.holding else self._failures + 1
-        robot.move_camera(pose_look_down(np.array([a[0], a[1], self.config.view_height_m])))
+        limits = self.config.episode
+        robot.move_camera(pose_look_down(np.array([a[0], a[1], limits.view_height_m])))
         self._frame = robot.capture()
         self._reads = RFIDReads.concatenate([self._reads, robot.read_rfid()])
         success = bool(world.removed[0])
-        reward = float(success) - 1.0 / self.config.max_actions
-        terminated = success or self._failures >= self.config.max_consecutive_failures
-        truncated = not terminated and self._actions >= self.config.max_actions
+        reward = float(success) - 1.0 / limits.max_actions
+        terminated = success or self._failures >= limits.max_consecutive_failures
+        truncated = not terminated and self._actions >= limits.max_actions
         info = self._info() | {"holding": feedback.holding,
                                "finger_width_m": feedback.finger_width_m,
                                "lifted": [world.objects[i].name
@@ -162,10 +162,8 @@ class MechanicalSearchEnv(gym.Env):
             world_seed = seed if attempt == 0 else int(
                 np.random.SeedSequence([seed, attempt]).generate_state(1)[0] >> 1)
             scenario = self.scenario.model_copy(update={"seed": world_seed})
-            cfg = self.run_config
             try:
-                return SimRobot(scenario, cfg.depth_noise, cfg.motion, channel=cfg.channel,
-                                reader=cfg.reader_preset(), faults=cfg.faults)  # fmt: skip
+                return self.config.sim_robot(scenario)
             except ScenarioError as error:
                 reason = str(error)
         raise RuntimeError(f"reset: no world of {MAX_BUILD_TRIES} seeds from {seed}: {reason}")

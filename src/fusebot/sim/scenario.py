@@ -123,7 +123,8 @@ def pile_radius_m(total_footprint_m2: float) -> float:
     return max(0.07, float(np.sqrt(total_footprint_m2 / (np.pi * PILE_LAYERS))))
 
 
-def _first_error(err: ValidationError) -> str:
+def first_error(err: ValidationError) -> str:
+    """The first error pydantic found, in one line: ``field.path: message``."""
     e = err.errors()[0]
     msg = e["msg"].removeprefix("Value error, ")
     if e["type"] == "extra_forbidden":
@@ -138,7 +139,7 @@ def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
     try:
         return Scenario.model_validate(data)
     except ValidationError as err:
-        raise ScenarioError(f"{source}: {_first_error(err)}") from None
+        raise ScenarioError(f"{source}: {first_error(err)}") from None
 
 
 def bundled_scenario_names() -> list[str]:
