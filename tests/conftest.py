@@ -14,9 +14,12 @@ from fusebot.sim.world import SettleTolerance, World
 SMALL_WORKSPACE = Workspace.centered(0.6, 0.6)
 
 
-def build_handmade(items, tagged=(), workspace: Workspace = SMALL_WORKSPACE) -> World:
-    """A settled world with the given (kind, (x, y)) items dropped in order."""
-    world = World(handmade_layout(items, tagged), workspace, D415_640x480)
+def build_handmade(
+    items, tagged=(), workspace: Workspace = SMALL_WORKSPACE, soft: bool = False
+) -> World:
+    """A settled world with the given (kind, (x, y)) items dropped in order (``soft``: the
+    articulated models of the soft items)."""
+    world = World(handmade_layout(items, tagged, soft=soft), workspace, D415_640x480)
     if not world.build_piles(np.random.default_rng(0), SettleTolerance()):
         raise RuntimeError("hand-made scene did not settle")
     return world

@@ -152,14 +152,24 @@ def _scenarios_section(summary: dict) -> list[str]:
     lines = ["## Scenarios", "", "Target kinds no suite draws (rigid piles cannot hide them): "
              + ", ".join(UNBURIABLE_TARGETS) + ". Every drawn scenario is built once; all "
              "policies search copies of that one world.", "",
-             "| suite | scenarios built | drawn but not built | build attempts (mean) | "
-             "build time, median (s) |", "|---|---|---|---|---|"]  # fmt: skip
-    for suite, groups in summary.items():
-        stats = next(iter(groups["all"].values()))
-        lines.append(f"| `{suite}` | {stats['n']} | {stats['skipped']} | "
+             "| suite | group | scenarios built | drawn but not built | build attempts (mean) "
+             "| build time, median (s) |", "|---|---|---|---|---|---|"]  # fmt: skip
+    for suite, group in _suite_groups(summary):
+        stats = next(iter(summary[suite][group].values()))
+        lines.append(f"| `{suite}` | {group} | {stats['n']} | {stats['skipped']} | "
                      f"{_fmt(stats['build_attempts_mean'], 2)} | "
                      f"{_fmt(stats['build_s_median'], 1)} |")  # fmt: skip
     return [*lines, ""]
+
+
+def _suite_groups(summary: dict) -> list[tuple[str, str]]:
+    """(suite, group) rows of the per-suite tables: each group of a suite of several (a
+    fault, a world variant), else the suite as a whole ("all")."""
+    rows = []
+    for suite, groups in summary.items():
+        own = [g for g in groups if g != "all"]
+        rows += [(suite, g) for g in (own if len(own) > 1 else ["all"])]
+    return rows
 
 
 def _wall_time_section(summary: dict, runs: list[dict]) -> list[str]:
@@ -170,16 +180,16 @@ def _wall_time_section(summary: dict, runs: list[dict]) -> list[str]:
              "policies of a scenario), the simulator's rendering, physics and RF channel, the "
              "searcher's own compute, and the rest. Fallback: the share of actions a stated "
              "fallback chose (no grasp above tau; for X-Ray, no placement under the heap).", "",
-             "| suite | policy | wall | build | render | physics | RF | searcher | other | "
-             "fallback |", "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
-    for suite, groups in summary.items():
-        for policy, st in groups["all"].items():
+             "| suite | group | policy | wall | build | render | physics | RF | searcher | "
+             "other | fallback |", "|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for suite, group in _suite_groups(summary):
+        for policy, st in summary[suite][group].items():
             w = st["wall_s_mean"]
             if not w:
                 continue
             parts = " | ".join(_fmt(w[k], 2) for k in ("wall_s", *WALL_PARTS))
             share = "–" if st["fallback_share"] is None else f"{st['fallback_share']:.0%}"
-            lines.append(f"| `{suite}` | {policy} | {parts} | {share} |")
+            lines.append(f"| `{suite}` | {group} | {policy} | {parts} | {share} |")
     rates = [(r["command"], r["episodes_run"] / r["wall_s"] * 3600) for r in runs
              if r.get("wall_s") and r.get("episodes_run")]  # fmt: skip
     if rates:

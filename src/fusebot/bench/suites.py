@@ -5,8 +5,8 @@ so every policy runs on exactly the same worlds."""
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -140,20 +140,32 @@ FAULT_GROUPS: dict[str, dict] = {
 }
 
 
+#: The soft-items suite's groups: name -> the change to table1's scenario.
+SOFT_GROUPS: dict[str, dict] = {"rigid": {"soft_items": False}, "soft": {"soft_items": True}}
+
+
 @dataclass(frozen=True)
-class FaultSuite(Suite):
-    """Every group searches the same worlds (table1's, tagged items around an untagged
-    target) with its own faults injected, so each fault is paired with no fault."""
+class VariantSuite(Suite):
+    """Every group searches table1's worlds (tagged items around an untagged target), each
+    with its own change to the scenario (``scenario_changes``) or to the run settings'
+    faults (``fault_changes``, fields of fusebot.sim.faults.Faults), so each group is paired
+    with the others world for world."""
+
+    scenario_changes: Mapping[str, Mapping] = field(default_factory=dict)
+    fault_changes: Mapping[str, Mapping] = field(default_factory=dict)
 
     def scenario(self, group: str, index: int, seed: int) -> Scenario:
         base = SUITES["table1"].scenario("untagged", index, seed)
-        return base.model_copy(update={"name": f"{self.name}/{index:03d}"})
+        # Groups that change the world are named apart (bench_generation reports by name).
+        name = f"{self.name}/{group}" if self.scenario_changes else self.name
+        update = {"name": f"{name}/{index:03d}", **self.scenario_changes.get(group, {})}
+        return base.model_copy(update=update)
 
     def configure(self, group: str, config):
         """``config`` (a RunConfig) with ``group``'s faults."""
         import dataclasses
 
-        faults = dataclasses.replace(config.faults, **FAULT_GROUPS[group])
+        faults = dataclasses.replace(config.faults, **self.fault_changes.get(group, {}))
         return dataclasses.replace(config, faults=faults)
 
 
@@ -207,7 +219,10 @@ SUITES = {
         Suite("tag-distance", 3, ("touching", "opposite", "other_piles"), ("fusebot", "xray"),
               _tag_distance),
         Suite("policy-ablation", 4, ("untagged",), ("fusebot", "naive", "oracle"), _mixed),
-        FaultSuite("faults", 1, tuple(FAULT_GROUPS), ("fusebot",), _no_draw),
+        VariantSuite("faults", 1, tuple(FAULT_GROUPS), ("fusebot",), _no_draw,
+                     fault_changes=FAULT_GROUPS),
+        VariantSuite("soft-items", 1, tuple(SOFT_GROUPS), ("fusebot", "xray", "oracle"),
+                     _no_draw, scenario_changes=SOFT_GROUPS),
     ]
 }  # fmt: skip
 

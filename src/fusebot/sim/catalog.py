@@ -2,8 +2,10 @@
 
 Each kind is a rigid body built from MuJoCo primitives (boxes, cylinders, capsules,
 ellipsoids, spheres) or a convex mesh, with a realistic size (3-25 cm), mass and friction,
-and an RF material class. Soft items (gloves, beanies, stuffed animals) are rigid here:
-the world does not model deformation.
+and an RF material class. The soft items (gloves, socks, beanies, stuffed animals) come in
+two models: rigid (:data:`CATALOG`) and articulated (:data:`SOFT_CATALOG`): segments joined
+by compliant ball joints, as MuJoCo's composite cables are, so they bend and drape over what
+lies beneath them while staying geoms that cameras, rays and the gripper see.
 """
 
 from __future__ import annotations
@@ -35,6 +37,10 @@ class Part:
         pos_m: (3,) offset of the part's center.
         axis: long axis of a cylinder or capsule: "x", "y" or "z".
         vertices_m: (N, 3) points whose convex hull is the mesh (meshes only).
+        parent: index of the part this one is attached to (an earlier one; 0, the main
+            part, by default).
+        joint_m: (3,) item-frame point of the ball joint that hinges this part on its
+            parent, in the rest shape; None: fixed to its parent.
     """
 
     shape: str
@@ -42,6 +48,8 @@ class Part:
     pos_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     axis: str = "z"
     vertices_m: tuple[tuple[float, float, float], ...] = ()
+    parent: int = 0
+    joint_m: tuple[float, float, float] | None = None
 
     @property
     def half_extents_m(self) -> np.ndarray:
@@ -77,6 +85,13 @@ class ItemKind:
         friction: sliding friction coefficient against other items.
         rf_material: how the item treats UHF signals.
         can_be_target: whether a red instance of this kind may be the search target.
+        bend_stiffness_nm_rad: stiffness of every ball joint (soft items), N m / rad.
+        bend_damping_nms_rad: damping of every ball joint, N m s / rad (about critical for
+            the segments' inertia, so a bent item comes to rest instead of ringing).
+        max_bend_rad: how far a ball joint bends from the rest shape, rad.
+
+    The body frame (the main part's) is where the item's position is read and its tag
+    is mounted; a soft item's bounding box and footprint are those of its rest shape.
     """
 
     name: str
@@ -85,6 +100,14 @@ class ItemKind:
     friction: float
     rf_material: RFMaterial = RFMaterial.TRANSPARENT
     can_be_target: bool = False
+    bend_stiffness_nm_rad: float = 0.0
+    bend_damping_nms_rad: float = 0.0
+    max_bend_rad: float = 0.0
+
+    @property
+    def soft(self) -> bool:
+        """Whether any part hinges on a ball joint."""
+        return any(p.joint_m is not None for p in self.parts)
 
     @cached_property
     def bbox_min_m(self) -> np.ndarray:
@@ -180,6 +203,63 @@ _KINDS = (
 
 #: name -> kind, for every item in the catalog.
 CATALOG: dict[str, ItemKind] = {k.name: k for k in _KINDS}
+
+_SOFT_KINDS = (
+    # Palm, two finger segments, thumb and cuff: it folds across the palm's edges.
+    ItemKind("glove", (Part("box", (0.045, 0.045, 0.01)),
+                       Part("box", (0.02, 0.04, 0.008), pos_m=(0.065, 0.0, 0.0),
+                            joint_m=(0.045, 0.0, 0.0)),
+                       Part("box", (0.02, 0.04, 0.008), pos_m=(0.105, 0.0, 0.0), parent=1,
+                            joint_m=(0.085, 0.0, 0.0)),
+                       Part("capsule", (0.01, 0.02), pos_m=(0.02, 0.058, 0.0), axis="x",
+                            joint_m=(0.0, 0.045, 0.0)),
+                       Part("box", (0.02, 0.045, 0.008), pos_m=(-0.065, 0.0, 0.0),
+                            joint_m=(-0.045, 0.0, 0.0))),
+             0.06, 1.0, can_be_target=True, bend_stiffness_nm_rad=0.005,
+             bend_damping_nms_rad=3.5e-4, max_bend_rad=1.5),
+    # A leg of four links and a foot: it lies along whatever it falls across.
+    ItemKind("sock", (Part("capsule", (0.012, 0.02), pos_m=(-0.02, 0.0, 0.0), axis="x"),
+                      Part("capsule", (0.012, 0.02), pos_m=(-0.06, 0.0, 0.0), axis="x",
+                           joint_m=(-0.04, 0.0, 0.0)),
+                      Part("capsule", (0.012, 0.02), pos_m=(0.02, 0.0, 0.0), axis="x",
+                           joint_m=(0.0, 0.0, 0.0)),
+                      Part("capsule", (0.012, 0.02), pos_m=(0.06, 0.0, 0.0), axis="x",
+                           parent=2, joint_m=(0.04, 0.0, 0.0)),
+                      Part("capsule", (0.013, 0.02), pos_m=(0.09, 0.03, 0.0), axis="y",
+                           parent=3, joint_m=(0.085, 0.0, 0.0))),
+             0.03, 1.1, bend_stiffness_nm_rad=0.002, bend_damping_nms_rad=2.5e-4,
+             max_bend_rad=1.5),
+    # A crown and four flaps of knit: it drapes on every side.
+    ItemKind("beanie", (Part("ellipsoid", (0.05, 0.045, 0.03)),
+                        Part("ellipsoid", (0.03, 0.045, 0.014), pos_m=(0.075, 0.0, -0.012),
+                             joint_m=(0.045, 0.0, -0.01)),
+                        Part("ellipsoid", (0.03, 0.045, 0.014), pos_m=(-0.075, 0.0, -0.012),
+                             joint_m=(-0.045, 0.0, -0.01)),
+                        Part("ellipsoid", (0.05, 0.025, 0.014), pos_m=(0.0, 0.065, -0.012),
+                             joint_m=(0.0, 0.04, -0.01)),
+                        Part("ellipsoid", (0.05, 0.025, 0.014), pos_m=(0.0, -0.065, -0.012),
+                             joint_m=(0.0, -0.04, -0.01))),
+             0.09, 1.1, can_be_target=True, bend_stiffness_nm_rad=0.0015,
+             bend_damping_nms_rad=3.5e-4, max_bend_rad=1.5),
+    # A torso with a floppy head and four floppy limbs.
+    ItemKind("stuffed_animal", (Part("ellipsoid", (0.06, 0.045, 0.04)),
+                                Part("sphere", (0.04,), pos_m=(0.095, 0.0, 0.01),
+                                     joint_m=(0.06, 0.0, 0.01)),
+                                *(Part("capsule", (0.012, 0.018), axis="y",
+                                       pos_m=(x, s * 0.072, -0.015),
+                                       joint_m=(x, s * 0.042, -0.015))
+                                  for x in (-0.035, 0.035) for s in (-1.0, 1.0))),
+             0.12, 1.1, can_be_target=True, bend_stiffness_nm_rad=0.01,
+             bend_damping_nms_rad=1e-3, max_bend_rad=1.2),
+)  # fmt: skip
+
+#: name -> the articulated model of the catalog's soft items (same names as in CATALOG).
+SOFT_CATALOG: dict[str, ItemKind] = {k.name: k for k in _SOFT_KINDS}
+
+
+def item_kind(name: str, soft: bool = False) -> ItemKind:
+    """The catalog's kind ``name``; its articulated model when ``soft`` and it has one."""
+    return SOFT_CATALOG.get(name, CATALOG[name]) if soft else CATALOG[name]
 
 #: RGBA of the target: a saturated red, as in the paper (HSV hue ~0).
 TARGET_RGBA = (0.85, 0.06, 0.05, 1.0)

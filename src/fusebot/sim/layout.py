@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from fusebot.sim.catalog import CATALOG, TARGET_RGBA, ItemKind, distractor_rgba
+from fusebot.sim.catalog import CATALOG, TARGET_RGBA, ItemKind, distractor_rgba, item_kind
 from fusebot.sim.scenario import (
     PILE_GAP_M,
     Scenario,
@@ -135,8 +135,9 @@ def plan_layout(scenario: Scenario, rng: np.random.Generator) -> PileLayout:
     """Choose the items and where to drop them so the settled pile honours the scenario's
     tag placement and target visibility (checked later, after physics)."""
     names = sorted(CATALOG)
-    kinds = [CATALOG[scenario.target]] + [
-        CATALOG[names[i]] for i in rng.integers(len(names), size=scenario.distractors)
+    soft = scenario.soft_items
+    kinds = [item_kind(scenario.target, soft)] + [
+        item_kind(names[i], soft) for i in rng.integers(len(names), size=scenario.distractors)
     ]
     target_pile = int(rng.integers(scenario.piles))
     # Distractors dealt to piles in the sizes the scenario prescribes (target's pile first).
@@ -258,6 +259,7 @@ def handmade_layout(
     items: Sequence[tuple[str, tuple[float, float]]],
     tagged: Sequence[int] = (),
     rng: np.random.Generator | None = None,
+    soft: bool = False,
 ) -> PileLayout:
     """A tiny scene with a known answer, for tests and examples.
 
@@ -267,11 +269,12 @@ def handmade_layout(
         tagged: indices of the items that carry a tag, mounted on the main part's +x face
             (top, side or bottom, depending on how the item rests).
         rng: EPCs and distractor colors; a fixed default keeps the scene reproducible.
+        soft: the articulated models of the soft items (:func:`item_kind`).
     """
     rng = rng if rng is not None else np.random.default_rng(0)
     objects = []
     for i, (name, xy) in enumerate(items):
-        kind = CATALOG[name]
+        kind = item_kind(name, soft)
         tag = Tag(_epc(rng), tuple(float(v) for v in kind.tag_mounts_m[0])) if i in tagged else None
         objects.append(
             ObjectSpec(

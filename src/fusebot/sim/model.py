@@ -31,6 +31,9 @@ GRIP_FORCE_N = 20.0
 PAD_SOLREF = "-20000 -80"
 #: Finger closing speed, m/s per finger (2F-85: 20-150 mm/s).
 FINGER_SPEED_M_S = 0.1
+#: Rotor inertia of a soft item's ball joints, kg m^2: about a segment's own (the scene's
+#: default, 1e-3, would make a 10 g segment swing like a flywheel).
+SOFT_ARMATURE_KG_M2 = 1e-6
 #: Force limit of the vertical axis, N: the gripper stalls on the pile rather than crushing it.
 PUSH_FORCE_N = 25.0
 
@@ -44,33 +47,71 @@ def _fmt(v: Sequence[float]) -> str:
     return " ".join(f"{float(x):.6g}" for x in v)
 
 
+def _body_origins_m(obj: ObjectSpec) -> list[np.ndarray]:
+    """(3,) item-frame origin of the body each part belongs to: its own joint point for a
+    hinged part, its parent's body origin for a fixed one (the main part's is 0)."""
+    origins: list[np.ndarray] = []
+    for j, p in enumerate(obj.kind.parts):
+        if j == 0:
+            origins.append(np.zeros(3))
+        else:
+            origins.append(np.asarray(p.joint_m) if p.joint_m else origins[p.parent])
+    return origins
+
+
 def _object_xml(obj: ObjectSpec) -> tuple[str, str]:
-    """(asset xml, body xml) for one item."""
+    """(asset xml, body xml) for one item: a free body, and for a soft item a tree of
+    bodies hinged on ball joints (rest shape: every joint at its identity)."""
+    kind = obj.kind
     group = GROUP_TARGET if obj.is_target else GROUP_DISTRACTOR
-    volumes = []
-    for p in obj.kind.parts:
-        e = p.half_extents_m
-        volumes.append(float(np.prod(2 * e)))
-    geoms, assets = [], []
-    for j, (p, vol) in enumerate(zip(obj.kind.parts, volumes, strict=True)):
-        mass = obj.kind.mass_kg * vol / sum(volumes)
+    volumes = [float(np.prod(2 * p.half_extents_m)) for p in kind.parts]
+    origins = _body_origins_m(obj)
+    # The body each part's geom goes in: its own if hinged, else its parent's.
+    body_of = [0] * len(kind.parts)
+    for j, p in enumerate(kind.parts[1:], start=1):
+        body_of[j] = j if p.joint_m else body_of[p.parent]
+    geoms: dict[int, list[str]] = {}
+    assets = []
+    for j, (p, vol) in enumerate(zip(kind.parts, volumes, strict=True)):
+        mass = kind.mass_kg * vol / sum(volumes)
+        pos = np.asarray(p.pos_m) - origins[j]
         common = (
-            f'name="{obj.name}_g{j}" pos="{_fmt(p.pos_m)}" quat="{_fmt(p.quat)}" mass="{mass:.6g}" '
+            f'name="{obj.name}_g{j}" pos="{_fmt(pos)}" quat="{_fmt(p.quat)}" mass="{mass:.6g}" '
             f'rgba="{_fmt(obj.rgba)}" group="{group}" condim="6" contype="0" conaffinity="0" '
-            f'friction="{obj.kind.friction:.3g} 0.01 0.01"'
+            f'friction="{kind.friction:.3g} 0.01 0.01"'
         )
         if p.shape == "mesh":
             mesh = f"{obj.name}_mesh{j}"
             assets.append(f'<mesh name="{mesh}" vertex="{_fmt(np.ravel(p.vertices_m))}"/>')
-            geoms.append(f'<geom type="mesh" mesh="{mesh}" {common}/>')
+            geom = f'<geom type="mesh" mesh="{mesh}" {common}/>'
         else:
-            geoms.append(f'<geom type="{p.shape}" size="{_fmt(p.size_m)}" {common}/>')
-    body = (
-        f'<body name="{obj.name}" pos="{_fmt(staging_pos_m(obj.index))}" gravcomp="1" '
-        'sleep="never">'
-        f'<joint name="{obj.name}_joint" type="free" damping="0.002"/>{"".join(geoms)}</body>'
-    )
-    return "".join(assets), body
+            geom = f'<geom type="{p.shape}" size="{_fmt(p.size_m)}" {common}/>'
+        geoms.setdefault(body_of[j], []).append(geom)
+
+    def body(j: int) -> str:
+        children = "".join(
+            body(c) for c, p in enumerate(kind.parts) if c > 0 and p.joint_m and
+            body_of[p.parent] == j
+        )  # fmt: skip
+        if j == 0:
+            return (
+                f'<body name="{obj.name}" pos="{_fmt(staging_pos_m(obj.index))}" gravcomp="1" '
+                f'sleep="never"><joint name="{obj.name}_joint" type="free" damping="0.002"/>'
+                f'{"".join(geoms[0])}{children}</body>'
+            )
+        joint = (
+            f'<joint name="{obj.name}_j{j}" type="ball" '
+            f'stiffness="{kind.bend_stiffness_nm_rad:.6g}" '
+            f'damping="{kind.bend_damping_nms_rad:.6g}" range="0 {kind.max_bend_rad:.6g}" '
+            f'armature="{SOFT_ARMATURE_KG_M2:.6g}"/>'
+        )
+        rel = origins[j] - origins[body_of[kind.parts[j].parent]]
+        return (
+            f'<body name="{obj.name}_b{j}" pos="{_fmt(rel)}" gravcomp="1">'
+            f'{joint}{"".join(geoms[j])}{children}</body>'
+        )
+
+    return "".join(assets), body(0)
 
 
 def _gripper_xml() -> str:

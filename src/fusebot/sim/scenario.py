@@ -54,7 +54,8 @@ class Scenario(BaseModel):
     """One seeded mechanical-search scenario (paper Sec. VII-A).
 
     Sizes in meters. ``distractors`` counts every non-target item; ``tagged_distractors``
-    of them carry an RFID tag.
+    of them carry an RFID tag. ``soft_items`` builds gloves, socks, beanies and stuffed
+    animals as articulated soft bodies (the same items as the rigid world draws for a seed).
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True, use_enum_values=False,
@@ -73,6 +74,7 @@ class Scenario(BaseModel):
     target_tagged: bool = False
     target_visibility: Visibility = Visibility.OCCLUDED
     tag_placement: TagPlacement = TagPlacement.RANDOM
+    soft_items: bool = False
 
     @model_validator(mode="after")
     def _check_consistency(self) -> Scenario:

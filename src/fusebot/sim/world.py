@@ -66,10 +66,22 @@ class World:
         )
         self._qpos_adr = m.jnt_qposadr[m.body_jntadr[self.body_ids]]
         self._dof_adr = m.jnt_dofadr[m.body_jntadr[self.body_ids]]
+        #: Per object, the bodies of its tree (one for a rigid item, its segments for a
+        #: soft one) and the qpos addresses of its ball joints.
+        self._bodies = [np.flatnonzero(m.body_rootid == b) for b in self.body_ids]
+        self._ball_qpos_adr = [
+            m.jnt_qposadr[np.flatnonzero(np.isin(m.jnt_bodyid, bodies[1:]))]
+            for bodies in self._bodies
+        ]
+        #: Per object, its dofs after the free joint's six (a soft item's ball joints).
+        self._bend_dofs = [
+            np.arange(a + 6, a + int(m.body_dofnum[bodies].sum())) for a, bodies in
+            zip(self._dof_adr, self._bodies, strict=True)
+        ]  # fmt: skip
         #: geom id -> object index, -1 for table, floor and gripper.
         self.object_of_geom = np.full(m.ngeom, -1, dtype=int)
-        for i, b in enumerate(self.body_ids):
-            self.object_of_geom[m.geom_bodyid == b] = i
+        for i, bodies in enumerate(self._bodies):
+            self.object_of_geom[np.isin(m.geom_bodyid, bodies)] = i
         self.removed = np.zeros(len(self.objects), dtype=bool)
         self.dropped = np.zeros(len(self.objects), dtype=bool)
         self._bin_slots = 0
@@ -102,10 +114,15 @@ class World:
         return self.data.xpos[self.body_ids].copy()
 
     def object_speeds(self) -> tuple[np.ndarray, np.ndarray]:
-        """(N,) linear and (N,) angular speeds of the objects, m/s and rad/s."""
+        """(N,) linear and (N,) angular speeds of the objects, m/s and rad/s; a soft item's
+        angular speed is the fastest of its body's and its joints' (relative) rotations."""
         qvel = self.data.qvel
         lin = np.array([np.linalg.norm(qvel[a : a + 3]) for a in self._dof_adr])
-        ang = np.array([np.linalg.norm(qvel[a + 3 : a + 6]) for a in self._dof_adr])
+        ang = np.array([
+            max(np.linalg.norm(qvel[a + 3 : a + 6]),
+                np.max(np.linalg.norm(qvel[bend].reshape(-1, 3), axis=1), initial=0.0))
+            for a, bend in zip(self._dof_adr, self._bend_dofs, strict=True)
+        ])  # fmt: skip
         return lin, ang
 
     def on_table(self) -> np.ndarray:
@@ -134,24 +151,27 @@ class World:
     def set_object_pose(
         self, index: int, pos_m: np.ndarray, quat: np.ndarray | None = None
     ) -> None:
-        """Teleport object ``index`` (free joint) and zero its velocity."""
+        """Teleport object ``index`` (free joint) in its rest shape and zero its velocity."""
         a, d = self._qpos_adr[index], self._dof_adr[index]
         self.data.qpos[a : a + 3] = pos_m
         if quat is not None:
             self.data.qpos[a + 3 : a + 7] = quat
+        for b in self._ball_qpos_adr[index]:
+            self.data.qpos[b : b + 4] = (1.0, 0.0, 0.0, 0.0)
         self.data.qvel[d : d + 6] = 0.0
+        self.data.qvel[self._bend_dofs[index]] = 0.0
         mujoco.mj_forward(self.model, self.data)
 
     def _set_physical(self, index: int, physical: bool) -> None:
         """Turn object ``index``'s contacts and gravity on (on the table) or off (staged/bin)."""
         m = self.model
-        body = self.body_ids[index]
-        geoms = m.geom_bodyid == body
+        bodies = self._bodies[index]
+        geoms = self.object_of_geom == index
         m.geom_contype[geoms] = int(physical)
         m.geom_conaffinity[geoms] = int(physical)
-        m.body_contype[body] = int(physical)  # the broadphase filters on these body masks
-        m.body_conaffinity[body] = int(physical)
-        m.body_gravcomp[body] = 0.0 if physical else 1.0
+        m.body_contype[bodies] = int(physical)  # the broadphase filters on these body masks
+        m.body_conaffinity[bodies] = int(physical)
+        m.body_gravcomp[bodies] = 0.0 if physical else 1.0
         # A staged or binned object must not fall asleep: teleporting a sleeping body does
         # not wake it, and it would hang in the air where it was released.
         policy = (
@@ -159,7 +179,7 @@ class World:
             if physical
             else mujoco.mjtSleepPolicy.mjSLEEP_NEVER
         )
-        m.tree_sleep_policy[m.body_treeid[body]] = policy
+        m.tree_sleep_policy[m.body_treeid[bodies[0]]] = policy
 
     def drop(self, index: int, pos_m: np.ndarray, quat: np.ndarray) -> None:
         """Release object ``index`` at ``pos_m`` (3,) with orientation ``quat`` (4,), tossed
@@ -190,8 +210,8 @@ class World:
         """(N, 2, 3) world axis-aligned bounding boxes [min, max] of the objects."""
         m, d = self.model, self.data
         out = np.empty((len(self.objects), 2, 3))
-        for i, body in enumerate(self.body_ids):
-            geoms = np.flatnonzero(m.geom_bodyid == body)
+        for i in range(len(self.objects)):
+            geoms = np.flatnonzero(self.object_of_geom == i)
             local = m.geom_aabb[geoms, None, :3] + _BOX_SIGNS * m.geom_aabb[geoms, None, 3:]
             rot = d.geom_xmat[geoms].reshape(-1, 3, 3)
             pts = np.einsum("gij,gkj->gki", rot, local) + d.geom_xpos[geoms, None, :]
