@@ -2,8 +2,10 @@
 
     .venv/bin/python benchmarks/bench_world.py [--seeds N] [--out out/bench/world.json]
 
-Reports medians over seeds on this machine. Build time is one attempt (drop every item,
-settle, verify visibility); generation may take several attempts, reported separately.
+Reports medians over seeds on this machine, each scenario with rigid items and with soft
+ones (``soft_items``; the same seeds, in the same run, so their ratio is what to read).
+Build time is one attempt (drop every item, settle, verify visibility); generation may take
+several attempts, reported separately.
 """
 
 from __future__ import annotations
@@ -29,11 +31,11 @@ def _median(xs):
     return float(np.median(xs))
 
 
-def bench_scenario(name: str, seeds: int) -> dict:
+def bench_scenario(name: str, seeds: int, soft: bool) -> dict:
     tol = SettleTolerance()
     attempt_s, generate_s, attempts, rgbd_s, grasp_s, n_objects = [], [], [], [], [], 0
     for seed in range(seeds):
-        scenario = load_scenario(name, seed=seed)
+        scenario = load_scenario(name, seed=seed).model_copy(update={"soft_items": soft})
         rng = np.random.default_rng(np.random.SeedSequence([seed, 0]))
         t = time.perf_counter()
         world = World(plan_layout(scenario, rng), scenario.workspace, D415_640x480)
@@ -60,7 +62,7 @@ def bench_scenario(name: str, seeds: int) -> dict:
             grasp_s.append(time.perf_counter() - t)
         gen.camera.close()
     return {
-        "scenario": name,
+        "scenario": f"{name}{' soft' if soft else ''}",
         "objects": n_objects,
         "seeds": seeds,
         "build_settle_s_median": _median(attempt_s),
@@ -78,14 +80,15 @@ def main() -> None:
     p.add_argument("--seeds", type=int, default=5)
     p.add_argument("--out", default="out/bench/world.json")
     args = p.parse_args()
-    rows = [bench_scenario(n, args.seeds) for n in ("paper-3piles-25", "paper-3piles-42")]
+    rows = [bench_scenario(n, args.seeds, soft)
+            for n in ("paper-3piles-25", "paper-3piles-42") for soft in (False, True)]  # fmt: skip
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(rows, indent=2))
     keys = [k for k in rows[0] if k != "scenario"]
-    print(f"{'':28s}" + "".join(f"{r['scenario']:>18s}" for r in rows))
+    print(f"{'':28s}" + "".join(f"{r['scenario']:>21s}" for r in rows))
     for k in keys:
-        print(f"{k:28s}" + "".join(f"{r[k]:18.3f}" for r in rows))
+        print(f"{k:28s}" + "".join(f"{r[k]:21.3f}" for r in rows))
     print(f"wrote {out}")
 
 

@@ -3,10 +3,11 @@
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/picture_soft_piles.py
         [--scenario paper-3piles-25] [--seed 0] [--out out/soft-piles.png]
 
-Builds the scenario twice, with ``soft_items`` off and on (each attempt of the generator
-draws the same items, colors and drop points for both; the attempt that builds may differ,
-and the titles say which), looks at the target's pile from the side (0.5 m away, 0.4 m up) and from above,
-takes the grasp of highest analytic quality on that pile and looks again. One figure: a
+Builds the scenario twice, with ``soft_items`` off and on (each attempt of the
+generator draws the same items, colors and drop points for both; the attempt that builds
+may differ, and the titles say which), looks at the target's pile from the side (0.5 m
+away, 0.4 m up) and from above, takes the grasp of highest analytic quality on that pile
+and looks again. One figure: a
 row per model, columns side view before, top view before, side view after the grasp.
 """
 

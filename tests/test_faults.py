@@ -105,3 +105,20 @@ def test_the_faults_suite_pairs_every_fault_with_no_fault_on_the_same_worlds():
         assert seeds == [s.seed for g, _, s in drawn if g == "none"]
     assert suite.configure("none", RunConfig()) == RunConfig()
     assert suite.configure("rf-drop-30", RunConfig()).faults == Faults(rf_drop=0.3)
+
+
+def test_the_nearest_metal_item_is_laid_beside_the_target():
+    from conftest import build_handmade
+
+    from fusebot.sim.faults import lay_metal_beside_target
+    from fusebot.sim.world import SettleTolerance
+
+    world = build_handmade([("toy_block", (0.0, 0.0)), ("soda_can", (0.2, 0.2)),
+                            ("stapler", (-0.25, -0.22)), ("sponge", (-0.1, 0.0))])  # fmt: skip
+    far = np.linalg.norm(world.positions_m()[1:3, :2], axis=1)
+    assert lay_metal_beside_target(world, np.random.default_rng(0), SettleTolerance()) == 1
+    gap = np.linalg.norm(world.positions_m()[1, :2] - world.positions_m()[0, :2])
+    assert gap < 0.12 < far.min()  # aimed 6.8 cm off (block 5 cm, can 6.6 cm); it may roll
+    assert world.on_table()[1]
+    plain = build_handmade([("toy_block", (0.0, 0.0)), ("sponge", (0.15, 0.0))])
+    assert lay_metal_beside_target(plain, np.random.default_rng(0), SettleTolerance()) is None

@@ -137,6 +137,7 @@ FAULT_GROUPS: dict[str, dict] = {
     "grasp-slip-20": {"grasp_slip": 0.2},
     "drop-on-pile-20": {"drop_on_pile": 0.2},
     "timeouts-5": {"timeouts": 0.05},
+    "metal-beside-target": {"metal_beside_target": True},
 }
 
 

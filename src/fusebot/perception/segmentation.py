@@ -1,12 +1,15 @@
-"""Depth-based instance segmentation of the visible objects, with no learned weights.
+"""Instance segmentation of the visible objects on the work-area height map.
 
-On the work-area height map: cells on the table are background; object boundaries are
-depth jumps between neighbouring cells, color edges (a jump of chromaticity, the color
-with its brightness divided out, so shading does not count: touching items of one height
-but two colors) and, optionally, concave creases (where two items meet, the surface folds
-inward: a positive Laplacian of the smoothed height); the remaining foreground splits
-into connected components, small ones dropped, and boundary cells go to the nearest
-component. Replaceable: anything that maps a HeightMap to labels.
+Cells on the table are background; an edge between neighbouring cells is cut where it
+separates two items; the remaining foreground splits into connected components, small
+ones dropped, and cut and small-blob cells go to the nearest component. Which edges are
+cut is one of two rules: a small learned model of boundaries (default; trained on the
+world's labelled views, weights shipped, :mod:`fusebot.perception.edge_model`), or fixed
+thresholds with no weights at all: depth jumps, color edges (a jump of chromaticity, the
+color with its brightness divided out, so shading does not count: touching items of one
+height but two colors) and, optionally, concave creases (where two items meet, the surface
+folds inward: a positive Laplacian of the smoothed height). Replaceable: anything that
+maps a HeightMap to labels.
 """
 
 from __future__ import annotations
@@ -17,7 +20,11 @@ from typing import Protocol
 import numpy as np
 from scipy import ndimage
 
+from fusebot.perception.edge_model import edge_features, load_edge_model
 from fusebot.perception.heightmap import HeightMap
+
+#: The edge rules :class:`DepthSegmenter` knows.
+EDGE_RULES = ("learned", "thresholds")
 
 
 class Segmenter(Protocol):
@@ -28,43 +35,46 @@ class Segmenter(Protocol):
 
 @dataclass(frozen=True)
 class DepthSegmenter:
-    """Attributes (meters): ``table_m`` heights below this are the table; ``jump_m`` a
-    height step between neighbours that separates objects; ``crease`` the Laplacian (per
-    cell^2, of the height smoothed by one cell) above which a fold is a boundary, None for
-    none; ``color_jump`` the chromaticity step (r, g, b over their sum) between neighbours
-    that separates objects, 0 for depth alone; ``min_area_m2`` smaller components are
+    """Attributes (meters): ``table_m`` heights below this are the table; ``edges`` the
+    rule that cuts edges (:data:`EDGE_RULES`); ``min_area_m2`` smaller components are
     dropped.
 
-    The defaults are issue 17's, chosen on the views of scenes 0-5
-    (``benchmarks/bench_perception.py``): with the color edge, the crease (issue 5's
-    0.0035, with ``jump_m`` 0.008) split more items than it separated, and a 12 mm jump
-    did better than 8."""
+    The learned rule: ``edge_probability`` the boundary probability above which an edge
+    is cut (issue 17: chosen on the views of scenes 0-5 with the model trained on scenes
+    300-317, ``benchmarks/train_edge_model.py``); ``edge_weights`` a model of your own
+    written by that script (e.g. trained on your camera's labelled views), None for the
+    shipped one.
+
+    The threshold rule: ``jump_m`` a height step between neighbours that separates
+    objects; ``crease`` the Laplacian (per cell^2, of the height smoothed by one cell)
+    above which a fold is a boundary, None for none; ``color_jump`` the chromaticity step
+    (r, g, b over their sum) between neighbours that separates objects, 0 for depth alone.
+    Its defaults were chosen on the views of scenes 0-5 (``benchmarks/bench_perception.py``):
+    with the color edge, the crease (issue 5's 0.0035, with ``jump_m`` 0.008) split more
+    items than it separated, and a 12 mm jump did better than 8."""
 
     table_m: float = 0.008
+    edges: str = "learned"
+    edge_probability: float = 0.5
+    edge_weights: str | None = None
     jump_m: float = 0.012
     crease: float | None = None
     color_jump: float = 0.06
     min_area_m2: float = 0.0008
+
+    def __post_init__(self) -> None:
+        if self.edges not in EDGE_RULES:
+            raise ValueError(f"edges: {self.edges!r} is not one of {', '.join(EDGE_RULES)}")
 
     def segment(self, heightmap: HeightMap) -> np.ndarray:
         h = heightmap.height_m.astype(float)
         seen = np.isfinite(h)
         filled = np.where(seen, h, 0.0)
         foreground = seen & (filled > self.table_m)
-        rgb = heightmap.rgb.astype(float)
-        chroma = rgb / (rgb.sum(axis=-1, keepdims=True) + 1.0)  # (H, W, 3), shading divided out
-        jumps = np.zeros_like(foreground)
-        for axis in (0, 1):
-            step = np.abs(np.diff(filled, axis=axis)) > self.jump_m
-            if self.color_jump > 0:
-                step |= np.linalg.norm(np.diff(chroma, axis=axis), axis=-1) > self.color_jump
-            lo = [slice(None)] * 2
-            hi = [slice(None)] * 2
-            lo[axis], hi[axis] = slice(None, -1), slice(1, None)
-            jumps[tuple(lo)] |= step
-            jumps[tuple(hi)] |= step
-        core = foreground & ~jumps
-        if self.crease is not None:
+        cut = self._learned_cuts(heightmap) if self.edges == "learned" else self._threshold_cuts(
+            filled, heightmap.rgb)  # fmt: skip
+        core = foreground & ~cut
+        if self.edges == "thresholds" and self.crease is not None:
             core &= ndimage.laplace(ndimage.gaussian_filter(filled, 1.0)) <= self.crease
         labels, n = ndimage.label(core)
         sizes = ndimage.sum_labels(core, labels, np.arange(1, n + 1))
@@ -74,6 +84,38 @@ class DepthSegmenter:
         labels = relabel[labels]
         if len(keep) == 0:
             return labels
-        # Boundary and small-blob cells of the foreground join the nearest component.
+        # Cut and small-blob cells of the foreground join the nearest component.
         _, (ri, ci) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
         return np.where(foreground, labels[ri, ci], 0)
+
+    def _learned_cuts(self, heightmap: HeightMap) -> np.ndarray:
+        """(H, W) cells on an edge the shipped model calls a boundary."""
+        model = load_edge_model(self.edge_weights)
+        steps = [(model.probability(f) > self.edge_probability) & mask
+                 for f, mask in edge_features(heightmap.height_m, heightmap.rgb, self.table_m)]
+        return _cells_on(steps, heightmap.height_m.shape)  # fmt: skip
+
+    def _threshold_cuts(self, filled: np.ndarray, rgb: np.ndarray) -> np.ndarray:
+        """(H, W) cells on a height jump or a color edge."""
+        chroma = rgb.astype(float)
+        chroma /= chroma.sum(axis=-1, keepdims=True) + 1.0  # (H, W, 3), shading divided out
+        steps = []
+        for axis in (0, 1):
+            step = np.abs(np.diff(filled, axis=axis)) > self.jump_m
+            if self.color_jump > 0:
+                step |= np.linalg.norm(np.diff(chroma, axis=axis), axis=-1) > self.color_jump
+            steps.append(step)
+        return _cells_on(steps, filled.shape)
+
+
+def _cells_on(steps: list[np.ndarray], shape: tuple[int, int]) -> np.ndarray:
+    """(H, W) cells on either side of a cut edge; ``steps`` are the (H-1, W) edges between
+    rows and the (H, W-1) edges between columns."""
+    cells = np.zeros(shape, dtype=bool)
+    for axis, step in enumerate(steps):
+        lo = [slice(None)] * 2
+        hi = [slice(None)] * 2
+        lo[axis], hi[axis] = slice(None, -1), slice(1, None)
+        cells[tuple(lo)] |= step
+        cells[tuple(hi)] |= step
+    return cells

@@ -14,7 +14,9 @@ import numpy as np
 from scipy import ndimage
 
 from fusebot.robot import RFIDReads, RobotError
+from fusebot.sim.catalog import RFMaterial
 from fusebot.sim.rf_channel import C_M_S
+from fusebot.sim.world import SettleTolerance, World
 
 #: How far a ghost tag answers from where its item is, m (along +x, then +y).
 GHOST_OFFSET_M = np.array([0.2, 0.1, 0.0])
@@ -39,6 +41,9 @@ class Faults:
             random place instead of the bin (the gripper felt it, then lost it).
         timeouts: chance a move or a grasp fails with :class:`~fusebot.robot.RobotError`
             before doing anything (a driver timeout).
+        metal_beside_target: before the search, the metal item on the table nearest the
+            target is laid beside it (none in a world without one): it blocks the reads
+            whose paths cross it and detunes a tag stuck on it.
     """
 
     rf_drop: float = 0.0
@@ -49,6 +54,7 @@ class Faults:
     grasp_slip: float = 0.0
     drop_on_pile: float = 0.0
     timeouts: float = 0.0
+    metal_beside_target: bool = False
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -107,3 +113,25 @@ def maybe_time_out(faults: Faults, rng: np.random.Generator, call: str) -> None:
     """Raise :class:`~fusebot.robot.RobotError` for ``call`` with chance ``faults.timeouts``."""
     if faults.timeouts and rng.random() < faults.timeouts:
         raise RobotError(f"{call}: the driver timed out")
+
+
+def lay_metal_beside_target(
+    world: World, rng: np.random.Generator, tol: SettleTolerance
+) -> int | None:
+    """Move the metal item on the table nearest the target beside it (touching its
+    bounding box, on a random side, dropped onto whatever lies there) and let the piles
+    settle. Returns the item's index, None if the table holds no metal item."""
+    pos = world.positions_m()
+    on = world.on_table()
+    metal = [i for i in range(1, len(world.objects))
+             if on[i] and world.objects[i].kind.rf_material is RFMaterial.METAL]  # fmt: skip
+    if not metal:
+        return None
+    item = min(metal, key=lambda i: float(np.linalg.norm(pos[i, :2] - pos[0, :2])))
+    angle = rng.uniform(0.0, 2 * np.pi)
+    sizes = [float(np.max(world.objects[i].kind.dims_m[:2])) for i in (0, item)]
+    reach = sum(sizes) / 2
+    world.drop_over(item, pos[0, :2] + (reach + 0.01) * np.array([np.cos(angle), np.sin(angle)]))
+    world.settle(tol)
+    return item
+

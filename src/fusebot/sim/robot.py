@@ -21,7 +21,13 @@ from fusebot.rf import TagDatabase, TaggedItem
 from fusebot.robot import GraspCommand, GraspFeedback, RFIDReads, RGBDFrame
 from fusebot.sim.camera import DepthNoise
 from fusebot.sim.catalog import RFMaterial
-from fusebot.sim.faults import Faults, faulty_depth, faulty_reads, maybe_time_out
+from fusebot.sim.faults import (
+    Faults,
+    faulty_depth,
+    faulty_reads,
+    lay_metal_beside_target,
+    maybe_time_out,
+)
 from fusebot.sim.generate import GeneratedWorld, generate_world
 from fusebot.sim.gripper import GraspOutcome, execute_grasp
 from fusebot.sim.motion import MotionModel
@@ -89,6 +95,8 @@ class SimRobot:
         self.faults = faults or Faults()
         fault_seed = np.random.SeedSequence([scenario.seed, self.generated.attempt, 5])
         self._fault_rng = np.random.default_rng(fault_seed)
+        if self.faults.metal_beside_target:
+            lay_metal_beside_target(self.generated.world, self._fault_rng, self._tol)
         self._silent, self._ghost = self._faulty_tags()
 
     def _faulty_tags(self) -> tuple[set[str], tuple[str, np.ndarray] | None]:

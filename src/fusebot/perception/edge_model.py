@@ -1,0 +1,150 @@
+"""A small learned model of object boundaries on a height map: is the edge between two
+neighbouring cells a boundary between two items?
+
+Each edge between a cell and its next neighbour along rows or columns is described by
+:data:`FEATURES` (height, color and slope steps, see :func:`edge_features`), and a
+two-layer perceptron (ReLU, ``hidden`` units) gives the probability that the two cells
+belong to different items. The weights shipped with FuseBot were trained on the world's
+own labelled views (``benchmarks/train_edge_model.py``); they are a NumPy ``.npz`` of
+arrays (loaded with ``allow_pickle=False``), never code. CPU, no download.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+#: What each edge is described by, in this order (heights in meters; colors as r, g, b
+#: in [0, 1]; chromaticity is the color over r + g + b, so shading divides out).
+FEATURES = (
+    "height_step_m",  # |h(b) - h(a)|
+    "wide_height_step_m",  # |h(b + 1) - h(a - 1)|: a step spread over two edges
+    "chroma_step",  # |c(b) - c(a)|
+    "wide_chroma_step",  # |c(b + 1) - c(a - 1)|
+    "brightness_step",  # |(r + g + b)(b) - (r + g + b)(a)| / 3
+    "color_step",  # |rgb(b) - rgb(a)|
+    "slope_step",  # |grad h(b) - grad h(a)|, per cell
+    "lower_height_m",  # min(h(a), h(b))
+)
+#: The shipped weights.
+DEFAULT_WEIGHTS = "weights/edge_mlp.npz"
+
+
+def edge_features(
+    height_m: np.ndarray, rgb: np.ndarray, table_m: float
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Features of every edge of a height map.
+
+    Args:
+        height_m: (H, W) heights, NaN where unseen.
+        rgb: (H, W, 3) uint8 colors.
+        table_m: heights at or below this are the table.
+
+    Returns:
+        for axis 0 (edges between rows) and axis 1 (between columns): the (H-1, W, F) or
+        (H, W-1, F) features and the (H-1, W) or (H, W-1) mask of edges between two seen
+        cells above the table (the only ones the model was trained on).
+    """
+    seen = np.isfinite(height_m)
+    h = np.where(seen, height_m, 0.0).astype(float)
+    color = rgb.astype(float) / 255.0
+    total = color.sum(axis=-1, keepdims=True)
+    chroma = color / (total + 1.0 / 255.0)
+    slope = np.stack(np.gradient(h), axis=-1)
+    item = seen & (h > table_m)
+    out = []
+    for axis in (0, 1):
+        wide_h, wide_chroma = _padded(h, axis), _padded(chroma, axis)
+        lo_h, hi_h = _pair(h, axis)
+        features = np.stack([
+            _step(h, axis), _step(wide_h, axis, 3), _step(chroma, axis),
+            _step(wide_chroma, axis, 3), _step(total[..., 0], axis) / 3.0,
+            _step(color, axis), _step(slope, axis), np.minimum(lo_h, hi_h),
+        ], axis=-1)  # fmt: skip
+        lo_i, hi_i = _pair(item, axis)
+        out.append((features, lo_i & hi_i))
+    return out
+
+
+def _pair(a: np.ndarray, axis: int, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Values of ``a`` at the cells before and after each edge along ``axis``, ``k`` apart."""
+    m = a.shape[axis]
+    return np.take(a, np.arange(m - k), axis=axis), np.take(a, np.arange(k, m), axis=axis)
+
+
+def _padded(a: np.ndarray, axis: int) -> np.ndarray:
+    """``a`` with its first and last cells along ``axis`` repeated once."""
+    pad = [(0, 0)] * a.ndim
+    pad[axis] = (1, 1)
+    return np.pad(a, pad, mode="edge")
+
+
+def _step(a: np.ndarray, axis: int, k: int = 1) -> np.ndarray:
+    """|a(after) - a(before)| across each edge (the norm for vector-valued cells)."""
+    lo, hi = _pair(a, axis, k)
+    d = hi - lo
+    return np.abs(d) if d.ndim == 2 else np.linalg.norm(d, axis=-1)
+
+
+@dataclass(frozen=True)
+class EdgeModel:
+    """A two-layer perceptron over standardized :data:`FEATURES`.
+
+    Attributes:
+        mean, std: (F,) feature standardization.
+        w1, b1: (F, K) and (K,) hidden layer (ReLU).
+        w2, b2: (K,) and () output logit.
+    """
+
+    mean: np.ndarray
+    std: np.ndarray
+    w1: np.ndarray
+    b1: np.ndarray
+    w2: np.ndarray
+    b2: float
+
+    def logit(self, features: np.ndarray) -> np.ndarray:
+        """(...,) boundary logits of (..., F) features."""
+        z = (features - self.mean) / self.std
+        return np.maximum(z @ self.w1 + self.b1, 0.0) @ self.w2 + self.b2
+
+    def probability(self, features: np.ndarray) -> np.ndarray:
+        """(...,) probability that each edge separates two items."""
+        return 1.0 / (1.0 + np.exp(-self.logit(features)))
+
+    def save(self, path: Path) -> None:
+        """Write the weights as plain arrays, with the feature names they expect."""
+        np.savez(path, features=np.array(FEATURES), mean=self.mean, std=self.std,
+                 w1=self.w1, b1=self.b1, w2=self.w2, b2=np.array(self.b2))  # fmt: skip
+
+    @classmethod
+    def load(cls, path: Path) -> EdgeModel:
+        """Read weights written by :meth:`save`.
+
+        Raises:
+            ValueError: not such a file, or trained on other features.
+        """
+        try:
+            with np.load(path, allow_pickle=False) as f:
+                names = tuple(str(n) for n in f["features"])
+                arrays = {k: f[k].astype(float) for k in ("mean", "std", "w1", "b1", "w2")}
+                b2 = float(f["b2"])
+        except (OSError, KeyError, ValueError) as err:
+            raise ValueError(f"weights: {path} is not an edge model ({err})") from None
+        if names != FEATURES:
+            raise ValueError(f"weights: {path} expects features {names}, not {FEATURES}")
+        return cls(b2=b2, **arrays)
+
+
+@cache
+def load_edge_model(path: str | None = None) -> EdgeModel:
+    """The edge model at ``path``, or the one shipped in the package for None (each loaded
+    once)."""
+    if path is not None:
+        return EdgeModel.load(Path(path))
+    with resources.as_file(resources.files("fusebot.perception") / DEFAULT_WEIGHTS) as shipped:
+        return EdgeModel.load(shipped)
