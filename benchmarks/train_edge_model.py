@@ -1,7 +1,7 @@
 """Train the segmenter's edge model on the world's own labelled views (issue 17).
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/train_edge_model.py
-        [--first-seed 300] [--scenes 18] [--hidden 32] [--epochs 30]
+        [--first-seed 300] [--scenes 48] [--hidden 64] [--epochs 30]
         [--validate-first-seed 0 --validate-scenes 6]
         [--out src/fusebot/perception/weights/edge_mlp.npz]
 
@@ -82,8 +82,8 @@ def fit(x: np.ndarray, y: np.ndarray, hidden: int, epochs: int, seed: int = 0,
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--first-seed", type=int, default=300)
-    p.add_argument("--scenes", type=int, default=18)
-    p.add_argument("--hidden", type=int, default=32)
+    p.add_argument("--scenes", type=int, default=48)
+    p.add_argument("--hidden", type=int, default=64)
     p.add_argument("--epochs", type=int, default=30)
     p.add_argument("--validate-first-seed", type=int, default=0)
     p.add_argument("--validate-scenes", type=int, default=6)

@@ -1,6 +1,7 @@
 """The benchmark: statistics against known values, suites, resume, local vs Ray."""
 
 import json
+import os
 
 import pytest
 
@@ -108,6 +109,8 @@ def test_bench_cli_rejects_bad_arguments(capsys):
     assert "policies: an empty name" in capsys.readouterr().err
     assert main(["bench", "--suite", "table1", "--policies", "xray,xray"]) == 2
     assert "'xray' given twice" in capsys.readouterr().err
+    assert main(["bench", "--suite", "faults", "--groups", "none,meteor"]) == 2
+    assert "groups: unknown 'meteor'; choose from none, rf-drop-30" in capsys.readouterr().err
 
 
 def test_bench_cli_writes_summary_and_report(tmp_path, monkeypatch):
@@ -202,3 +205,18 @@ def test_every_policy_searches_an_untouched_copy_of_the_one_build():
         return _without_timing({"result": result.to_json()})
 
     assert same(forked) == same(fresh)
+
+
+def test_a_local_ray_cluster_takes_the_loopback_address():
+    """In a fresh interpreter (Ray reads the setting on import): the node address Ray's
+    services bind to is loopback, as on macOS, whatever network this machine has."""
+    import subprocess
+    import sys
+
+    code = ("from fusebot.bench.runner import loopback_ray; loopback_ray(); "
+            "from ray._private import ray_constants, services; "
+            "print(ray_constants.ENABLE_RAY_CLUSTER, services.get_node_ip_address())")  # fmt: skip
+    env = {k: v for k, v in os.environ.items() if not k.startswith("RAY_")}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, check=True).stdout.split()  # fmt: skip
+    assert out == ["False", "127.0.0.1"]

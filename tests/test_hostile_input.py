@@ -94,8 +94,8 @@ def test_a_number_argument_is_finite_and_in_range_or_refused(parse, text):
 
 @SLOW
 @given(st.lists(st.one_of(st.text(max_size=8), st.sampled_from(
-    ["--episodes", "--seed", "--voxel", "--policies", "--workers", "--reader", "nan", "inf",
-     "-1", "0", "fusebot,,xray", "--suite", "table9"])), max_size=6))  # fmt: skip
+    ["--episodes", "--seed", "--voxel", "--policies", "--groups", "--workers", "--reader",
+     "nan", "inf", "-1", "0", "fusebot,,xray", "--suite", "table9"])), max_size=6))  # fmt: skip
 def test_bad_command_lines_end_in_one_line_and_code_2(capsys, argv):
     """A bench on an unknown suite and anything after it: only ever refused, each refusal
     one line on standard error (the parse error or the suite's)."""

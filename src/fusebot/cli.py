@@ -448,7 +448,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     from rich.progress import MofNCompleteColumn, Progress, TimeRemainingColumn
 
-    from fusebot.bench.policies import parse_policies
+    from fusebot.bench.policies import parse_names, parse_policies
     from fusebot.bench.provenance import provenance
     from fusebot.bench.report import write_report
     from fusebot.bench.runner import Job, append_record, read_records, run_jobs
@@ -460,11 +460,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     suite = (get_suite(args.suite) if args.suite is not None
              else scenario_files_suite(args.scenarios))  # fmt: skip
     policies = parse_policies(args.policies) if args.policies else list(suite.policies)
+    groups = parse_names(args.groups, "groups", suite.groups) if args.groups else suite.groups
     out = Path(args.out or f"out/bench/{suite.name}")
     config = _run_config(args)
     jobs = [Job(suite.name, args.seed, group, k, scenario, tuple(policies),
                 suite.configure(group, config))
-            for group, k, scenario in suite.scenarios(args.episodes, args.seed)]  # fmt: skip
+            for group, k, scenario in suite.scenarios(args.episodes, args.seed)
+            if group in groups]  # fmt: skip
     episodes = out / "episodes.jsonl"
     already = {r["key"] for r in read_records(episodes)}
     todo = sum(j.key(p) not in already for j in jobs for p in j.policies)
@@ -569,6 +571,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--episodes", type=_positive_int, default=10, help="scenarios per group")
     s.add_argument("--seed", type=_non_negative_int, default=0)
     s.add_argument("--policies", default=None, help="comma-separated; default: the suite's")
+    s.add_argument("--groups", default=None, help="comma-separated: run only these groups")
     s.add_argument("--workers", type=_positive_int, default=1, help="episodes run in parallel")
     s.add_argument("--backend", choices=("local", "ray"), default="local")
     _settings_arguments(s)

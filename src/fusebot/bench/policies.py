@@ -32,18 +32,23 @@ POLICIES: dict[str, Callable[[SimRobot], Policy]] = {
 }
 
 
-def parse_policies(text: str) -> list[str]:
-    """Comma-separated policy names, checked; ValueError names the unknown, empty or
-    repeated one."""
+def parse_names(text: str, field: str, known) -> list[str]:
+    """Comma-separated names out of ``known``, checked; ValueError names ``field`` and the
+    unknown, empty or repeated one."""
     names = [n.strip() for n in text.split(",")]
     if not any(names):
-        raise ValueError("policies: give at least one name")
+        raise ValueError(f"{field}: give at least one name")
     if not all(names):
-        raise ValueError(f"policies: an empty name in {text!r}")
+        raise ValueError(f"{field}: an empty name in {text!r}")
     repeated = sorted({n for n in names if names.count(n) > 1})
     if repeated:
-        raise ValueError(f"policies: {repeated[0]!r} given twice")
+        raise ValueError(f"{field}: {repeated[0]!r} given twice")
     for n in names:
-        if n not in POLICIES:
-            raise ValueError(f"policies: unknown {n!r}; choose from {', '.join(POLICIES)}")
+        if n not in known:
+            raise ValueError(f"{field}: unknown {n!r}; choose from {', '.join(known)}")
     return names
+
+
+def parse_policies(text: str) -> list[str]:
+    """Comma-separated policy names, checked (:func:`parse_names`)."""
+    return parse_names(text, "policies", POLICIES)

@@ -133,14 +133,17 @@ def write_report(summary: dict, out: Path, runs: list[dict]) -> Path:
         for policy, s in ablation.items():
             lines.append(_row(POLICY_LABELS.get(policy, policy), s, PAPER_TABLE3.get(policy)))
         lines.append("")
-    for suite, png in FIGURES.items():
-        if suite in summary:
-            _plot_groups(summary[suite], suite, out / png)
-            lines += [f"## Fig. 6 — suite `{suite}`", "", f"![{suite}]({png})", "", ACTIONS_HEAD]
-            for group, by_policy in summary[suite].items():
-                for policy, s in by_policy.items():
-                    lines.append(_row(f"{POLICY_LABELS.get(policy, policy)} — {group}", s, None))
-            lines.append("")
+    tabled = ("table1", "table1-tagged", "policy-ablation")
+    for suite in [*(s for s in FIGURES if s in summary),
+                  *(s for s in summary if s not in FIGURES and s not in tabled)]:  # fmt: skip
+        png = FIGURES.get(suite, f"{suite}.png")
+        _plot_groups(summary[suite], suite, out / png)
+        title = f"Fig. 6 — suite `{suite}`" if suite in FIGURES else f"Suite `{suite}`"
+        lines += [f"## {title}", "", f"![{suite}]({png})", "", ACTIONS_HEAD]
+        for group, by_policy in summary[suite].items():
+            for policy, s in by_policy.items():
+                lines.append(_row(f"{POLICY_LABELS.get(policy, policy)} — {group}", s, None))
+        lines.append("")
     lines += _wall_time_section(summary, merge_runs(runs))
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")

@@ -179,7 +179,17 @@ def _run_local(jobs: list[Job], workers: int, run_id: str | None) -> Iterator[li
                 f.cancel()
 
 
+def loopback_ray() -> None:
+    """Make a local Ray cluster listen on loopback only, before Ray is imported: the setting
+    Ray itself uses on macOS and Windows (``ray_constants.ENABLE_RAY_CLUSTER`` false: the
+    node's address is 127.0.0.1); on Linux it would take the node's network address. Not
+    when ``RAY_ADDRESS`` names a cluster to join, nor over a value the user set."""
+    if "RAY_ADDRESS" not in os.environ:
+        os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+
+
 def _run_ray(jobs: list[Job], workers: int, run_id: str | None) -> Iterator[list[dict]]:
+    loopback_ray()
     try:
         import ray
     except ImportError:

@@ -72,8 +72,10 @@ def edge_features(
 
 def _pair(a: np.ndarray, axis: int, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """Values of ``a`` at the cells before and after each edge along ``axis``, ``k`` apart."""
-    m = a.shape[axis]
-    return np.take(a, np.arange(m - k), axis=axis), np.take(a, np.arange(k, m), axis=axis)
+    lo = [slice(None)] * a.ndim
+    hi = [slice(None)] * a.ndim
+    lo[axis], hi[axis] = slice(0, a.shape[axis] - k), slice(k, None)
+    return a[tuple(lo)], a[tuple(hi)]
 
 
 def _padded(a: np.ndarray, axis: int) -> np.ndarray:

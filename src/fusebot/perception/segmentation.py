@@ -41,7 +41,7 @@ class DepthSegmenter:
 
     The learned rule: ``edge_probability`` the boundary probability above which an edge
     is cut (issue 17: chosen on the views of scenes 0-5 with the model trained on scenes
-    300-317, ``benchmarks/train_edge_model.py``); ``edge_weights`` a model of your own
+    300-347, ``benchmarks/train_edge_model.py``); ``edge_weights`` a model of your own
     written by that script (e.g. trained on your camera's labelled views), None for the
     shipped one.
 
@@ -55,7 +55,7 @@ class DepthSegmenter:
 
     table_m: float = 0.008
     edges: str = "learned"
-    edge_probability: float = 0.5
+    edge_probability: float = 0.2
     edge_weights: str | None = None
     jump_m: float = 0.012
     crease: float | None = None
@@ -91,9 +91,12 @@ class DepthSegmenter:
     def _learned_cuts(self, heightmap: HeightMap) -> np.ndarray:
         """(H, W) cells on an edge the shipped model calls a boundary."""
         model = load_edge_model(self.edge_weights)
-        steps = [(model.probability(f) > self.edge_probability) & mask
-                 for f, mask in edge_features(heightmap.height_m, heightmap.rgb, self.table_m)]
-        return _cells_on(steps, heightmap.height_m.shape)  # fmt: skip
+        steps = []
+        for features, mask in edge_features(heightmap.height_m, heightmap.rgb, self.table_m):
+            step = np.zeros_like(mask)
+            step[mask] = model.probability(features[mask]) > self.edge_probability
+            steps.append(step)
+        return _cells_on(steps, heightmap.height_m.shape)
 
     def _threshold_cuts(self, filled: np.ndarray, rgb: np.ndarray) -> np.ndarray:
         """(H, W) cells on a height jump or a color edge."""
