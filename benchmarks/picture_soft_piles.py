@@ -9,6 +9,8 @@ may differ, and the titles say which), looks at the target's pile from the side 
 away, 0.4 m up) and from above, takes the grasp of highest analytic quality on that pile
 and looks again. One figure: a
 row per model, columns side view before, top view before, side view after the grasp.
+A second figure (``*-drape.png``) shows a hand-made scene close up, rigid and soft: a
+beanie dropped on a toy block, a glove on a small box, a sock across a tape roll.
 """
 
 from __future__ import annotations
@@ -23,12 +25,24 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import fusebot.sim  # noqa: E402, F401  (GL backend)
-from fusebot.geometry import pose_look_down  # noqa: E402
+from fusebot.geometry import (  # noqa: E402
+    D415_640x480,
+    Workspace,
+    pose_look_down,  # noqa: E402
+)
 from fusebot.perception import AnalyticGrasps  # noqa: E402
 from fusebot.robot import GraspCommand  # noqa: E402
 from fusebot.search.episode import workspace_heightmap  # noqa: E402
+from fusebot.sim.camera import WristCamera  # noqa: E402
+from fusebot.sim.layout import handmade_layout  # noqa: E402
 from fusebot.sim.robot import SimRobot  # noqa: E402
 from fusebot.sim.scenario import load_scenario  # noqa: E402
+from fusebot.sim.world import SettleTolerance, World  # noqa: E402
+
+#: The close-up scene: (kind, drop point), dropped in this order.
+DRAPE_SCENE = [("toy_block", (-0.12, 0.0)), ("beanie", (-0.12, 0.0)),
+               ("small_box", (0.06, 0.06)), ("glove", (0.06, 0.06)),
+               ("tape_roll", (0.08, -0.12)), ("sock", (0.08, -0.12))]  # fmt: skip
 
 
 def look_at(eye_m: np.ndarray, target_m: np.ndarray) -> np.ndarray:
@@ -54,6 +68,22 @@ def best_grasp_on_pile(robot: SimRobot, center_m: np.ndarray, radius_m: float) -
     r, c = np.unravel_index(np.argmax(np.where(near, grasps.quality, -1.0)), near.shape)
     return GraspCommand((*map(float, xy[r, c]), grasps.grasp_height_m(hm, r, c)),
                         float(grasps.angle_rad[r, c]), float(grasps.width_m[r, c]))  # fmt: skip
+
+
+def drape_figure(path: Path, rng: np.random.Generator) -> None:
+    """:data:`DRAPE_SCENE` rigid and soft, seen from the side."""
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
+    eye = look_at(np.array([0.0, -0.42, 0.22]), np.array([0.0, 0.0, 0.03]))
+    for ax, soft in zip(axes, (False, True), strict=True):
+        world = World(handmade_layout(DRAPE_SCENE, soft=soft), Workspace.centered(0.6, 0.6),
+                      D415_640x480)  # fmt: skip
+        world.build_piles(rng, SettleTolerance())
+        with WristCamera(world, D415_640x480) as camera:
+            ax.imshow(camera.rgb(eye, rng))
+        ax.set_title("soft" if soft else "rigid")
+        ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(path, dpi=64)
 
 
 def main() -> None:
@@ -91,8 +121,10 @@ def main() -> None:
     fig.suptitle(f"{args.scenario}, seed {args.seed}: the target is red")
     fig.tight_layout()
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(args.out, dpi=80)
-    print(f"wrote {args.out}")
+    fig.savefig(args.out, dpi=64)
+    drape = Path(args.out).with_name(Path(args.out).stem + "-drape.png")
+    drape_figure(drape, rng)
+    print(f"wrote {args.out} and {drape}")
 
 
 if __name__ == "__main__":
