@@ -31,7 +31,7 @@ GRIP_FORCE_N = 20.0
 PAD_SOLREF = "-20000 -80"
 #: Finger closing speed, m/s per finger (2F-85: 20-150 mm/s).
 FINGER_SPEED_M_S = 0.1
-#: Rotor inertia of a soft item's ball joints, kg m^2: about a segment's own (the scene's
+#: Rotor inertia of a soft item's ball joints, kg m^2: below a segment's own (~5e-6; the scene's
 #: default, 1e-3, would make a 10 g segment swing like a flywheel).
 SOFT_ARMATURE_KG_M2 = 1e-6
 #: Force limit of the vertical axis, N: the gripper stalls on the pile rather than crushing it.
