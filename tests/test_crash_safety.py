@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 from conftest import write_small_scenario
@@ -89,3 +90,18 @@ def test_an_out_folder_it_cannot_write_is_one_line(scenario_files, tmp_path, cap
                  "--out", str(blocker / "bench")]) == 2  # fmt: skip
     err = capsys.readouterr().err.strip()
     assert err.startswith("fusebot: error:") and "\n" not in err
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs Linux's /dev/full")
+def test_a_full_disk_is_one_line(scenario_files, tmp_path, capsys):
+    """Writes to /dev/full fail as on a full disk (ENOSPC, from the kernel): here the run's
+    provenance, the bench's first write; every later one goes through the same append.
+    (Reading /dev/full never ends, so the episodes file cannot stand in for it.)"""
+    out = tmp_path / "bench"
+    out.mkdir()
+    (out / "runs.jsonl").symlink_to("/dev/full")
+    assert main(["bench", "--scenarios", *scenario_files, "--policies", "fusebot",
+                 "--episodes", "1", "--out", str(out)]) == 2  # fmt: skip
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("fusebot: error: No space left on device") and "\n" not in err, err
+    assert not (out / "episodes.jsonl").exists()  # nothing ran without its provenance
