@@ -27,6 +27,8 @@ def test_the_shipped_model_reads_back_exactly_and_strange_files_are_refused(tmp_
         EdgeModel.load(tmp_path / "code.npy")
     with pytest.raises(ValueError, match="edges: 'magic'"):
         DepthSegmenter(edges="magic")
+    with pytest.raises(ValueError, match="edge_probability"):
+        DepthSegmenter(edge_probability=float("nan"))
 
 
 @pytest.fixture(scope="module")

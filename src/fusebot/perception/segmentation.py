@@ -65,6 +65,8 @@ class DepthSegmenter:
     def __post_init__(self) -> None:
         if self.edges not in EDGE_RULES:
             raise ValueError(f"edges: {self.edges!r} is not one of {', '.join(EDGE_RULES)}")
+        if not 0.0 < self.edge_probability < 1.0:
+            raise ValueError(f"edge_probability: in (0, 1), got {self.edge_probability}")
 
     def segment(self, heightmap: HeightMap) -> np.ndarray:
         h = heightmap.height_m.astype(float)
