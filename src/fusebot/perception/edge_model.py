@@ -17,6 +17,7 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+from scipy.special import expit
 
 #: What each edge is described by, in this order (heights in meters; colors as r, g, b
 #: in [0, 1]; chromaticity is the color over r + g + b, so shading divides out).
@@ -116,7 +117,7 @@ class EdgeModel:
 
     def probability(self, features: np.ndarray) -> np.ndarray:
         """(...,) probability that each edge separates two items."""
-        return 1.0 / (1.0 + np.exp(-self.logit(features)))
+        return expit(self.logit(features))
 
     def save(self, path: Path) -> None:
         """Write the weights as plain arrays, with the feature names they expect."""
