@@ -58,8 +58,11 @@ def main() -> None:
     else:
         tasks = [load_scenario(n, seed=k) for n in bundled_scenario_names()
                  for k in range(args.seeds)]  # fmt: skip
-    change = {"soft_items": args.soft} | ({"target": args.target} if args.target else {})
-    tasks = [scenario_from_dict(sc.model_dump(mode="json") | change) for sc in tasks]
+    # Only what was asked: a suite's own soft group keeps its soft items without --soft.
+    change = ({"soft_items": True} if args.soft else {}) | (
+        {"target": args.target} if args.target else {})
+    if change:
+        tasks = [scenario_from_dict(sc.model_dump(mode="json") | change) for sc in tasks]
     with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
         rows = list(pool.map(build, tasks))
     names = sorted({r["scenario"] for r in rows})

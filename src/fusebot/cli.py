@@ -642,8 +642,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"fusebot: error: {_one_line(str(err))}", file=sys.stderr)
         return 2
     except OSError as err:
-        print(f"fusebot: error: {_one_line(f'{err.strerror or err}: {err.filename or str()}')}",
-              file=sys.stderr)  # fmt: skip
+        where = err.filename or ""
+        print(f"fusebot: error: {_one_line(f'{err.strerror or err}: {where}')}", file=sys.stderr)
         return 2
 
 

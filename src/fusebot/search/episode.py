@@ -149,17 +149,22 @@ class TimedRobot(RobotWrapper):
     def _timed(self, call, *args):
         t0 = time.perf_counter()
         try:
-            try:
-                return call(*args)
-            except RobotError:
-                self.robot_errors += 1
-            try:
-                return call(*args)
-            except RobotError as again:
-                self.robot_errors += 1
-                raise EpisodeAborted(f"robot error, twice in a row: {again}") from again
+            return self._tried_twice(call, *args)
         finally:
             self.robot_time_s += time.perf_counter() - t0
+
+    def _tried_twice(self, call, *args):
+        """``call(*args)``, once more after a :class:`~fusebot.robot.RobotError`; a second
+        one in a row ends the episode."""
+        try:
+            return call(*args)
+        except RobotError:
+            self.robot_errors += 1
+        try:
+            return call(*args)
+        except RobotError as again:
+            self.robot_errors += 1
+            raise EpisodeAborted(f"robot error, twice in a row: {again}") from again
 
     def move_camera(self, T_world_cam: np.ndarray) -> None:
         self._timed(super().move_camera, T_world_cam)
