@@ -130,10 +130,11 @@ def write_report(summary: dict, out: Path, runs: list[dict]) -> Path:
     ablation = summary.get("policy-ablation", {}).get("all", {})
     if ablation:
         lines += ["## Table III — extraction policy (suite `policy-ablation`)", "", ACTIONS_HEAD]
-        for policy, s in ablation.items():
-            lines.append(_row(POLICY_LABELS.get(policy, policy), s, PAPER_TABLE3.get(policy)))
+        for policy in _in_label_order(ablation):
+            lines.append(_row(POLICY_LABELS.get(policy, policy), ablation[policy],
+                              PAPER_TABLE3.get(policy)))  # fmt: skip
         lines.append("")
-    tabled = ("table1", "table1-tagged", "policy-ablation")
+    tabled = ("table1", "policy-ablation")  # table1-tagged: every policy in its own section
     for suite in [*(s for s in FIGURES if s in summary),
                   *(s for s in summary if s not in FIGURES and s not in tabled)]:  # fmt: skip
         png = FIGURES.get(suite, f"{suite}.png")
@@ -141,8 +142,9 @@ def write_report(summary: dict, out: Path, runs: list[dict]) -> Path:
         title = f"Fig. 6 — suite `{suite}`" if suite in FIGURES else f"Suite `{suite}`"
         lines += [f"## {title}", "", f"![{suite}]({png})", "", ACTIONS_HEAD]
         for group, by_policy in summary[suite].items():
-            for policy, s in by_policy.items():
-                lines.append(_row(f"{POLICY_LABELS.get(policy, policy)} — {group}", s, None))
+            for policy in _in_label_order(by_policy):
+                lines.append(_row(f"{POLICY_LABELS.get(policy, policy)} — {group}",
+                                  by_policy[policy], None))  # fmt: skip
         lines.append("")
     lines += _wall_time_section(summary, merge_runs(runs))
     path = out / "report.md"
@@ -285,7 +287,7 @@ def _plot_groups(by_group: dict, suite: str, path: Path) -> None:
 
     order = SUITES[suite].groups if suite in SUITES else sorted(by_group)  # the suite's
     groups = [g for g in order if g in by_group]
-    policies = sorted({p for g in groups for p in by_group[g]})
+    policies = _in_label_order({p: None for g in groups for p in by_group[g]})
     width = 0.8 / max(len(policies), 1)
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
     paper = PAPER_FIG6_MEDIANS.get(suite, {})
