@@ -142,6 +142,8 @@ def write_report(summary: dict, out: Path, runs: list[dict]) -> Path:
         title = f"Fig. 6 — suite `{suite}`" if suite in FIGURES else f"Suite `{suite}`"
         lines += [f"## {title}", "", f"![{suite}]({png})", "", ACTIONS_HEAD]
         for group, by_policy in summary[suite].items():
+            if group != "all" and len(summary[suite]) == 2:
+                continue  # a suite of one group: its rows are the "all" rows
             for policy in _in_label_order(by_policy):
                 lines.append(_row(f"{POLICY_LABELS.get(policy, policy)} — {group}",
                                   by_policy[policy], None))  # fmt: skip
