@@ -291,7 +291,7 @@ def _plot_groups(by_group: dict, suite: str, path: Path) -> None:
     groups = [g for g in order if g in by_group]
     policies = _in_label_order({p: None for g in groups for p in by_group[g]})
     width = 0.8 / max(len(policies), 1)
-    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    fig, ax = plt.subplots(figsize=(8.4, 3.6))
     paper = PAPER_FIG6_MEDIANS.get(suite, {})
     for k, policy in enumerate(policies):
         xs, med, lo, hi = [], [], [], []
@@ -314,7 +314,7 @@ def _plot_groups(by_group: dict, suite: str, path: Path) -> None:
     ax.set_xticks(range(len(groups)), groups)
     ax.set_ylabel("grasp actions (successes)")
     ax.set_title(f"{suite}: median, 10th-90th percentile")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1))  # beside the bars
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
