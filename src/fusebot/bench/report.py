@@ -80,7 +80,8 @@ TIME_HEAD = ("| System | 10th pctl (s) | Median (s) | 90th pctl (s) | median mot
 
 
 def _in_label_order(by_policy: dict) -> list[str]:
-    """The policies of ``by_policy`` in :data:`POLICY_LABELS`' order, unknown ones last."""
+    """The policies of ``by_policy`` (policy names, or a dict keyed by them) in
+    :data:`POLICY_LABELS`' order, unknown ones last."""
     order = list(POLICY_LABELS)
     return sorted(by_policy, key=lambda p: (order.index(p) if p in order else len(order), p))
 
@@ -141,9 +142,9 @@ def write_report(summary: dict, out: Path, runs: list[dict]) -> Path:
         _plot_groups(summary[suite], suite, out / png)
         title = f"Fig. 6 — suite `{suite}`" if suite in FIGURES else f"Suite `{suite}`"
         lines += [f"## {title}", "", f"![{suite}]({png})", "", ACTIONS_HEAD]
-        for group, by_policy in summary[suite].items():
-            if group != "all" and len(summary[suite]) == 2:
-                continue  # a suite of one group: its rows are the "all" rows
+        own = [g for g in summary[suite] if g != "all"]
+        for group in (g for g in summary[suite] if g == "all" or len(own) > 1):
+            by_policy = summary[suite][group]  # a suite of one group: its "all" rows only
             for policy in _in_label_order(by_policy):
                 lines.append(_row(f"{POLICY_LABELS.get(policy, policy)} — {group}",
                                   by_policy[policy], None))  # fmt: skip
@@ -289,7 +290,7 @@ def _plot_groups(by_group: dict, suite: str, path: Path) -> None:
 
     order = SUITES[suite].groups if suite in SUITES else sorted(by_group)  # the suite's
     groups = [g for g in order if g in by_group]
-    policies = _in_label_order({p: None for g in groups for p in by_group[g]})
+    policies = _in_label_order({p for g in groups for p in by_group[g]})
     width = 0.8 / max(len(policies), 1)
     fig, ax = plt.subplots(figsize=(8.4, 3.6))
     paper = PAPER_FIG6_MEDIANS.get(suite, {})
