@@ -111,6 +111,8 @@ def test_bench_cli_rejects_bad_arguments(capsys):
     assert "'xray' given twice" in capsys.readouterr().err
     assert main(["bench", "--suite", "faults", "--groups", "none,meteor"]) == 2
     assert "groups: unknown 'meteor'; choose from none, rf-drop-30" in capsys.readouterr().err
+    assert main(["report", "/nonexistent/bench"]) == 2
+    assert "folder: no episodes.jsonl in /nonexistent/bench" in capsys.readouterr().err
 
 
 def test_bench_cli_writes_summary_and_report(tmp_path, monkeypatch):
@@ -132,6 +134,12 @@ def test_bench_cli_writes_summary_and_report(tmp_path, monkeypatch):
     assert start["commit"][:10] in report
     episodes = read_records(tmp_path / "episodes.jsonl")
     assert {r["run_id"] for r in episodes} == {start["run_id"]}
+    (tmp_path / "report.md").unlink()
+    (tmp_path / "summary.json").write_text("{}")
+    assert main(["report", str(tmp_path)]) == 0  # from the records alone, nothing run
+    assert (tmp_path / "report.md").read_text() == report
+    assert json.loads((tmp_path / "summary.json").read_text()) == summary
+    assert read_records(tmp_path / "episodes.jsonl") == episodes
 
 
 def test_rf_stats_count_the_errors_within_the_reported_std():

@@ -450,7 +450,6 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     from fusebot.bench.policies import parse_names, parse_policies
     from fusebot.bench.provenance import provenance
-    from fusebot.bench.report import write_report
     from fusebot.bench.runner import Job, append_record, read_records, run_jobs
     from fusebot.bench.suites import get_suite, scenario_files_suite
     from fusebot.bench.summary import summarize
@@ -487,9 +486,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     append_record(out / "runs.jsonl", {"run_id": run["run_id"], "finished": True,
                                        "wall_s": time.perf_counter() - t0,
                                        "episodes_run": todo})  # fmt: skip
-    summary = summarize(read_records(episodes))
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    report = write_report(summary, out, read_records(out / "runs.jsonl"))
+    report = _write_summary_and_report(out)
     for group, by_policy in summarize(records).get(suite.name, {}).items():
         for policy, st in by_policy.items():
             actions = "/".join("-" if st[f"actions_p{q}"] is None else f"{st[f'actions_p{q}']:.1f}"
@@ -498,6 +495,27 @@ def _cmd_bench(args: argparse.Namespace) -> int:
                   f"p10/p50/p90 {actions}")  # fmt: skip
     print(f"wrote {episodes}, {out / 'summary.json'} and {report}")
     return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    folder = Path(args.folder)
+    if not (folder / "episodes.jsonl").is_file():
+        raise ValueError(f"folder: no episodes.jsonl in {folder} (a `fusebot bench --out` folder)")
+    print(f"wrote {folder / 'summary.json'} and {_write_summary_and_report(folder)}")
+    return 0
+
+
+def _write_summary_and_report(out: Path) -> Path:
+    """Summarize every record of ``out/episodes.jsonl`` into ``out/summary.json`` and lay
+    it out, with the provenance of ``out/runs.jsonl``, as ``out/report.md`` (and its
+    figures); return the report's path. Runs nothing: the records are the results."""
+    from fusebot.bench.report import write_report
+    from fusebot.bench.runner import read_records
+    from fusebot.bench.summary import summarize
+
+    summary = summarize(read_records(out / "episodes.jsonl"))
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return write_report(summary, out, read_records(out / "runs.jsonl"))
 
 
 class _Parser(argparse.ArgumentParser):
@@ -577,6 +595,11 @@ def _parser() -> argparse.ArgumentParser:
     _settings_arguments(s)
     s.add_argument("--out", default=None, help="output folder (default out/bench/SUITE)")
     s.set_defaults(func=_cmd_bench)
+
+    s = sub.add_parser("report", help="rewrite a bench folder's summary and report from its "
+                       "records, running nothing")  # fmt: skip
+    s.add_argument("folder", help="a `fusebot bench --out` folder (episodes.jsonl, runs.jsonl)")
+    s.set_defaults(func=_cmd_report)
 
     s = sub.add_parser("rfid-bench", help="RFID localization accuracy in random piles")
     s.add_argument("--tags", type=_positive_int, default=50, help="tags to localize at least")
