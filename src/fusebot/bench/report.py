@@ -3,6 +3,7 @@ numbers beside ours."""
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
 
 from fusebot.bench.runner import WALL_PARTS
@@ -142,9 +143,9 @@ def write_report(summary: dict, out: Path, runs: list[dict]) -> Path:
         _plot_groups(summary[suite], suite, out / png)
         title = f"Fig. 6 — suite `{suite}`" if suite in FIGURES else f"Suite `{suite}`"
         lines += [f"## {title}", "", f"![{suite}]({png})", "", ACTIONS_HEAD]
-        own = [g for g in summary[suite] if g != "all"]
-        for group in (g for g in summary[suite] if g == "all" or len(own) > 1):
-            by_policy = summary[suite][group]  # a suite of one group: its "all" rows only
+        several = _several_groups(summary[suite])  # a suite of one group: its "all" rows only
+        for group in (g for g in summary[suite] if g == "all" or g in several):
+            by_policy = summary[suite][group]
             for policy in _in_label_order(by_policy):
                 lines.append(_row(f"{POLICY_LABELS.get(policy, policy)} — {group}",
                                   by_policy[policy], None))  # fmt: skip
@@ -173,11 +174,15 @@ def _scenarios_section(summary: dict) -> list[str]:
 def _suite_groups(summary: dict) -> list[tuple[str, str]]:
     """(suite, group) rows of the per-suite tables: each group of a suite of several (a
     fault, a world variant), else the suite as a whole ("all")."""
-    rows = []
-    for suite, groups in summary.items():
-        own = [g for g in groups if g != "all"]
-        rows += [(suite, g) for g in (own if len(own) > 1 else ["all"])]
-    return rows
+    return [(suite, g) for suite, groups in summary.items()
+            for g in (_several_groups(groups) or ["all"])]  # fmt: skip
+
+
+def _several_groups(groups: Iterable[str]) -> list[str]:
+    """A suite's own groups (not "all") when it has more than one, else none: a suite of one
+    group is reported as a whole."""
+    own = [g for g in groups if g != "all"]
+    return own if len(own) > 1 else []
 
 
 def _wall_time_section(summary: dict, runs: list[dict]) -> list[str]:
