@@ -12,6 +12,7 @@ from fusebot.geometry import CameraIntrinsics, D415_640x480, pose_look_down, squ
 from fusebot.sim.camera import DepthNoise, WristCamera
 from fusebot.sim.layout import plan_layout
 from fusebot.sim.scenario import Scenario, ScenarioError, Visibility
+from fusebot.sim.tags import attach_tags
 from fusebot.sim.truth import objects_above, target_view, visible_fraction, visible_target_xy
 from fusebot.sim.world import SettleTolerance, World
 
@@ -51,6 +52,21 @@ class GeneratedWorld:
         camera = WristCamera(world, self.camera.intrinsics, noise or self.camera.noise)
         return GeneratedWorld(world, camera, self.attempt, self.target_visible_fraction)
 
+    def retagged(self, scenario: Scenario) -> GeneratedWorld:
+        """A fork of this world with ``scenario``'s tags instead of its own: the world
+        ``generate_world(scenario)`` builds when ``scenario`` differs from this world's only
+        in its tags (:func:`~fusebot.sim.tags.world_key`), without building it again.
+
+        Raises:
+            ScenarioError: the world cannot hold ``scenario``'s tags."""
+        fork = self.fork()
+        try:
+            attach_tags(fork.world, scenario)
+        except ScenarioError:
+            fork.camera.close()
+            raise
+        return fork
+
 
 def generate_world(
     scenario: Scenario,
@@ -58,7 +74,9 @@ def generate_world(
     noise: DepthNoise | None = None,
     tol: SettleTolerance | None = None,
 ) -> GeneratedWorld:
-    """Build the world for ``scenario``; the same scenario always gives the same world.
+    """Build the world for ``scenario``; the same scenario always gives the same world, and
+    its tags (:func:`~fusebot.sim.tags.attach_tags`, chosen once the piles settled) never
+    change it.
 
     Raises:
         ScenarioError: no attempt gave settled piles with the requested target visibility;
@@ -84,6 +102,7 @@ def generate_world(
             continue
         view = target_view(fraction)
         if view is scenario.target_visibility:
+            attach_tags(world, scenario)
             return GeneratedWorld(world, camera, attempt, fraction)
         camera.close()
         wrong_view += 1

@@ -1,4 +1,7 @@
-"""Planning a scenario's objects before physics: kinds, colors, piles, tags, spawn poses."""
+"""Planning a scenario's objects before physics: kinds, colors, piles, spawn poses.
+
+Tags are not planned here: they are chosen on the settled piles from a stream of their own
+(:mod:`fusebot.sim.tags`), so they never change the world."""
 
 from __future__ import annotations
 
@@ -12,8 +15,6 @@ from fusebot.sim.catalog import CATALOG, TARGET_RGBA, ItemKind, distractor_rgba,
 from fusebot.sim.scenario import (
     PILE_GAP_M,
     Scenario,
-    ScenarioError,
-    TagPlacement,
     Visibility,
     pile_radius_m,
 )
@@ -41,7 +42,7 @@ class ObjectSpec:
         kind: catalog entry.
         rgba: color.
         pile: index of the pile it is dropped on.
-        tag: its RFID tag, if any.
+        tag: its RFID tag, if any (:func:`fusebot.sim.tags.attach_tags` gives a scenario's).
         drop_xy_m: (2,) where on the table it is dropped, world frame.
         drop_rank: drop order; lower ranks are dropped first and end up lower in the pile.
         drop_quat: (4,) orientation it is dropped with, MuJoCo (w, x, y, z).
@@ -127,13 +128,14 @@ def _resting_quat(
     return (float(w), float(x), float(y), float(z))
 
 
-def _epc(rng: np.random.Generator) -> str:
+def random_epc(rng: np.random.Generator) -> str:
+    """A 96-bit EPC as 24 hex digits, with the Impinj-style E200 prefix."""
     return "E200" + rng.bytes(10).hex().upper()
 
 
 def plan_layout(scenario: Scenario, rng: np.random.Generator) -> PileLayout:
     """Choose the items and where to drop them so the settled pile honours the scenario's
-    tag placement and target visibility (checked later, after physics)."""
+    target visibility (checked later, after physics); no item carries a tag yet."""
     names = sorted(CATALOG)
     soft = scenario.soft_items
     kinds = [item_kind(scenario.target, soft)] + [
@@ -148,7 +150,6 @@ def plan_layout(scenario: Scenario, rng: np.random.Generator) -> PileLayout:
     piles[0] = target_pile
     piles[1 + rng.permutation(scenario.distractors)] = pile_of
 
-    tagged = _choose_tagged(scenario, piles, target_pile, rng)
     radii = np.array(
         [pile_radius_m(sum(k.footprint_area_m2 for k, p in zip(kinds, piles, strict=True)
                            if p == i)) for i in range(scenario.piles)]
@@ -170,28 +171,14 @@ def plan_layout(scenario: Scenario, rng: np.random.Generator) -> PileLayout:
     cover: list[int] = []
     if vis is Visibility.OCCLUDED:
         cover = _bury_target(kinds, piles, target_pile, radii[target_pile], offsets, ranks, rng)
-    if scenario.tag_placement is TagPlacement.TOUCHING:
-        first = tagged[0]
-        piles[first] = target_pile
-        offsets[first] = offsets[0] + rng.normal(scale=0.05, size=2)
-        ranks[first] = ranks[0] + 0.01
-    elif scenario.tag_placement is TagPlacement.OPPOSITE:
-        offsets[0] = target_dir * 0.45
-        for i in tagged:
-            if piles[i] == target_pile:
-                offsets[i] = -target_dir * rng.uniform(0.4, 0.85) + rng.normal(scale=0.15, size=2)
 
     objects = []
     for i, kind in enumerate(kinds):
-        tag = None
-        if i in tagged or (i == 0 and scenario.target_tagged):
-            mount = kind.tag_mounts_m[rng.integers(6)]
-            tag = Tag(_epc(rng), tuple(float(v) for v in mount))
         xy = centers[piles[i]] + offsets[i] * radii[piles[i]]
         objects.append(
             ObjectSpec(
                 index=i, kind=kind, rgba=TARGET_RGBA if i == 0 else distractor_rgba(rng),
-                pile=int(piles[i]), tag=tag, drop_xy_m=(float(xy[0]), float(xy[1])),
+                pile=int(piles[i]), tag=None, drop_xy_m=(float(xy[0]), float(xy[1])),
                 drop_rank=float(ranks[i]), drop_quat=_resting_quat(kind, rng),
                 covers_target=i in cover,
             )
@@ -232,29 +219,6 @@ def _bury_target(
     return cover
 
 
-def _choose_tagged(
-    scenario: Scenario, piles: np.ndarray, target_pile: int, rng: np.random.Generator
-) -> list[int]:
-    """Indices of the tagged distractors, honouring ``scenario.tag_placement``."""
-    n = scenario.tagged_distractors
-    distractors = np.arange(1, len(piles))
-    if scenario.tag_placement is TagPlacement.OTHER_PILES:
-        pool = distractors[piles[distractors] != target_pile]
-    elif scenario.tag_placement is TagPlacement.OPPOSITE:
-        same = distractors[piles[distractors] == target_pile]
-        pool = np.concatenate([rng.permutation(same), rng.permutation(
-            distractors[piles[distractors] != target_pile])])  # fmt: skip
-        return [int(i) for i in pool[:n]]
-    else:
-        pool = distractors
-    if len(pool) < n:
-        raise ScenarioError(
-            f"tagged_distractors: {n} requested but only {len(pool)} distractors are in piles "
-            f"allowed by tag_placement {scenario.tag_placement.value!r}"
-        )
-    return [int(i) for i in rng.choice(pool, size=n, replace=False)]
-
-
 def handmade_layout(
     items: Sequence[tuple[str, tuple[float, float]]],
     tagged: Sequence[int] = (),
@@ -275,7 +239,8 @@ def handmade_layout(
     objects = []
     for i, (name, xy) in enumerate(items):
         kind = item_kind(name, soft)
-        tag = Tag(_epc(rng), tuple(float(v) for v in kind.tag_mounts_m[0])) if i in tagged else None
+        mount = tuple(float(v) for v in kind.tag_mounts_m[0])
+        tag = Tag(random_epc(rng), mount) if i in tagged else None
         objects.append(
             ObjectSpec(
                 index=i, kind=kind, rgba=TARGET_RGBA if i == 0 else distractor_rgba(rng),

@@ -40,9 +40,11 @@ class Visibility(StrEnum):
 
 
 class TagPlacement(StrEnum):
-    TOUCHING = "touching"  # one tagged item touches the target
-    OPPOSITE = "opposite"  # tagged items in the target's pile, on the far side
-    OTHER_PILES = "other_piles"  # tagged items only in piles without the target
+    """Where the tagged distractors are, chosen on the settled piles (fusebot.sim.tags)."""
+
+    TOUCHING = "touching"  # nearest the target first: the first touches it if any item does
+    OPPOSITE = "opposite"  # the target's pile, farthest across its center from the target
+    OTHER_PILES = "other_piles"  # only in piles without the target
     RANDOM = "random"
 
 
