@@ -34,7 +34,8 @@ BACKENDS = ("local", "ray")
 @dataclass(frozen=True)
 class Job:
     """Every policy on one scenario of a suite (run together, so a pair finishes together
-    and a world that cannot be built is found once)."""
+    and a world that cannot be built is found once; jobs on one world, the groups of a
+    paired suite, run together too: :func:`by_world`)."""
 
     suite: str
     seed: int
@@ -55,48 +56,84 @@ class Job:
 
 def run_job(job: Job, run_id: str | None = None) -> list[dict]:
     """One record per policy, all searching one build of the scenario's world (each a fork
-    of it); a scenario that cannot be built gives records with ``error`` set.
+    of it); a scenario that cannot be built gives records with ``error`` set
+    (:func:`run_world` of one job)."""
+    return run_world([job], run_id)[0]
+
+
+def run_world(jobs: list[Job], run_id: str | None = None) -> list[list[dict]]:
+    """The records of ``jobs`` (one list per job, one record per policy), jobs whose
+    scenarios build one world (:func:`~fusebot.sim.tags.world_key`: they differ only in
+    their tags, or in their run settings): the world is built once, each job searches it
+    with its own tags, and each policy a fork of it. A world that cannot be built, or
+    cannot hold a job's tags, gives records with ``error`` set.
 
     Each record's ``timing`` splits its wall time (seconds, :data:`WALL_PARTS`):
-    ``generate_s``, the job's one build shared equally among its episodes; the simulator's
-    ``render_s``, ``physics_s`` and ``rf_s``; the searcher's own compute, ``searcher_s``;
-    ``other_s``, the rest (world forks, ground truth, the renderer's start). Besides,
-    ``build_s`` is that whole build, every attempt included."""
+    ``generate_s``, the one build shared equally among the episodes of ``jobs``; the
+    simulator's ``render_s``, ``physics_s`` and ``rf_s``; the searcher's own compute,
+    ``searcher_s``; ``other_s``, the rest (world forks, ground truth, the renderer's start).
+    Besides, ``build_s`` is that whole build, every attempt included."""
     import fusebot.sim  # noqa: F401  (GL backend, in the worker process)
-    from fusebot.bench.episode import run_sim_episode
     from fusebot.sim.generate import generate_world
 
-    heads = {p: {"key": job.key(p), "run_id": run_id, "suite": job.suite, "seed": job.seed,
-                 "group": job.group, "index": job.index, "policy": p,
-                 "reader": job.config.reader, "config": job.config.to_json(),
-                 "scenario": job.scenario.model_dump(mode="json")}
-             for p in job.policies}  # fmt: skip
     t0 = time.perf_counter()
     try:
-        built = generate_world(job.scenario)
+        built = generate_world(jobs[0].scenario)
     except ScenarioError as err:
-        error = {"error": str(err), "wall_s": time.perf_counter() - t0}
-        return [heads[p] | error for p in job.policies]
-    generate_s = time.perf_counter() - t0
-    generation = {"attempts": built.attempt + 1}
-    records = []
+        return [_failed(job, err, time.perf_counter() - t0, run_id) for job in jobs]
+    build = {"generate_s": time.perf_counter() - t0,
+             "episodes": sum(len(job.policies) for job in jobs),
+             "generation": {"attempts": built.attempt + 1}}  # fmt: skip
+    records = [_search(jobs[0], built, build, run_id)]
     try:
-        for policy in job.policies:
-            t = time.perf_counter()
-            world_s: dict[str, float] = {}
-            result = run_sim_episode(job.scenario, policy, job.config, built=built,
-                                     world_time_s=world_s)  # fmt: skip
-            wall = time.perf_counter() - t
-            parts = {f"{part}_s": world_s.get(part, 0.0) for part in WORLD_PARTS}
-            parts["searcher_s"] = result.planning_time_s
-            share = generate_s / len(job.policies)
-            timing = {"generate_s": share, **parts, "other_s": wall - sum(parts.values()),
-                      "build_s": generate_s}  # fmt: skip
-            records.append(heads[policy] | {
-                "error": None, "result": result.to_json(), "generation": generation,
-                "wall_s": wall + share, "timing": timing})  # fmt: skip
+        for job in jobs[1:]:
+            try:
+                fork = built.retagged(job.scenario)
+            except ScenarioError as err:
+                records.append(_failed(job, err, 0.0, run_id))
+                continue
+            try:
+                records.append(_search(job, fork, build, run_id))
+            finally:
+                fork.camera.close()
     finally:
         built.camera.close()
+    return records
+
+
+def _head(job: Job, policy: str, run_id: str | None) -> dict:
+    """What a record of ``policy`` on ``job`` says of its episode before it runs."""
+    return {"key": job.key(policy), "run_id": run_id, "suite": job.suite, "seed": job.seed,
+            "group": job.group, "index": job.index, "policy": policy,
+            "reader": job.config.reader, "config": job.config.to_json(),
+            "scenario": job.scenario.model_dump(mode="json")}  # fmt: skip
+
+
+def _failed(job: Job, err: ScenarioError, wall_s: float, run_id: str | None) -> list[dict]:
+    """The records of ``job``'s policies when its world could not be had."""
+    return [_head(job, p, run_id) | {"error": str(err), "wall_s": wall_s} for p in job.policies]
+
+
+def _search(job: Job, built, build: dict, run_id: str | None) -> list[dict]:
+    """Every policy of ``job`` on a fork of the world ``built``, the build's cost
+    (``build``: its time, episodes and attempts) shared among the episodes."""
+    from fusebot.bench.episode import run_sim_episode
+
+    share = build["generate_s"] / build["episodes"]
+    records = []
+    for policy in job.policies:
+        t = time.perf_counter()
+        world_s: dict[str, float] = {}
+        result = run_sim_episode(job.scenario, policy, job.config, built=built,
+                                 world_time_s=world_s)  # fmt: skip
+        wall = time.perf_counter() - t
+        parts = {f"{part}_s": world_s.get(part, 0.0) for part in WORLD_PARTS}
+        parts["searcher_s"] = result.planning_time_s
+        timing = {"generate_s": share, **parts, "other_s": wall - sum(parts.values()),
+                  "build_s": build["generate_s"]}  # fmt: skip
+        records.append(_head(job, policy, run_id) | {
+            "error": None, "result": result.to_json(), "generation": build["generation"],
+            "wall_s": wall + share, "timing": timing})  # fmt: skip
     return records
 
 
@@ -138,12 +175,25 @@ def run_jobs(
         if left:
             pending.append(dataclasses.replace(job, policies=left))
     run = _run_ray if backend == "ray" else _run_local
-    for records in run(pending, workers, run_id):
-        append_record(out, *records)
-        done |= {record["key"]: record for record in records}
-        if on_done is not None:
-            on_done(records)
+    for world in run(by_world(pending), workers, run_id):
+        for records in world:
+            append_record(out, *records)
+            done |= {record["key"]: record for record in records}
+            if on_done is not None:
+                on_done(records)
     return [done[j.key(p)] for j in jobs for p in j.policies]
+
+
+def by_world(jobs: list[Job]) -> list[list[Job]]:
+    """``jobs`` grouped by the world they search (one suite, seed and index, scenarios of
+    one :func:`~fusebot.sim.tags.world_key`), in the order each world first appears."""
+    from fusebot.sim.tags import world_key
+
+    worlds: dict[tuple, list[Job]] = {}
+    for job in jobs:
+        key = (job.suite, job.seed, job.index, world_key(job.scenario))
+        worlds.setdefault(key, []).append(job)
+    return list(worlds.values())
 
 
 def append_record(path: Path, *records: dict) -> None:
@@ -161,16 +211,17 @@ def _drop_partial_line(path: Path) -> None:
         path.write_bytes(data[: data.rfind(b"\n") + 1])
 
 
-def _run_local(jobs: list[Job], workers: int, run_id: str | None) -> Iterator[list[dict]]:
+def _run_local(worlds: list[list[Job]], workers: int, run_id: str | None,
+               ) -> Iterator[list[list[dict]]]:  # fmt: skip
     if workers == 1:
-        yield from (run_job(j, run_id) for j in jobs)
+        yield from (run_world(w, run_id) for w in worlds)
         return
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     ctx = multiprocessing.get_context("spawn")  # fresh processes: no inherited GL context
     with ProcessPoolExecutor(workers, mp_context=ctx) as pool:
-        futures = [pool.submit(run_job, j, run_id) for j in jobs]
+        futures = [pool.submit(run_world, w, run_id) for w in worlds]
         try:
             for f in as_completed(futures):
                 yield f.result()
@@ -188,7 +239,8 @@ def loopback_ray() -> None:
         os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
 
 
-def _run_ray(jobs: list[Job], workers: int, run_id: str | None) -> Iterator[list[dict]]:
+def _run_ray(worlds: list[list[Job]], workers: int, run_id: str | None,
+             ) -> Iterator[list[list[dict]]]:  # fmt: skip
     loopback_ray()
     try:
         import ray
@@ -197,9 +249,9 @@ def _run_ray(jobs: list[Job], workers: int, run_id: str | None) -> Iterator[list
     started = not ray.is_initialized()
     if started:
         ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-    remote = ray.remote(num_cpus=1)(run_job)
+    remote = ray.remote(num_cpus=1)(run_world)
     try:
-        waiting = [remote.remote(j, run_id) for j in jobs]
+        waiting = [remote.remote(w, run_id) for w in worlds]
         while waiting:
             ready, waiting = ray.wait(waiting, num_returns=1)
             yield ray.get(ready[0])

@@ -20,6 +20,11 @@ from fusebot.sim.scenario import Scenario, ScenarioError, TagPlacement, load_sce
 #: failed in 2 of 13 and 1 of 5 draws, 5 of 15 and 6 of 14 before). The paper's are soft
 #: and drape. Left out up front, so no drawn scenario is dropped after building.
 UNBURIABLE_TARGETS = ("beanie", "glove", "pencil_case", "stuffed_animal")
+#: What RF contributes, paired on every world of a suite: FuseBot and expected-payoff with
+#: RF on and off, FuseBot with the paper's RF kernel and with the negative-RF ceiling (the
+#: tagged items' true bodies), and X-Ray.
+RF_ROWS = ("fusebot", "fusebot-no-rf", "fusebot-paper-rf", "fusebot-rf-ceiling",
+           "expected-payoff", "expected-payoff-no-rf", "xray")
 #: Target kinds the suites draw from.
 TARGET_KINDS = sorted(k.name for k in CATALOG.values()
                       if k.can_be_target and k.name not in UNBURIABLE_TARGETS)  # fmt: skip
@@ -33,6 +38,9 @@ class Suite:
     groups: the rows or bars it reports, in order.
     policies: what it runs unless told otherwise.
     make: (group, rng, name) -> the scenario.
+    paired: every group's scenario ``k`` draws from one random stream, so the groups
+        differ only where ``make`` reads the group (the tags: one world per index, each
+        group's tags on it); otherwise each group draws its own worlds.
     """
 
     name: str
@@ -40,6 +48,7 @@ class Suite:
     groups: tuple[str, ...]
     policies: tuple[str, ...]
     make: Callable[[str, np.random.Generator, str], Scenario]
+    paired: bool = False
 
     def scenarios(self, episodes: int, seed: int) -> list[tuple[str, int, Scenario]]:
         """(group, index, scenario) for ``episodes`` scenarios per group."""
@@ -53,7 +62,8 @@ class Suite:
 
     def scenario(self, group: str, index: int, seed: int) -> Scenario:
         """Scenario ``index`` of ``group``; redraws settings the workspace cannot hold."""
-        key = [seed, _name_key(self.name), self.version, self.groups.index(group), index]
+        stream = 0 if self.paired else self.groups.index(group)
+        key = [seed, _name_key(self.name), self.version, stream, index]
         rng = np.random.default_rng(np.random.SeedSequence(key))
         name = f"{self.name}/{group}/{index:03d}"
         for _ in range(100):
@@ -96,8 +106,7 @@ def _mixed(group: str, rng: np.random.Generator, name: str) -> Scenario:
     return Scenario(name=name, seed=_seed(rng), piles=piles,
                     distractors=distractors,
                     tagged_distractors=int(rng.integers(0, min(10, distractors) + 1)),
-                    target=TARGET_KINDS[int(rng.integers(len(TARGET_KINDS)))],
-                    target_tagged=group == "tagged")  # fmt: skip
+                    target=_target(rng), target_tagged=group == "tagged")  # fmt: skip
 
 
 def _complexity(group: str, rng: np.random.Generator, name: str) -> Scenario:
@@ -111,19 +120,27 @@ TAG_BINS = {"0": (0, 0), "1-2": (1, 2), "3-5": (3, 5), "6-9": (6, 9)}
 
 
 def _num_tags(group: str, rng: np.random.Generator, name: str) -> Scenario:
-    """Fig. 6b: 3 piles, 25 objects, the number of tagged items in the group's bin."""
+    """Fig. 6b, paired: 3 piles, 25 objects, one world per index; the number of tagged
+    items in the group's bin at one quantile per index (so 0, 2, 4, 8 or 0, 1, 3, 6), the
+    tagged sets nested (:mod:`fusebot.sim.tags`)."""
     low, high = TAG_BINS[group]
-    return Scenario(name=name, seed=_seed(rng), piles=3, distractors=24,
-                    tagged_distractors=int(rng.integers(low, high + 1)),
-                    target=TARGET_KINDS[int(rng.integers(len(TARGET_KINDS)))])  # fmt: skip
+    seed, target, quantile = _seed(rng), _target(rng), rng.random()
+    return Scenario(name=name, seed=seed, piles=3, distractors=24,
+                    tagged_distractors=low + int(quantile * (high - low + 1)),
+                    target=target)  # fmt: skip
 
 
 def _tag_distance(group: str, rng: np.random.Generator, name: str) -> Scenario:
-    """Fig. 6c: where the tagged items lie relative to the target (3 piles, 25 objects)."""
-    return Scenario(name=name, seed=_seed(rng), piles=3, distractors=24,
-                    tagged_distractors=int(rng.integers(2, 6)),
-                    target=TARGET_KINDS[int(rng.integers(len(TARGET_KINDS)))],
-                    tag_placement=TagPlacement(group))  # fmt: skip
+    """Fig. 6c, paired: one world per index (3 piles, 25 objects) and 2-5 tagged items,
+    touching the target, across its pile from it, or in other piles."""
+    seed, target, tags = _seed(rng), _target(rng), int(rng.integers(2, 6))
+    return Scenario(name=name, seed=seed, piles=3, distractors=24, tagged_distractors=tags,
+                    target=target, tag_placement=TagPlacement(group))  # fmt: skip
+
+
+def _target(rng: np.random.Generator) -> str:
+    """A target kind the suites draw."""
+    return TARGET_KINDS[int(rng.integers(len(TARGET_KINDS)))]
 
 
 #: The faults suite's groups: name -> the faults (fields of fusebot.sim.faults.Faults).
@@ -211,14 +228,13 @@ def _no_draw(group: str, rng: np.random.Generator, name: str) -> Scenario:
 SUITES = {
     s.name: s
     for s in [
-        Suite("table1", 4, ("untagged",), ("fusebot", "expected-payoff", "fusebot-no-rf",
-                                           "xray", "xray-gq", "oracle"), _mixed),
+        Suite("table1", 4, ("untagged",), (*RF_ROWS, "xray-gq", "oracle"), _mixed),
         Suite("table1-tagged", 4, ("tagged",), ("fusebot", "oracle"), _mixed),
         Suite("complexity", 3, ("2piles-20", "3piles-25", "3piles-42"), ("fusebot", "xray"),
               _complexity),
-        Suite("num-tags", 3, tuple(TAG_BINS), ("fusebot", "xray"), _num_tags),
-        Suite("tag-distance", 3, ("touching", "opposite", "other_piles"), ("fusebot", "xray"),
-              _tag_distance),
+        Suite("num-tags", 4, tuple(TAG_BINS), RF_ROWS, _num_tags, paired=True),
+        Suite("tag-distance", 4, ("touching", "opposite", "other_piles"), RF_ROWS,
+              _tag_distance, paired=True),
         Suite("policy-ablation", 4, ("untagged",), ("fusebot", "naive", "oracle"), _mixed),
         VariantSuite("faults", 1, tuple(FAULT_GROUPS), ("fusebot",), _no_draw,
                      fault_changes=FAULT_GROUPS),
