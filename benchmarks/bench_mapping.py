@@ -20,7 +20,7 @@ import numpy as np
 
 import fusebot.sim  # noqa: F401  (GL backend)
 from fusebot.geometry import Workspace, points_from_depth
-from fusebot.mapping import VisualMap, occupancy_distribution
+from fusebot.mapping import TagBodyKernels, VisualMap, occupancy_distribution
 from fusebot.rf import Quality, SearchVolume, localize_tags
 from fusebot.search import run_scan, workspace_grid
 from fusebot.sim.robot import SimRobot
@@ -63,18 +63,18 @@ def main() -> None:
             return vm
 
         vm = integrate()
-        C = vm.uncertainty()
 
-        def fuse(C=C, grid=grid):
-            return occupancy_distribution(grid, C, tags, target)
+        def fuse(vm=vm, grid=grid):
+            filled = TagBodyKernels().filled(grid, vm.state, tags)
+            return occupancy_distribution(grid, vm.uncertainty(), filled, target)
 
         def full(grid=grid):
-            return occupancy_distribution(grid, integrate().uncertainty(), tags, target)
+            return fuse(integrate(), grid)
 
         def local(vm=vm, grid=grid):
             center = np.array([0.1, 0.05, 0.05])
             vm.local_update([grasp_frame], center - 0.05, center + 0.05)
-            return occupancy_distribution(grid, vm.uncertainty(), tags, target)
+            return fuse(vm, grid)
 
         t_int, t_fuse = best_of(integrate, args.repeats), best_of(fuse, args.repeats)
         t_full, t_local = best_of(full, args.repeats), best_of(local, args.repeats)

@@ -16,6 +16,7 @@ from fusebot.geometry import (
 from fusebot.mapping import (
     AMBIGUOUS_WEIGHT,
     OccupancyMap,
+    PaperKernels,
     TagKernel,
     VisualMap,
     candidate_areas,
@@ -135,7 +136,7 @@ def test_fft_convolution_matches_direct():
     rng = np.random.default_rng(0)
     C = (rng.random(grid.shape) > 0.5).astype(np.float32)
     target = TargetDescription((0.1, 0.05, 0.05))
-    occ = occupancy_distribution(grid, C, [], target)
+    occ = occupancy_distribution(grid, C, None, target)
     direct = ndimage.convolve(C, target_kernel(0.025, np.array(target.dims_m)), mode="constant")
     expected = direct * (C > 0)
     np.testing.assert_allclose(occ.probability, expected / expected.sum(), atol=1e-6)
@@ -166,7 +167,7 @@ def _two_region_grid():
 
 def test_probability_zero_in_free_space_and_lower_in_narrow_regions():
     grid, C = _two_region_grid()
-    occ = occupancy_distribution(grid, C, [], TargetDescription((0.1, 0.06, 0.06)))
+    occ = occupancy_distribution(grid, C, None, TargetDescription((0.1, 0.06, 0.06)))
     assert occ.probability.sum() == pytest.approx(1.0, rel=1e-5)
     assert np.all(occ.probability[C == 0] == 0)
     assert occ.probability[5:25].max() > 3 * occ.probability[40:42].max()
@@ -177,8 +178,9 @@ def test_a_tag_lowers_probability_around_it_within_reach():
     target = TargetDescription((0.1, 0.06, 0.06))
     tag = np.array([0.1, 0.1, 0.05])
     dims = np.array([0.06, 0.04, 0.03])
-    without = occupancy_distribution(grid, C, [], target).probability
-    with_tag = occupancy_distribution(grid, C, [(tag, dims)], target).probability
+    without = occupancy_distribution(grid, C, None, target).probability
+    paper = PaperKernels().filled(grid, np.full(grid.shape, UNKNOWN), [(tag, dims)])
+    with_tag = occupancy_distribution(grid, C, paper, target).probability
     near = grid.indices_from_points(tag[None])[0][0]
     assert with_tag[tuple(near)] < 0.75 * without[tuple(near)]
     far = grid.indices_from_points(np.array([[0.22, 0.22, 0.05]]))[0][0]  # out of reach
@@ -191,12 +193,12 @@ def test_tagged_target_gets_a_positive_kernel_where_the_camera_saw_nothing():
     grid, C = _two_region_grid()
     target = TargetDescription((0.1, 0.06, 0.06), "E2")
     tag = np.array([0.45, 0.15, 0.05])  # in observed space, 3-5 cm from the unseen slot
-    occ = occupancy_distribution(grid, C, [], target, tag)
+    occ = occupancy_distribution(grid, C, None, target, tag)
     assert occ.probability.sum() == pytest.approx(1.0, rel=1e-5)
     assert np.all(occ.probability[C == 0] == 0)  # not where the camera saw free space
     assert occ.probability[40:42].sum() == pytest.approx(1.0, rel=1e-5)  # the slot beside it
     alone = np.zeros(grid.shape, np.float32)  # nothing unseen: the paper's kernel alone
-    occ = occupancy_distribution(grid, alone, [], target, tag)
+    occ = occupancy_distribution(grid, alone, None, target, tag)
     peak = np.unravel_index(np.argmax(occ.probability), grid.shape)
     assert np.linalg.norm(grid.points_from_indices(np.array(peak)) - tag) < 0.02
 
@@ -220,7 +222,7 @@ def test_an_uncertain_tag_spreads_its_kernel_and_an_ambiguous_one_counts_less():
 
 def test_candidate_areas_choose_the_highest_mean():
     grid, C = _two_region_grid()
-    occ = occupancy_distribution(grid, C, [], TargetDescription((0.1, 0.06, 0.06)))
+    occ = occupancy_distribution(grid, C, None, TargetDescription((0.1, 0.06, 0.06)))
     areas = candidate_areas(occ, level=0.05, min_share=0.0)
     assert len(areas) == 2
     assert areas[0].center_m[0] < 0.3  # the big hollow wins
@@ -243,7 +245,7 @@ def test_bad_input_names_the_argument():
     grid, C = _two_region_grid()
     target = TargetDescription((0.1, 0.06, 0.06))
     with pytest.raises(ValueError, match="visual"):
-        occupancy_distribution(grid, C[:-1], [], target)
+        occupancy_distribution(grid, C[:-1], None, target)
     with pytest.raises(ValueError, match="voxel_size_m"):
         VoxelGrid.covering((0, 0, 0), (1, 1, 1), 0.0)
     with pytest.raises(ValueError, match="T_world_cam"):

@@ -43,11 +43,22 @@ class VoxelGrid:
         shape = np.maximum(np.ceil((hi - lo) / voxel_size_m - 1e-9).astype(int), 1)
         return cls(tuple(float(v) for v in lo), float(voxel_size_m), tuple(int(n) for n in shape))
 
-    def centers_m(self) -> np.ndarray:
-        """(X, Y, Z, 3) world centers of every voxel."""
-        axes = [self.origin_m[a] + (np.arange(n) + 0.5) * self.voxel_size_m
-                for a, n in enumerate(self.shape)]  # fmt: skip
+    def centers_m(self, box: tuple[slice, slice, slice] | None = None) -> np.ndarray:
+        """(X, Y, Z, 3) world centers of every voxel, or of the voxels of ``box`` (index
+        slices with explicit starts and stops, as :meth:`box_around` gives)."""
+        box = box or tuple(slice(0, n) for n in self.shape)
+        axes = [self.origin_m[a] + (np.arange(s.start, s.stop) + 0.5) * self.voxel_size_m
+                for a, s in enumerate(box)]  # fmt: skip
         return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
+
+    def box_around(self, center_m: np.ndarray, radius_m: float) -> tuple[slice, slice, slice]:
+        """Index slices of the voxels whose centers may lie within ``radius_m`` of the world
+        point ``center_m`` (3,) (empty where the ball misses the grid)."""
+        c = np.asarray(center_m, dtype=float)
+        lo = np.floor((c - radius_m - self.origin_m) / self.voxel_size_m).astype(int)
+        hi = np.ceil((c + radius_m - self.origin_m) / self.voxel_size_m).astype(int) + 1
+        lo, hi = np.clip(lo, 0, self.shape), np.clip(hi, 0, self.shape)
+        return tuple(slice(int(a), int(b)) for a, b in zip(lo, hi, strict=True))
 
     def indices_from_points(self, points_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(N, 3) int voxel indices of (N, 3) world points and an (N,) mask of which points

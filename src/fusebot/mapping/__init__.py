@@ -16,12 +16,16 @@ from fusebot.mapping.occupancy import (
     candidate_areas,
     occupancy_distribution,
 )
+from fusebot.mapping.tag_bodies import PaperKernels, TagBodyKernels, TagBodyModel
 from fusebot.mapping.visual import VisualMap
 
 __all__ = [
     "AMBIGUOUS_WEIGHT",
     "CandidateArea",
     "OccupancyMap",
+    "PaperKernels",
+    "TagBodyKernels",
+    "TagBodyModel",
     "TagKernel",
     "VisualMap",
     "candidate_areas",

@@ -8,7 +8,7 @@ import numpy as np
 from scipy import ndimage, signal
 
 from fusebot.geometry import VoxelGrid
-from fusebot.mapping.kernels import TagKernel, rf_certainty, rf_kernel, target_kernel
+from fusebot.mapping.kernels import rf_kernel, target_kernel
 from fusebot.task import TargetDescription
 
 
@@ -19,8 +19,9 @@ class OccupancyMap:
     Attributes:
         grid: the voxels.
         visual: C, 1 unknown / 0 observed.
-        rf: R, the summed RF kernels (<= 0), or the positive kernel of a tagged target.
-        fused: C + R clipped at 0 (untagged target), or the positive target kernel.
+        rf: R, minus the chance that a tagged item fills an unseen voxel, ``-C F`` (<= 0),
+            or the positive kernel of a tagged target.
+        fused: C + R = C (1 - F) (untagged target), or the positive target kernel.
         probability: the occupancy distribution; sums to 1 unless nothing is uncertain.
     """
 
@@ -34,24 +35,27 @@ class OccupancyMap:
 def occupancy_distribution(
     grid: VoxelGrid,
     visual: np.ndarray,
-    tags: list[TagKernel],
+    filled: np.ndarray | None,
     target: TargetDescription,
     target_tag_m: np.ndarray | None = None,
     target_tag_covariance_m2: np.ndarray | None = None,
 ) -> OccupancyMap:
     """Fuse the visual uncertainty with the RF kernels and the target's size.
 
-    Untagged target: ``P ~ ((C + R)_+ * k)`` (3D FFT convolution with the target kernel),
-    zero in observed voxels (the target cannot be where the camera saw free space or
-    another surface). Tagged target localized at ``target_tag_m``: a positive RF kernel
-    there (paper Sec. IV, "Generalizing"), widened by the estimate's covariance and zero in
-    observed voxels too, unless that leaves nothing (the estimate lies wholly in observed
-    space: the paper's kernel alone).
+    Untagged target: ``P ~ (C (1 - F) * k)`` (3D FFT convolution with the target kernel),
+    ``F`` the chance that another, tagged item fills a voxel
+    (:class:`~fusebot.mapping.tag_bodies.TagBodyModel`; with the paper's kernels this is
+    the paper's ``(C + R)+``), zero in observed voxels (the target cannot be where the
+    camera saw free space or another surface). Tagged target localized at ``target_tag_m``:
+    a positive RF kernel there (paper Sec. IV, "Generalizing"), widened by the estimate's
+    covariance and zero in observed voxels too, unless that leaves nothing (the estimate
+    lies wholly in observed space: the paper's kernel alone).
 
     Args:
         visual: C from :class:`fusebot.mapping.visual.VisualMap`, shape ``grid.shape``.
-        tags: the other tagged items (:class:`~fusebot.mapping.kernels.TagKernel`, or
-            (position (3,), item dims (3,)) pairs).
+        filled: F, (X, Y, Z) in [0, 1]: the chance that one of the other tagged items fills
+            each voxel, from a :class:`~fusebot.mapping.tag_bodies.TagBodyModel`; None for
+            none.
         target: the target's description.
         target_tag_m: (3,) the target's localized tag, if it is tagged and was heard.
         target_tag_covariance_m2: (3, 3) covariance of ``target_tag_m``, if known.
@@ -70,8 +74,11 @@ def occupancy_distribution(
         unseen = spread * (C > 0)
         spread = unseen if unseen.max() > 1e-6 * max(float(spread.max()), 1e-30) else spread
     else:
-        R = rf_certainty(grid, tags)
-        fused = np.clip(C + R, 0.0, None)
+        F = np.zeros_like(C) if filled is None else np.asarray(filled, dtype=np.float32)
+        if F.shape != C.shape or not np.all((F >= 0) & (F <= 1)):
+            raise ValueError(f"filled: expected shape {C.shape} with values in [0, 1]")
+        R = -C * F
+        fused = C + R
         spread = signal.fftconvolve(fused, k, mode="same") * (C > 0)
     spread = np.clip(spread, 0.0, None).astype(np.float32)  # FFT round-off
     total = float(spread.sum())

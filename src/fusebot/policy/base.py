@@ -98,6 +98,10 @@ class Policy(Protocol):
         name: how results and the command line name it.
         uses_rf: whether it may use RFID reads; if False the episode never localizes a tag
             for it, so it cannot use RF by accident.
+
+    A policy may also carry ``tag_bodies`` (a :class:`~fusebot.mapping.TagBodyModel`):
+    what its RF-Visual map takes the tagged items to fill; without it, the default
+    :class:`~fusebot.mapping.TagBodyKernels`.
     """
 
     name: str

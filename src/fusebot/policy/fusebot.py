@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from fusebot.mapping import OccupancyMap, candidate_areas
+from fusebot.mapping import OccupancyMap, TagBodyKernels, TagBodyModel, candidate_areas
 from fusebot.policy.base import Choice, SearchMaps, WorkAreaView, best_scored, graspable_masks
 
 #: Depth step of the discount in Eq. 1, meters (one 2.5 cm voxel in the paper).
@@ -50,12 +50,14 @@ def candidate_looks(occupancy: OccupancyMap) -> list[np.ndarray]:
 @dataclass(frozen=True)
 class FuseBotPolicy:
     """Alg. 1: among masks whose best grasp beats ``tau``, the highest score (Eq. 3); if no
-    grasp beats ``tau``, the highest score regardless of grasp quality."""
+    grasp beats ``tau``, the highest score regardless of grasp quality. ``tag_bodies``: what
+    the RF-Visual map takes the tagged items to fill."""
 
     gamma: float = 0.95
     tau: float = 0.8
     name: str = "fusebot"
     uses_rf: bool = True
+    tag_bodies: TagBodyModel = field(default_factory=TagBodyKernels)
 
     def looks(self, maps: SearchMaps, rng: np.random.Generator) -> list[np.ndarray]:
         return candidate_looks(maps.occupancy)

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fusebot.mapping import candidate_areas
+from fusebot.mapping import TagBodyKernels, TagBodyModel, candidate_areas
 from fusebot.policy.base import Choice, SearchMaps, WorkAreaView, graspable_masks
 from fusebot.policy.fusebot import mask_scores
 
@@ -63,12 +63,14 @@ class GraspSuccess:
 @dataclass(frozen=True)
 class ExpectedPayoffPolicy:
     """Look where the most probability mass is; remove the mask maximising score x
-    calibrated grasp success (ties: the lowest label)."""
+    calibrated grasp success (ties: the lowest label). ``tag_bodies``: what the RF-Visual
+    map takes the tagged items to fill."""
 
     gamma: float = 0.95
     grasp_success: GraspSuccess = field(default_factory=GraspSuccess)
     name: str = "expected-payoff"
     uses_rf: bool = True
+    tag_bodies: TagBodyModel = field(default_factory=TagBodyKernels)
 
     def looks(self, maps: SearchMaps, rng: np.random.Generator) -> list[np.ndarray]:
         areas = sorted(candidate_areas(maps.occupancy), key=lambda a: -a.total_probability)

@@ -8,9 +8,11 @@ scene (the grasped mask's footprint); if that frame shows the target, grasp it n
 frame the robot takes goes into the map. The reader keeps reading on every move: tags that
 fall silent after a grasp leave the map and tags the grasp may have moved are localized
 again (:mod:`fusebot.search.rf_tracking`). A policy that does not use RF gets a map built
-without a single RF read. Ends when a grasp of the target holds something and the target
-no longer shows (the gripper may have lifted an item lying on it), after ``max_actions``
-grasps, or after ``max_consecutive_failures`` empty grasps.
+without a single RF read; a policy with a ``tag_bodies`` model
+(:class:`~fusebot.mapping.TagBodyModel`) gets its tagged items' bodies from it, any other
+the default :class:`~fusebot.mapping.TagBodyKernels`. Ends when a grasp of the target
+holds something and the target no longer shows (the gripper may have lifted an item lying
+on it), after ``max_actions`` grasps, or after ``max_consecutive_failures`` empty grasps.
 """
 
 from __future__ import annotations
@@ -224,7 +226,7 @@ def run_episode(
         if not policy.uses_rf:
             scan = Scan(scan.frames, RFIDReads.empty())
         mapping = map_scan(scan, robot.workspace, database, target, cfg.voxel_size_m,
-                           cfg.localizer)  # fmt: skip
+                           cfg.localizer, getattr(policy, "tag_bodies", None))  # fmt: skip
         tracker = TagTracker(mapping.localization, grid_volume(mapping.occupancy.grid),
                              cfg.localizer)  # fmt: skip
         failures = 0

@@ -16,6 +16,8 @@ from fusebot.geometry import (
 from fusebot.mapping import (
     AMBIGUOUS_WEIGHT,
     OccupancyMap,
+    TagBodyKernels,
+    TagBodyModel,
     TagKernel,
     VisualMap,
     occupancy_distribution,
@@ -109,6 +111,7 @@ class RFVisualMapping:
     Attributes:
         surface: the workspace's observed top surface: the scan's (:func:`scan_surface`),
             each cell replaced where a later frame saw it.
+        bodies: what the tagged items fill, from their estimates (the map's RF half).
     """
 
     visual: VisualMap
@@ -116,6 +119,7 @@ class RFVisualMapping:
     occupancy: OccupancyMap
     kernel_tags: tuple[str, ...]  # EPCs whose kernels went into R
     surface: HeightMap
+    bodies: TagBodyModel
 
 
 def map_scan(
@@ -125,10 +129,12 @@ def map_scan(
     target: TargetDescription,
     voxel_size_m: float = 0.025,
     localizer: LocalizerConfig | None = None,
+    bodies: TagBodyModel | None = None,
 ) -> RFVisualMapping:
     """Localize the tags (charging the delay through the pile the frames saw; ``localizer``
     the settings, default :class:`~fusebot.rf.LocalizerConfig`'s), integrate the frames,
-    and build the occupancy distribution.
+    and build the occupancy distribution, the tagged items' bodies from ``bodies``
+    (default :class:`~fusebot.mapping.TagBodyKernels`).
 
     Tags that gave a position (ok or ambiguous) and are in the database get a kernel; the
     target's own tag, if heard, gives the positive kernel instead.
@@ -139,8 +145,9 @@ def map_scan(
     surface = scan_surface(scan, workspace)
     localization = localize_tags(scan.reads, grid_volume(grid), database, localizer,
                                  overburden=Overburden(surface))  # fmt: skip
-    occupancy, used = _distribution(grid, visual, localization, database, target)
-    return RFVisualMapping(visual, localization, occupancy, used, surface)
+    bodies = bodies or TagBodyKernels()
+    occupancy, used = _distribution(grid, visual, localization, database, target, bodies)
+    return RFVisualMapping(visual, localization, occupancy, used, surface, bodies)
 
 
 def kernel_inputs(localization: Localization, database: TagDatabase, target: TargetDescription,
@@ -168,14 +175,16 @@ def _distribution(
     localization: Localization,
     database: TagDatabase,
     target: TargetDescription,
+    bodies: TagBodyModel,
 ) -> tuple[OccupancyMap, tuple[str, ...]]:
-    """The occupancy distribution of ``visual`` and the localized tags, and the EPCs whose
-    kernels went into it."""
+    """The occupancy distribution of ``visual`` and the localized tags (their bodies as
+    ``bodies`` has them), and the EPCs whose kernels went into it."""
     tags, used, target_tag = kernel_inputs(localization, database, target)
     at = cov = None
     if target_tag is not None:
         at, cov = target_tag.position_m, target_tag.covariance_m2
-    occupancy = occupancy_distribution(grid, visual.uncertainty(), tags, target, at, cov)
+    filled = bodies.filled(grid, visual.state, tags)
+    occupancy = occupancy_distribution(grid, visual.uncertainty(), filled, target, at, cov)
     return occupancy, used
 
 
@@ -187,6 +196,7 @@ def remap(mapping: RFVisualMapping, database: TagDatabase, target: TargetDescrip
     distribution rebuilt from the (updated) visual map."""
     localization = localization or mapping.localization
     occupancy, used = _distribution(mapping.occupancy.grid, mapping.visual, localization,
-                                    database, target)  # fmt: skip
+                                    database, target, mapping.bodies)  # fmt: skip
     surface = mapping.surface if frame is None else update_surface(mapping.surface, frame)
-    return RFVisualMapping(mapping.visual, localization, occupancy, used, surface)
+    return RFVisualMapping(mapping.visual, localization, occupancy, used, surface,
+                           mapping.bodies)  # fmt: skip
