@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from fusebot.bench.ceiling import TrueTagBodies
 from fusebot.bench.oracle import OraclePolicy
+from fusebot.mapping import PaperKernels
 from fusebot.policy import (
     ExpectedPayoffPolicy,
     FuseBotPolicy,
@@ -17,14 +19,21 @@ from fusebot.policy import (
 from fusebot.sim.robot import SimRobot
 
 #: Policy factories by name; each gets the episode's robot once its world is built (X-Ray
-#: reads the target's dimensions from the task, the oracle reads the world's truth).
+#: reads the target's dimensions from the task; the oracle and the negative-RF ceiling,
+#: FuseBot given the tagged items' true bodies, read the world's truth).
 POLICIES: dict[str, Callable[[SimRobot], Policy]] = {
     "fusebot": lambda robot: FuseBotPolicy(),
     "xray": lambda robot: XRayPolicy(tuple(robot.target_description().dims_m)),
     "xray-gq": lambda robot: XRayPolicy(tuple(robot.target_description().dims_m),
                                         tau=FuseBotPolicy().tau, name="xray-gq"),
     "fusebot-no-rf": lambda robot: FuseBotPolicy(name="fusebot-no-rf", uses_rf=False),
+    "fusebot-paper-rf": lambda robot: FuseBotPolicy(name="fusebot-paper-rf",
+                                                    tag_bodies=PaperKernels()),
+    "fusebot-rf-ceiling": lambda robot: FuseBotPolicy(
+        name="fusebot-rf-ceiling", tag_bodies=TrueTagBodies(robot.generated.world)),
     "expected-payoff": lambda robot: ExpectedPayoffPolicy(),
+    "expected-payoff-no-rf": lambda robot: ExpectedPayoffPolicy(name="expected-payoff-no-rf",
+                                                                uses_rf=False),
     "naive": lambda robot: NaivePolicy(),
     "largest": lambda robot: LargestFirstPolicy(),
     "random": lambda robot: RandomPolicy(),

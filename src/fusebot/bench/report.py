@@ -21,11 +21,16 @@ PAPER_FIG6_MEDIANS = {
     "tag-distance": {"fusebot": {"other_piles": 2, "opposite": 3, "touching": 3}, "xray": 7},
 }
 POLICY_LABELS = {"fusebot": "FuseBot", "expected-payoff": "Expected payoff (beyond the paper)",
-                 "fusebot-no-rf": "FuseBot, RF off", "xray": "X-Ray",
+                 "fusebot-no-rf": "FuseBot, RF off",
+                 "fusebot-paper-rf": "FuseBot, paper's RF kernel",
+                 "fusebot-rf-ceiling": "FuseBot, negative-RF ceiling",
+                 "expected-payoff-no-rf": "Expected payoff, RF off", "xray": "X-Ray",
                  "xray-gq": "X-Ray, grasps above tau", "naive": "Naive extraction",
                  "largest": "Largest-first", "random": "Random",
                  "oracle": "Oracle (executed)"}  # fmt: skip
 COLORS = {"fusebot": "tab:green", "expected-payoff": "tab:red", "fusebot-no-rf": "tab:olive",
+          "fusebot-paper-rf": "tab:brown", "fusebot-rf-ceiling": "lime",
+          "expected-payoff-no-rf": "salmon",
           "xray": "tab:blue", "xray-gq": "tab:cyan", "naive": "tab:orange", "largest": "tab:purple",
           "random": "tab:gray", "oracle": "black"}  # fmt: skip
 TABLE1_FIGURE = "table1.png"
@@ -44,7 +49,11 @@ def _fmt(v, digits: int = 1) -> str:
 def _vs(s: dict, other: str) -> str:
     """``policy ÷ other`` actions on the scenarios both solved with its bootstrap interval,
     and the scenarios each solved alone with McNemar's p; a dash without ``other``."""
-    pair = s["paired"].get(other)
+    return _pair_text(s["paired"].get(other))
+
+
+def _pair_text(pair: dict | None) -> str:
+    """A paired comparison (:func:`fusebot.bench.summary._paired`'s) as the tables show it."""
     if pair is None or pair["n"] == 0:
         return "–"
     ratio = "–"
@@ -150,10 +159,55 @@ def write_report(summary: dict, out: Path, runs: list[dict]) -> Path:
                 lines.append(_row(f"{POLICY_LABELS.get(policy, policy)} — {group}",
                                   by_policy[policy], None))  # fmt: skip
         lines.append("")
+    lines += _rf_section(summary)
     lines += _wall_time_section(summary, merge_runs(runs))
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+#: (RF on, the same policy with RF off) pairs the RF section compares, world for world.
+RF_PAIRS = (("fusebot", "fusebot-no-rf"), ("fusebot-paper-rf", "fusebot-no-rf"),
+            ("fusebot-rf-ceiling", "fusebot-no-rf"), ("expected-payoff", "expected-payoff-no-rf"))
+
+
+def _rf_section(summary: dict) -> list[str]:
+    """What RF contributes: every RF row against its policy with RF off on the same worlds,
+    and, in a paired suite, each group's policies against themselves in its first group
+    (num-tags: against no tag at all, on the same piles)."""
+    head = ("| suite | group | policy | success | mean actions (successes) | ÷ comparison "
+            "[95 % CI] (both solved); only this / only comparison, McNemar p |",
+            "|---|---|---|---|---|---|")  # fmt: skip
+    rows = []
+    for suite, group in _suite_groups(summary):
+        by_policy = summary[suite][group]
+        for rf, off in RF_PAIRS:
+            if rf in by_policy and off in by_policy:
+                rows.append(_rf_row(suite, group, f"{rf} ÷ {off}", by_policy[rf],
+                                    by_policy[rf]["paired"].get(off)))  # fmt: skip
+    across = []
+    for suite, groups in summary.items():
+        for group, by_policy in groups.items():
+            for policy in _in_label_order(by_policy):
+                if "vs_first_group" in by_policy[policy]:
+                    first = SUITES[suite].groups[0]
+                    across.append(_rf_row(suite, group, f"{policy} ÷ itself at {first}",
+                                          by_policy[policy], by_policy[policy]["vs_first_group"]))
+    if not rows and not across:
+        return []
+    lines = ["## What RF contributes", "",
+             "Each RF row against the same policy with RF off, on the same worlds; the ceiling "
+             "is FuseBot given the true bodies of the tagged items (what an RF-Visual map "
+             "could at best say). A paired suite searches one world per index in every group "
+             "(the tags only differ), so each group is also compared with its first.", "",
+             *head, *rows, *across]  # fmt: skip
+    return [*lines, ""]
+
+
+def _rf_row(suite: str, group: str, label: str, stats: dict, pair: dict | None) -> str:
+    mean = stats.get("actions_mean")
+    return (f"| `{suite}` | {group} | {label} | {stats['success_rate']:.0%} | "
+            f"{_fmt(mean, 2)} | {_pair_text(pair)} |")
 
 
 def _scenarios_section(summary: dict) -> list[str]:

@@ -67,7 +67,9 @@ def paired_ratio(pairs: list[tuple[int, int]], resamples: int = BOOTSTRAP_RESAMP
 
 def summarize(records: list[dict]) -> dict:
     """{suite: {group or "all": {policy: statistics}}} over the records that ran (records
-    whose scenario could not be built are counted as ``skipped`` in each group)."""
+    whose scenario could not be built are counted as ``skipped`` in each group). In a
+    paired suite (one world per index, each group's tags on it), each group's statistics
+    also pair every policy with itself in the suite's first group (``"vs_first_group"``)."""
     cells: dict[tuple[str, str], dict[str, list[dict]]] = defaultdict(lambda: defaultdict(list))
     skipped: dict[tuple[str, str], set[tuple]] = defaultdict(set)
     for r in records:
@@ -85,7 +87,32 @@ def summarize(records: list[dict]) -> dict:
                                            "paired": _paired(results, policy)}
             for policy, rows in sorted(by_policy.items())
         }  # fmt: skip
+    for suite, groups in out.items():
+        _pair_with_first_group(suite, groups, cells)
     return dict(out)
+
+
+def _pair_with_first_group(suite: str, groups: dict, cells: dict) -> None:
+    """Add ``vs_first_group`` to each policy of each group but the first of a paired suite:
+    the policy against itself in the first group, world for world (by seed and index)."""
+    from fusebot.bench.suites import SUITES
+
+    if suite not in SUITES or not SUITES[suite].paired:
+        return
+    first = next(g for g in SUITES[suite].groups if g in groups)
+    for group in groups:
+        if group in (first, "all"):
+            continue
+        for policy, stats in groups[group].items():
+            reference = cells[suite, first].get(policy, [])
+            results = {"this": {_world_key(r): r["result"] for r in cells[suite, group][policy]},
+                       "first": {_world_key(r): r["result"] for r in reference}}  # fmt: skip
+            stats["vs_first_group"] = _paired(results, "this")["first"]
+
+
+def _world_key(record: dict) -> tuple:
+    """A paired suite's world: the same seed and index in every group."""
+    return record["seed"], record["index"]
 
 
 def _scenario_key(record: dict) -> tuple:
@@ -104,6 +131,7 @@ def _policy_stats(rows: list[dict]) -> dict:
     stats = {"n": len(results), "successes": len(wins), "success_rate": len(wins) / len(results),
              "success_ci95": [low, high]}  # fmt: skip
     stats |= dict(zip([f"actions_p{q}" for q in PERCENTILES], percentiles(actions), strict=True))
+    stats["actions_mean"] = float(np.mean(actions)) if actions else None
     stats["actions_penalized_mean"] = float(np.mean(penalized))
     stats |= dict(zip([f"time_p{q}_s" for q in PERCENTILES], percentiles(times), strict=True))
     for part in ("motion", "planning"):
