@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import argparse
 import time
+from contextlib import contextmanager
+from typing import NamedTuple
 
 import numpy as np
 
@@ -43,6 +45,30 @@ MODELS = {
 }
 
 
+class ScannedWorld(NamedTuple):
+    """One world after the scan: what each model's map is built from, and the truth."""
+
+    world: object  # fusebot.sim.world.World
+    grid: object  # fusebot.geometry.VoxelGrid
+    state: np.ndarray  # the visual map's voxel states
+    C: np.ndarray  # visual uncertainty
+    tags: list  # TagKernel of the other tagged items, as localized
+    target: object  # TargetDescription
+    truth: TrueTagBodies
+
+
+@contextmanager
+def scanned(scenario, config: RunConfig):
+    """The :class:`ScannedWorld` of ``scenario`` (its robot closed on exit)."""
+    with config.sim_robot(scenario) as robot:
+        target, database = robot.target_description(), robot.tag_database()
+        mapping = map_scan(run_scan(robot), robot.workspace, database, target)
+        tags, _, _ = kernel_inputs(mapping.localization, database, target)
+        world = robot.generated.world
+        yield ScannedWorld(world, mapping.occupancy.grid, mapping.visual.state,
+                           mapping.visual.uncertainty(), tags, target, TrueTagBodies(world))
+
+
 def _columns_mass(P: np.ndarray, target_share: np.ndarray) -> float:
     """Probability on the voxel columns that the target occupies anywhere."""
     return float(P[target_share.max(axis=2) > 0].sum())
@@ -62,14 +88,7 @@ def main() -> None:
     t0 = time.perf_counter()
     for k in range(args.episodes):
         scenario = suite.scenario(args.group, k, args.seed)
-        with config.sim_robot(scenario) as robot:
-            world = robot.generated.world
-            target = robot.target_description()
-            mapping = map_scan(run_scan(robot), robot.workspace, robot.tag_database(), target)
-            grid, state = mapping.occupancy.grid, mapping.visual.state
-            C = mapping.visual.uncertainty()
-            tags, _, _ = kernel_inputs(mapping.localization, robot.tag_database(), target)
-            truth = TrueTagBodies(world)
+        with scanned(scenario, config) as (_, grid, state, C, tags, target, truth):
             target_share = truth.share(grid, [0])
             true_fill = C * truth.filled(grid, state, tags)
             base = _columns_mass(occupancy_distribution(grid, C, None, target).probability,

@@ -77,7 +77,7 @@ def test_the_ceiling_fills_the_true_body_and_the_body_model_lands_on_it(scene):
 
 def test_an_uncertain_or_ambiguous_tag_spreads_or_weighs_its_body_less(scene):
     _, grid, visual, tag = scene
-    model = TagBodyKernels()
+    model = TagBodyKernels(fill_seen=False)  # all of its volume in the unseen space
     sharp = model.filled(grid, visual.state, [tag])
     unsure_x = np.diag([0.06**2, 1e-6, 1e-6])
     loose = model.filled(grid, visual.state, [tag._replace(covariance_m2=unsure_x)])

@@ -218,7 +218,7 @@ def scenario_files_suite(paths, policies: tuple[str, ...] = ("fusebot", "xray"),
             raise ScenarioError(f"scenarios: two files named {stem!r}; stems name the groups")
         files.append((stem, load_scenario(path)))
     return ScenarioFiles(FILES_SUITE, 1, tuple(s for s, _ in files), policies, _no_draw,
-                         tuple(files))  # fmt: skip
+                         files=tuple(files))  # fmt: skip
 
 
 def _no_draw(group: str, rng: np.random.Generator, name: str) -> Scenario:

@@ -30,7 +30,6 @@ from fusebot.geometry import VoxelGrid
 from fusebot.mapping.kernels import MAX_TAG_STD_M, TagKernel, rf_certainty
 from fusebot.mapping.visual import OCCUPIED, UNKNOWN
 
-
 #: The share of its bounding box an item is taken to fill: the inscribed ellipsoid's, pi / 6
 #: (a box fills all of it, a ball or an egg this, a cylinder pi / 4). The tag database gives
 #: only the box; on the development worlds (num-tags, seed 1) this share with seen surfaces
