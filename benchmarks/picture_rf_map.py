@@ -37,30 +37,29 @@ def main() -> None:
                  "body model (default)": TagBodyKernels().filled(grid, state, tags),
                  "truth (ceiling)": truth.filled(grid, state, tags)}  # fmt: skip
         target_xy = world.positions_m()[0, :2]
-        fig, axes = plt.subplots(2, 4, figsize=(15, 6.4))
+        fig, axes = plt.subplots(2, 4, figsize=(16, 7.4))
         extent = (grid.origin_m[0], grid.origin_m[0] + grid.shape[0] * grid.voxel_size_m,
                   grid.origin_m[1], grid.origin_m[1] + grid.shape[1] * grid.voxel_size_m)
         v = grid.voxel_size_m**3 * 1e3
         for col, (name, F) in enumerate(fills.items()):
             P = occupancy_distribution(grid, C, F, target).probability
             removed = np.zeros(grid.shape[:2]) if F is None else (C * F).sum(axis=2) * v
-            for row, (image, label) in enumerate(
-                    [(removed, "unseen volume taken as a tagged item's, L per column"),
-                     (P.sum(axis=2), "target probability per column")]):  # fmt: skip
+            on_target = P[truth.share(grid, [0]).max(axis=2) > 0].sum()
+            for row, (image, title) in enumerate(
+                    [(removed, f"{name}\nremoves {removed.sum():.2f} L of unseen space"),
+                     (P.sum(axis=2), f"{name}\non the target's columns {on_target:.3f}")]):
                 ax = axes[row, col]
                 shown = ax.imshow(image.T, origin="lower", extent=extent, cmap="magma",
                                   vmin=0, vmax=(0.1 if row == 0 else None))  # fmt: skip
-                ax.plot(*target_xy, "*", color="lime", ms=14, mec="k", label="target (truth)")
+                ax.plot(*target_xy, "*", color="lime", ms=14, mec="k")
                 for t in tags:
                     ax.plot(*t.position_m[:2], "x", color="cyan", ms=7, mew=2)
-                ax.set_title(f"{name}: {image.sum():.2f} L" if row == 0 else
-                             f"{name}: on the target's columns "
-                             f"{P[truth.share(grid, [0]).max(axis=2) > 0].sum():.3f}",
-                             fontsize=9)  # fmt: skip
-                fig.colorbar(shown, ax=ax, shrink=0.8, label=label if col == 3 else None)
-        axes[0, 0].legend(loc="lower left", fontsize=7)
+                ax.set_title(title, fontsize=9)
+                fig.colorbar(shown, ax=ax, shrink=0.8)
+        axes[0, 0].set_ylabel("taken as a tagged item's body\n(L per column)")
+        axes[1, 0].set_ylabel("target probability\n(per column)")
         fig.suptitle(f"{scenario.name} (seed {args.seed}): {len(tags)} tags localized "
-                     "(cyan x); the target is untagged")  # fmt: skip
+                     "(cyan x); the untagged target (green star, truth)")  # fmt: skip
         fig.tight_layout()
         args.out.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(args.out, dpi=100)

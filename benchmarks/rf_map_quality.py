@@ -85,11 +85,13 @@ def main() -> None:
     names = ["truth", *MODELS]
     gains: dict[str, list[float]] = {n: [] for n in names}
     removed: dict[str, list[tuple[float, float, float]]] = {n: [] for n in names}
+    unseen_l: list[float] = []
     t0 = time.perf_counter()
     for k in range(args.episodes):
         scenario = suite.scenario(args.group, k, args.seed)
         with scanned(scenario, config) as (_, grid, state, C, tags, target, truth):
             target_share = truth.share(grid, [0])
+            unseen_l.append(float(C.sum()) * grid.voxel_size_m**3 * 1e3)
             true_fill = C * truth.filled(grid, state, tags)
             base = _columns_mass(occupancy_distribution(grid, C, None, target).probability,
                                  target_share)  # fmt: skip
@@ -106,7 +108,7 @@ def main() -> None:
         print(f"world {k}: {len(tags)} tags, target mass x "
               + ", ".join(f"{n} {gains[n][-1]:.2f}" for n in names), flush=True)
     print(f"\n{args.suite}/{args.group}, seed {args.seed}, {args.episodes} worlds, "
-          f"{time.perf_counter() - t0:.0f} s")
+          f"{time.perf_counter() - t0:.0f} s; unseen space {np.mean(unseen_l):.2f} L a world")
     print(f"{'model':26s} {'target mass x (geo mean)':>24s} {'worlds lowered':>15s} "
           f"{'removed L':>10s} {'precision':>10s} {'recall':>7s}")
     for name in names:
