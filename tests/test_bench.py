@@ -5,6 +5,7 @@ import os
 
 import pytest
 
+from fusebot.bench.report import write_report
 from fusebot.bench.rfid import accuracy
 from fusebot.bench.runner import TIMING_FIELDS, Job, read_records, run_jobs
 from fusebot.bench.suites import SUITES, get_suite
@@ -193,6 +194,24 @@ def test_summary_pairs_policies_and_penalizes_failures():
     b = summarize(records)["s"]["all"]["b"]
     assert b["fallback_share"] == pytest.approx(2 / 34)
     assert b["paired"]["a"]["actions_ratio"] == pytest.approx(2.0)
+
+
+def test_a_paired_suite_compares_each_group_with_its_first_world_for_world(tmp_path):
+    def tagged(group, index, success, actions):
+        return _record("fusebot", index, success, actions) | {"suite": "num-tags",
+                                                               "group": group}  # fmt: skip
+    records = [tagged("0", 0, True, 6), tagged("0", 1, True, 4), tagged("0", 2, False, 15),
+               tagged("6-9", 0, True, 3), tagged("6-9", 1, True, 5), tagged("6-9", 2, True, 9),
+               _record("fusebot", 0, True, 2)]  # another suite: not paired  # fmt: skip
+    summary = summarize(records)
+    pair = summary["num-tags"]["6-9"]["fusebot"]["vs_first_group"]
+    assert (pair["n"], pair["both_solved"], pair["only_this"]) == (3, 2, 1)
+    assert pair["actions_ratio"] == pytest.approx((3 + 5) / (6 + 4))
+    assert "vs_first_group" not in summary["num-tags"]["0"]["fusebot"]
+    assert "vs_first_group" not in summary["s"]["g"]["fusebot"]
+    report = write_report(summary, tmp_path, []).read_text()
+    assert "| `num-tags` | 6-9 | fusebot ÷ itself at 0 | 100% | 5.67 | 0.80" in report
+    assert (tmp_path / "num-tags_paired.png").is_file()
 
 
 def test_every_policy_searches_an_untouched_copy_of_the_one_build():

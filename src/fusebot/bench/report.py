@@ -152,6 +152,9 @@ def write_report(summary: dict, out: Path, runs: list[dict]) -> Path:
         _plot_groups(summary[suite], suite, out / png)
         title = f"Fig. 6 — suite `{suite}`" if suite in FIGURES else f"Suite `{suite}`"
         lines += [f"## {title}", "", f"![{suite}]({png})", "", ACTIONS_HEAD]
+        if _plot_paired(summary[suite], suite, out / f"{suite}_paired.png"):
+            lines += [f"![{suite}, each group against its first, world for world]"
+                      f"({suite}_paired.png)", ""]  # fmt: skip
         several = _several_groups(summary[suite])  # a suite of one group: its "all" rows only
         for group in (g for g in summary[suite] if g == "all" or g in several):
             by_policy = summary[suite][group]
@@ -337,6 +340,45 @@ def _plot_table1(by_policy: dict, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def _plot_paired(by_group: dict, suite: str, path: Path) -> bool:
+    """A paired suite's policies, each against itself in the suite's first group on the
+    same worlds: total actions over the first group's on the worlds both solved, with the
+    bootstrap 95 % interval, per group. Returns whether there was anything to draw."""
+    groups = [g for g in SUITES[suite].groups[1:] if g in by_group] if suite in SUITES else []
+    policies = _in_label_order({p for g in groups for p, s in by_group[g].items()
+                                if s.get("vs_first_group", {}).get("actions_ratio")})
+    if not policies:
+        return False
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    width = 0.8 / len(policies)
+    fig, ax = plt.subplots(figsize=(8.4, 3.6))
+    for k, policy in enumerate(policies):
+        for i, g in enumerate(groups):
+            pair = by_group[g].get(policy, {}).get("vs_first_group")
+            if not pair or pair["actions_ratio"] is None:
+                continue
+            lo, hi = pair["actions_ratio_ci95"]
+            x = i + (k - (len(policies) - 1) / 2) * width
+            ax.errorbar(x, pair["actions_ratio"], yerr=[[pair["actions_ratio"] - lo],
+                        [hi - pair["actions_ratio"]]], fmt="o", capsize=3,
+                        color=COLORS.get(policy, "tab:red"),
+                        label=POLICY_LABELS.get(policy, policy) if i == 0 else None)  # fmt: skip
+    ax.axhline(1.0, color="k", lw=0.8)
+    ax.set_xticks(range(len(groups)), groups)
+    ax.set_ylabel(f"actions ÷ the same worlds at {SUITES[suite].groups[0]}")
+    ax.set_title(f"{suite}, paired: each policy against itself in the first group "
+                 "(both solved; 95 % bootstrap)", fontsize=9)  # fmt: skip
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1))
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return True
 
 
 def _plot_groups(by_group: dict, suite: str, path: Path) -> None:
