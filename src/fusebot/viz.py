@@ -82,7 +82,8 @@ def save_map_figure(
     x1, y1, z1 = np.asarray(g.origin_m) + np.asarray(g.shape) * g.voxel_size_m
     P = occupancy.probability
     top = [("a) visual uncertainty C (mean over z)", occupancy.visual.mean(axis=2), "magma"),
-           ("b) RF kernels R (min over z)", occupancy.rf.min(axis=2), "Blues_r"),
+           ("b) RF R = -C F, F: a tagged item fills it (min over z)", occupancy.rf.min(axis=2),
+            "Blues_r"),
            ("c) RF-Visual C + R (mean over z)", occupancy.fused.mean(axis=2), "magma"),
            ("d) occupancy distribution (sum over z)", P.sum(axis=2), "jet")]  # fmt: skip
     fig, axes = plt.subplots(1, 5, figsize=(24, 4.4))

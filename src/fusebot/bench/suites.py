@@ -230,8 +230,7 @@ SUITES = {
     for s in [
         Suite("table1", 4, ("untagged",), (*RF_ROWS, "xray-gq", "oracle"), _mixed),
         Suite("table1-tagged", 4, ("tagged",), ("fusebot", "oracle"), _mixed),
-        Suite("complexity", 3, ("2piles-20", "3piles-25", "3piles-42"), ("fusebot", "xray"),
-              _complexity),
+        Suite("complexity", 3, ("2piles-20", "3piles-25", "3piles-42"), RF_ROWS, _complexity),
         Suite("num-tags", 4, tuple(TAG_BINS), RF_ROWS, _num_tags, paired=True),
         Suite("tag-distance", 4, ("touching", "opposite", "other_piles"), RF_ROWS,
               _tag_distance, paired=True),
