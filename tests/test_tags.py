@@ -43,11 +43,18 @@ def test_the_same_seed_settles_bit_for_bit_the_same_with_0_and_9_tags(built):
 def test_a_retagged_fork_is_the_world_built_with_those_tags(built):
     plain, tagged = built
     fork = plain.retagged(_with(tagged_distractors=9))
+    fewer = tagged.retagged(_with(tagged_distractors=2, tag_placement=TagPlacement.OPPOSITE))
     try:
         assert [o.tag for o in fork.world.objects] == [o.tag for o in tagged.world.objects]
         assert _tagged(plain.world) == []  # the original keeps its own (none)
+        # From 9 tags to 2: the 9 come off, as if the world were built with the 2.
+        again = plain.retagged(_with(tagged_distractors=2, tag_placement=TagPlacement.OPPOSITE))
+        assert [o.tag for o in fewer.world.objects] == [o.tag for o in again.world.objects]
+        assert len(_tagged(fewer.world)) == 2
+        again.camera.close()
     finally:
         fork.camera.close()
+        fewer.camera.close()
 
 
 def test_tagged_sets_are_nested_across_counts_with_the_same_epcs(built):

@@ -71,8 +71,8 @@ def attach_tags(world: World, scenario: Scenario) -> None:
         )
     tagged = set(chosen[:n]) | ({0} if scenario.target_tagged else set())
     world.objects = tuple(
-        dataclasses.replace(o, tag=Tag(epcs[o.index], _mount(o.kind.tag_mounts_m[faces[o.index]])))
-        if o.index in tagged else o
+        dataclasses.replace(o, tag=Tag(epcs[o.index], _mount(o.kind.tag_mounts_m[faces[o.index]]))
+                            if o.index in tagged else None)  # any tag it had is taken off
         for o in world.objects
     )  # fmt: skip
 
