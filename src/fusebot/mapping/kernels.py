@@ -59,6 +59,18 @@ def _gaussian_ball(distance_m: np.ndarray, sigma_m: float, radius_m: float) -> n
     return np.where(distance_m <= radius_m, np.exp(-(distance_m**2) / (2 * sigma_m**2)), 0.0)
 
 
+def checked_tag(position_m, dims_m, name: str = "tag_m") -> tuple[np.ndarray, np.ndarray]:
+    """(position (3,), dims (3,)) as float arrays; ValueError naming ``name`` or ``dims_m``
+    unless the position is 3 finite numbers and the dims 3 positive sizes."""
+    position = np.asarray(position_m, dtype=float)
+    dims = np.asarray(dims_m, dtype=float)
+    if position.shape != (3,) or not np.all(np.isfinite(position)):
+        raise ValueError(f"{name}: expected 3 finite numbers, got {position_m}")
+    if dims.shape != (3,) or not np.all(dims > 0):
+        raise ValueError(f"dims_m: expected 3 positive sizes, got {dims_m}")
+    return position, dims
+
+
 def rf_kernel(grid: VoxelGrid, tag_m: np.ndarray, dims_m: np.ndarray,
               covariance_m2: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
     """The RF kernel m of one tagged item over ``grid``: (X, Y, Z) float32 in [-1, 0].
@@ -69,12 +81,7 @@ def rf_kernel(grid: VoxelGrid, tag_m: np.ndarray, dims_m: np.ndarray,
         covariance_m2: (3, 3) covariance of ``tag_m``: the kernel is averaged over it (see
             the module's notes); None for the paper's kernel.
     """
-    tag = np.asarray(tag_m, dtype=float)
-    dims = np.asarray(dims_m, dtype=float)
-    if tag.shape != (3,) or not np.all(np.isfinite(tag)):
-        raise ValueError(f"tag_m: expected 3 finite numbers, got {tag_m}")
-    if dims.shape != (3,) or not np.all(dims > 0):
-        raise ValueError(f"dims_m: expected 3 positive sizes, got {dims_m}")
+    tag, dims = checked_tag(tag_m, dims_m)
     offset = grid.centers_m() - tag
     distance = np.linalg.norm(offset, axis=-1)
     if covariance_m2 is None:

@@ -27,7 +27,7 @@ from typing import Protocol
 import numpy as np
 
 from fusebot.geometry import VoxelGrid
-from fusebot.mapping.kernels import MAX_TAG_STD_M, TagKernel, rf_certainty
+from fusebot.mapping.kernels import MAX_TAG_STD_M, TagKernel, checked_tag, rf_certainty
 from fusebot.mapping.visual import OCCUPIED, UNKNOWN
 
 #: The share of its bounding box an item is taken to fill: the inscribed ellipsoid's, pi / 6
@@ -104,12 +104,7 @@ class TagBodyKernels:
              ) -> tuple[tuple[slice, slice, slice], np.ndarray]:  # fmt: skip
         """One tag's B over the box of voxels in its reach: (the box's index slices, B of
         the box's shape, in [0, weight], zero outside the unseen space)."""
-        dims = np.asarray(tag.dims_m, dtype=float)
-        position = np.asarray(tag.position_m, dtype=float)
-        if position.shape != (3,) or not np.all(np.isfinite(position)):
-            raise ValueError(f"position_m: expected 3 finite numbers, got {tag.position_m}")
-        if dims.shape != (3,) or not np.all(dims > 0):
-            raise ValueError(f"dims_m: expected 3 positive sizes, got {tag.dims_m}")
+        position, dims = checked_tag(tag.position_m, tag.dims_m, "position_m")
         volume = self.volume_share * float(np.prod(dims))
         sigma2 = (volume / (2 * np.pi) ** 1.5) ** (2 / 3)
         if tag.covariance_m2 is None:
