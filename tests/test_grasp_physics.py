@@ -1,10 +1,14 @@
 """Grasp outcomes come from contact physics: test what a person would expect of a gripper."""
 
+import dataclasses
+
 import numpy as np
+import pytest
 from conftest import build_handmade
 
-from fusebot.robot import GraspCommand
-from fusebot.sim.gripper import GraspResult, execute_grasp
+from fusebot.bench.grasp_causes import EmptyCause, empty_cause
+from fusebot.robot import GraspCommand, GraspFeedback
+from fusebot.sim.gripper import GraspOutcome, GraspResult, GraspTrace, execute_grasp
 from fusebot.sim.world import SettleTolerance
 
 TOL = SettleTolerance()
@@ -55,3 +59,45 @@ def test_object_under_another_comes_out_only_after_the_top_one():
         assert top.lifted == (1,)
     block = execute_grasp(world, _top_grasp(world, 0, yaw=0.0), TOL)
     assert block.lifted == (0,)
+
+
+def test_each_grasp_is_traced_and_an_empty_one_told_by_its_cause():
+    """Real grasps on a sponge lying on a block: aimed at the block's height, the fingers
+    land on the sponge (on the item itself: it is too wide for the 6 cm opening); beside
+    the stack they aim at the bare table; across the sponge's 7 cm side it comes up, and a
+    grasp that lifts has no cause."""
+    world = build_handmade([("toy_block", (0.0, 0.0)), ("sponge", (0.0, 0.0))])
+    block_z = float(world.positions_m()[0, 2])
+    low = GraspCommand((0.0, 0.0, block_z), 0.0, 0.06)
+    out = execute_grasp(world.copy(), low, TOL)
+    assert out.trace.aimed == 1 and out.trace.on_aimed == () and out.trace.stall_m > 0.03
+    assert empty_cause(out, low) is EmptyCause.ON_ITEM
+    bare = GraspCommand((0.2, 0.2, 0.03), 0.0, 0.085)
+    assert empty_cause(execute_grasp(world.copy(), bare, TOL), bare) is EmptyCause.BARE
+    top = _top_grasp(world, 1, yaw=np.pi / 2, depth_m=0.012)
+    lifted = execute_grasp(world, top, TOL)
+    assert lifted.lifted == (1,) and empty_cause(lifted, top) is None
+    assert lifted.trace.squeezed == (1,) and 1 in lifted.trace.rose
+
+
+def _trace(**changes) -> GraspOutcome:
+    trace = GraspTrace(aimed=3, top_m=0.05, on_aimed=(), stall_m=0.0, landed_on=(),
+                       squeezed=(), closed_gap_m=0.0, rose=())
+    return GraspOutcome(GraspFeedback(0.0, False), GraspResult.NOTHING, (),
+                        dataclasses.replace(trace, **changes))
+
+
+@pytest.mark.parametrize(("changes", "cause"), [
+    ({"aimed": -1}, EmptyCause.BARE),
+    ({"rose": (3,)}, EmptyCause.SLIPPED),
+    ({"squeezed": (3,), "closed_gap_m": 0.04, "on_aimed": (5,)}, EmptyCause.PINNED),
+    ({"squeezed": (3,), "closed_gap_m": 0.04}, EmptyCause.WEDGED),
+    ({"squeezed": (3,)}, EmptyCause.SQUEEZED_OUT),  # closed past it: touched, not held
+    ({"stall_m": 0.02, "landed_on": (4,)}, EmptyCause.NEIGHBOUR),
+    ({"stall_m": 0.02, "landed_on": (3,)}, EmptyCause.ON_ITEM),
+    ({"top_m": 0.033}, EmptyCause.ABOVE),
+    ({}, EmptyCause.SQUEEZED_OUT),
+])  # fmt: skip
+def test_the_causes_are_told_apart_in_their_order(changes, cause):
+    command = GraspCommand((0.0, 0.0, 0.03), 0.0, 0.085)  # tips 3 cm up; the top at 5 cm
+    assert empty_cause(_trace(**changes), command) is cause

@@ -7,8 +7,9 @@ from collections.abc import Callable
 import numpy as np
 
 from fusebot.bench.config import RunConfig
+from fusebot.bench.grasp_causes import empty_cause, grasp_truth
 from fusebot.bench.policies import POLICIES
-from fusebot.robot import Robot
+from fusebot.robot import GraspCommand, Robot
 from fusebot.search.episode import EpisodeResult, StepHook, run_episode
 from fusebot.sim.generate import GeneratedWorld
 from fusebot.sim.scenario import Scenario
@@ -49,6 +50,10 @@ def run_sim_episode(
                     result, rng, cfg.episode, cfg.perception(), on_step)  # fmt: skip
         for record, outcome in zip(result.actions, robot.outcomes, strict=True):
             record.lifted = [world.objects[i].name for i in outcome.lifted]
+            cause = empty_cause(outcome, GraspCommand(tuple(record.position_m), record.yaw_rad,
+                                                      record.opening_m))
+            record.empty_cause = None if cause is None else cause.value
+            record.truth = grasp_truth(outcome, world)
         if world_time_s is not None:
             world_time_s.update(robot.world_time_s)
         result.success = bool(world.removed[0])

@@ -76,7 +76,9 @@ class EpisodeConfig:
 
 @dataclass
 class ActionRecord:
-    """One grasp. ``lifted`` (ground truth) is filled in by the benchmark runner."""
+    """One grasp. The ground truth is filled in by the benchmark runner: ``lifted``, the
+    items the grasp carried off; ``empty_cause``, why it carried none; ``truth``, how the
+    grasp went (the simulator's trace of it, items by name)."""
 
     index: int
     kind: str  # "target" or "extract"
@@ -92,6 +94,8 @@ class ActionRecord:
     planning_time_s: float
     fallback: str | None = None
     lifted: list[str] = field(default_factory=list)
+    empty_cause: str | None = None
+    truth: dict = field(default_factory=dict)
 
 
 @dataclass

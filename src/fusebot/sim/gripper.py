@@ -7,6 +7,7 @@ force-limited finger drive, and lifts. What comes up is decided by contact physi
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
 
@@ -14,6 +15,7 @@ import numpy as np
 
 from fusebot.robot import MAX_OPENING_M, GraspCommand, GraspFeedback
 from fusebot.sim.model import FINGER_SPEED_M_S, GRIPPER_PARK_M
+from fusebot.sim.truth import objects_above, top_at
 from fusebot.sim.world import SettleTolerance, World
 
 #: Vertical tool speed while descending and lifting, m/s.
@@ -36,6 +38,31 @@ class GraspResult(StrEnum):
 
 
 @dataclass(frozen=True)
+class GraspTrace:
+    """Ground truth of how a grasp went, to explain the ones that lift nothing.
+
+    Attributes:
+        aimed: the object on top at the grasp point before the grasp (-1: bare table).
+        top_m: the height of its top surface there, m (0 for the bare table).
+        on_aimed: objects lying directly on ``aimed`` before the grasp.
+        stall_m: how far above the commanded height the finger tips stopped descending, m.
+        landed_on: objects a finger pad touched on the way down.
+        squeezed: objects touching a pad once the fingers closed.
+        closed_gap_m: the finger gap once closed, m.
+        rose: objects that rose more than :data:`LIFTED_RISE_M` at some time in the lift.
+    """
+
+    aimed: int
+    top_m: float
+    on_aimed: tuple[int, ...]
+    stall_m: float
+    landed_on: tuple[int, ...]
+    squeezed: tuple[int, ...]
+    closed_gap_m: float
+    rose: tuple[int, ...]
+
+
+@dataclass(frozen=True)
 class GraspOutcome:
     """What a grasp did.
 
@@ -43,11 +70,13 @@ class GraspOutcome:
         feedback: what the robot observes (finger width, holding bit).
         result: ground-truth category.
         lifted: indices of the objects carried to the bin (ground truth).
+        trace: how it went (ground truth).
     """
 
     feedback: GraspFeedback
     result: GraspResult
     lifted: tuple[int, ...]
+    trace: GraspTrace
 
 
 def _finger_gap_m(world: World) -> float:
@@ -77,18 +106,18 @@ def _ramp(
     start: float,
     end: float,
     speed: float,
-    track: np.ndarray | None = None,
+    every_10_steps: Callable[[], None] | None = None,
 ) -> None:
     """Move the setpoint of ``actuators`` from ``start`` to ``end`` at ``speed`` (units/s),
-    then hold 0.3 s; ``track`` (N,) accumulates each object's highest z on the way."""
+    then hold 0.3 s, calling ``every_10_steps()`` on the way."""
     dt = world.model.opt.timestep
     steps = max(1, int(abs(end - start) / speed / dt))
     ids = [world.actuator[a] for a in actuators]
     for k in range(steps + int(0.3 / dt)):
         world.data.ctrl[ids] = start + (end - start) * min(1.0, (k + 1) / steps)
         world.step()
-        if track is not None and k % 10 == 0:
-            np.maximum(track, world.positions_m()[:, 2], out=track)
+        if every_10_steps is not None and k % 10 == 0:
+            every_10_steps()
 
 
 def execute_grasp(world: World, command: GraspCommand, tol: SettleTolerance) -> GraspOutcome:
@@ -114,12 +143,19 @@ def execute_grasp(world: World, command: GraspCommand, tol: SettleTolerance) -> 
     for name, value in setpoints.items():
         ctrl[world.actuator[name]] = value
     before = world.positions_m()[:, 2]
+    aimed, top_m = top_at(world, x, y)
+    on_aimed = tuple(sorted(objects_above(world, aimed))) if aimed >= 0 else ()
 
-    _ramp(world, ("z",), start_z - pz, z - pz, TOOL_SPEED_M_S)
+    landed: set[int] = set()
+    _ramp(world, ("z",), start_z - pz, z - pz, TOOL_SPEED_M_S,
+          lambda: landed.update(_pad_contacts(world)))  # fmt: skip
+    stall_m = float(world.data.qpos[q["grip_z"]] + pz - z)
     # Close: drive both fingers past the middle; the force limit sets the squeeze.
     _ramp(world, ("l", "r"), finger, MAX_OPENING_M / 2 + 0.005, FINGER_SPEED_M_S)
+    squeezed, closed_gap_m = _pad_contacts(world), float(_finger_gap_m(world))
     top = before.copy()
-    _ramp(world, ("z",), z - pz, LIFT_HEIGHT_M - pz, TOOL_SPEED_M_S, track=top)
+    _ramp(world, ("z",), z - pz, LIFT_HEIGHT_M - pz, TOOL_SPEED_M_S,
+          lambda: np.maximum(top, world.positions_m()[:, 2], out=top))  # fmt: skip
 
     rose = (top - before) > LIFTED_RISE_M
     now_up = (world.positions_m()[:, 2] - before) > LIFTED_RISE_M
@@ -134,8 +170,11 @@ def execute_grasp(world: World, command: GraspCommand, tol: SettleTolerance) -> 
         result = GraspResult.DROPPED
     else:
         result = GraspResult.NOTHING
+    trace = GraspTrace(aimed, top_m, on_aimed, stall_m, tuple(sorted(landed)),
+                       tuple(sorted(squeezed)), closed_gap_m,
+                       tuple(int(i) for i in np.flatnonzero(rose & ~world.removed)))
     for i in held:
         world.move_to_bin(i)
     world.park_gripper()
     world.settle(tol)
-    return GraspOutcome(feedback, result, tuple(held))
+    return GraspOutcome(feedback, result, tuple(held), trace)

@@ -46,6 +46,20 @@ def column_stack(world: World, x: float, y: float, max_hits: int = 32) -> list[i
     return stack
 
 
+def top_at(world: World, x: float, y: float) -> tuple[int, float]:
+    """(object, height m) of the top surface a vertical ray at world (x, y) meets first:
+    an item's index, or -1 with height 0 where it meets the table or nothing."""
+    m, d = world.model, world.data
+    groups = np.zeros(6, dtype=np.uint8)
+    groups[[GROUP_DISTRACTOR, GROUP_TARGET]] = 1
+    geom = np.zeros(1, dtype=np.int32)
+    dist = mujoco.mj_ray(m, d, np.array([x, y, 2.0]), np.array([0.0, 0.0, -1.0]), groups, 0,
+                         -1, geom)  # fmt: skip
+    if dist < 0 or world.object_of_geom[geom[0]] < 0:
+        return -1, 0.0
+    return int(world.object_of_geom[geom[0]]), 2.0 - float(dist)
+
+
 def objects_above(world: World, index: int) -> set[int]:
     """Objects lying directly over object ``index`` somewhere in its footprint (top-down)."""
     (x0, y0, _), (x1, y1, _) = world.aabbs_m()[index]
