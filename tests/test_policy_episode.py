@@ -68,18 +68,19 @@ def test_tau_selects_among_good_grasps_and_falls_back_to_the_best_score():
 
 
 def test_expected_payoff_weighs_the_score_by_the_calibrated_chance_of_holding():
-    """Mask 1 holds 3x mask 2's mass; at qualities 0.35 and 0.85, raw quality would pick
-    mask 1 (0.35 x 3 > 0.85), the calibrated chances (0.22 against 0.81) pick mask 2."""
-    policy, rng = ExpectedPayoffPolicy(), np.random.default_rng(0)
-    chance = policy.grasp_success
-    assert chance(0.35) == pytest.approx(0.22) and chance(0.85) == pytest.approx(0.81)
-    assert chance(0.0) == pytest.approx(0.05) and chance(1.0) == pytest.approx(0.89)
-    choice = policy.choose(_two_masks(0.35, 0.85), rng)
+    """Mask 1 holds 3x mask 2's mass. The default quality is a chance already (identity
+    calibration): 0.35 x 3 > 0.85 picks mask 1. Through the calibration measured for the
+    geometric quality (0.35 -> 0.22, 0.85 -> 0.81), mask 2."""
+    rng = np.random.default_rng(0)
+    policy = ExpectedPayoffPolicy()
+    assert policy.grasp_success(0.35) == pytest.approx(0.35)
+    assert policy.choose(_two_masks(0.35, 0.85), rng).mask == 1
+    geometric = GraspSuccess((0.05, 0.35, 0.85, 0.95), (0.05, 0.22, 0.81, 0.89))
+    calibrated = ExpectedPayoffPolicy(grasp_success=geometric)
+    choice = calibrated.choose(_two_masks(0.35, 0.85), rng)
     assert choice.mask == 2
     assert choice.scores[1] == pytest.approx(choice.scores[2] * 3 * 0.22 / 0.81, rel=1e-3)
-    raw = ExpectedPayoffPolicy(grasp_success=GraspSuccess((0.0, 1.0), (0.0, 1.0)))
-    assert raw.choose(_two_masks(0.35, 0.85), rng).mask == 1
-    assert policy.choose(_two_masks(0.95, 0.9), rng).mask == 1
+    assert calibrated.choose(_two_masks(0.95, 0.9), rng).mask == 1
 
 
 @pytest.mark.parametrize("knots", [((0.0,), (0.5,)), ((0.0, 1.0), (0.5, 0.4)),

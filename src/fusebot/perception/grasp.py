@@ -3,18 +3,23 @@ width), computed analytically from the height map for a top-down parallel-jaw gr
 with an 85 mm stroke, in the style of Domae et al. (ICRA 2014): a grasp at a cell is
 possible when something stands there above the grasp height, both finger footprints
 beside it are clear below the grasp height, and it fits the opening; the binary
-graspability is then smoothed so the middle of a graspable region scores highest.
-Replaceable by a learned network through :class:`GraspPredictor`.
+graspability is then smoothed so the middle of a graspable region scores highest. By
+default that geometric quality then goes through a grasp-success model learned from the
+world's own grasp outcomes (:mod:`fusebot.perception.grasp_success`), so the quality is the
+calibrated chance that the grasp lifts something. Replaceable by a learned network through
+:class:`GraspPredictor`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 from scipy import ndimage
 
+from fusebot.perception.grasp_success import grasp_features, load_grasp_success
 from fusebot.perception.heightmap import HeightMap
 from fusebot.robot import MAX_OPENING_M
 
@@ -23,12 +28,15 @@ from fusebot.robot import MAX_OPENING_M
 class GraspMap:
     """Per-cell best grasp: ``quality`` (H, W) in [0, 1], ``angle_rad`` (H, W) of the
     closing axis in the world xy plane, ``width_m`` (H, W) opening, ``depth_m`` how far
-    below the local top the finger tips go."""
+    below the local top the finger tips go; ``clearance_m`` (H, W), where the predictor
+    knows it, how far below the grasp height the higher of the two finger footprints stays
+    (m, -inf where a finger has no room)."""
 
     quality: np.ndarray
     angle_rad: np.ndarray
     width_m: np.ndarray
     depth_m: float
+    clearance_m: np.ndarray | None = None
 
     def grasp_height_m(self, heightmap: HeightMap, row: int, col: int) -> float:
         """Finger-tip height of the grasp at cell (row, col)."""
@@ -48,15 +56,31 @@ class AnalyticGrasps:
     """Attributes: ``n_angles`` closing directions over 180 deg; ``openings_m`` tried
     (smallest that works wins); ``depth_m`` finger tips below the local top;
     ``finger_radius_m`` a finger pad's footprint as a disk (2F-85 pad: 22 x 12 mm);
-    ``smooth_m`` the Gaussian that turns graspability into quality."""
+    ``smooth_m`` the Gaussian that turns graspability into quality; ``learned_success``:
+    the quality is the grasp-success model's chance that the grasp lifts something
+    (:mod:`~fusebot.perception.grasp_success`; weights at ``success_weights``, default
+    the shipped ones), else the geometric quality itself."""
 
     n_angles: int = 12
     openings_m: tuple[float, ...] = (0.055, MAX_OPENING_M)
     depth_m: float = 0.015
     finger_radius_m: float = 0.008
     smooth_m: float = 0.006
+    learned_success: bool = True
+    success_weights: str | None = None
 
     def predict(self, heightmap: HeightMap) -> GraspMap:
+        geometric = self.geometric(heightmap)
+        if not self.learned_success:
+            return geometric
+        model = load_grasp_success(self.success_weights)
+        features = grasp_features(heightmap, geometric.quality, geometric.clearance_m,
+                                  geometric.width_m, max(self.openings_m))  # fmt: skip
+        chance = np.where(geometric.quality > 0, model.probability(features), 0.0)
+        return dataclasses.replace(geometric, quality=chance.astype(np.float32))
+
+    def geometric(self, heightmap: HeightMap) -> GraspMap:
+        """The grasp map with the geometric quality (the fingers fit, smoothed)."""
         cell = heightmap.cell_m
         h = heightmap.height_m.astype(float)
         seen = np.isfinite(h)
@@ -71,23 +95,26 @@ class AnalyticGrasps:
         best_q = np.zeros_like(h)
         best_angle = np.zeros_like(h)
         best_width = np.full_like(h, self.openings_m[-1])
+        best_clear = np.full_like(h, -np.inf)
         for angle in np.arange(self.n_angles) * np.pi / self.n_angles:
             chosen = np.zeros_like(present)
             width = np.full_like(h, self.openings_m[-1])
+            clearance = np.full_like(h, -np.inf)
             for opening in sorted(self.openings_m, reverse=True):
                 off = (opening / 2 + self.finger_radius_m) / cell
                 dr, dc = int(round(off * np.sin(angle))), int(round(off * np.cos(angle)))
-                clear = (_shift(finger_top, dr, dc) < z_grasp) & (
-                    _shift(finger_top, -dr, -dc) < z_grasp
-                )
-                ok = present & clear
-                width[ok] = opening  # smaller openings overwrite larger ones
+                room = z_grasp - np.maximum(_shift(finger_top, dr, dc),
+                                            _shift(finger_top, -dr, -dc))  # fmt: skip
+                ok = present & (room > 0)
+                width[ok], clearance[ok] = opening, room[ok]  # smaller openings overwrite
                 chosen |= ok
             q = ndimage.gaussian_filter(chosen.astype(float), self.smooth_m / cell) * chosen
             better = q > best_q
             best_q[better], best_angle[better], best_width[better] = q[better], angle, width[better]
+            best_clear[better] = clearance[better]
         return GraspMap(best_q.astype(np.float32), best_angle.astype(np.float32),
-                        best_width.astype(np.float32), self.depth_m)  # fmt: skip
+                        best_width.astype(np.float32), self.depth_m,
+                        best_clear.astype(np.float32))  # fmt: skip
 
 
 def _shift(a: np.ndarray, dr: int, dc: int) -> np.ndarray:

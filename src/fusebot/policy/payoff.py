@@ -8,9 +8,10 @@ removed item re-observed, tags that left the pile gone), two choices change:
   mass).
 - **What to remove**: the mask with the largest expected payoff, the target mass it would
   uncover (Eq. 1's score) times the chance its grasp succeeds, rather than Eq. 3's hard
-  threshold. The chance is the grasp's predicted quality mapped through a calibration
-  measured on development runs (:class:`GraspSuccess`): predicted quality is not a
-  probability (a 0.2-quality grasp holds something about 1 time in 10, not 2). With each
+  threshold. The default grasp predictor's quality is that chance already (its learned
+  grasp-success model, :mod:`fusebot.perception.grasp_success`); for a predictor whose
+  quality is not a probability, :class:`GraspSuccess` maps it through a calibration
+  measured on its own runs. With each
   action costing one and a failed grasp uncovering nothing, the one-step lookahead on the
   expected number of remaining actions, ``1 + (1 - p s / S) E`` for a remaining cost ``E``
   that no single removal changes much, is minimised by the same mask, so the lookahead
@@ -34,15 +35,14 @@ class GraspSuccess:
     between knots ``quality`` (ascending, in [0, 1]) and their ``success`` (non-decreasing,
     in [0, 1]).
 
-    The default is the analytic grasp predictor's, measured with
-    ``benchmarks/calibrate_grasps.py`` on the table1 progress run of issue 14 (development
-    seed 0, 3878 grasps by six policies, ``docs/results/table1-issue14-progress``): the rate
-    per 0.1-wide quality bin at the bin's center, made monotone (isotonic). Recalibrate for
-    another grasp network with the same script on its own runs.
+    The default is the identity: the default grasp predictor's quality is a calibrated
+    chance (``benchmarks/train_grasp_success.py`` prints its reliability table). For
+    another grasp network, measure the knots with ``benchmarks/calibrate_grasps.py`` on
+    its own runs of development seeds.
     """
 
-    quality: tuple[float, ...] = (0.05, 0.15, 0.25, 0.35, 0.45, 0.55, 0.65, 0.75, 0.85, 0.95)
-    success: tuple[float, ...] = (0.05, 0.09, 0.14, 0.22, 0.46, 0.53, 0.76, 0.76, 0.81, 0.89)
+    quality: tuple[float, ...] = (0.0, 1.0)
+    success: tuple[float, ...] = (0.0, 1.0)
 
     def __post_init__(self) -> None:
         q, s = np.asarray(self.quality, float), np.asarray(self.success, float)

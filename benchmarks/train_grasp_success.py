@@ -1,0 +1,154 @@
+"""Fit the grasp-success model (``fusebot.perception.grasp_success``) to grasps executed in
+the simulated world.
+
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/train_grasp_success.py \
+        [--worlds 30] [--seed 5] [--steps 4] [--per-step 12] [--workers 2] \
+        [--samples FILE.npz] [--out src/fusebot/perception/weights/grasp_success.npz]
+
+Draws ``worlds`` table1 worlds of a development seed (never a reported one). In each, for
+``steps`` rounds: a view from 0.6 m over the target, the geometric grasp map and the
+segments; the candidates are every segment's best geometric grasp (what a policy would
+take) and as many more drawn at random among the segment's graspable cells, ``per-step``
+of them at most; each runs on its own copy of the world, and the grasp lifted something
+or not (ground truth). The round ends with one candidate that lifted something carried
+out on the world itself, so later rounds see piles part-way through a search. The
+grasps of the worlds with an odd index are held out: the script fits an L2-regularized
+logistic regression on the rest and prints the reliability table on both (per 0.1-wide
+bin of predicted chance: grasps, mean prediction, measured rate). ``--samples`` keeps
+the executed grasps (and reuses them when the file exists).
+"""
+
+from __future__ import annotations
+
+import argparse
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import minimize
+from scipy.special import expit, log_expit
+
+import fusebot.sim  # noqa: F401  (GL backend)
+from fusebot.bench.suites import SUITES
+from fusebot.geometry import pose_look_down
+from fusebot.perception import AnalyticGrasps, DepthSegmenter
+from fusebot.perception.grasp_success import FEATURES, GraspSuccessModel, grasp_features
+from fusebot.robot import GraspCommand
+from fusebot.search.episode import workspace_heightmap
+from fusebot.sim.gripper import execute_grasp
+from fusebot.sim.robot import SimRobot
+from fusebot.sim.world import SettleTolerance
+
+GEOMETRY = AnalyticGrasps(learned_success=False)
+
+
+def world_grasps(seed: int, index: int, steps: int, per_step: int) -> tuple[np.ndarray, np.ndarray]:
+    """(N, F) features and (N,) lifted of the grasps executed in one world."""
+    rng = np.random.default_rng([seed, index, 7])
+    scenario = SUITES["table1"].scenario("untagged", index, seed)
+    features, lifted = [], []
+    tol = SettleTolerance()
+    with SimRobot(scenario) as robot:
+        world, ws = robot.generated.world, robot.workspace
+        for _ in range(steps):
+            robot.move_camera(pose_look_down(np.array([*world.positions_m()[0, :2], 0.6])))
+            hm = workspace_heightmap(robot.capture(), ws, 0.004)
+            g = GEOMETRY.predict(hm)
+            f = grasp_features(hm, g.quality, g.clearance_m, g.width_m, max(GEOMETRY.openings_m))
+            labels = DepthSegmenter().segment(hm)
+            cells = []
+            for m in np.unique(labels[labels > 0]):
+                rows, cols = np.nonzero((labels == m) & (g.quality > 0))
+                if len(rows) == 0:
+                    continue
+                best = int(np.argmax(g.quality[rows, cols]))
+                cells += [(rows[k], cols[k]) for k in {best, int(rng.integers(len(rows)))}]
+            rng.shuffle(cells)
+            took = []
+            for r, c in cells[:per_step]:
+                x, y = hm.xy_m(np.array([r]), np.array([c]))[0]
+                command = GraspCommand((float(x), float(y), g.grasp_height_m(hm, r, c)),
+                                       float(g.angle_rad[r, c]), float(g.width_m[r, c]))
+                outcome = execute_grasp(world.copy(), command, tol)
+                features.append(f[r, c])
+                lifted.append(bool(outcome.lifted))
+                if outcome.lifted:
+                    took.append(command)
+            if not took or world.removed[0]:
+                break
+            execute_grasp(world, took[0], tol)
+            if world.removed[0]:
+                break
+    return np.asarray(features, float).reshape(-1, len(FEATURES)), np.asarray(lifted, bool)
+
+
+def fit(x: np.ndarray, y: np.ndarray, l2: float = 1e-2) -> GraspSuccessModel:
+    """L2-regularized logistic regression on standardized features."""
+    mean, std = x.mean(axis=0), x.std(axis=0) + 1e-9
+    z = (x - mean) / std
+
+    def loss(theta: np.ndarray) -> tuple[float, np.ndarray]:
+        w, b = theta[:-1], theta[-1]
+        s = z @ w + b
+        nll = -np.mean(y * log_expit(s) + (1 - y) * log_expit(-s)) + l2 * w @ w
+        err = (expit(s) - y) / len(y)
+        return nll, np.append(z.T @ err + 2 * l2 * w, err.sum())
+
+    theta = minimize(loss, np.zeros(z.shape[1] + 1), jac=True, method="L-BFGS-B").x
+    return GraspSuccessModel(mean, std, theta[:-1], float(theta[-1]))
+
+
+def reliability(p: np.ndarray, y: np.ndarray, bins: int = 10) -> list[str]:
+    """Lines of the reliability table: per bin of predicted chance, grasps, mean
+    prediction and measured rate."""
+    lines = []
+    edges = np.linspace(0, 1, bins + 1)
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        sel = (p >= lo) & ((p < hi) | (hi == 1.0))
+        if sel.any():
+            lines.append(f"  [{lo:.1f}, {hi:.1f}): {sel.sum():4d} grasps, predicted "
+                         f"{p[sel].mean():.2f}, measured {y[sel].mean():.2f}")
+    return lines
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--worlds", type=int, default=30)
+    p.add_argument("--seed", type=int, default=5, help="a development seed of table1")
+    p.add_argument("--steps", type=int, default=4)
+    p.add_argument("--per-step", type=int, default=12)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--samples", type=Path, help="where to keep (or read) the executed grasps")
+    p.add_argument("--out", type=Path,
+                   default=Path("src/fusebot/perception/weights/grasp_success.npz"))
+    args = p.parse_args()
+    if args.samples and args.samples.exists():
+        with np.load(args.samples) as f:
+            x, y, world = f["x"], f["y"], f["world"]
+    else:
+        runs = []
+        with ProcessPoolExecutor(args.workers) as pool:
+            for k, run in enumerate(pool.map(world_grasps, [args.seed] * args.worlds,
+                                             range(args.worlds), [args.steps] * args.worlds,
+                                             [args.per_step] * args.worlds)):  # fmt: skip
+                runs.append(run)
+                print(f"world {k + 1}/{args.worlds}: {len(run[1])} grasps", flush=True)
+        x = np.concatenate([r[0] for r in runs])
+        y = np.concatenate([r[1] for r in runs])
+        world = np.concatenate([np.full(len(r[1]), k) for k, r in enumerate(runs)])
+        if args.samples:
+            np.savez(args.samples, x=x, y=y, world=world)
+    train = world % 2 == 0
+    model = fit(x[train], y[train].astype(float))
+    print(f"{len(y)} grasps in {args.worlds} worlds (seed {args.seed}), {y.mean():.2f} lifted")
+    for name, w in zip(FEATURES, model.weights, strict=True):
+        print(f"  {name:14s} {w:+.3f}")
+    for label, sel in (("fitted (even worlds)", train), ("held out (odd worlds)", ~train)):
+        print(f"{label}: {sel.sum()} grasps")
+        print("\n".join(reliability(model.probability(x[sel]), y[sel])))
+    model.save(args.out)
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,131 @@
+"""The chance that a grasp holds: a logistic model over features of the height map around
+the grasp, learned from the world's own grasp outcomes.
+
+The analytic grasp map (:class:`~fusebot.perception.grasp.AnalyticGrasps`) says where the
+fingers fit; whether the item then comes up depends on more than fit: an item with others
+lying on it stays pinned, an edge cell aims the fingers off the item, fingers with little
+room beside it land on a neighbour. :data:`FEATURES` describe each cell's grasp by what
+the height map shows of those, and :class:`GraspSuccessModel` turns them into a
+probability. The weights shipped with FuseBot were fitted by
+``benchmarks/train_grasp_success.py`` to grasps executed in the simulated world on
+development seeds: sim-to-sim, to be refitted on a real robot's own outcomes. They are a
+NumPy ``.npz`` of arrays (loaded with ``allow_pickle=False``), never code.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+from scipy import ndimage
+from scipy.special import expit
+
+from fusebot.perception.heightmap import HeightMap
+
+#: What each cell's grasp is described by, in this order (heights in meters; "within" a
+#: square of that half-edge).
+FEATURES = (
+    "quality",  # the analytic map's quality: the fingers fit, smoothed over the region
+    "clearance_m",  # how far below the grasp height the higher finger footprint stays
+    "height_m",  # the cell's height above the table
+    "below_top_m",  # the highest cell within 12 mm, less this one's: an edge, a slope
+    "rise_m",  # the highest cell within 40 mm, less this one's: something may lie on it
+    "mean_rise_m",  # the mean height within 40 mm, less this one's
+    "unseen_share",  # the share of cells within 20 mm the camera did not see
+    "small_opening",  # 1 when the smaller opening fits
+)
+#: The shipped weights.
+DEFAULT_WEIGHTS = "weights/grasp_success.npz"
+#: Half-edges of the square neighbourhoods of the features, meters.
+EDGE_RADIUS_M, PIN_RADIUS_M, UNSEEN_RADIUS_M = 0.012, 0.04, 0.02
+#: Clearances are clipped to +- this, meters (a blocked finger is -inf).
+CLEARANCE_CLIP_M = 0.05
+
+
+def _span(radius_m: float, cell_m: float) -> int:
+    """Cells across a square of half-edge ``radius_m`` (odd)."""
+    return 2 * max(1, int(round(radius_m / cell_m))) + 1
+
+
+def grasp_features(heightmap: HeightMap, quality: np.ndarray, clearance_m: np.ndarray,
+                   width_m: np.ndarray, max_opening_m: float) -> np.ndarray:  # fmt: skip
+    """(H, W, F) :data:`FEATURES` of the grasp at every cell.
+
+    Args:
+        heightmap: the view; unseen cells count as the table for the heights.
+        quality, clearance_m, width_m: (H, W) the analytic map's quality, finger clearance
+            (m, -inf where a finger is blocked) and chosen opening (m).
+        max_opening_m: the widest opening; narrower chosen ones are "small".
+    """
+    cell = heightmap.cell_m
+    seen = np.isfinite(heightmap.height_m)
+    h = np.where(seen, heightmap.height_m, 0.0).astype(float)
+    pin = _span(PIN_RADIUS_M, cell)
+    unseen = ndimage.uniform_filter((~seen).astype(float), _span(UNSEEN_RADIUS_M, cell),
+                                    mode="nearest")  # fmt: skip
+    return np.stack([
+        quality,
+        np.clip(np.nan_to_num(clearance_m, nan=-CLEARANCE_CLIP_M), -CLEARANCE_CLIP_M,
+                CLEARANCE_CLIP_M),
+        h,
+        ndimage.maximum_filter(h, _span(EDGE_RADIUS_M, cell), mode="nearest") - h,
+        ndimage.maximum_filter(h, pin, mode="nearest") - h,
+        ndimage.uniform_filter(h, pin, mode="nearest") - h,
+        unseen,
+        (width_m < max_opening_m - 1e-6).astype(float),
+    ], axis=-1)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class GraspSuccessModel:
+    """Logistic regression over standardized :data:`FEATURES`.
+
+    Attributes:
+        mean, std: (F,) feature standardization.
+        weights: (F,) and ``bias``: the logit's.
+    """
+
+    mean: np.ndarray
+    std: np.ndarray
+    weights: np.ndarray
+    bias: float
+
+    def probability(self, features: np.ndarray) -> np.ndarray:
+        """(...,) the chance that each grasp lifts something, of (..., F) features."""
+        return expit(((features - self.mean) / self.std) @ self.weights + self.bias)
+
+    def save(self, path: Path) -> None:
+        """Write the weights as plain arrays, with the feature names they expect."""
+        np.savez(path, features=np.array(FEATURES), mean=self.mean, std=self.std,
+                 weights=self.weights, bias=np.array(self.bias))  # fmt: skip
+
+    @classmethod
+    def load(cls, path: Path) -> GraspSuccessModel:
+        """Read weights written by :meth:`save`.
+
+        Raises:
+            ValueError: not such a file, or fitted on other features.
+        """
+        try:
+            with np.load(path, allow_pickle=False) as f:
+                names = tuple(str(n) for n in f["features"])
+                arrays = {k: f[k].astype(float) for k in ("mean", "std", "weights")}
+                bias = float(f["bias"])
+        except (OSError, KeyError, ValueError) as err:
+            raise ValueError(f"weights: {path} is not a grasp-success model ({err})") from None
+        if names != FEATURES:
+            raise ValueError(f"weights: {path} expects features {names}, not {FEATURES}")
+        return cls(bias=bias, **arrays)
+
+
+@cache
+def load_grasp_success(path: str | None = None) -> GraspSuccessModel:
+    """The model at ``path``, or the one shipped in the package for None (each loaded
+    once)."""
+    if path is not None:
+        return GraspSuccessModel.load(Path(path))
+    with resources.as_file(resources.files("fusebot.perception") / DEFAULT_WEIGHTS) as shipped:
+        return GraspSuccessModel.load(shipped)
