@@ -18,11 +18,10 @@ PROBES_PER_MASK = 12
 @dataclass(frozen=True)
 class OraclePolicy:
     """Looks at the target and removes, among the masks in view, one showing an object that
-    covers it, ranked as Eq. 3 with the true score: among masks whose best grasp beats
-    ``tau`` (FuseBot's), one lying directly on the target first, else one on such an
-    object, the best grasp breaking ties; with no grasp above ``tau``, the same order over
-    all (a direct cover with a hopeless grasp no longer blocks a good grasp of the object
-    on it, which has to go too). It goes through the same perception and grasping as every
+    covers it: first the covers that nothing lies on (a cover pinned under another cannot
+    come up before it does; what lies on it is a cover too), among those the masks whose
+    best grasp beats ``tau`` (FuseBot's), then one lying directly on the target, the best
+    grasp breaking ties. It goes through the same perception and grasping as every
     policy, so it is an executed bound, not a count: :func:`fusebot.sim.truth.oracle_actions`
     is the count."""
 
@@ -37,14 +36,15 @@ class OraclePolicy:
     def choose(self, view: WorkAreaView, rng: np.random.Generator) -> Choice | None:
         direct = objects_above(self.world, 0)
         covers = direct | covering_objects(self.world)
-        best: tuple[tuple[bool, bool, float], Choice] | None = None
+        best: tuple[tuple[bool, bool, bool, float], Choice] | None = None
         for mask, (command, quality) in graspable_masks(view).items():
             shown = self.shown_object(view, mask)
             if shown not in covers:
                 continue
-            rank = (quality > self.tau, shown in direct, quality)
+            free = not objects_above(self.world, shown) - {0}
+            rank = (free, quality > self.tau, shown in direct, quality)
             if best is None or rank > best[0]:
-                best = (rank, Choice(command, mask, float(rank[1]), quality))
+                best = (rank, Choice(command, mask, float(shown in direct), quality))
         return None if best is None else best[1]
 
     def shown_object(self, view: WorkAreaView, mask: int) -> int:
