@@ -186,6 +186,38 @@ def test_episode_in_the_world_retrieves_a_visible_target():
     assert result.motion_time_s > 0
 
 
+def test_the_scan_spots_a_visible_target_and_each_view_is_cut_to_what_it_sees():
+    """On real scan frames of a small world: the target's blob lies over the target, and a
+    view's height map is the full footprint's on the cells it keeps, NaN on the rest."""
+    from fusebot.geometry import pose_look_down
+    from fusebot.perception import heightmap_from_frame
+    from fusebot.search.episode import target_in_frames, workspace_heightmap
+    from fusebot.sim.robot import SimRobot
+    from fusebot.sim.scenario import Scenario
+
+    scenario = Scenario(workspace_size_m=(0.9, 0.9), piles=1, distractors=10,
+                        tagged_distractors=0, target="toy_block",
+                        target_visibility="visible", seed=2)  # fmt: skip
+    cfg = EpisodeConfig()
+    with SimRobot(scenario) as robot:
+        scan = run_scan(robot, rf_loop=False)
+        spotted = target_in_frames(scan.frames, robot.workspace, cfg, RedDetector())
+        truth = robot.generated.world.positions_m()[0, :2]
+        assert spotted is not None and np.linalg.norm(spotted - truth) < 0.04
+        corner = robot.workspace.center_m + [0.3, 0.3, 0.0]
+        robot.move_camera(pose_look_down(corner + [0.0, 0.0, 0.45]))
+        frame = robot.capture()
+    cut = workspace_heightmap(frame, robot.workspace, 0.004)
+    full = heightmap_from_frame(frame, *robot.workspace.footprint_xy_m, 0.004)
+    assert cut.height_m.size < 0.6 * full.height_m.size
+    r0, c0 = full.cell_of(np.add(cut.origin_m, 0.002))
+    H, W = cut.height_m.shape
+    np.testing.assert_array_equal(cut.height_m, full.height_m[r0 : r0 + H, c0 : c0 + W])
+    outside = np.ones(full.height_m.shape, bool)
+    outside[r0 : r0 + H, c0 : c0 + W] = False
+    assert not np.isfinite(full.height_m[outside]).any()
+
+
 def test_cli_demo_and_map_write_their_files(tmp_path):
     import json
 

@@ -1,6 +1,7 @@
 """One mechanical-search episode (paper Alg. 1), talking only to the Robot protocol.
 
-scan -> localize tags -> map -> loop: move over the policy's first look point, perceive;
+scan -> localize tags -> map -> loop: move over the policy's first look point (over the
+target first, if a scan frame showed it), perceive;
 if the target shows, grasp it (if it is pinned, clear what lies on or against it); else let
 the policy choose a grasp, trying its next look points if nothing in view is graspable;
 grasp; look again over the grasp point and update the map where the grasp changed the
@@ -19,7 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -233,6 +234,7 @@ def run_episode(
                            cfg.localizer, getattr(policy, "tag_bodies", None))  # fmt: skip
         tracker = TagTracker(mapping.localization, grid_volume(mapping.occupancy.grid),
                              cfg.localizer)  # fmt: skip
+        spotted = target_in_frames(scan.frames, robot.workspace, cfg, perception.detector)
         failures = 0
         failed: list[np.ndarray] = []  # xy of grasps that took nothing
         showing: WorkAreaView | None = None  # the look-again view, when it shows the target
@@ -245,6 +247,8 @@ def run_episode(
             if choice is None:
                 maps = SearchMaps(mapping.occupancy, mapping.visual, mapping.surface)
                 looks = policy.looks(maps, rng)
+                if spotted is not None:  # the scan saw the target: look at it first, once
+                    looks, spotted = [spotted, *looks], None
                 for look_xy in [*looks[: cfg.max_looks], robot.workspace.center_m[:2]]:
                     robot.move_camera(pose_look_down(np.array([*look_xy, cfg.view_height_m])))
                     frame = robot.capture()
@@ -393,6 +397,40 @@ def focus_on_target(view: WorkAreaView, touch_m: float) -> WorkAreaView:
     return dataclasses.replace(view, labels=labels, occupancy=focused, target_mask=None)
 
 
+def target_in_frames(frames: Sequence[RGBDFrame], workspace: Workspace, cfg: EpisodeConfig,
+                     detector: RedDetector) -> np.ndarray | None:  # fmt: skip
+    """(2,) world xy of the largest target blob any of ``frames`` shows, or None."""
+    best: tuple[int, np.ndarray] | None = None
+    for frame in frames:
+        hm = workspace_heightmap(frame, workspace, cfg.heightmap_cell_m)
+        mask = detector.detect(hm)
+        if mask is not None and (best is None or mask.sum() > best[0]):
+            rows, cols = np.nonzero(mask)
+            best = (int(mask.sum()), hm.xy_m(rows, cols).mean(axis=0))
+    return None if best is None else best[1]
+
+
+#: How far a view's height map reaches beyond where its image corners meet the table, m.
+VIEW_MARGIN_M = 0.02
+
+
 def workspace_heightmap(frame: RGBDFrame, workspace: Workspace, cell_m: float) -> HeightMap:
-    """The frame's height map over the workspace footprint."""
-    return heightmap_from_frame(frame, *workspace.footprint_xy_m, cell_m)
+    """The frame's height map over the part of the workspace footprint it can see: the
+    footprint's cell grid (so the cells of every view line up), cut to the box around the
+    camera and where its image corners meet the table (every point it sees lies between
+    the two, give or take :data:`VIEW_MARGIN_M` of depth noise below the table); the whole
+    footprint if a corner's ray never meets the table."""
+    lower, upper = (np.asarray(v, float) for v in workspace.footprint_xy_m)
+    K, T = frame.intrinsics, frame.T_world_cam
+    corners = np.array([[0, 0], [K.width, 0], [0, K.height], [K.width, K.height]], float)
+    rays = T[:3, :3] @ np.column_stack([(corners[:, 0] - K.cx) / K.fx,
+                                        (corners[:, 1] - K.cy) / K.fy, np.ones(4)]).T
+    if np.all(rays[2] < 0):
+        hits = T[:2, 3, None] - rays[:2] * T[2, 3] / rays[2]
+        seen = np.column_stack([hits, T[:2, 3]])
+        low = np.clip(seen.min(axis=1) - VIEW_MARGIN_M, lower, upper)
+        lo = lower + np.floor((low - lower) / cell_m) * cell_m
+        hi = np.clip(seen.max(axis=1) + VIEW_MARGIN_M, lower, upper)
+        if np.all(hi - lo >= cell_m):
+            lower, upper = lo, hi
+    return heightmap_from_frame(frame, lower, upper, cell_m)
