@@ -313,3 +313,26 @@ def test_heightmap_keeps_the_highest_point_per_cell_of_a_real_noisy_oblique_fram
     np.testing.assert_array_equal(hm.height_m.reshape(-1)[seen], top[seen].astype(np.float32))
     np.testing.assert_array_equal(hm.rgb.reshape(-1, 3)[seen], rgb[seen])
     assert np.isfinite(hm.height_m).mean() > seen.mean()  # small holes filled
+
+
+def test_a_real_view_stands_no_phantoms_over_lower_surfaces():
+    """On a real (noisy) view of a pile, dropouts beside an edge take the lower side: the
+    item cells standing 2 cm or more above the true top at their centers are 7.6 % here,
+    as many as with no filling at all (cells that straddle an edge keep their highest
+    point); filled with the highest neighbour, 11.8 %."""
+    from fusebot.geometry import pose_look_down
+    from fusebot.search.episode import workspace_heightmap
+    from fusebot.sim.robot import SimRobot
+    from fusebot.sim.scenario import Scenario
+    from fusebot.sim.truth import top_at
+
+    scenario = Scenario(workspace_size_m=(0.6, 0.6), piles=1, distractors=14,
+                        tagged_distractors=0, target="toy_block", seed=6)  # fmt: skip
+    with SimRobot(scenario) as robot:
+        robot.move_camera(pose_look_down(robot.workspace.center_m + [0.0, 0.0, 0.6]))
+        hm = workspace_heightmap(robot.capture(), robot.workspace, 0.004)
+        rows, cols = np.nonzero(np.nan_to_num(hm.height_m) > 0.01)
+        truth = np.array([top_at(robot.generated.world, x, y)[1]
+                          for x, y in hm.xy_m(rows, cols)])  # fmt: skip
+    too_high = hm.height_m[rows, cols] - truth > 0.02
+    assert len(rows) > 1000 and too_high.mean() < 0.09

@@ -61,8 +61,8 @@ def heightmap_from_frame(
 ) -> HeightMap:
     """Project a frame's points onto a grid over [lower_xy_m, upper_xy_m] keeping the highest
     point per cell (its color from that point; of equal heights, the last pixel in row-major
-    order); holes of one or two cells between seen cells are filled by a 5x5 max of their
-    neighbours (stereo dropouts), larger ones stay NaN.
+    order); holes of one or two cells between seen cells (stereo dropouts) are filled
+    (:func:`_fill_dropouts`), larger ones stay NaN.
 
     Raises:
         ValueError: a non-positive ``cell_m``, a depth image that does not match the
@@ -83,14 +83,36 @@ def heightmap_from_frame(
     _project_highest(np.asarray(frame.depth_m), colors if colors is not None else rgb[:0, :0],
                      np.array([K.fx, K.fy, K.cx, K.cy]), np.ascontiguousarray(T, float),
                      float(lo[0]), float(lo[1]), float(cell_m), height, rgb)  # fmt: skip
-    seen = np.isfinite(height)
-    filled = ndimage.maximum_filter(np.where(seen, height, -np.inf), size=5)
-    hole = ~seen & np.isfinite(filled) & (ndimage.uniform_filter(seen.astype(float), 5) > 0.5)
-    if hole.any():
-        height[hole] = filled[hole]
-        rgb[hole] = ndimage.maximum_filter(rgb, size=(5, 5, 1))[hole]
+    height = _fill_dropouts(height, rgb)
     height[~np.isfinite(height)] = np.nan
     return HeightMap((float(lo[0]), float(lo[1])), float(cell_m), height.astype(np.float32), rgb)
+
+
+@numba.njit(cache=True, nogil=True)
+def _fill_dropouts(height, rgb):  # pragma: no cover
+    """``height`` (H, W, -inf unseen) with every unseen cell that has more than half of its
+    5 x 5 neighbourhood seen given the lowest seen neighbour's height and color (in ``rgb``,
+    in place): a dropout beside an edge is the shadow of the higher side on the lower, and
+    the highest neighbour would stand a phantom of the higher item over the lower surface,
+    where a grasp closes on air. Decided on the cells seen before any filling."""
+    n_rows, n_cols = height.shape
+    out = height.copy()
+    for i in range(n_rows):
+        for j in range(n_cols):
+            if np.isfinite(height[i, j]):
+                continue
+            seen, low, low_i, low_j = 0, np.inf, -1, -1
+            for a in range(max(0, i - 2), min(n_rows, i + 3)):
+                for b in range(max(0, j - 2), min(n_cols, j + 3)):
+                    h = height[a, b]
+                    if np.isfinite(h):
+                        seen += 1
+                        if h < low:
+                            low, low_i, low_j = h, a, b
+            if seen > 12:
+                out[i, j] = low
+                rgb[i, j, :] = rgb[low_i, low_j, :]
+    return out
 
 
 @numba.njit(cache=True, nogil=True)
