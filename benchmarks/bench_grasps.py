@@ -1,29 +1,41 @@
-"""Grasp outcomes in the physics by predicted quality, on sparse and dense piles (issue 17).
+"""Grasp outcomes in the physics by predicted quality, on sparse and dense piles (issues 17
+and 28): the geometric quality against the learned chance of success.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_grasps.py [--worlds 3]
-        [--per-bin 8] [--seed 0] [--soft]
+        [--per-bin 8] [--seed 0] [--soft] [--sheet empty_grasps.png]
 
 For each pile density (sparse: one pile of 10 items on 60 x 60 cm; dense: the paper's 42
-items in 3 piles), ``worlds`` seeded worlds; in each, the analytic grasp map of the view
-from 0.6 m over the workspace's center, and up to ``per-bin`` grasps drawn at random among
-the item cells in each 0.2-wide quality bin. Every grasp runs on its own copy of the
-settled world, so none disturbs another. A grasp succeeds when the gripper carries at
-least one item to the bin (ground truth). Prints per density and bin the grasps, the
-success rate and its 95 % Wilson interval, then the rate at quality >= tau = 0.8, and the
-median wall time of a grasp. ``--soft`` builds the same worlds with soft items
-(``soft_items``: gloves, socks, beanies and stuffed animals articulated).
+items in 3 piles), ``worlds`` seeded worlds; in each, the view from 0.6 m over the
+workspace's center, its geometric grasp map (``learned_success = false``) and the default
+one (the grasp-success model's chance). Two sets of grasps run, each on its own copy of
+the settled world, so none disturbs another:
+
+- up to ``per-bin`` grasps drawn at random among the item cells in each 0.2-wide bin of
+  geometric quality: the success rate by bin of either prediction, with its 95 % Wilson
+  interval (a reliability table);
+- for every segment, the grasp each predictor would take (its highest cell in the
+  segment): the success rate of the chosen grasps, before (geometric) and after (learned).
+
+A grasp succeeds when the gripper carries at least one item to the bin (ground truth).
+Also the median wall time of a grasp. ``--soft`` builds the same worlds with soft items
+(``soft_items``: gloves, socks, beanies and stuffed animals articulated). The worlds are
+not table1's, on which the model was fitted. ``--sheet`` draws a few of the empty grasps
+of each cause (:mod:`fusebot.bench.grasp_causes`).
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 import fusebot.sim  # noqa: F401  (GL backend)
+from fusebot.bench.grasp_causes import EmptyCause, empty_cause
 from fusebot.geometry import pose_look_down
-from fusebot.perception import AnalyticGrasps
+from fusebot.perception import AnalyticGrasps, DepthSegmenter
 from fusebot.robot import GraspCommand
 from fusebot.search.episode import workspace_heightmap
 from fusebot.sim.gripper import execute_grasp
@@ -54,29 +66,104 @@ def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
     return center - half, center + half
 
 
-def grasp_outcomes(scenario: Scenario, per_bin: int, rng: np.random.Generator):
-    """(quality, success, wall seconds) of the grasps drawn in ``scenario``'s world."""
-    out = []
+def _command(hm, grasps, r: int, c: int) -> GraspCommand:
+    x, y = hm.xy_m(np.array([r]), np.array([c]))[0]
+    return GraspCommand((float(x), float(y), grasps.grasp_height_m(hm, r, c)),
+                        float(grasps.angle_rad[r, c]), float(grasps.width_m[r, c]))  # fmt: skip
+
+
+#: Half-edge of an empty grasp's picture on the sheet, cells of the height map.
+PICTURE_HALF = 20
+
+
+@dataclass
+class Empty:
+    """An empty grasp for the picture sheet: its cause, the (2H, 2H, 3) color crop of the
+    height map around it, and the finger pads' (2, 2) crop pixel positions."""
+
+    cause: EmptyCause
+    rgb: np.ndarray
+    fingers: np.ndarray
+
+
+def grasp_outcomes(scenario: Scenario, per_bin: int, rng: np.random.Generator,
+                   empties: list[Empty]):  # fmt: skip
+    """Of the grasps in ``scenario``'s world: the drawn ones as (geometric quality, learned
+    chance, success, wall seconds), and the chosen ones as (geometric's success, learned's
+    success) per segment; every empty one goes to ``empties``."""
+    drawn, chosen = [], []
     with SimRobot(scenario) as robot:
         ws = robot.workspace
         robot.move_camera(pose_look_down(ws.center_m + [0.0, 0.0, 0.6]))
         hm = workspace_heightmap(robot.capture(), ws, 0.004)
-        grasps = AnalyticGrasps().predict(hm)
+        geometric = AnalyticGrasps(learned_success=False).predict(hm)
+        learned = AnalyticGrasps().predict(hm)
+
+        def succeeds(grasps, r: int, c: int) -> tuple[bool, float]:
+            world = robot.generated.world.copy()
+            t0 = time.perf_counter()
+            command = _command(hm, grasps, r, c)
+            outcome = execute_grasp(world, command, SettleTolerance())
+            if not outcome.lifted:
+                empties.append(_picture(hm, command, r, c, empty_cause(outcome, command)))
+            return bool(outcome.lifted), time.perf_counter() - t0
+
         items = np.isfinite(hm.height_m) & (np.nan_to_num(hm.height_m) > 0.01)
         for lo, hi in zip(BINS[:-1], BINS[1:], strict=True):
-            rows, cols = np.nonzero(items & (grasps.quality >= lo) & (grasps.quality < hi))
+            rows, cols = np.nonzero(items & (geometric.quality >= lo) & (geometric.quality < hi))
             for k in rng.permutation(len(rows))[:per_bin]:
                 r, c = rows[k], cols[k]
-                x, y = hm.xy_m(np.array([r]), np.array([c]))[0]
-                command = GraspCommand((float(x), float(y), grasps.grasp_height_m(hm, r, c)),
-                                       float(grasps.angle_rad[r, c]),
-                                       float(grasps.width_m[r, c]))  # fmt: skip
-                world = robot.generated.world.copy()
-                t0 = time.perf_counter()
-                outcome = execute_grasp(world, command, SettleTolerance())
-                out.append((float(grasps.quality[r, c]), bool(outcome.lifted),
-                            time.perf_counter() - t0))  # fmt: skip
-    return out
+                drawn.append((float(geometric.quality[r, c]), float(learned.quality[r, c]),
+                              *succeeds(geometric, r, c)))  # fmt: skip
+        labels = DepthSegmenter().segment(hm)
+        for m in np.unique(labels[labels > 0]):
+            before, after = (np.unravel_index(np.argmax(np.where(labels == m, g.quality, -1.0)),
+                                              hm.height_m.shape) for g in (geometric, learned))
+            if geometric.quality[before] > 0:
+                chosen.append((succeeds(geometric, *before)[0], succeeds(learned, *after)[0]))
+    return drawn, chosen
+
+
+def _picture(hm, command: GraspCommand, r: int, c: int, cause: EmptyCause) -> Empty:
+    h = PICTURE_HALF
+    rgb = np.pad(hm.rgb, ((h, h), (h, h), (0, 0)))[r : r + 2 * h, c : c + 2 * h]
+    half = (command.opening_m / 2 + 0.006) / hm.cell_m
+    along = np.array([np.cos(command.yaw_rad), np.sin(command.yaw_rad)]) * half  # (col, row)
+    fingers = np.array([[h + along[0], h + along[1]], [h - along[0], h - along[1]]])
+    return Empty(cause, rgb, fingers)
+
+
+def picture_sheet(empties: list[Empty], path: Path, per_cause: int = 4) -> None:
+    """A few empty grasps of each cause: the height map's colors around the grasp point
+    (16 cm square, seen from above), the finger pads as white bars, a cross at the point."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    causes = [c for c in EmptyCause if any(e.cause is c for e in empties)]
+    fig, axes = plt.subplots(len(causes), per_cause, figsize=(2.2 * per_cause,
+                                                              2.3 * len(causes)), squeeze=False)
+    for row, cause in zip(axes, causes, strict=True):
+        shown = [e for e in empties if e.cause is cause][:per_cause]
+        for k, ax in enumerate(row):
+            ax.set_axis_off()
+            if k < len(shown):
+                e = shown[k]
+                ax.imshow(e.rgb, origin="lower")
+                ax.plot(*e.fingers.T, "w|", markersize=14, markeredgewidth=4)
+                ax.plot(PICTURE_HALF, PICTURE_HALF, "w+", markersize=8)
+        count = sum(e.cause is cause for e in empties)
+        row[0].set_title(f"{cause.value} ({count})", loc="left", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _rate(ok: np.ndarray) -> str:
+    low, high = wilson(int(ok.sum()), int(ok.size))
+    rate = ok.mean() if ok.size else float("nan")
+    return f"{ok.size:3d} grasps, success {rate:.2f} [{low:.2f}, {high:.2f}]"
 
 
 def main() -> None:
@@ -85,27 +172,33 @@ def main() -> None:
     parser.add_argument("--per-bin", type=int, default=8)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--soft", action="store_true", help="soft items (soft_items = true)")
+    parser.add_argument("--sheet", type=Path, help="write a picture sheet of empty grasps")
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
+    empties: list[Empty] = []
     for density in ("sparse", "dense"):
-        results = []
+        drawn, chosen = [], []
         for k in range(args.worlds):
             scenario = densities(args.seed * 1000 + k, args.soft)[density]
-            results += grasp_outcomes(scenario, args.per_bin, rng)
-        q = np.array([r[0] for r in results])
-        ok = np.array([r[1] for r in results])
-        print(f"{density}: {len(results)} grasps in {args.worlds} worlds")
-        for lo, hi in zip(BINS[:-1], BINS[1:], strict=True):
-            sel = (q >= lo) & (q < hi)
-            low, high = wilson(int(ok[sel].sum()), int(sel.sum()))
-            rate = ok[sel].mean() if sel.any() else float("nan")
-            print(f"  quality [{lo:.1f}, {min(hi, 1.0):.1f}): {sel.sum():3d} grasps, success "
-                  f"{rate:.2f} [{low:.2f}, {high:.2f}]")  # fmt: skip
-        sel = q >= TAU
-        low, high = wilson(int(ok[sel].sum()), int(sel.sum()))
-        print(f"  quality >= tau {TAU}: {sel.sum()} grasps, success {ok[sel].mean():.2f} "
-              f"[{low:.2f}, {high:.2f}]")  # fmt: skip
-        print(f"  grasp wall time, median: {np.median([r[2] for r in results]):.2f} s")
+            d, c = grasp_outcomes(scenario, args.per_bin, rng, empties)
+            drawn, chosen = drawn + d, chosen + c
+        q, p, ok, wall = (np.array(v) for v in zip(*drawn, strict=True))
+        print(f"{density}: {len(drawn)} drawn grasps in {args.worlds} worlds")
+        for name, pred in (("geometric quality", q), ("learned chance", p)):
+            print(f"  by {name}:")
+            for lo, hi in zip(BINS[:-1], BINS[1:], strict=True):
+                sel = (pred >= lo) & (pred < hi)
+                mean = f"mean {pred[sel].mean():.2f}, " if sel.any() else ""
+                print(f"    [{lo:.1f}, {min(hi, 1.0):.1f}): {mean}{_rate(ok[sel])}")
+            print(f"    >= tau {TAU}: {_rate(ok[pred >= TAU])}")
+        before, after = (np.array(v, bool) for v in zip(*chosen, strict=True))
+        print(f"  each segment's chosen grasp ({len(chosen)} segments):")
+        print(f"    geometric (before): {_rate(before)}")
+        print(f"    learned (after):    {_rate(after)}")
+        print(f"  grasp wall time, median: {np.median(wall):.2f} s")
+    if args.sheet:
+        picture_sheet(empties, args.sheet)
+        print(f"wrote {args.sheet}")
 
 
 if __name__ == "__main__":

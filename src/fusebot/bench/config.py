@@ -14,7 +14,8 @@ Sections (all optional; a field left out keeps its default):
     [episode]                 # fusebot.search.episode.EpisodeConfig: limits and perception
     [episode.localizer]       # fusebot.rf.LocalizerConfig: the searcher's localizer
     [perception.segmenter]    # fusebot.perception.DepthSegmenter
-    [perception.grasps]       # fusebot.perception.AnalyticGrasps
+    [perception.grasps]       # fusebot.perception.AnalyticGrasps (learned_success = false:
+                              # the geometric quality, without the grasp-success model)
     [perception.detector]     # fusebot.perception.RedDetector
 
 The world's sections (reader, channel, depth noise, motion, faults) and the searcher's (episode,
