@@ -5,7 +5,10 @@
 Reads every grasp of the given episode files (``fusebot bench`` records each action's
 ``lifted`` items and, for an empty grasp, its ``empty_cause``, told from the physics by
 :func:`fusebot.bench.grasp_causes.empty_cause`) and prints per policy the grasps, the
-share that lifted nothing, and that share split by cause (in percent of all its grasps).
+share that lifted nothing, and that share split by cause (in percent of all its grasps);
+then per policy the episodes, how the failed ones ended (``failure_reason``) and the
+median ``planning_time_s`` of an action (the searcher's whole step: perception, map
+update, RF tracking, the choice).
 """
 
 from __future__ import annotations
@@ -14,23 +17,35 @@ import argparse
 import json
 from collections import Counter, defaultdict
 
+import numpy as np
+
 from fusebot.bench.grasp_causes import EmptyCause
 
 
-def tally(paths: list[str]) -> dict[str, Counter]:
-    """{policy: Counter of "grasps", "empty" and each cause's value}."""
+def tally(paths: list[str]) -> tuple[dict[str, Counter], dict[str, Counter], dict[str, list]]:
+    """Per policy: a Counter of "grasps", "empty" and each cause's value; a Counter of
+    "episodes", "solved" and each failure reason; every action's planning seconds."""
     counts: dict[str, Counter] = defaultdict(Counter)
+    endings: dict[str, Counter] = defaultdict(Counter)
+    planning: dict[str, list] = defaultdict(list)
     for path in paths:
         with open(path) as f:
             for line in f:
                 record = json.loads(line)
-                for action in (record.get("result") or {}).get("actions", []):
-                    c = counts[record["policy"]]
+                result = record.get("result")
+                if not result:
+                    continue
+                policy = record["policy"]
+                endings[policy]["episodes"] += 1
+                endings[policy][result["failure_reason"] or "solved"] += 1
+                for action in result["actions"]:
+                    c = counts[policy]
                     c["grasps"] += 1
+                    planning[policy].append(action["planning_time_s"])
                     if not action["lifted"]:
                         c["empty"] += 1
                         c[action.get("empty_cause") or "unrecorded"] += 1
-    return counts
+    return counts, endings, planning
 
 
 def main() -> None:
@@ -38,7 +53,7 @@ def main() -> None:
     p.add_argument("episodes", nargs="+", help="episodes.jsonl files of benchmark runs")
     p.add_argument("--markdown", action="store_true", help="a Markdown table")
     args = p.parse_args()
-    counts = tally(args.episodes)
+    counts, endings, planning = tally(args.episodes)
     causes = [c.value for c in EmptyCause]
     if any(c["unrecorded"] for c in counts.values()):
         causes.append("unrecorded")
@@ -56,6 +71,13 @@ def main() -> None:
             for name, share, k in zip(causes, shares, causes, strict=True):
                 if c[k]:
                     print(f"  {share:5.1f} %  {c[k]:4d}  {name}")
+
+    print()
+    for policy, e in sorted(endings.items()):
+        ends = ", ".join(f"{n} {reason}" for reason, n in e.most_common()
+                         if reason not in ("episodes", "solved"))  # fmt: skip
+        print(f"{policy}: {e['solved']} / {e['episodes']} solved; failed: {ends or 'none'}; "
+              f"planning per action, median {np.median(planning[policy]):.3f} s")
 
 
 if __name__ == "__main__":

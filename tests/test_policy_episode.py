@@ -1,5 +1,7 @@
 """Alg. 1: the scoring equations, the tau fallback, the episode limits, an end-to-end run."""
 
+import time
+
 import numpy as np
 import pytest
 from conftest import write_small_scenario
@@ -151,6 +153,26 @@ def test_fifteen_grasp_actions_end_the_episode():
     assert robot.grasps == 15 and result.n_actions == 15
     assert "15 grasp actions" in result.failure_reason
     assert len(result.actions) == 15 and all(a.kind == "extract" for a in result.actions)
+
+
+def test_an_actions_step_time_is_the_searchers_not_the_robots():
+    """Each action's planning_time_s covers the choice and the update after the grasp but
+    none of the robot's calls: with a grasp that takes 0.3 s, the steps still sum to less
+    than the episode's own planning time (which adds the scan's mapping)."""
+
+    class SlowGrasps(BlockRobot):
+        def grasp(self, command):
+            time.sleep(0.3)
+            return super().grasp(command)
+
+    robot = SlowGrasps(holds=False)
+    result = EpisodeResult("fusebot", "block", 0)
+    run_episode(robot, TargetDescription((0.05, 0.05, 0.05)), TagDatabase(), FuseBotPolicy(),
+                result, np.random.default_rng(0), EpisodeConfig())  # fmt: skip
+    steps = [a.planning_time_s for a in result.actions]
+    assert len(steps) == 5 and min(steps) > 0
+    assert sum(steps) < result.planning_time_s
+    assert result.robot_time_s > 5 * 0.3
 
 
 def test_perception_on_a_synthetic_height_map():

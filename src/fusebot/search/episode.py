@@ -79,7 +79,10 @@ class EpisodeConfig:
 class ActionRecord:
     """One grasp. The ground truth is filled in by the benchmark runner: ``lifted``, the
     items the grasp carried off; ``empty_cause``, why it carried none; ``truth``, how the
-    grasp went (the simulator's trace of it, items by name)."""
+    grasp went (the simulator's trace of it, items by name). ``planning_time_s`` is the
+    searcher's whole step in this machine's seconds: the choice (each look's perception and
+    map update, RF tracking, the policy) and the update after the grasp (the changed box,
+    the RF map, the next view's perception), not the robot's calls nor ``on_step``."""
 
     index: int
     kind: str  # "target" or "extract"
@@ -272,6 +275,7 @@ def run_episode(
             if on_step is not None:
                 on_step(result.n_actions, view, choice, mapping)
             feedback = robot.grasp(choice.command)
+            t_after, robot_after = time.perf_counter(), robot.robot_time_s
             result.n_actions += 1
             grasp_xy = np.asarray(choice.command.position_m[:2])
             robot.move_camera(pose_look_down(np.array([*grasp_xy, cfg.view_height_m])))
@@ -288,6 +292,7 @@ def run_episode(
             shown = perception.detector.detect(after_hm)
             visible = shown is not None
             showing = perceive(after_hm, mapping, perception, shown) if visible else None
+            step_plan += searcher_s(t_after, robot_after)
             c = choice.command
             result.actions.append(ActionRecord(
                 result.n_actions - 1, "target" if choice.mask == -1 else "extract", choice.mask,
