@@ -1,5 +1,6 @@
 """The benchmark killed with SIGKILL at several points and resumed loses and repeats no
-episode, and its summary is an uninterrupted run's; an --out it cannot write is one line."""
+episode, and its summary is an uninterrupted run's; Ctrl-C and SIGTERM end it in one line
+with 130 and 143, leaving no worker behind; an --out it cannot write is one line."""
 
 import json
 import os
@@ -81,6 +82,48 @@ def test_a_killed_bench_resumes_without_losing_or_repeating_an_episode(
     for group in ("block", "box"):
         assert summary["scenarios"][group]["fusebot"]["successes"] == \
             summarize(uninterrupted)["scenarios"][group]["fusebot"]["successes"]  # fmt: skip
+
+
+@pytest.mark.parametrize(("signum", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_an_interrupted_bench_ends_in_one_line_and_leaves_no_worker(
+        scenario_files, tmp_path, signum, code):  # fmt: skip
+    """Ctrl-C goes to the terminal's whole process group (workers included), SIGTERM to the
+    command alone; either way: its own exit code, one line, no worker left, and the
+    records written so far whole."""
+    out = tmp_path / "bench"
+    cmd = [sys.executable, "-m", "fusebot.cli", "bench", "--scenarios", *scenario_files,
+           "--policies", "fusebot", "--episodes", "2", "--workers", "2", "--out", str(out)]
+    run = subprocess.Popen(cmd, env=os.environ | {"OPENBLAS_NUM_THREADS": "1"},
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                           start_new_session=True)  # its own process group, as in a terminal
+    deadline = time.monotonic() + 120
+    while not (out / "runs.jsonl").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(3.0)  # the workers are building worlds
+    if signum == signal.SIGINT:
+        os.killpg(run.pid, signum)
+    else:
+        run.send_signal(signum)
+    err = run.communicate(timeout=60)[1].strip()
+    assert run.returncode == code, err
+    assert "Traceback" not in err and len(err.splitlines()) == 1, err
+    assert err.startswith("fusebot: ")
+    assert _group_gone(run.pid, within_s=10.0)  # no worker left (orphans are reaped by init)
+    episodes = out / "episodes.jsonl"
+    lines = episodes.read_text().splitlines() if episodes.exists() else []
+    assert all(json.loads(line)["key"] for line in lines)
+
+
+def _group_gone(pgid: int, within_s: float) -> bool:
+    """Whether process group ``pgid`` is empty within ``within_s`` seconds."""
+    deadline = time.monotonic() + within_s
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.1)
+    return False
 
 
 def test_an_out_folder_it_cannot_write_is_one_line(scenario_files, tmp_path, capsys):

@@ -655,12 +655,33 @@ def _non_negative_int(text: str) -> int:
     return value
 
 
+class _Terminated(Exception):
+    """SIGTERM, raised where the program is, so it ends as Ctrl-C does."""
+
+
+def _raise_terminated(signum, frame) -> None:
+    raise _Terminated
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run a command; a bad input ends it in one line with exit 2, Ctrl-C with 130 and
+    SIGTERM with 143 (records already written are kept; a bench resumes from them)."""
+    import signal
+    import threading
+
     args = _parser().parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")  # fmt: skip
+    on_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _raise_terminated) if on_main_thread else None
     try:
         return args.func(args)
+    except KeyboardInterrupt:
+        print("fusebot: interrupted (Ctrl-C); what had finished is kept", file=sys.stderr)
+        return 130
+    except _Terminated:
+        print("fusebot: terminated (SIGTERM); what had finished is kept", file=sys.stderr)
+        return 143
     except ValueError as err:  # ScenarioError and bad arguments found by the library
         print(f"fusebot: error: {_one_line(str(err))}", file=sys.stderr)
         return 2
@@ -668,6 +689,9 @@ def main(argv: list[str] | None = None) -> int:
         where = err.filename or ""
         print(f"fusebot: error: {_one_line(f'{err.strerror or err}: {where}')}", file=sys.stderr)
         return 2
+    finally:
+        if on_main_thread:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -220,14 +220,26 @@ def _run_local(worlds: list[list[Job]], workers: int, run_id: str | None,
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     ctx = multiprocessing.get_context("spawn")  # fresh processes: no inherited GL context
-    with ProcessPoolExecutor(workers, mp_context=ctx) as pool:
-        futures = [pool.submit(run_world, w, run_id) for w in worlds]
-        try:
-            for f in as_completed(futures):
-                yield f.result()
-        finally:
-            for f in futures:
-                f.cancel()
+    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_leave_interrupts_to_parent)
+    futures = [pool.submit(run_world, w, run_id) for w in worlds]
+    try:
+        for f in as_completed(futures):
+            yield f.result()
+    except BaseException:  # an error, Ctrl-C or SIGTERM: no episode in flight outlives it
+        pool.shutdown(wait=False, cancel_futures=True)
+        for child in multiprocessing.active_children():
+            child.terminate()
+        raise
+    pool.shutdown()
+
+
+def _leave_interrupts_to_parent() -> None:
+    """A worker ignores Ctrl-C (the terminal sends it to the whole process group): the
+    parent decides, and terminates the workers, so an interrupt prints no trace per
+    worker."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def loopback_ray() -> None:
