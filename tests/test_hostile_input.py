@@ -104,3 +104,47 @@ def test_bad_command_lines_end_in_one_line_and_code_2(capsys, argv):
         raise SystemExit(code)
     err = capsys.readouterr().err
     assert stop.value.code == 2 and one_line(err), err
+
+
+def _limited_address_space(limit_bytes: int):
+    """A ``preexec_fn`` capping the child's address space (``ulimit -v``)."""
+    import resource
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (limit_bytes, limit_bytes))
+
+    return limit
+
+
+@pytest.mark.parametrize("argv", [
+    ["map", "--voxel", "0.0005"],  # took the whole machine's memory
+    ["map", "--voxel", "0.001"],  # a NumPy allocation traceback
+    ["bench", "--suite", "table1", "--episodes", "1000000000"],  # grew 60 MB/s in silence
+])  # fmt: skip
+def test_sizes_beyond_the_limits_are_refused_at_once_within_6_gb(argv, tmp_path):
+    """Under a 6 GB address space: refused in one line naming the argument and the size it
+    would have taken, in seconds, before any world is built and nothing written."""
+    import subprocess
+    import sys
+    import time
+
+    t0 = time.monotonic()
+    command = [sys.executable, "-m", "fusebot.cli", *argv, "--out", str(tmp_path / "out")]
+    run = subprocess.run(command, capture_output=True, text=True, timeout=60, cwd=tmp_path,
+                         preexec_fn=_limited_address_space(6 * 2**30))  # fmt: skip
+    assert run.returncode == 2 and one_line(run.stderr), run.stderr
+    assert "--voxel" in run.stderr or "--episodes" in run.stderr
+    assert time.monotonic() - t0 < 30
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_voxel_grid_is_sized_before_it_is_made():
+    from fusebot.geometry import VoxelGrid
+    from fusebot.geometry.voxels import MAX_VOXELS
+
+    side = round(MAX_VOXELS ** (1 / 3)) - 1
+    assert VoxelGrid.covering((0, 0, 0), (side, side, side), 1.0).shape == (side,) * 3
+    for make in (lambda: VoxelGrid.covering((0, 0, 0), (1, 1, 0.4), 1e-4),
+                 lambda: VoxelGrid((0.0, 0.0, 0.0), 0.01, (10**6, 10**6, 10**6))):  # fmt: skip
+        with pytest.raises(ValueError, match=r"voxel_size_m: .* voxels \(about .* GiB"):
+            make()

@@ -118,6 +118,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     console = Console()
     scenario = load_scenario(args.scenario, seed=args.seed)
     (policy,) = parse_policies(args.policy)
+    config = _run_config(args, scenario.workspace)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     truth: dict = {}
@@ -137,7 +138,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     wrap = None if recorder is None else partial(_recording_robot, recorder=recorder)
     with console.status(f"{scenario.name} seed {scenario.seed}: build, scan, map, search"):
-        result = run_sim_episode(scenario, policy, _run_config(args), on_step=on_step,
+        result = run_sim_episode(scenario, policy, config, on_step=on_step,
                                  truth_hook=remember_truth, wrap_robot=wrap)  # fmt: skip
     if recorder is not None:
         recorder.close()
@@ -170,12 +171,14 @@ def _cmd_map(args: argparse.Namespace) -> int:
             from fusebot.adapters.rosbag import BagRobot
 
             robot = BagRobot(args.bag)
+            _check_voxel(robot.workspace, args.voxel, "--voxel")
             target, database, truth = robot.target, robot.database, None
             source = f"the bag {args.bag}"
         else:
             from fusebot.sim.scenario import load_scenario
 
             scenario = load_scenario(args.scenario, seed=args.seed)
+            _check_voxel(scenario.workspace, args.voxel, "--voxel")  # before the build
             with console.status(f"building {scenario.name} (seed {scenario.seed})"):
                 robot = stack.enter_context(config.sim_robot(scenario))
             target, database = robot.target_description(), robot.tag_database()
@@ -214,6 +217,17 @@ def _cmd_map(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_voxel(workspace, voxel_size_m: float, name: str) -> None:
+    """Refuse a voxel size whose grid over ``workspace`` would be too large, naming the
+    argument or field ``name``, before anything is built."""
+    from fusebot.search.scan import workspace_grid
+
+    try:
+        workspace_grid(workspace, voxel_size_m)
+    except ValueError as err:
+        raise ValueError(f"{name}: {err}") from None
+
+
 def _episode_arguments(s: argparse.ArgumentParser) -> None:
     """The arguments of one simulated episode: scenario, seed, policy, reader."""
     s.add_argument("--scenario", default="paper-2piles-20", help="bundled name or TOML file")
@@ -234,14 +248,17 @@ def _settings_arguments(s: argparse.ArgumentParser) -> None:
                    help="every other setting (fusebot.bench.config), e.g. the localizer's")
 
 
-def _run_config(args: argparse.Namespace):
+def _run_config(args: argparse.Namespace, *workspaces):
     """The run's settings: ``--config``'s file (default: the benchmark's), its reader
-    replaced by ``--reader`` when given."""
+    replaced by ``--reader`` when given; its voxel size checked on every one of the
+    ``workspaces`` the run will map, before any world is built."""
     import dataclasses
 
     from fusebot.bench.config import RunConfig, load_config
 
     config = load_config(args.config) if args.config else RunConfig()
+    for workspace in workspaces:
+        _check_voxel(workspace, config.episode.voxel_size_m, "[episode] voxel_size_m")
     return config if args.reader is None else dataclasses.replace(config, reader=args.reader)
 
 
@@ -256,14 +273,14 @@ def _cmd_record(args: argparse.Namespace) -> int:
     console = Console()
     scenario = load_scenario(args.scenario, seed=args.seed)
     (policy,) = parse_policies(args.policy)
+    config = _run_config(args, scenario.workspace)
     with BagWriter(args.out) as writer:
         def recording(robot):
             return BagRecordingRobot(robot, writer, robot.target_description(),
                                      robot.tag_database())  # fmt: skip
 
         with console.status(f"{scenario.name} seed {scenario.seed}: the episode, recorded"):
-            result = run_sim_episode(scenario, policy, _run_config(args),
-                                     wrap_robot=recording)  # fmt: skip
+            result = run_sim_episode(scenario, policy, config, wrap_robot=recording)
     verdict = "retrieved the target" if result.success else f"failed: {result.failure_reason}"
     console.print(f"{verdict} in {result.n_actions} actions; wrote the bag {args.out} (replay "
                   f"its scan: fusebot map --bag {args.out})")  # fmt: skip
@@ -461,11 +478,14 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     policies = parse_policies(args.policies) if args.policies else list(suite.policies)
     groups = parse_names(args.groups, "groups", suite.groups) if args.groups else suite.groups
     out = Path(args.out or f"out/bench/{suite.name}")
-    config = _run_config(args)
+    if args.episodes > MAX_EPISODES:
+        raise ValueError(f"--episodes: at most {MAX_EPISODES} per group, got {args.episodes} "
+                         "(a run resumes: add episodes later with a larger count)")  # fmt: skip
+    drawn = [(g, k, sc) for g, k, sc in suite.scenarios(args.episodes, args.seed) if g in groups]
+    workspaces = {tuple(sc.workspace_size_m): sc.workspace for *_, sc in drawn}
+    config = _run_config(args, *workspaces.values())
     jobs = [Job(suite.name, args.seed, group, k, scenario, tuple(policies),
-                suite.configure(group, config))
-            for group, k, scenario in suite.scenarios(args.episodes, args.seed)
-            if group in groups]  # fmt: skip
+                suite.configure(group, config)) for group, k, scenario in drawn]  # fmt: skip
     episodes = out / "episodes.jsonl"
     already = {r["key"] for r in read_records(episodes)}
     todo = sum(j.key(p) not in already for j in jobs for p in j.policies)
@@ -628,6 +648,9 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+#: The most episodes per group ``fusebot bench`` takes: its jobs are drawn before it starts,
+#: and 10,000 episodes of a policy are about two days of this machine.
+MAX_EPISODES = 10_000
 #: The world's reader models (fusebot.sim.reader.READERS, the default first), for
 #: ``--reader``; kept here so that parsing imports no simulator.
 READER_NAMES = ("fcc", "etsi", "idealized")

@@ -2,9 +2,16 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+
+#: The most voxels a grid may have. Every map keeps several arrays over its grid (about 8
+#: bytes a voxel each), so a grid is sized before any is allocated and refused above this:
+#: 10 million voxels is a 1 x 1 x 0.4 m workspace at 3.5 mm. Raise it for a machine that
+#: holds more.
+MAX_VOXELS = 10_000_000
 
 
 @dataclass(frozen=True)
@@ -26,6 +33,7 @@ class VoxelGrid:
             raise ValueError(f"shape: expected 3 positive sizes, got {self.shape}")
         if len(self.origin_m) != 3 or not np.all(np.isfinite(self.origin_m)):
             raise ValueError(f"origin_m: expected 3 finite numbers, got {self.origin_m}")
+        _check_size(math.prod(float(n) for n in self.shape), self.voxel_size_m)
 
     @classmethod
     def covering(cls, lower_m, upper_m, voxel_size_m: float) -> VoxelGrid:
@@ -40,7 +48,9 @@ class VoxelGrid:
         if voxel_size_m > float(np.min(hi - lo)):
             raise ValueError(f"voxel_size_m: {voxel_size_m} m is larger than the box's "
                              f"smallest side, {float(np.min(hi - lo)):.3g} m")  # fmt: skip
-        shape = np.maximum(np.ceil((hi - lo) / voxel_size_m - 1e-9).astype(int), 1)
+        sides = np.maximum(np.ceil((hi - lo) / voxel_size_m - 1e-9), 1.0)
+        _check_size(math.prod(sides.tolist()), voxel_size_m)  # before an integer overflows
+        shape = sides.astype(int)
         return cls(tuple(float(v) for v in lo), float(voxel_size_m), tuple(int(n) for n in shape))
 
     def centers_m(self, box: tuple[slice, slice, slice] | None = None) -> np.ndarray:
@@ -70,3 +80,12 @@ class VoxelGrid:
     def points_from_indices(self, indices: np.ndarray) -> np.ndarray:
         """(N, 3) world centers of (N, 3) voxel indices."""
         return self.origin_m + (np.asarray(indices) + 0.5) * self.voxel_size_m
+
+
+def _check_size(n_voxels: float, voxel_size_m: float) -> None:
+    """Refuse a grid of more than :data:`MAX_VOXELS`, saying what it would have taken."""
+    if n_voxels > MAX_VOXELS:
+        raise ValueError(
+            f"voxel_size_m: {voxel_size_m:.3g} m makes {n_voxels:.3g} voxels (about "
+            f"{n_voxels * 8 / 2**30:.3g} GiB per map array); at most {MAX_VOXELS:.3g} "
+            f"(fusebot.geometry.voxels.MAX_VOXELS): a larger voxel, or a smaller box")
