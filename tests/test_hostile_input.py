@@ -5,7 +5,9 @@ import argparse
 import json
 import math
 import os
+from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -148,3 +150,46 @@ def test_a_voxel_grid_is_sized_before_it_is_made():
                  lambda: VoxelGrid((0.0, 0.0, 0.0), 0.01, (10**6, 10**6, 10**6))):  # fmt: skip
         with pytest.raises(ValueError, match=r"voxel_size_m: .* voxels \(about .* GiB"):
             make()
+
+
+def _bad_weights(folder, kind: str) -> dict[str, str]:
+    """Weight files a user plausibly has, of the edge or grasp-success ``kind``: cut short,
+    not an archive, a directory, NaN, a zero spread, a wrong shape, missing."""
+    from fusebot.perception import edge_model, grasp_success
+
+    module = edge_model if kind == "edge" else grasp_success
+    good = (edge_model.load_edge_model() if kind == "edge"
+            else grasp_success.load_grasp_success())  # fmt: skip
+    arrays = {k: np.asarray(v, float) for k, v in vars(good).items()}
+    shipped = Path(module.__file__).parent / module.DEFAULT_WEIGHTS
+    files = {"cut short": shipped.read_bytes()[:300], "not an archive": b"junk\n"}
+    paths = {}
+    for name, data in files.items():
+        paths[name] = folder / f"{kind}_{len(paths)}.npz"
+        paths[name].write_bytes(data)
+    paths["a directory"] = folder / f"{kind}_dir.npz"
+    paths["a directory"].mkdir()
+    first = next(k for k, v in arrays.items() if v.ndim == 2 or k == "weights")
+    for name, change in (("NaN", {first: arrays[first] * np.nan}),
+                         ("zero spread", {"std": arrays["std"] * 0}),
+                         ("a wrong shape", {first: arrays[first][..., :3]})):  # fmt: skip
+        paths[name] = folder / f"{kind}_{len(paths)}.npz"
+        np.savez(paths[name], features=np.array(module.FEATURES), **(arrays | change))
+    paths["missing"] = folder / "nowhere.npz"
+    return {k: str(v) for k, v in paths.items()}
+
+
+@pytest.mark.parametrize(("kind", "section", "field"), [
+    ("edge", "perception.segmenter", "edge_weights"),
+    ("grasp", "perception.grasps", "success_weights"),
+])  # fmt: skip
+def test_a_bad_weights_file_is_refused_before_any_world_is_built(tmp_path, capsys, kind,
+                                                                 section, field):  # fmt: skip
+    for problem, path in _bad_weights(tmp_path, kind).items():
+        config = tmp_path / "config.toml"
+        config.write_text(f'[{section}]\n{field} = "{path}"\n')
+        out = tmp_path / "demo"
+        assert main(["demo", "--config", str(config), "--out", str(out)]) == 2, problem
+        err = capsys.readouterr().err
+        assert one_line(err) and "weights:" in err and path in err, (problem, err)
+        assert not out.exists(), problem

@@ -19,6 +19,8 @@ from pathlib import Path
 import numpy as np
 from scipy.special import expit
 
+from fusebot.perception.weights_file import read_weights
+
 #: What each edge is described by, in this order (heights in meters; colors as r, g, b
 #: in [0, 1]; chromaticity is the color over r + g + b, so shading divides out).
 FEATURES = (
@@ -129,18 +131,13 @@ class EdgeModel:
         """Read weights written by :meth:`save`.
 
         Raises:
-            ValueError: not such a file, or trained on other features.
+            ValueError: not such a file, trained on other features, or weights of other
+                shapes or not finite (:func:`~fusebot.perception.weights_file.read_weights`).
         """
-        try:
-            with np.load(path, allow_pickle=False) as f:
-                names = tuple(str(n) for n in f["features"])
-                arrays = {k: f[k].astype(float) for k in ("mean", "std", "w1", "b1", "w2")}
-                b2 = float(f["b2"])
-        except (OSError, KeyError, ValueError) as err:
-            raise ValueError(f"weights: {path} is not an edge model ({err})") from None
-        if names != FEATURES:
-            raise ValueError(f"weights: {path} expects features {names}, not {FEATURES}")
-        return cls(b2=b2, **arrays)
+        a = read_weights(path, "an edge model", FEATURES,
+                         {"mean": ("F",), "std": ("F",), "w1": ("F", "K"), "b1": ("K",),
+                          "w2": ("K",), "b2": ()})  # fmt: skip
+        return cls(a["mean"], a["std"], a["w1"], a["b1"], a["w2"], float(a["b2"]))
 
 
 @cache

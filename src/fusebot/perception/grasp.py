@@ -69,6 +69,10 @@ class AnalyticGrasps:
     learned_success: bool = True
     success_weights: str | None = None
 
+    def __post_init__(self) -> None:
+        if self.learned_success and self.success_weights is not None:
+            load_grasp_success(self.success_weights)  # a bad file is refused now
+
     def predict(self, heightmap: HeightMap) -> GraspMap:
         geometric = self.geometric(heightmap)
         if not self.learned_success:

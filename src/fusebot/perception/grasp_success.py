@@ -24,6 +24,7 @@ from scipy import ndimage
 from scipy.special import expit
 
 from fusebot.perception.heightmap import HeightMap
+from fusebot.perception.weights_file import read_weights
 
 #: What each cell's grasp is described by, in this order (heights in meters; "within" a
 #: square of that half-edge).
@@ -107,18 +108,12 @@ class GraspSuccessModel:
         """Read weights written by :meth:`save`.
 
         Raises:
-            ValueError: not such a file, or fitted on other features.
+            ValueError: not such a file, fitted on other features, or weights of other
+                shapes or not finite (:func:`~fusebot.perception.weights_file.read_weights`).
         """
-        try:
-            with np.load(path, allow_pickle=False) as f:
-                names = tuple(str(n) for n in f["features"])
-                arrays = {k: f[k].astype(float) for k in ("mean", "std", "weights")}
-                bias = float(f["bias"])
-        except (OSError, KeyError, ValueError) as err:
-            raise ValueError(f"weights: {path} is not a grasp-success model ({err})") from None
-        if names != FEATURES:
-            raise ValueError(f"weights: {path} expects features {names}, not {FEATURES}")
-        return cls(bias=bias, **arrays)
+        a = read_weights(path, "a grasp-success model", FEATURES,
+                         {"mean": ("F",), "std": ("F",), "weights": ("F",), "bias": ()})
+        return cls(a["mean"], a["std"], a["weights"], float(a["bias"]))
 
 
 @cache

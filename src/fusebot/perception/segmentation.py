@@ -67,6 +67,8 @@ class DepthSegmenter:
             raise ValueError(f"edges: {self.edges!r} is not one of {', '.join(EDGE_RULES)}")
         if not 0.0 < self.edge_probability < 1.0:
             raise ValueError(f"edge_probability: in (0, 1), got {self.edge_probability}")
+        if self.edges == "learned" and self.edge_weights is not None:
+            load_edge_model(self.edge_weights)  # a bad file is refused now, not mid-search
 
     def segment(self, heightmap: HeightMap) -> np.ndarray:
         h = heightmap.height_m.astype(float)
