@@ -129,10 +129,12 @@ def _group_gone(pgid: int, within_s: float) -> bool:
 def test_an_out_folder_it_cannot_write_is_one_line(scenario_files, tmp_path, capsys):
     blocker = tmp_path / "a_file"
     blocker.write_text("")
-    assert main(["bench", "--scenarios", *scenario_files, "--policies", "fusebot",
-                 "--out", str(blocker / "bench")]) == 2  # fmt: skip
+    with pytest.raises(SystemExit) as stop:  # refused as the arguments are read
+        main(["bench", "--scenarios", *scenario_files, "--policies", "fusebot",
+              "--out", str(blocker / "bench")])  # fmt: skip
     err = capsys.readouterr().err.strip()
-    assert err.startswith("fusebot: error:") and "\n" not in err
+    assert stop.value.code == 2
+    assert err.startswith("fusebot bench: error: argument --out:") and "\n" not in err
 
 
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs Linux's /dev/full")

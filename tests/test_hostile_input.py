@@ -193,3 +193,22 @@ def test_a_bad_weights_file_is_refused_before_any_world_is_built(tmp_path, capsy
         err = capsys.readouterr().err
         assert one_line(err) and "weights:" in err and path in err, (problem, err)
         assert not out.exists(), problem
+
+
+@pytest.mark.parametrize("argv", [
+    ["map", "--rrd", "{dir}"], ["demo", "--rrd", "{file}/x.rrd"], ["map", "--octomap", "{dir}"],
+    ["map", "--out", "{file}"], ["demo", "--out", "{file}/sub"], ["bench", "--out", "{file}"],
+    ["scene", "--out", "{file}"], ["rfid-bench", "--out", "{file}"], ["record", "--out", "{file}"],
+    ["rf", "localize", "--reads", "r.csv", "--poses", "p.csv", "--out", "{dir}"],
+])  # fmt: skip
+def test_an_output_path_that_cannot_be_written_is_refused_before_anything_runs(
+        argv, tmp_path, capsys):  # fmt: skip
+    """A folder where a file goes, a file where a folder goes or under a file: one line
+    naming the argument, at once (before a 15-second world build, as it was)."""
+    (tmp_path / "file").write_text("")
+    argv = [a.format(dir=tmp_path, file=tmp_path / "file") for a in argv]
+    with pytest.raises(SystemExit) as stop:
+        main(argv)
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and one_line(err) and "argument --" in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]

@@ -409,6 +409,7 @@ def _cmd_rf_localize(args: argparse.Namespace) -> int:
     if args.out:
         result = {"tags": rows, "dropped_reads": dropped, "free_space": args.free_space,
                   "volume_m": [volume.lower_m, volume.upper_m]}  # fmt: skip
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)  # as every other --out
         Path(args.out).write_text(json.dumps(result, indent=2))
         console.print(f"wrote {args.out}")
     return 0
@@ -569,14 +570,14 @@ def _parser() -> argparse.ArgumentParser:
     s = sub.add_parser("scene", help="build a scenario and write pictures of the scan")
     s.add_argument("--scenario", default="paper-2piles-20", help="bundled name or TOML file")
     s.add_argument("--seed", type=_non_negative_int, default=None, help="override the seed")
-    s.add_argument("--out", default="out/scene", help="output folder")
+    s.add_argument("--out", type=_output_folder, default="out/scene", help="output folder")
     s.add_argument("--no-noise", action="store_true", help="perfect depth")
     s.set_defaults(func=_cmd_scene)
 
     s = sub.add_parser("demo", help="run one search episode and write a picture per step")
     _episode_arguments(s)
-    s.add_argument("--out", default="out/demo", help="output folder")
-    s.add_argument("--rrd", default=None, metavar="FILE.rrd",
+    s.add_argument("--out", type=_output_folder, default="out/demo", help="output folder")
+    s.add_argument("--rrd", type=_output_file, default=None, metavar="FILE.rrd",
                    help="also record the episode in 3D for Rerun")
     s.set_defaults(func=_cmd_demo)
 
@@ -584,10 +585,10 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--scenario", default="paper-2piles-20", help="bundled name or TOML file")
     s.add_argument("--seed", type=_non_negative_int, default=None, help="override the seed")
     s.add_argument("--voxel", type=_positive_float, default=0.025, help="voxel size (m)")
-    s.add_argument("--out", default="out/map", help="output folder")
-    s.add_argument("--octomap", default=None, metavar="FILE.bt",
+    s.add_argument("--out", type=_output_folder, default="out/map", help="output folder")
+    s.add_argument("--octomap", type=_output_file, default=None, metavar="FILE.bt",
                    help="also write the visual map as a binary OctoMap")
-    s.add_argument("--rrd", default=None, metavar="FILE.rrd",
+    s.add_argument("--rrd", type=_output_file, default=None, metavar="FILE.rrd",
                    help="also record the scan and the map for Rerun")
     s.add_argument("--bag", default=None, metavar="DIR",
                    help="replay a rosbag2 recording's scan instead of building a scenario")
@@ -597,7 +598,8 @@ def _parser() -> argparse.ArgumentParser:
     s = sub.add_parser("record", help="run one search episode, recording its sensor streams "
                        "as a ROS 2 bag (MCAP)")  # fmt: skip
     _episode_arguments(s)
-    s.add_argument("--out", required=True, metavar="DIR", help="the new bag directory")
+    s.add_argument("--out", type=_output_folder, required=True, metavar="DIR",
+                   help="the new bag directory")
     s.set_defaults(func=_cmd_record)
 
     s = sub.add_parser("bench", help="policies against each other on a suite of seeded worlds")
@@ -613,7 +615,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--workers", type=_positive_int, default=1, help="episodes run in parallel")
     s.add_argument("--backend", choices=("local", "ray"), default="local")
     _settings_arguments(s)
-    s.add_argument("--out", default=None, help="output folder (default out/bench/SUITE)")
+    s.add_argument("--out", type=_output_folder, default=None,
+                   help="output folder (default out/bench/SUITE)")
     s.set_defaults(func=_cmd_bench)
 
     s = sub.add_parser("report", help="rewrite a bench folder's summary and report from its "
@@ -624,7 +627,7 @@ def _parser() -> argparse.ArgumentParser:
     s = sub.add_parser("rfid-bench", help="RFID localization accuracy in random piles")
     s.add_argument("--tags", type=_positive_int, default=50, help="tags to localize at least")
     s.add_argument("--seed", type=_non_negative_int, default=0)
-    s.add_argument("--out", default="out/rfid-bench", help="output folder")
+    s.add_argument("--out", type=_output_folder, default="out/rfid-bench", help="output folder")
     s.set_defaults(func=_cmd_rfid_bench)
 
     rf = sub.add_parser("rf", help="RFID tools for real data").add_subparsers(
@@ -643,7 +646,8 @@ def _parser() -> argparse.ArgumentParser:
                    metavar=("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
                    help="where the tags may be, m (default: 0.3 m around the antenna's path, "
                    "from the table to below it)")  # fmt: skip
-    s.add_argument("--out", default=None, help="write the estimates as JSON here")
+    s.add_argument("--out", type=_output_file, default=None,
+                   help="write the estimates as JSON here")
     s.set_defaults(func=_cmd_rf_localize)
     return p
 
@@ -666,6 +670,40 @@ def _finite_float(text: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"must be finite, got {text}")
     return value
+
+
+def _output_folder(text: str) -> str:
+    """A folder the command may write into: not a file, under a writable folder (made
+    when the command writes)."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a file, not a folder")
+    _check_writable_ancestor(path, path)
+    return text
+
+
+def _output_file(text: str) -> str:
+    """A file the command may write: not a folder, under a writable folder (made when the
+    command writes)."""
+    path = Path(text)
+    if path.is_dir() or text.endswith(("/", "\\")):
+        raise argparse.ArgumentTypeError(f"{text} is a folder, not a file")
+    _check_writable_ancestor(path.parent, path)
+    return text
+
+
+def _check_writable_ancestor(folder: Path, target: Path) -> None:
+    """``folder``'s nearest existing ancestor (itself included) is a folder we may write
+    in, so that ``target`` can be made there."""
+    import os
+
+    ancestor = folder
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise argparse.ArgumentTypeError(f"{ancestor} is a file: {target} cannot be made")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"{ancestor} is not writable")
 
 
 def _non_negative_int(text: str) -> int:
