@@ -212,3 +212,57 @@ def test_an_output_path_that_cannot_be_written_is_refused_before_anything_runs(
     err = capsys.readouterr().err
     assert stop.value.code == 2 and one_line(err) and "argument --" in err, err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
+
+
+def _episode_record(index: int) -> dict:
+    """An episode record of the shape ``fusebot bench`` writes (one grasp)."""
+    action = {"index": 0, "kind": "target", "mask": -1, "score": 1.0, "grasp_quality": 0.9,
+              "position_m": [0.0, 0.0, 0.05], "yaw_rad": 0.0, "opening_m": 0.085,
+              "holding": True, "finger_width_m": 0.05, "target_visible_after": False,
+              "planning_time_s": 0.05, "fallback": None, "lifted": ["target"]}  # fmt: skip
+    result = {"policy": "fusebot", "scenario": "s", "seed": 0, "success": True,
+              "failure_reason": None, "n_actions": 1, "oracle_actions": 1,
+              "motion_time_s": 20.0, "planning_time_s": 0.5, "actions": [action]}  # fmt: skip
+    timing = {"generate_s": 1.0, "render_s": 0.5, "physics_s": 0.5, "rf_s": 0.1,
+              "searcher_s": 0.5, "other_s": 0.1, "build_s": 5.0}  # fmt: skip
+    return {"key": f"s/0/g/{index}/fusebot", "suite": "s", "seed": 0, "group": "g",
+            "index": index, "policy": "fusebot", "error": None, "result": result,
+            "generation": {"attempts": 1}, "wall_s": 2.7, "timing": timing}  # fmt: skip
+
+
+#: Where a record may be damaged: a path of keys into it.
+RECORD_PLACES = [(), ("result",), ("timing",), ("generation",), ("result", "actions", 0)]
+
+
+@SLOW
+@given(st.lists(st.tuples(st.integers(0, 5), st.sampled_from(RECORD_PLACES),
+                          st.sampled_from([*_episode_record(0), *_episode_record(0)["result"],
+                                           "attempts", "build_s", "n_actions", "x"]),
+                          st.one_of(st.none(), VALUES)),
+                max_size=4),
+       st.lists(st.sampled_from(["", "{", "[1, 2]", "null", '{"key": 1}', "\x00"]), max_size=2))
+def test_a_report_over_any_records_is_written_or_refused_in_one_line(tmp_path_factory, damage,
+                                                                      junk):  # fmt: skip
+    """Records damaged anywhere (a field dropped or of another kind), torn lines and
+    foreign ones: the report is written from the records it can use, and says how many
+    lines it did not read; never a traceback; summary.json stays JSON (no NaN)."""
+    folder = tmp_path_factory.mktemp("report")
+    records = [_episode_record(k) for k in range(6)]
+    for index, place, key, value in damage:
+        target = records[index]
+        for step in place:  # down to the place, unless an earlier damage took it away
+            held = (isinstance(target, dict) and step in target) or (
+                isinstance(target, list) and isinstance(step, int) and step < len(target))
+            target = target[step] if held else None
+        if not isinstance(target, dict):
+            continue
+        if value is None:
+            target.pop(key, None)
+        else:
+            target[key] = value
+    lines = [json.dumps(r) for r in records] + junk
+    (folder / "episodes.jsonl").write_text("\n".join(lines) + "\n")
+    code = main(["report", str(folder)])
+    assert code == 0
+    json.loads((folder / "summary.json").read_text(), parse_constant=pytest.fail)
+    assert "# FuseBot benchmark report" in (folder / "report.md").read_text()

@@ -468,7 +468,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     from fusebot.bench.policies import parse_names, parse_policies
     from fusebot.bench.provenance import provenance
-    from fusebot.bench.runner import Job, append_record, read_records, run_jobs
+    from fusebot.bench.runner import Job, append_record, read_episodes, run_jobs
     from fusebot.bench.suites import get_suite, scenario_files_suite
     from fusebot.bench.summary import summarize
 
@@ -488,7 +488,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     jobs = [Job(suite.name, args.seed, group, k, scenario, tuple(policies),
                 suite.configure(group, config)) for group, k, scenario in drawn]  # fmt: skip
     episodes = out / "episodes.jsonl"
-    already = {r["key"] for r in read_records(episodes)}
+    records, rejected = read_episodes(episodes)
+    _say_rejected(episodes, rejected)
+    already = {r["key"] for r in records}
     todo = sum(j.key(p) not in already for j in jobs for p in j.policies)
     started, t0 = datetime.now(UTC).isoformat(timespec="seconds"), time.perf_counter()
     machine = f"{os.cpu_count()} cores, {platform.machine()}, Python {platform.python_version()}"
@@ -531,12 +533,22 @@ def _write_summary_and_report(out: Path) -> Path:
     it out, with the provenance of ``out/runs.jsonl``, as ``out/report.md`` (and its
     figures); return the report's path. Runs nothing: the records are the results."""
     from fusebot.bench.report import write_report
-    from fusebot.bench.runner import read_records
+    from fusebot.bench.runner import finite_json, read_episodes, read_records
     from fusebot.bench.summary import summarize
 
-    summary = summarize(read_records(out / "episodes.jsonl"))
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    return write_report(summary, out, read_records(out / "runs.jsonl"))
+    records, rejected = read_episodes(out / "episodes.jsonl")
+    _say_rejected(out / "episodes.jsonl", rejected)
+    summary = summarize(records)
+    text = json.dumps(finite_json(summary), indent=2, allow_nan=False)
+    (out / "summary.json").write_text(text + "\n")
+    return write_report(summary, out, read_records(out / "runs.jsonl"), rejected)
+
+
+def _say_rejected(episodes: Path, rejected: list[str]) -> None:
+    """One line on standard error for the lines of ``episodes`` no summary can use."""
+    if rejected:
+        print(f"fusebot: {len(rejected)} line(s) of {episodes} not read, first "
+              f"{_one_line(rejected[0])}", file=sys.stderr)  # fmt: skip
 
 
 class _Parser(argparse.ArgumentParser):

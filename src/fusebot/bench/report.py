@@ -101,8 +101,10 @@ def _table1_label(policy: str) -> str:
     return "FuseBot (Untagged)" if policy == "fusebot" else POLICY_LABELS.get(policy, policy)
 
 
-def write_report(summary: dict, out: Path, runs: list[dict]) -> Path:
-    """Write ``out/report.md`` (and the figures it shows) from ``summary``; return it."""
+def write_report(summary: dict, out: Path, runs: list[dict],
+                 rejected: list[str] = ()) -> Path:  # fmt: skip
+    """Write ``out/report.md`` (and the figures it shows) from ``summary``; return it.
+    ``rejected``: a note per line of the episodes file the summary could not use."""
     lines = ["# FuseBot benchmark report", "",
              "Percentiles of actions and times are over successful episodes (as in the paper); "
              "the success interval is Wilson's 95 %. The failure-penalized mean counts a failed "
@@ -115,6 +117,12 @@ def write_report(summary: dict, out: Path, runs: list[dict]) -> Path:
              "two-sided p on those.", ""]  # fmt: skip
     if runs:
         lines += _runs_section(merge_runs(runs))
+    if rejected:
+        shown = "; ".join(rejected[:10])
+        more = f"; and {len(rejected) - 10} more" if len(rejected) > 10 else ""
+        lines += ["## Records not read", "",
+                  f"**{len(rejected)} line(s) of episodes.jsonl are not in this report**: "
+                  f"{shown}{more}.", ""]  # fmt: skip
     lines += _scenarios_section(summary)
     t1 = summary.get("table1", {}).get("all", {})
     tagged = summary.get("table1-tagged", {}).get("all", {})
