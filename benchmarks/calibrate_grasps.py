@@ -4,9 +4,10 @@
 
 Reads every grasp of the given benchmark episode files (``fusebot bench`` writes them:
 each action's predicted ``grasp_quality`` and whether the gripper was ``holding``
-something after it), bins the predicted quality and prints, per bin, the grasps, the
-share that held something and the isotonic (non-decreasing) fit of those shares, then the
-knots to put in ``GraspSuccess``. Use runs of development seeds only.
+something after it), bins the predicted quality and prints, per bin, the grasps, their
+mean prediction, the share that held something and the isotonic (non-decreasing) fit of
+those shares, then the knots to put in ``GraspSuccess``. Use runs of development seeds
+only.
 """
 
 from __future__ import annotations
@@ -43,13 +44,15 @@ def main() -> None:
     index = np.clip(np.digitize(quality, edges) - 1, 0, args.bins - 1)
     count = np.bincount(index, minlength=args.bins)
     rate = np.bincount(index, weights=held, minlength=args.bins) / np.maximum(count, 1)
+    mean = np.bincount(index, weights=quality, minlength=args.bins) / np.maximum(count, 1)
     kept = count > 0
     fit = isotonic_regression(rate[kept], weights=count[kept]).x
     centers = (edges[:-1] + edges[1:])[kept] / 2
     print(f"{quality.size} grasps")
-    print(f"{'quality':>11s} {'grasps':>7s} {'held':>6s} {'isotonic':>9s}")
-    for lo, n, r, f in zip(edges[:-1][kept], count[kept], rate[kept], fit, strict=True):
-        print(f"{lo:4.2f}-{lo + 1 / args.bins:4.2f} {n:7d} {r:6.2f} {f:9.2f}")
+    print(f"{'quality':>11s} {'grasps':>7s} {'mean':>6s} {'held':>6s} {'isotonic':>9s}")
+    for lo, n, m, r, f in zip(edges[:-1][kept], count[kept], mean[kept], rate[kept], fit,
+                              strict=True):  # fmt: skip
+        print(f"{lo:4.2f}-{lo + 1 / args.bins:4.2f} {n:7d} {m:6.2f} {r:6.2f} {f:9.2f}")
     print("quality =", tuple(round(float(c), 3) for c in centers))
     print("success =", tuple(round(float(f), 2) for f in fit))
 
