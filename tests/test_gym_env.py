@@ -68,3 +68,14 @@ def test_the_example_agent_runs_episodes_to_their_end():
     env.close()
     assert summary["grasps"] >= 1
     assert summary["return"] == pytest.approx(summary["success"] - summary["grasps"] / 15)
+
+
+def test_an_action_outside_the_space_is_refused_naming_its_component():
+    env = MechanicalSearchEnv(SMALL, max_reads=512)
+    env.reset(seed=2)
+    far = np.array([5.0, 0.0, 0.02, 0.0, 0.085], np.float32)  # 5 m off the table
+    x = SMALL.workspace.x_max_m
+    with pytest.raises(ValueError, match=rf"action: x_m 5 is outside \[-{x:.4g}, {x:.4g}\]"):
+        env.step(far)
+    assert env.unwrapped._actions == 0  # nothing was grasped
+    env.close()

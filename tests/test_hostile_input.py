@@ -266,3 +266,54 @@ def test_a_report_over_any_records_is_written_or_refused_in_one_line(tmp_path_fa
     assert code == 0
     json.loads((folder / "summary.json").read_text(), parse_constant=pytest.fail)
     assert "# FuseBot benchmark report" in (folder / "report.md").read_text()
+
+
+@pytest.mark.parametrize(("config", "field"), [
+    ("[episode]\nmax_actions = 0", "episode: max_actions"),
+    ("[episode]\nmax_actions = true", "episode.max_actions"),
+    ("[episode]\nheightmap_cell_m = -0.004", "episode: heightmap_cell_m"),
+    ("[motion]\ntool_speed_m_s = -17.0", "motion: tool_speed_m_s"),
+    ("[motion]\nmove_overhead_s = -1.0", "motion: move_overhead_s"),
+])  # fmt: skip
+def test_nonsense_settings_are_refused_before_any_world_is_built(config, field, tmp_path,
+                                                                 capsys):  # fmt: skip
+    """Taken silently before: a negative tool speed reported "motion -17 s", max_actions = 0
+    searched, a TOML true counted as 1."""
+    path = tmp_path / "config.toml"
+    path.write_text(config + "\n")
+    assert main(["demo", "--config", str(path), "--out", str(tmp_path / "demo")]) == 2
+    err = capsys.readouterr().err
+    assert one_line(err) and field in err, err
+    assert not (tmp_path / "demo").exists()
+
+
+@pytest.mark.parametrize(("text", "field"), [
+    ("piles = true", "piles"), ("distractors = 20.0", "distractors"),
+    ('name = "two\\nlines"', "name"), ("seed = false", "seed"),
+])  # fmt: skip
+def test_nonsense_scenario_fields_are_refused(text, field, tmp_path, capsys):
+    path = tmp_path / "scenario.toml"
+    path.write_text(text + "\n")
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert one_line(err) and f"{field}:" in err, err
+
+
+def test_a_scenario_file_name_that_is_not_one_line_is_refused(tmp_path, capsys):
+    path = tmp_path / "two\nlines.toml"
+    path.write_text("seed = 1\n")
+    assert main(["bench", "--scenarios", str(path), "--out", str(tmp_path / "b")]) == 2
+    err = capsys.readouterr().err
+    assert one_line(err) and "printable on one line" in err, err
+
+
+def test_episode_counts_below_one_get_one_bound_and_a_volume_reads_as_numbers(capsys):
+    for count in ("-1", "0"):
+        with pytest.raises(SystemExit):
+            main(["bench", "--suite", "table1", "--episodes", count])
+        assert f"must be >= 1, got {count}" in capsys.readouterr().err
+    from fusebot.rf.localize import SearchVolume
+
+    with pytest.raises(ValueError) as err:
+        SearchVolume((1.0, 1.0, 1.0), (0.0, 0.0, 0.0))
+    assert "np.float64" not in str(err.value) and "(0.0, 0.0, 0.0)" in str(err.value)

@@ -186,6 +186,11 @@ def _validated(cls, values: dict, where: str):
         fields[f.name] = (hints[f.name], default)
     model = create_model(cls.__name__, __config__=ConfigDict(
         extra="forbid", allow_inf_nan=False, arbitrary_types_allowed=True), **fields)  # fmt: skip
+    for name, value in values.items():  # pydantic would take true as 1
+        hint = fields.get(name, (bool,))[0]
+        if isinstance(value, bool) and hint is not bool and bool not in typing.get_args(hint):
+            kind = "a number" if hint in (int, float) else f"of type {hint}"
+            raise ConfigError(f"{where}.{name}: a boolean ({str(value).lower()}) is not {kind}")
     try:
         checked = model.model_validate(values)
     except ValidationError as err:

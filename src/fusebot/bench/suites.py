@@ -209,11 +209,15 @@ def scenario_files_suite(paths, policies: tuple[str, ...] = ("fusebot", "xray"),
     """The suite of the scenario files at ``paths`` (validated on loading).
 
     Raises:
-        ScenarioError: a file that is not a valid scenario, or two files of one stem.
+        ScenarioError: a file that is not a valid scenario, two files of one stem, or a
+            stem that is not printable on one line.
     """
     files = []
     for path in paths:
         stem = Path(path).stem
+        if not stem.isprintable():
+            raise ScenarioError(f"scenarios: {stem!r}: a file's name names its group in the "
+                                "report, so it must be printable on one line")  # fmt: skip
         if stem in dict(files):
             raise ScenarioError(f"scenarios: two files named {stem!r}; stems name the groups")
         files.append((stem, load_scenario(path)))

@@ -6,7 +6,9 @@ all along the square path). Then each step is one grasp.
 
 **Action**: a top-down grasp, ``Box(5)`` = (x, y, z) of the point between the finger tips
 at the bottom of the approach (world frame, m, within the workspace), the closing axis'
-yaw about world z (rad, in [-pi, pi]) and the opening (m, in [0.01, 0.085]). A grasp, not a
+yaw about world z (rad, in [-pi, pi]) and the opening (m, in [0.01, 0.085]); an action
+outside these bounds is refused (``ValueError``; wrap the env in Gymnasium's
+``ClipAction`` to clip). A grasp, not a
 mask of the current segmentation: a policy then brings its own segmentation and grasp
 network (or none), and is scored by the same physics as every policy of the benchmark.
 After the grasp the camera looks down again from over the grasp point, as the searcher
@@ -48,6 +50,10 @@ from fusebot.sim.scenario import Scenario, ScenarioError, load_scenario
 
 #: Smallest opening an action may ask for, m.
 MIN_OPENING_M = 0.01
+#: The action's components, and how far outside its bounds one may lie (float32 rounding)
+#: before :meth:`MechanicalSearchEnv.step` refuses it instead of clipping it.
+ACTION_NAMES = ("x_m", "y_m", "z_m", "yaw_rad", "opening_m")
+ACTION_TOLERANCE = 1e-6
 #: Worlds tried per reset: a scenario seed whose world cannot be built is replaced by the
 #: next one derived from it, the same way every time.
 MAX_BUILD_TRIES = 8
@@ -125,7 +131,13 @@ class MechanicalSearchEnv(gym.Env):
         a = np.asarray(action, dtype=float)
         if a.shape != (5,) or not np.all(np.isfinite(a)):
             raise ValueError(f"action: expected 5 finite numbers, got {a.shape} {a.tolist()}")
-        a = np.clip(a, self.action_space.low, self.action_space.high)
+        low, high = self.action_space.low, self.action_space.high
+        outside = (a < low - ACTION_TOLERANCE) | (a > high + ACTION_TOLERANCE)
+        if outside.any():
+            k = int(np.argmax(outside))
+            raise ValueError(f"action: {ACTION_NAMES[k]} {a[k]:.4g} is outside [{low[k]:.4g}, "
+                             f"{high[k]:.4g}] (gymnasium.wrappers.ClipAction clips actions)")
+        a = np.clip(a, low, high)  # float32 bounds, by a rounding at most
         robot, world = self._robot, self._robot.generated.world
         feedback = robot.grasp(GraspCommand(tuple(a[:3]), float(a[3]), float(a[4])))
         self._actions += 1

@@ -44,7 +44,8 @@ class VoxelGrid:
         if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
             raise ValueError("lower_m, upper_m: must be finite")
         if np.any(hi <= lo):
-            raise ValueError(f"upper_m {tuple(hi)} must exceed lower_m {tuple(lo)}")
+            raise ValueError(f"upper_m {tuple(hi.tolist())} must exceed lower_m "
+                             f"{tuple(lo.tolist())}")  # fmt: skip
         if voxel_size_m > float(np.min(hi - lo)):
             raise ValueError(f"voxel_size_m: {voxel_size_m} m is larger than the box's "
                              f"smallest side, {float(np.min(hi - lo)):.3g} m")  # fmt: skip

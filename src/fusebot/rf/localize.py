@@ -142,7 +142,8 @@ class SearchVolume:
         if lo.shape != (3,) or hi.shape != (3,) or not np.all(np.isfinite([lo, hi])):
             raise ValueError("volume: lower_m and upper_m must be 3 finite numbers each")
         if np.any(hi <= lo):
-            raise ValueError(f"volume: upper_m {tuple(hi)} must exceed lower_m {tuple(lo)}")
+            raise ValueError(f"volume: upper_m {tuple(hi.tolist())} must exceed lower_m "
+                             f"{tuple(lo.tolist())}")  # fmt: skip
 
     @classmethod
     def above(cls, workspace: Workspace) -> SearchVolume:

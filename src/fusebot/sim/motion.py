@@ -31,6 +31,13 @@ class MotionModel:
     bin_position_m: tuple[float, float, float] = (0.0, -0.75, 0.4)
     approach_clearance_m: float = 0.15
 
+    def __post_init__(self) -> None:
+        if not self.tool_speed_m_s > 0:
+            raise ValueError(f"tool_speed_m_s: must be > 0, got {self.tool_speed_m_s}")
+        for name in ("move_overhead_s", "gripper_stroke_s", "approach_clearance_m"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
+
     def move_s(self, start_m: np.ndarray, end_m: np.ndarray) -> float:
         """Time for one straight tool move between two (3,) points, seconds."""
         d = float(np.linalg.norm(np.asarray(end_m) - np.asarray(start_m)))

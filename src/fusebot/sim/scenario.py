@@ -64,14 +64,14 @@ class Scenario(BaseModel):
                               allow_inf_nan=False)
 
     name: str = "custom"
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Annotated[int, Field(ge=0, strict=True)] = 0
     workspace_size_m: tuple[Annotated[float, Field(gt=0)], Annotated[float, Field(gt=0)]] = (
         1.0,
         0.8,
     )
-    piles: Annotated[int, Field(ge=1, le=3)] = 2
-    distractors: Annotated[int, Field(ge=10, le=45)] = 20
-    tagged_distractors: Annotated[int, Field(ge=0, le=10)] = 3
+    piles: Annotated[int, Field(ge=1, le=3, strict=True)] = 2
+    distractors: Annotated[int, Field(ge=10, le=45, strict=True)] = 20
+    tagged_distractors: Annotated[int, Field(ge=0, le=10, strict=True)] = 3
     target: str = "toy_car"
     target_tagged: bool = False
     target_visibility: Visibility = Visibility.OCCLUDED
@@ -80,6 +80,8 @@ class Scenario(BaseModel):
 
     @model_validator(mode="after")
     def _check_consistency(self) -> Scenario:
+        if not self.name.isprintable():
+            raise ValueError(f"name: must be printable on one line, got {self.name!r}")
         if self.target not in _TARGET_KINDS:
             raise ValueError(f"target: {self.target!r} is not one of {', '.join(_TARGET_KINDS)}")
         if self.tagged_distractors > self.distractors:
