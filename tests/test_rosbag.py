@@ -79,3 +79,21 @@ def test_record_then_map_from_the_bag_on_the_command_line(tmp_path):
     assert main(["map", "--bag", str(bag), "--out", str(tmp_path / "map")]) == 0
     assert (tmp_path / "map" / "rf_visual_map.png").stat().st_size > 10_000
     assert main(["record", "--scenario", str(scenario), "--out", str(bag)]) == 2  # exists
+
+
+@pytest.mark.parametrize("keep", [0.5, 0.05])  # the share of the recording left
+def test_a_bag_cut_short_is_refused_in_one_line(recorded, tmp_path, capsys, keep):
+    import shutil
+
+    from fusebot.cli import main
+
+    bag = tmp_path / "cut"
+    shutil.copytree(recorded[0], bag)
+    (data,) = bag.glob("*.mcap")
+    data.write_bytes(data.read_bytes()[: int(data.stat().st_size * keep)])
+    with pytest.raises(ValueError, match="bag: .* cannot be read"):
+        BagRobot(bag)
+    assert main(["map", "--bag", str(bag), "--out", str(tmp_path / "map")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("fusebot: error: bag:") and "\n" not in err
+    assert not (tmp_path / "map").exists()

@@ -25,7 +25,8 @@ import json
 from pathlib import Path
 
 import numpy as np
-from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer
+from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from scipy.spatial.transform import Rotation
 
@@ -205,16 +206,29 @@ class BagRobot:
         by_topic = {topic: key for key, (topic, _) in TOPICS.items()}
         if not Path(path).is_dir():
             raise ValueError(f"bag: no rosbag2 directory {str(path)!r}")
-        with Reader(path) as reader:
-            for connection, stamp_ns, raw in reader.messages():
-                key = by_topic.get(connection.topic)
-                if key is not None:
-                    msg = types.deserialize_cdr(raw, connection.msgtype)
-                    messages[key].append((stamp_ns * 1e-9, msg))
+        try:
+            with Reader(path) as reader:
+                for connection, stamp_ns, raw in reader.messages():
+                    key = by_topic.get(connection.topic)
+                    if key is not None:
+                        msg = types.deserialize_cdr(raw, connection.msgtype)
+                        messages[key].append((stamp_ns * 1e-9, msg))
+        except (ReaderError, SerdeError, OSError) as err:  # cut short, or not rosbag2's
+            raise ValueError(f"bag: {path} cannot be read: {_first_line(err)}") from None
         missing = [TOPICS[k][0] for k in ("rgb", "depth", "info", "tf", "episode")
                    if not messages[k]]  # fmt: skip
         if missing:
             raise ValueError(f"bag: {path} has no messages on {', '.join(missing)}")
+        try:
+            self._take(messages)
+        except (ValueError, KeyError, IndexError, TypeError) as err:  # not what record wrote
+            raise ValueError(f"bag: {path}: its messages are not a FuseBot recording "
+                             f"({type(err).__name__}: {_first_line(err)})") from None
+        self._time_s = 0.0
+
+    def _take(self, messages: dict[str, list]) -> None:
+        """Keep the recording's description, frames and reads from its ``messages``
+        ({key of TOPICS: [(stamp s, message)]})."""
         episode = json.loads(messages["episode"][0][1].data)
         x0, x1, y0, y1, height = episode["workspace_m"]
         self._workspace = Workspace(x0, x1, y0, y1, height)
@@ -231,7 +245,6 @@ class BagRobot:
         self._frames = [(s, self._frame(rgb, depth, tf))
                         for (s, rgb), (_, depth), (_, tf) in streams]  # fmt: skip
         self._reads = [(s, _reads(msg)) for s, msg in messages["reads"]]
-        self._time_s = 0.0
 
     def _frame(self, rgb, depth, tf) -> RGBDFrame:
         K = self._intrinsics
@@ -283,3 +296,8 @@ def _reads(msg) -> RFIDReads:
                      np.asarray(msg.frequency_hz, float), np.asarray(msg.phase_rad, float),
                      np.asarray(msg.rssi_dbm, float), np.asarray(msg.timestamp_s, float),
                      np.asarray(msg.antenna_port, dtype=int))  # fmt: skip
+
+
+def _first_line(err: Exception) -> str:
+    """An exception's message, its first line only."""
+    return (str(err).splitlines() or [type(err).__name__])[0]
