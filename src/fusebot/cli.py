@@ -761,6 +761,10 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as err:  # ScenarioError and bad arguments found by the library
         print(f"fusebot: error: {_one_line(str(err))}", file=sys.stderr)
         return 2
+    except MemoryError:  # a size no check foresaw: still one line
+        print("fusebot: error: out of memory (a smaller problem, or more memory)",
+              file=sys.stderr)  # fmt: skip
+        return 2
     except OSError as err:
         where = err.filename or ""
         print(f"fusebot: error: {_one_line(f'{err.strerror or err}: {where}')}", file=sys.stderr)
