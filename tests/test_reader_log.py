@@ -2,10 +2,13 @@
 unit conversions, and bad files refused in one line."""
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from fusebot.adapters import READER_UNITS, load_reads, read_reader_log, write_reader_log
 from fusebot.cli import READER_NAMES, READER_UNIT_NAMES, main
@@ -114,3 +117,37 @@ def test_a_bad_log_is_one_line_naming_the_place(tmp_path, capsys, reads_text, po
     assert main(["rf", "localize", "--reads", reads, "--poses", poses]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and message in err and "Traceback" not in err
+
+
+def _damaged(path: Path, lines: int, damage, cut: int | None) -> str:
+    """The first ``lines`` lines of ``path`` with cells replaced (``damage``: (line, column,
+    text)) and, when ``cut`` is given, the text cut short after ``cut`` characters."""
+    rows = [line.split(",") for line in path.read_text().splitlines()[:lines]]
+    for line, column, text in damage:
+        row = rows[line % len(rows)]
+        row[column % len(row)] = text
+    text = "\n".join(",".join(row) for row in rows) + "\n"
+    return text[:cut] if cut is not None else text
+
+
+CELLS = st.one_of(st.text(max_size=6), st.sampled_from(
+    ["nan", "inf", "-inf", "", "1e999", "-1", "0", "51", "9" * 30, '"', "E2"]))  # fmt: skip
+
+
+@settings(max_examples=int(os.environ.get("FUSEBOT_EXAMPLES", 60)), deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])  # fmt: skip
+@given(st.lists(st.tuples(st.integers(0, 40), st.integers(0, 5), CELLS), max_size=4),
+       st.lists(st.tuples(st.integers(0, 40), st.integers(0, 3), CELLS), max_size=4),
+       st.one_of(st.none(), st.integers(0, 600)), st.booleans())
+def test_any_damaged_log_is_read_or_refused_in_one_line(tmp_path, reads_damage, poses_damage,
+                                                        cut, cut_reads):  # fmt: skip
+    """The two files a user hands to ``rf localize``, damaged anywhere (cells of every kind,
+    a file cut short): read, or refused by a ValueError of one line naming the file."""
+    reads, poses = tmp_path / "reads.csv", tmp_path / "poses.csv"
+    reads.write_text(_damaged(READS, 40, reads_damage, cut if cut_reads else None))
+    poses.write_text(_damaged(POSES, 40, poses_damage, None if cut_reads else cut))
+    try:
+        load_reads(reads, poses, READER_UNITS["impinj"])
+    except ValueError as err:
+        assert "\n" not in str(err) and ("reads.csv" in str(err) or "poses.csv" in str(err)
+                                         or "pose log" in str(err)), str(err)  # fmt: skip

@@ -132,6 +132,10 @@ def read_pose_log(path: str | Path) -> PoseLog:
     return PoseLog(time_s, np.asarray(position), rotation)
 
 
+#: The largest antenna number a log may name (LLRP's AntennaID is 16 bits).
+MAX_ANTENNA_ID = 65535
+
+
 def read_reader_log(path: str | Path, units: ReaderUnits) -> RFIDReads:
     """The reads at ``path`` (module doc) in SI units; ``antenna_m`` is NaN (the pose log
     fills it in, :func:`load_reads`)."""
@@ -148,9 +152,9 @@ def read_reader_log(path: str | Path, units: ReaderUnits) -> RFIDReads:
         if not epc:
             raise ValueError(f"{path} line {line}: epc: empty")
         antenna = _number(path, line, row, "antenna")
-        if antenna != int(antenna) or antenna < units.first_antenna:
-            raise ValueError(f"{path} line {line}: antenna: not a port number >= "
-                             f"{units.first_antenna}: {row['antenna']!r}")  # fmt: skip
+        if antenna != int(antenna) or not units.first_antenna <= antenna <= MAX_ANTENNA_ID:
+            raise ValueError(f"{path} line {line}: antenna: not a port number "
+                             f"{units.first_antenna}-{MAX_ANTENNA_ID}: {row['antenna']!r}")
         if by_channel:
             index = _number(path, line, row, "channel")
             if index != int(index) or not 1 <= index <= len(units.channels_hz):
@@ -244,9 +248,14 @@ def _rows(path: str | Path, required: tuple[str, ...]) -> tuple[list[tuple[int, 
         reader.fieldnames = names
         missing = [c for c in required if c not in names]
         if missing:
+            has = ", ".join(names).replace("\r", "\\r").replace("\n", "\\n")
             raise ValueError(f"{path}: missing column(s) {', '.join(missing)} "
-                             f"(has {', '.join(names) or 'no header'})")  # fmt: skip
+                             f"(has {has or 'no header'})")  # fmt: skip
         rows = [(reader.line_num, row) for row in reader]
+    for line, row in rows:
+        if None in row.values() or None in row:  # fewer or more cells than the header
+            raise ValueError(f"{path} line {line}: {len(row) - (None in row)} columns where "
+                             f"the header has {len(names)} (cut short?)")  # fmt: skip
     if not rows:
         raise ValueError(f"{path}: no rows")
     return rows, names
