@@ -241,11 +241,12 @@ RECORD_PLACES = [(), ("result",), ("timing",), ("generation",), ("result", "acti
                           st.one_of(st.none(), VALUES)),
                 max_size=4),
        st.lists(st.sampled_from(["", "{", "[1, 2]", "null", '{"key": 1}', "\x00"]), max_size=2))
-def test_a_report_over_any_records_is_written_or_refused_in_one_line(tmp_path_factory, damage,
-                                                                      junk):  # fmt: skip
+def test_a_report_over_any_records_is_written_or_refused_in_one_line(tmp_path_factory, capsys,
+                                                                      damage, junk):  # fmt: skip
     """Records damaged anywhere (a field dropped or of another kind), torn lines and
-    foreign ones: the report is written from the records it can use, and says how many
-    lines it did not read; never a traceback; summary.json stays JSON (no NaN)."""
+    foreign ones: the report is written from the records it can use and says how many
+    lines it did not read, or, with none to use, refused in one line; never a traceback;
+    summary.json stays JSON (no NaN)."""
     folder = tmp_path_factory.mktemp("report")
     records = [_episode_record(k) for k in range(6)]
     for index, place, key, value in damage:
@@ -263,7 +264,11 @@ def test_a_report_over_any_records_is_written_or_refused_in_one_line(tmp_path_fa
     lines = [json.dumps(r) for r in records] + junk
     (folder / "episodes.jsonl").write_text("\n".join(lines) + "\n")
     code = main(["report", str(folder)])
-    assert code == 0
+    err = capsys.readouterr().err
+    if code == 2:
+        assert one_line(err) and "holds no episode record" in err, err
+        return
+    assert code == 0 and (err == "" or one_line(err)), err
     json.loads((folder / "summary.json").read_text(), parse_constant=pytest.fail)
     assert "# FuseBot benchmark report" in (folder / "report.md").read_text()
 

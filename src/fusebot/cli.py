@@ -524,9 +524,17 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
+    from fusebot.bench.runner import read_episodes
+
     folder = Path(args.folder)
-    if not (folder / "episodes.jsonl").is_file():
+    episodes = folder / "episodes.jsonl"
+    if not episodes.is_file():
         raise ValueError(f"folder: no episodes.jsonl in {folder} (a `fusebot bench --out` folder)")
+    records, rejected = read_episodes(episodes)
+    if not records:
+        unread = f"{len(rejected)} line(s) not read, first {rejected[0]}" if rejected else "empty"
+        raise ValueError(f"folder: {episodes} holds no episode record ({unread})")
+    _say_rejected(episodes, rejected)
     print(f"wrote {folder / 'summary.json'} and {_write_summary_and_report(folder)}")
     return 0
 
@@ -540,7 +548,6 @@ def _write_summary_and_report(out: Path) -> Path:
     from fusebot.bench.summary import summarize
 
     records, rejected = read_episodes(out / "episodes.jsonl")
-    _say_rejected(out / "episodes.jsonl", rejected)
     summary = summarize(records)
     text = json.dumps(finite_json(summary), indent=2, allow_nan=False)
     (out / "summary.json").write_text(text + "\n")
