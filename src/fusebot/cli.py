@@ -451,14 +451,6 @@ def _positive_float(text: str) -> float:
     return value
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -728,14 +720,19 @@ def _check_writable_ancestor(folder: Path, target: Path) -> None:
         raise argparse.ArgumentTypeError(f"{ancestor} is not writable")
 
 
-def _non_negative_int(text: str) -> int:
+def _int_at_least(low: int, text: str) -> int:
+    """``text`` as an integer of at least ``low`` (an argparse type, by :func:`partial`)."""
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    if value < low:
+        raise argparse.ArgumentTypeError(f"must be >= {low}, got {value}")
     return value
+
+
+_positive_int = partial(_int_at_least, 1)
+_non_negative_int = partial(_int_at_least, 0)
 
 
 class _Terminated(Exception):

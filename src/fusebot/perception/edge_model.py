@@ -13,13 +13,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 from scipy.special import expit
 
-from fusebot.perception.weights_file import read_weights
+from fusebot.perception.weights_file import model_at, read_weights
 
 #: What each edge is described by, in this order (heights in meters; colors as r, g, b
 #: in [0, 1]; chromaticity is the color over r + g + b, so shading divides out).
@@ -144,7 +143,4 @@ class EdgeModel:
 def load_edge_model(path: str | None = None) -> EdgeModel:
     """The edge model at ``path``, or the one shipped in the package for None (each loaded
     once)."""
-    if path is not None:
-        return EdgeModel.load(Path(path))
-    with resources.as_file(resources.files("fusebot.perception") / DEFAULT_WEIGHTS) as shipped:
-        return EdgeModel.load(shipped)
+    return model_at(EdgeModel.load, path, DEFAULT_WEIGHTS)

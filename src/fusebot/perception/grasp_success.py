@@ -16,7 +16,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +23,7 @@ from scipy import ndimage
 from scipy.special import expit
 
 from fusebot.perception.heightmap import HeightMap
-from fusebot.perception.weights_file import read_weights
+from fusebot.perception.weights_file import model_at, read_weights
 
 #: What each cell's grasp is described by, in this order (heights in meters; "within" a
 #: square of that half-edge).
@@ -120,7 +119,4 @@ class GraspSuccessModel:
 def load_grasp_success(path: str | None = None) -> GraspSuccessModel:
     """The model at ``path``, or the one shipped in the package for None (each loaded
     once)."""
-    if path is not None:
-        return GraspSuccessModel.load(Path(path))
-    with resources.as_file(resources.files("fusebot.perception") / DEFAULT_WEIGHTS) as shipped:
-        return GraspSuccessModel.load(shipped)
+    return model_at(GraspSuccessModel.load, path, DEFAULT_WEIGHTS)

@@ -4,9 +4,23 @@ with ``allow_pickle=False``) that names the features the model was fitted on."""
 from __future__ import annotations
 
 import zipfile
+from collections.abc import Callable
+from importlib import resources
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
+
+Model = TypeVar("Model")
+
+
+def model_at(load: Callable[[Path], Model], path: str | None, shipped: str) -> Model:
+    """``load`` of the weights file at ``path``, or, for None, of the package's ``shipped``
+    one (a path inside ``fusebot.perception``)."""
+    if path is not None:
+        return load(Path(path))
+    with resources.as_file(resources.files("fusebot.perception") / shipped) as file:
+        return load(file)
 
 
 def read_weights(path: Path, kind: str, features: tuple[str, ...],
