@@ -24,7 +24,8 @@ import numpy as np
 
 import fusebot.sim  # noqa: F401  (GL backend)
 from fusebot.bench.provenance import provenance
-from fusebot.bench.runner import Job, append_record, run_jobs
+from fusebot.bench.records import append_record
+from fusebot.bench.runner import Job, run_jobs
 from fusebot.sim.scenario import Scenario
 
 

@@ -5,9 +5,10 @@ import os
 
 import pytest
 
+from fusebot.bench.records import read_records
 from fusebot.bench.report import write_report
 from fusebot.bench.rfid import accuracy
-from fusebot.bench.runner import TIMING_FIELDS, Job, read_records, run_jobs
+from fusebot.bench.runner import TIMING_FIELDS, Job, run_jobs
 from fusebot.bench.suites import SUITES, get_suite
 from fusebot.bench.summary import (
     mcnemar_exact_p,

@@ -9,7 +9,8 @@ import pytest
 from conftest import write_small_scenario
 
 from fusebot.bench.config import ConfigError, RunConfig, config_from_dict, load_config
-from fusebot.bench.runner import Job, read_records, run_job
+from fusebot.bench.records import read_records
+from fusebot.bench.runner import Job, run_job
 from fusebot.cli import main
 from fusebot.sim.scenario import Scenario
 

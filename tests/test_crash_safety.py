@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from conftest import write_small_scenario
 
-from fusebot.bench.runner import read_records
+from fusebot.bench.records import read_records
 from fusebot.bench.summary import summarize
 from fusebot.cli import main
 

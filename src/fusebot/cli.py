@@ -463,7 +463,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     from fusebot.bench.policies import parse_names, parse_policies
     from fusebot.bench.provenance import provenance
-    from fusebot.bench.runner import Job, append_record, read_episodes, run_jobs
+    from fusebot.bench.records import append_record, read_episodes
+    from fusebot.bench.runner import Job, run_jobs
     from fusebot.bench.suites import get_suite, scenario_files_suite
     from fusebot.bench.summary import summarize
 
@@ -516,7 +517,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from fusebot.bench.runner import read_episodes
+    from fusebot.bench.records import read_episodes
 
     folder = Path(args.folder)
     episodes = folder / "episodes.jsonl"
@@ -535,8 +536,8 @@ def _write_summary_and_report(out: Path) -> Path:
     """Summarize every record of ``out/episodes.jsonl`` into ``out/summary.json`` and lay
     it out, with the provenance of ``out/runs.jsonl``, as ``out/report.md`` (and its
     figures); return the report's path. Runs nothing: the records are the results."""
+    from fusebot.bench.records import finite_json, read_episodes, read_records
     from fusebot.bench.report import write_report
-    from fusebot.bench.runner import finite_json, read_episodes, read_records
     from fusebot.bench.summary import summarize
 
     records, rejected = read_episodes(out / "episodes.jsonl")

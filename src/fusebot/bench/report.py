@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from pathlib import Path
 
-from fusebot.bench.runner import WALL_PARTS
+from fusebot.bench.records import WALL_PARTS
 from fusebot.bench.suites import SUITES, UNBURIABLE_TARGETS
 from fusebot.bench.summary import FAILURE_ACTIONS, PERCENTILES
 

@@ -10,8 +10,6 @@ cluster (``pip install fusebot[ray]``).
 from __future__ import annotations
 
 import dataclasses
-import json
-import math
 import os
 import time
 from collections.abc import Callable, Iterator
@@ -19,16 +17,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fusebot.bench.config import RunConfig
+from fusebot.bench.records import WORLD_PARTS, append_record, drop_partial_line, read_episodes
 from fusebot.sim.scenario import Scenario, ScenarioError
 
 #: Fields of a record that describe this run and machine, not the episode; they differ
 #: between runs of the same episode and are left out when records are compared.
 TIMING_FIELDS = ("run_id", "wall_s", "timing", "planning_time_s", "robot_time_s",
                  "actions.planning_time_s")
-#: Parts of the simulator whose wall time a record's ``timing`` reports.
-WORLD_PARTS = ("render", "physics", "rf")
-#: The keys of a record's ``timing`` that add up to its ``wall_s``.
-WALL_PARTS = ("generate_s", *(f"{p}_s" for p in WORLD_PARTS), "searcher_s", "other_s")
 BACKENDS = ("local", "ray")
 
 
@@ -138,125 +133,6 @@ def _search(job: Job, built, build: dict, run_id: str | None) -> list[dict]:
     return records
 
 
-#: What an episode record holds for a summary, by kind ("number": int or float, never a
-#: bool; "name": a printable one-line string; "int?": an int or null), and what its
-#: result holds when it ran.
-RECORD_FIELDS = {"key": "name", "suite": "name", "seed": "int", "group": "name",
-                 "index": "int", "policy": "name", "error": "str?", "result": "dict?"}
-RESULT_FIELDS = {"success": "bool", "n_actions": "int", "oracle_actions": "int?",
-                 "motion_time_s": "number", "planning_time_s": "number", "actions": "list"}
-
-
-def read_records(path: Path) -> list[dict]:
-    """Every complete record of a JSONL file (a line cut short by a crash is ignored),
-    read a line at a time."""
-    return [value for value, _ in _lines(path) if isinstance(value, dict)]
-
-
-def read_episodes(path: Path) -> tuple[list[dict], list[str]]:
-    """The episode records of ``path`` a summary can use, and one note per line it cannot
-    ("line 7: not JSON (cut short?)", "line 9: no 'policy'"): torn and foreign lines are
-    counted and named, never dropped in silence."""
-    records, rejected = [], []
-    for number, (value, line) in enumerate(_lines(path), start=1):
-        problem = _episode_problem(value)
-        if problem is None:
-            records.append(value)
-        elif line.strip():
-            rejected.append(f"line {number}: {problem}")
-    return records, rejected
-
-
-#: What :func:`_lines` gives for a line that is not JSON.
-_NOT_JSON = object()
-
-
-def _lines(path: Path) -> Iterator[tuple[object, str]]:
-    """(the parsed JSON or ``_NOT_JSON``, the line) of every line of ``path``, streamed."""
-    if not path.exists():
-        return
-    with path.open() as f:
-        for line in f:
-            try:
-                yield json.loads(line), line
-            except (json.JSONDecodeError, RecursionError):
-                yield _NOT_JSON, line
-
-
-def _episode_problem(value: object) -> str | None:
-    """What keeps a line's ``value`` out of a summary, or None."""
-    if value is _NOT_JSON:
-        return "not JSON (cut short?)"
-    if not isinstance(value, dict):
-        return "not an episode record"
-    missing = [k for k in RECORD_FIELDS if k not in value]
-    if missing:
-        return f"no {missing[0]!r} (not an episode record)"
-    problem = _mistyped(value, RECORD_FIELDS, "")
-    if problem is None and value["error"] is None:
-        if value["result"] is None:
-            return "an episode without a result"
-        missing = [k for k in RESULT_FIELDS if k not in value["result"]]
-        if missing:
-            return f"its result has no {missing[0]!r}"
-        problem = _mistyped(value["result"], RESULT_FIELDS, "result.")
-        if problem is None and not all(isinstance(a, dict) for a in value["result"]["actions"]):
-            problem = "result.actions holds something that is not an action"
-        if problem is None:
-            problem = _cost_problem(value)
-    return problem
-
-
-def _cost_problem(record: dict) -> str | None:
-    """What is wrong with an episode's costs (its ``wall_s`` with every part of its
-    ``timing``, the build's ``generation``) when it holds them, or None."""
-    if "timing" not in record and "generation" not in record:
-        return None
-    timing = record.get("timing")
-    if not (isinstance(timing, dict) and _is(record.get("wall_s"), "number")):
-        return "timing needs wall_s, and both their numbers"
-    wrong = [k for k in (*WALL_PARTS, "build_s") if not _is(timing.get(k), "number")]
-    if wrong:
-        return f"timing.{wrong[0]} is not a number"
-    generation = record.get("generation", {"attempts": 1})
-    if not (isinstance(generation, dict) and _is(generation.get("attempts"), "int")):
-        return "generation.attempts is not an int"
-    return None
-
-
-def _mistyped(value: dict, fields: dict[str, str], prefix: str) -> str | None:
-    """The first of ``fields`` whose value is not of its kind, said, or None."""
-    for name, kind in fields.items():
-        if not _is(value[name], kind):
-            return f"{prefix}{name} is not {kind.rstrip('?')}{' or null' * kind.endswith('?')}"
-    return None
-
-
-def _is(value: object, kind: str) -> bool:
-    """Whether ``value`` is of ``kind`` ("str", "name", "int", "number", "bool", "dict",
-    "list", any of them with "?": or None); a bool is never a number."""
-    if kind.endswith("?"):
-        return value is None or _is(value, kind[:-1])
-    if kind == "name":
-        return isinstance(value, str) and value.isprintable()
-    if kind in ("int", "number"):
-        types = int if kind == "int" else (int, float)
-        return isinstance(value, types) and not isinstance(value, bool)
-    return isinstance(value, {"str": str, "bool": bool, "dict": dict, "list": list}[kind])
-
-
-def finite_json(value):
-    """``value`` (JSON types) with every NaN and infinity as None, so that ``json.dumps``
-    writes JSON (``null``) and not JavaScript's ``NaN``."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: finite_json(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [finite_json(v) for v in value]
-    return value
-
-
 def run_jobs(
     jobs: list[Job],
     out: Path,
@@ -274,7 +150,7 @@ def run_jobs(
     if workers < 1:
         raise ValueError(f"workers: must be >= 1, got {workers}")
     out.parent.mkdir(parents=True, exist_ok=True)
-    _drop_partial_line(out)
+    drop_partial_line(out)
     done = {r["key"]: r for r in read_episodes(out)[0]}
     pending = []
     for job in jobs:
@@ -301,21 +177,6 @@ def by_world(jobs: list[Job]) -> list[list[Job]]:
         key = (job.suite, job.seed, job.index, world_key(job.scenario))
         worlds.setdefault(key, []).append(job)
     return list(worlds.values())
-
-
-def append_record(path: Path, *records: dict) -> None:
-    """Append ``records`` to a JSONL file, one line each, flushed to disk before returning."""
-    with path.open("a") as fh:
-        fh.writelines(json.dumps(finite_json(r), allow_nan=False) + "\n" for r in records)
-        fh.flush()
-        os.fsync(fh.fileno())
-
-
-def _drop_partial_line(path: Path) -> None:
-    """Cut a last line left unfinished by a crash, so appends start on a fresh line."""
-    data = path.read_bytes() if path.exists() else b""
-    if data and not data.endswith(b"\n"):
-        path.write_bytes(data[: data.rfind(b"\n") + 1])
 
 
 def _run_local(worlds: list[list[Job]], workers: int, run_id: str | None,

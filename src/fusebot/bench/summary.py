@@ -11,7 +11,7 @@ from collections import defaultdict
 import numpy as np
 from scipy.stats import binomtest
 
-from fusebot.bench.runner import WALL_PARTS
+from fusebot.bench.records import WALL_PARTS
 from fusebot.search.episode import EpisodeConfig
 
 #: The paper's percentiles (Tables I-III).
