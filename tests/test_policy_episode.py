@@ -206,6 +206,9 @@ def test_episode_in_the_world_retrieves_a_visible_target():
     assert result.actions[-1].kind == "target"
     assert "target" in result.actions[-1].lifted
     assert result.motion_time_s > 0
+    parts = result.motion_parts_s  # every second of motion is told by what it was for
+    assert sum(parts.values()) == pytest.approx(result.motion_time_s)
+    assert parts["scan"] > 0 and parts["grasps"] > 0 and parts["views_after_grasps"] > 0
 
 
 def test_the_scan_spots_a_visible_target_and_each_view_is_cut_to_what_it_sees():

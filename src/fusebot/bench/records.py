@@ -79,6 +79,10 @@ def _episode_problem(value: object) -> str | None:
         problem = _mistyped(value["result"], RESULT_FIELDS, "result.")
         if problem is None and not all(isinstance(a, dict) for a in value["result"]["actions"]):
             problem = "result.actions holds something that is not an action"
+        parts = value["result"].get("motion_parts_s", {})
+        if problem is None and not (isinstance(parts, dict)
+                                    and all(_is(v, "number") for v in parts.values())):
+            problem = "result.motion_parts_s is not a table of numbers"
         if problem is None:
             problem = _cost_problem(value)
     return problem

@@ -9,6 +9,7 @@ from pathlib import Path
 from fusebot.bench.records import WALL_PARTS
 from fusebot.bench.suites import SUITES, UNBURIABLE_TARGETS
 from fusebot.bench.summary import FAILURE_ACTIONS, PERCENTILES
+from fusebot.search.episode import MOTION_PARTS
 
 #: The paper's Tables I-III (10th, median, 90th percentile; success rate where given).
 PAPER_TABLE1 = {"FuseBot (Untagged)": (2, 3, 6, 0.95), "FuseBot (Tagged)": (2, 2, 5, 0.95),
@@ -74,7 +75,9 @@ def _row(label: str, s: dict, paper: tuple | None, time: bool = False) -> str:
         theirs += f", {paper[3]:.0%}" if len(paper) > 3 else ""
     if time:
         split = f"{_fmt(s['motion_p50_s'], 0)} / {_fmt(s['planning_p50_s'], 1)}"
-        return f"| {label} | {ours} | {split} | {s['n']} | {theirs} |"
+        parts = s.get("motion_parts_p50_s")
+        motion = " / ".join(_fmt(parts[k], 0) for k in MOTION_PARTS) if parts else "–"
+        return f"| {label} | {ours} | {split} | {motion} | {s['n']} | {theirs} |"
     return (f"| {label} | {ours} | {rate} | {s['n']} | {_fmt(s['actions_penalized_mean'], 2)} | "
             f"{_fmt(s['oracle_gap_mean'], 2)} | {_vs(s, 'oracle')} | {_vs(s, 'xray')} | "
             f"{theirs} |")  # fmt: skip
@@ -86,7 +89,9 @@ ACTIONS_HEAD = ("| System | 10th pctl | Median | 90th pctl | Success rate [95 % 
                 "÷ X-Ray, likewise | paper 10th / median / 90th |\n"
                 "|---|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
 TIME_HEAD = ("| System | 10th pctl (s) | Median (s) | 90th pctl (s) | median motion / "
-             "planning (s) | n | paper (s) |\n|---|---|---|---|---|---|---|")  # fmt: skip
+             "planning (s) | median motion for the scan / looks / grasps and bin trips / "
+             "views after grasps (s) | n | paper (s) |\n"
+             "|---|---|---|---|---|---|---|---|")  # fmt: skip
 
 
 def _in_label_order(by_policy: dict) -> list[str]:

@@ -12,7 +12,7 @@ import numpy as np
 from scipy.stats import binomtest
 
 from fusebot.bench.records import WALL_PARTS
-from fusebot.search.episode import EpisodeConfig
+from fusebot.search.episode import MOTION_PARTS, EpisodeConfig
 
 #: The paper's percentiles (Tables I-III).
 PERCENTILES = (10, 50, 90)
@@ -137,6 +137,9 @@ def _policy_stats(rows: list[dict]) -> dict:
     for part in ("motion", "planning"):
         values = percentiles([res[f"{part}_time_s"] for res in wins])
         stats |= dict(zip([f"{part}_p{q}_s" for q in PERCENTILES], values, strict=True))
+    split = [res["motion_parts_s"] for res in wins if res.get("motion_parts_s")]
+    stats["motion_parts_p50_s"] = {part: float(np.median([m.get(part, 0.0) for m in split]))
+                                   for part in MOTION_PARTS} if split else None  # fmt: skip
     stats["oracle_gap_mean"] = float(np.mean(gaps)) if gaps else None
     stats["fallback_share"] = (
         sum(a.get("fallback") is not None for a in steps) / len(steps) if steps else None

@@ -123,7 +123,10 @@ class EpisodeResult:
     wall time in the searcher's own compute (perception, mapping, localization, policy);
     ``robot_time_s`` the wall time spent waiting inside the robot's calls (on the simulated
     robot: rendering, physics and the RF channel), which planning excludes;
-    ``robot_errors`` the calls the robot could not complete (each tried once more).
+    ``robot_errors`` the calls the robot could not complete (each tried once more);
+    ``motion_parts_s`` the motion split by what it was for (:data:`MOTION_PARTS`: the
+    scan, the looks over the work areas, the grasps with their trips to the bin, the
+    views from over each grasp), summing to ``motion_time_s``.
     """
 
     policy: str
@@ -137,6 +140,7 @@ class EpisodeResult:
     planning_time_s: float = 0.0
     robot_time_s: float = 0.0
     robot_errors: int = 0
+    motion_parts_s: dict[str, float] = field(default_factory=dict)
     oracle_actions: int | None = None
     segmentation: str = "depth"
     actions: list[ActionRecord] = field(default_factory=list)
@@ -158,6 +162,10 @@ class EpisodeAborted(Exception):
     """The robot failed the same call twice: the episode ends with this reason."""
 
 
+#: What a search's motion is for, in :attr:`EpisodeResult.motion_parts_s`.
+MOTION_PARTS = ("scan", "looks", "grasps", "views_after_grasps")
+
+
 class TimedRobot(RobotWrapper):
     """A :class:`~fusebot.robot.Robot` that counts the wall time spent inside its calls
     (``robot_time_s``), so the searcher's own compute is the rest, and tries a call the
@@ -168,13 +176,16 @@ class TimedRobot(RobotWrapper):
         super().__init__(robot)
         self.robot_time_s = 0.0
         self.robot_errors = 0
+        self.part = MOTION_PARTS[0]  # what the motion of the next calls is for
+        self.motion_parts_s = dict.fromkeys(MOTION_PARTS, 0.0)
 
     def _timed(self, call, *args):
-        t0 = time.perf_counter()
+        t0, moved_s = time.perf_counter(), self.motion_time_s
         try:
             return self._tried_twice(call, *args)
         finally:
             self.robot_time_s += time.perf_counter() - t0
+            self.motion_parts_s[self.part] += self.motion_time_s - moved_s
 
     def _tried_twice(self, call, *args):
         """``call(*args)``, once more after a :class:`~fusebot.robot.RobotError`; a second
@@ -243,6 +254,7 @@ def run_episode(
         return time.perf_counter() - since_s - (robot.robot_time_s - robot_since_s)
 
     try:
+        robot.part = "scan"
         scan = run_scan(robot, rf_loop=policy.uses_rf)
         if not policy.uses_rf:
             scan = Scan(scan.frames, RFIDReads.empty())
@@ -256,6 +268,7 @@ def run_episode(
         showing: WorkAreaView | None = None  # the look-again view, when it shows the target
         while result.n_actions < cfg.max_actions:
             t_plan, robot_plan = time.perf_counter(), robot.robot_time_s
+            robot.part = "looks"
             choice = view = None
             if showing is not None:  # grasp the target the moment a frame shows it
                 view = avoid_failed(showing, failed, cfg.failed_grasp_radius_m)
@@ -287,7 +300,9 @@ def run_episode(
                 break
             if on_step is not None:
                 on_step(result.n_actions, view, choice, mapping)
+            robot.part = "grasps"
             feedback = robot.grasp(choice.command)
+            robot.part = "views_after_grasps"
             t_after, robot_after = time.perf_counter(), robot.robot_time_s
             result.n_actions += 1
             grasp_xy = np.asarray(choice.command.position_m[:2])
@@ -326,6 +341,7 @@ def run_episode(
     except EpisodeAborted as abort:  # the robot failed a call twice: the episode ends
         result.failure_reason = str(abort)
     result.motion_time_s = robot.motion_time_s
+    result.motion_parts_s = dict(robot.motion_parts_s)
     result.robot_time_s = robot.robot_time_s
     result.robot_errors = robot.robot_errors
     result.planning_time_s = searcher_s(t0, 0.0)
