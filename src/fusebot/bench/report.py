@@ -332,7 +332,9 @@ def _plot_table1(by_policy: dict, path: Path) -> None:
         s, color = by_policy[policy], COLORS.get(policy, "tab:red")
         lo, hi = s["success_ci95"]
         rate = s["success_rate"]
-        left.bar(i, rate, color=color, yerr=[[rate - lo], [hi - rate]], capsize=4)
+        # Wilson's bound of 10 in 10 is 1 less a rounding: never a negative error bar
+        left.bar(i, rate, color=color, yerr=[[max(rate - lo, 0.0)], [max(hi - rate, 0.0)]],
+                 capsize=4)  # fmt: skip
         if s["actions_p50"] is not None:
             right.errorbar(i - 0.1, s["actions_p50"], fmt="o", color=color, capsize=4,
                            yerr=[[s["actions_p50"] - s["actions_p10"]],
