@@ -451,8 +451,6 @@ def _positive_float(text: str) -> float:
     return value
 
 
-
-
 def _cmd_bench(args: argparse.Namespace) -> int:
     import os
     import platform
@@ -505,7 +503,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     append_record(out / "runs.jsonl", {"run_id": run["run_id"], "finished": True,
                                        "wall_s": time.perf_counter() - t0,
                                        "episodes_run": todo})  # fmt: skip
-    report = _write_summary_and_report(out)
+    report = _write_summary_and_report(out, *read_episodes(episodes))
     for group, by_policy in summarize(records).get(suite.name, {}).items():
         for policy, st in by_policy.items():
             actions = "/".join("-" if st[f"actions_p{q}"] is None else f"{st[f'actions_p{q}']:.1f}"
@@ -528,19 +526,20 @@ def _cmd_report(args: argparse.Namespace) -> int:
         unread = f"{len(rejected)} line(s) not read, first {rejected[0]}" if rejected else "empty"
         raise ValueError(f"folder: {episodes} holds no episode record ({unread})")
     _say_rejected(episodes, rejected)
-    print(f"wrote {folder / 'summary.json'} and {_write_summary_and_report(folder)}")
+    report = _write_summary_and_report(folder, records, rejected)
+    print(f"wrote {folder / 'summary.json'} and {report}")
     return 0
 
 
-def _write_summary_and_report(out: Path) -> Path:
-    """Summarize every record of ``out/episodes.jsonl`` into ``out/summary.json`` and lay
-    it out, with the provenance of ``out/runs.jsonl``, as ``out/report.md`` (and its
+def _write_summary_and_report(out: Path, records: list[dict], rejected: list[str]) -> Path:
+    """Summarize ``records`` (those of ``out/episodes.jsonl``, with a note per line that is
+    not one: :func:`~fusebot.bench.records.read_episodes`) into ``out/summary.json`` and
+    lay them out, with the provenance of ``out/runs.jsonl``, as ``out/report.md`` (and its
     figures); return the report's path. Runs nothing: the records are the results."""
-    from fusebot.bench.records import finite_json, read_episodes, read_records
+    from fusebot.bench.records import finite_json, read_records
     from fusebot.bench.report import write_report
     from fusebot.bench.summary import summarize
 
-    records, rejected = read_episodes(out / "episodes.jsonl")
     summary = summarize(records)
     text = json.dumps(finite_json(summary), indent=2, allow_nan=False)
     (out / "summary.json").write_text(text + "\n")

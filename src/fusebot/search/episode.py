@@ -75,15 +75,15 @@ class EpisodeConfig:
     localizer: LocalizerConfig = field(default_factory=LocalizerConfig)
 
     def __post_init__(self) -> None:
-        for name, low, strict in (("max_actions", 1, False), ("max_consecutive_failures", 1, False),
-                                  ("voxel_size_m", 0, True), ("view_height_m", 0, True),
-                                  ("heightmap_cell_m", 0, True), ("local_update_half_m", 0, True),
-                                  ("touch_m", 0, False), ("min_target_grasp_quality", 0, False),
-                                  ("max_looks", 0, False), ("failed_grasp_radius_m", 0, False)):
-            value = getattr(self, name)
-            if value < low or (strict and value == low):
-                raise ValueError(f"{name}: must be {'>' if strict else '>='} {low}, got {value}")
-        if self.min_target_grasp_quality > 1:
+        for low, names in ((1, ("max_actions", "max_consecutive_failures")),
+                           (0, ("touch_m", "max_looks", "failed_grasp_radius_m"))):
+            for name in names:
+                if getattr(self, name) < low:
+                    raise ValueError(f"{name}: must be >= {low}, got {getattr(self, name)}")
+        for name in ("voxel_size_m", "view_height_m", "heightmap_cell_m", "local_update_half_m"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
+        if not 0 <= self.min_target_grasp_quality <= 1:
             raise ValueError(f"min_target_grasp_quality: a chance in [0, 1], got "
                              f"{self.min_target_grasp_quality}")  # fmt: skip
 
