@@ -26,7 +26,7 @@ from fusebot.perception import HeightMap
 #: Effective refractive index under the pile's surface, calibrated by
 #: ``benchmarks/calibrate_overburden.py --seed 1 --tags 80`` on piles the benchmark never
 #: scores: p90 3.80 / 2.46 / 1.76 / 2.83 / 4.56 cm at 1.0 / 1.05 / 1.10 / 1.15 / 1.20
-#: (README, RF section).
+#: (docs/rf.md).
 EFFECTIVE_INDEX = 1.10
 
 
