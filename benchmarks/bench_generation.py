@@ -1,15 +1,15 @@
 """Generation benchmark: does every seed of every bundled scenario build, and how long?
 
     .venv/bin/python benchmarks/bench_generation.py [--seeds N] [--workers K]
-        [--suite NAME --seed S] [--target KIND] [--soft] [--out out/bench/generation.json]
+        [--suite NAME --seed S] [--target KIND] [--rigid] [--out out/bench/generation.json]
 
 Builds seeds 0..N-1 of each bundled scenario (what ``fusebot demo --seed S`` builds), or
 with ``--suite`` the first N draws per group of that suite at suite seed S (what
 ``fusebot bench`` builds; a draw that does not build is a ``skipped`` scenario), and
 reports how many built, the attempts they took and the build time (every attempt
 included). A scenario that does not build is listed with the generator's message.
-``--target`` and ``--soft`` change every scenario's target and ``soft_items`` (can a soft
-beanie be hidden under soft piles?).
+``--target`` and ``--rigid`` change every scenario's target and ``soft_items`` (can a
+beanie be hidden under rigid piles?).
 """
 
 from __future__ import annotations
@@ -49,7 +49,8 @@ def main() -> None:
     p.add_argument("--suite", default=None, help="build a suite's draws instead")
     p.add_argument("--seed", type=int, default=0, help="the suite's seed")
     p.add_argument("--target", default=None, help="every scenario's target kind")
-    p.add_argument("--soft", action="store_true", help="soft items (soft_items = true)")
+    p.add_argument("--rigid", action="store_true",
+                   help="the rigid variant of the soft items (soft_items = false)")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--out", default="out/bench/generation.json")
     args = p.parse_args()
@@ -58,8 +59,8 @@ def main() -> None:
     else:
         tasks = [load_scenario(n, seed=k) for n in bundled_scenario_names()
                  for k in range(args.seeds)]  # fmt: skip
-    # Only what was asked: a suite's own soft group keeps its soft items without --soft.
-    change = ({"soft_items": True} if args.soft else {}) | (
+    # Only what was asked: a suite's own rigid group stays rigid without --rigid.
+    change = ({"soft_items": False} if args.rigid else {}) | (
         {"target": args.target} if args.target else {})
     if change:
         tasks = [scenario_from_dict(sc.model_dump(mode="json") | change) for sc in tasks]

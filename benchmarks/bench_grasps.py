@@ -2,7 +2,7 @@
 and 28): the geometric quality against the learned chance of success.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_grasps.py [--worlds 3]
-        [--per-bin 8] [--seed 0] [--soft] [--sheet empty_grasps.png]
+        [--per-bin 8] [--seed 0] [--rigid] [--sheet empty_grasps.png]
 
 For each pile density (sparse: one pile of 10 items on 60 x 60 cm; dense: the paper's 42
 items in 3 piles), ``worlds`` seeded worlds; in each, the view from 0.6 m over the
@@ -17,8 +17,9 @@ the settled world, so none disturbs another:
   segment): the success rate of the chosen grasps, before (geometric) and after (learned).
 
 A grasp succeeds when the gripper carries at least one item to the bin (ground truth).
-Also the median wall time of a grasp. ``--soft`` builds the same worlds with soft items
-(``soft_items``: gloves, socks, beanies and stuffed animals articulated). The worlds are
+Also the median wall time of a grasp. ``--rigid`` builds the same worlds with the rigid
+variant of the soft items (``soft_items = false``: gloves, socks, beanies and stuffed
+animals as rigid shapes). The worlds are
 not table1's, on which the model was fitted. ``--sheet`` draws a few of the empty grasps
 of each cause (:mod:`fusebot.bench.grasp_causes`).
 """
@@ -171,7 +172,8 @@ def main() -> None:
     parser.add_argument("--worlds", type=int, default=3)
     parser.add_argument("--per-bin", type=int, default=8)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--soft", action="store_true", help="soft items (soft_items = true)")
+    parser.add_argument("--rigid", action="store_true",
+                        help="the rigid variant of the soft items (soft_items = false)")
     parser.add_argument("--sheet", type=Path, help="write a picture sheet of empty grasps")
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
@@ -179,7 +181,7 @@ def main() -> None:
     for density in ("sparse", "dense"):
         drawn, chosen = [], []
         for k in range(args.worlds):
-            scenario = densities(args.seed * 1000 + k, args.soft)[density]
+            scenario = densities(args.seed * 1000 + k, not args.rigid)[density]
             d, c = grasp_outcomes(scenario, args.per_bin, rng, empties)
             drawn, chosen = drawn + d, chosen + c
         q, p, ok, wall = (np.array(v) for v in zip(*drawn, strict=True))

@@ -94,7 +94,12 @@ def test_a_tag_the_reads_cannot_fix_is_refitted_only_as_its_reads_double(scanned
     assert len(mine) >= 8
     fits = []
 
-    def unfixable(antenna_m, *args, **kwargs):
+    localize = rf_tracking.localize_tag
+
+    def unfixable(antenna_m, frequency_hz, phase_rad, volume, fitted_epc, *args, **kwargs):
+        if fitted_epc != epc:  # another tag in the grasp's box: refitted as it would be
+            return localize(antenna_m, frequency_hz, phase_rad, volume, fitted_epc, *args,
+                            **kwargs)  # fmt: skip
         fits.append(len(antenna_m))
         if quality is Quality.FAILED:
             return dataclasses.replace(est, position_m=None, covariance_m2=None, quality=quality)

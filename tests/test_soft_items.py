@@ -18,13 +18,13 @@ TOL = SettleTolerance()
 BEANIE_ON_BLOCK = [("toy_block", (0.0, 0.0)), ("beanie", (0.0, 0.0))]
 
 
-def test_the_soft_models_are_the_catalogs_soft_items_and_rigid_is_the_default():
+def test_the_soft_models_are_the_catalogs_soft_items_and_soft_is_the_default():
     assert set(SOFT_CATALOG) == {"glove", "sock", "beanie", "stuffed_animal"}
     assert all(k.soft for k in SOFT_CATALOG.values())
     assert not any(k.soft for k in CATALOG.values())
     assert item_kind("beanie") is CATALOG["beanie"]
     assert item_kind("toy_block", soft=True) is CATALOG["toy_block"]
-    assert Scenario().soft_items is False
+    assert Scenario().soft_items is True
 
 
 def test_soft_and_rigid_scenarios_draw_the_same_items():

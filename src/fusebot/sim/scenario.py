@@ -56,8 +56,9 @@ class Scenario(BaseModel):
     """One seeded mechanical-search scenario (paper Sec. VII-A).
 
     Sizes in meters. ``distractors`` counts every non-target item; ``tagged_distractors``
-    of them carry an RFID tag. ``soft_items`` builds gloves, socks, beanies and stuffed
-    animals as articulated soft bodies (the same items as the rigid world draws for a seed).
+    of them carry an RFID tag. ``soft_items`` (the default) builds gloves, socks, beanies
+    and stuffed animals as articulated soft bodies, as they are; ``False`` builds them as
+    rigid shapes (a world variant; the same items as the soft world draws for a seed).
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True, use_enum_values=False,
@@ -76,7 +77,7 @@ class Scenario(BaseModel):
     target_tagged: bool = False
     target_visibility: Visibility = Visibility.OCCLUDED
     tag_placement: TagPlacement = TagPlacement.RANDOM
-    soft_items: bool = False
+    soft_items: bool = True
 
     @model_validator(mode="after")
     def _check_consistency(self) -> Scenario:
