@@ -20,7 +20,7 @@ log = logging.getLogger(__name__)
 
 #: Attempts (each a fresh layout from the scenario seed) before giving up.
 MAX_ATTEMPTS = 16
-#: Height of the view from which the items on top of the target's pile are picked, meters.
+#: Height of the views from which the items on top of the piles are picked, meters.
 OVERVIEW_HEIGHT_M = 0.75
 #: Items this far beyond the target's largest dimension do not shield it from the side
 #: views, so they may be taken to cover it, meters.
@@ -126,28 +126,32 @@ def _cover_more(
     fraction: float,
 ) -> float:
     """Lay more items over an occluded target that still shows, as a person finishing the
-    burial would: each time the largest item of its pile that shows from above it, does
-    not already lie on the target and lies too far from it to shield it from the side,
-    dropped over what of it shows (from above or from the scan ``poses``); at most
-    :data:`MAX_EXTRA_COVERS` items, each waited for until it lands, then the pile settles.
-    Returns the target's visible fraction from ``poses`` after it (``fraction``,
-    given, before it)."""
+    burial would: each time the largest item that shows from above a pile, does not
+    already lie on the target and lies too far from it to shield it from the side, taken
+    from the target's own pile while it has one and from the other piles after that
+    (what lies at hand: a small pile runs out of items to spare), dropped over what of it
+    shows (from above or from the scan ``poses``); at most :data:`MAX_EXTRA_COVERS` items,
+    each waited for until it lands, then the piles settle. Returns the target's visible
+    fraction from ``poses`` after it (``fraction``, given, before it)."""
     pile = world.objects[0].pile
     reach_m = float(np.max(world.objects[0].kind.dims_m)) + SHIELD_M
-    above_pile = pose_look_down(np.array([*world.layout.centers_m[pile], OVERVIEW_HEIGHT_M]))
+    above_piles = [pose_look_down(np.array([*c, OVERVIEW_HEIGHT_M]))
+                   for c in world.layout.centers_m]  # fmt: skip
     for _ in range(MAX_EXTRA_COVERS):
         if target_view(fraction) is Visibility.OCCLUDED:
             break
         aim = visible_target_xy(camera, poses=poses)
-        on_top = set(np.unique(camera.segmentation(above_pile)).tolist())
+        on_top = set().union(*(np.unique(camera.segmentation(T)).tolist() for T in above_piles))
         pos = world.positions_m()
         far = np.linalg.norm(pos[:, :2] - pos[0, :2], axis=1) > reach_m
         on_table = world.on_table()
         free = [i for i in on_top - objects_above(world, 0) - {-1, 0}
-                if world.objects[i].pile == pile and on_table[i] and far[i]]  # fmt: skip
+                if on_table[i] and far[i]]  # fmt: skip
         if aim is None or not free:
             break
-        world.drop_over(max(free, key=lambda i: world.objects[i].kind.footprint_area_m2), aim)
+        world.drop_over(max(free, key=lambda i: (world.objects[i].pile == pile,
+                                                 world.objects[i].kind.footprint_area_m2)),
+                        aim)  # fmt: skip
         fraction = visible_fraction(camera, poses)
         log.debug("extra cover: target visible fraction %.3f", fraction)
     world.settle(tol)
