@@ -228,9 +228,9 @@ def _rf_row(suite: str, group: str, label: str, stats: dict, pair: dict | None) 
 
 def _scenarios_section(summary: dict) -> list[str]:
     """What was drawn and built, per suite: scenarios, skipped ones, build attempts and time."""
-    lines = ["## Scenarios", "", "Target kinds no suite draws (rigid piles cannot hide them): "
-             + ", ".join(UNBURIABLE_TARGETS) + ". Every drawn scenario is built once; all "
-             "policies search copies of that one world.", "",
+    lines = ["## Scenarios", "", "Target kinds no suite draws (our piles, rigid or soft, do "
+             "not reliably hide them): " + ", ".join(UNBURIABLE_TARGETS) + ". Every drawn "
+             "scenario is built once; all policies search copies of that one world.", "",
              "| suite | group | scenarios built | drawn but not built | build attempts (mean) "
              "| build time, median (s) |", "|---|---|---|---|---|---|"]  # fmt: skip
     for suite, group in _suite_groups(summary):

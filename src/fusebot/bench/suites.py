@@ -17,8 +17,9 @@ from fusebot.sim.scenario import Scenario, ScenarioError, TagPlacement, load_sce
 #: Target kinds the suites do not draw: rigid piles cannot reliably hide them (in the
 #: table1 run before issue 13, 19 of 24 beanie and stuffed-animal draws could not be built;
 #: with the extra covers of issue 13, pencil cases (20 x 6 cm, round) and gloves still
-#: failed in 2 of 13 and 1 of 5 draws, 5 of 15 and 6 of 14 before). The paper's are soft
-#: and drape. Left out up front, so no drawn scenario is dropped after building.
+#: failed in 2 of 13 and 1 of 5 draws, 5 of 15 and 6 of 14 before). Soft piles do not
+#: hide beanies and stuffed animals either (4 and 1 of 8 builds, docs/world.md). Left out
+#: up front, so no drawn scenario is dropped after building.
 UNBURIABLE_TARGETS = ("beanie", "glove", "pencil_case", "stuffed_animal")
 #: What RF contributes, paired on every world of a suite: FuseBot and expected-payoff with
 #: RF on and off, FuseBot with the paper's RF kernel and with the negative-RF ceiling (the
