@@ -253,8 +253,6 @@ def test_a_local_ray_cluster_takes_the_loopback_address():
 def test_a_policy_that_solves_every_world_is_drawn(tmp_path):
     """Wilson's upper bound of 10 in 10 is 1 less a rounding: Table I's figure had failed
     on the negative error bar that made."""
-    from fusebot.bench.report import write_report
-
     records = [_record("fusebot", k, True, 3) | {"suite": "table1"} for k in range(10)]
     write_report(summarize(records), tmp_path, [])
     assert (tmp_path / "table1.png").stat().st_size > 10_000
