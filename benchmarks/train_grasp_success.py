@@ -54,7 +54,7 @@ def world_grasps(seed: int, index: int, steps: int, per_step: int) -> tuple[np.n
             robot.move_camera(pose_look_down(np.array([*world.positions_m()[0, :2], 0.6])))
             hm = workspace_heightmap(robot.capture(), ws, 0.004)
             g = GEOMETRY.predict(hm)
-            f = grasp_features(hm, g.quality, g.clearance_m, g.width_m, max(GEOMETRY.openings_m))
+            f = grasp_features(hm, g, max(GEOMETRY.openings_m), GEOMETRY.finger_radius_m)
             labels = DepthSegmenter().segment(hm)
             cells = []
             for m in np.unique(labels[labels > 0]):

@@ -48,7 +48,7 @@ def view():
 def test_features_describe_what_the_view_shows(view):
     _, hm = view
     g = AnalyticGrasps(learned_success=False).predict(hm)
-    f = grasp_features(hm, g.quality, g.clearance_m, g.width_m, 0.085)
+    f = grasp_features(hm, g, 0.085, 0.008)
     assert f.shape == (*hm.height_m.shape, len(FEATURES)) and np.all(np.isfinite(f))
     named = dict(zip(FEATURES, np.moveaxis(f, -1, 0), strict=True))
     assert np.all(named["rise_m"] >= named["below_top_m"] - 1e-9)  # 40 mm holds 12 mm

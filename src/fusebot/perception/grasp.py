@@ -78,8 +78,8 @@ class AnalyticGrasps:
         if not self.learned_success:
             return geometric
         model = load_grasp_success(self.success_weights)
-        features = grasp_features(heightmap, geometric.quality, geometric.clearance_m,
-                                  geometric.width_m, max(self.openings_m))  # fmt: skip
+        features = grasp_features(heightmap, geometric, max(self.openings_m),
+                                  self.finger_radius_m)  # fmt: skip
         chance = np.where(geometric.quality > 0, model.probability(features), 0.0)
         return dataclasses.replace(geometric, quality=chance.astype(np.float32))
 

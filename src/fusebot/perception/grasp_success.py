@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import ndimage
@@ -24,6 +25,9 @@ from scipy.special import expit
 
 from fusebot.perception.heightmap import HeightMap
 from fusebot.perception.weights_file import model_at, read_weights
+
+if TYPE_CHECKING:
+    from fusebot.perception.grasp import GraspMap
 
 #: What each cell's grasp is described by, in this order (heights in meters; "within" a
 #: square of that half-edge).
@@ -36,13 +40,20 @@ FEATURES = (
     "mean_rise_m",  # the mean height within 40 mm, less this one's
     "unseen_share",  # the share of cells within 20 mm the camera did not see
     "small_opening",  # 1 when the smaller opening fits
+    "tilt",  # the surface's slope at the cell (rise over run): a plate on edge, a ramp
+    "finger_step_m",  # the higher finger footprint's top less the lower one's: lopsided
+    "crown_m",  # the cell's height less the mean 15 mm either way along the closing axis
 )
 #: The shipped weights.
 DEFAULT_WEIGHTS = "weights/grasp_success.npz"
 #: Half-edges of the square neighbourhoods of the features, meters.
 EDGE_RADIUS_M, PIN_RADIUS_M, UNSEEN_RADIUS_M = 0.012, 0.04, 0.02
-#: Clearances are clipped to +- this, meters (a blocked finger is -inf).
+#: Clearances and the heights between fingers are clipped to +- this, meters (a blocked
+#: finger is -inf).
 CLEARANCE_CLIP_M = 0.05
+#: How far either way along the closing axis the crown is measured, meters; the slope is
+#: clipped to this rise over run.
+CROWN_M, TILT_CLIP = 0.015, 3.0
 
 
 def _span(radius_m: float, cell_m: float) -> int:
@@ -50,15 +61,17 @@ def _span(radius_m: float, cell_m: float) -> int:
     return 2 * max(1, int(round(radius_m / cell_m))) + 1
 
 
-def grasp_features(heightmap: HeightMap, quality: np.ndarray, clearance_m: np.ndarray,
-                   width_m: np.ndarray, max_opening_m: float) -> np.ndarray:  # fmt: skip
+def grasp_features(heightmap: HeightMap, grasps: GraspMap, max_opening_m: float,
+                   finger_radius_m: float) -> np.ndarray:  # fmt: skip
     """(H, W, F) :data:`FEATURES` of the grasp at every cell.
 
     Args:
         heightmap: the view; unseen cells count as the table for the heights.
-        quality, clearance_m, width_m: (H, W) the analytic map's quality, finger clearance
-            (m, -inf where a finger is blocked) and chosen opening (m).
+        grasps: the geometric grasp map of that view: its quality, closing angle, chosen
+            opening (m) and finger clearance (m, -inf where a finger is blocked).
         max_opening_m: the widest opening; narrower chosen ones are "small".
+        finger_radius_m: a finger pad's footprint as a disk; the pads sit at half the
+            opening plus this either side of the cell along the closing axis.
     """
     cell = heightmap.cell_m
     seen = np.isfinite(heightmap.height_m)
@@ -66,17 +79,40 @@ def grasp_features(heightmap: HeightMap, quality: np.ndarray, clearance_m: np.nd
     pin = _span(PIN_RADIUS_M, cell)
     unseen = ndimage.uniform_filter((~seen).astype(float), _span(UNSEEN_RADIUS_M, cell),
                                     mode="nearest")  # fmt: skip
+    r = max(1, int(round(finger_radius_m / cell)))
+    yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
+    finger_top = ndimage.maximum_filter(h, footprint=xx**2 + yy**2 <= r * r, mode="nearest")
+    pad = grasps.width_m / 2 + finger_radius_m
+    finger_step = np.abs(_along(finger_top, grasps.angle_rad, pad, cell)
+                         - _along(finger_top, grasps.angle_rad, -pad, cell))  # fmt: skip
+    sides = (_along(h, grasps.angle_rad, CROWN_M, cell)
+             + _along(h, grasps.angle_rad, -CROWN_M, cell)) / 2  # fmt: skip
+    dy, dx = np.gradient(ndimage.gaussian_filter(h, 1.0), cell)
+    clip = CLEARANCE_CLIP_M
     return np.stack([
-        quality,
-        np.clip(np.nan_to_num(clearance_m, nan=-CLEARANCE_CLIP_M), -CLEARANCE_CLIP_M,
-                CLEARANCE_CLIP_M),
+        grasps.quality,
+        np.clip(np.nan_to_num(grasps.clearance_m, nan=-clip), -clip, clip),
         h,
         ndimage.maximum_filter(h, _span(EDGE_RADIUS_M, cell), mode="nearest") - h,
         ndimage.maximum_filter(h, pin, mode="nearest") - h,
         ndimage.uniform_filter(h, pin, mode="nearest") - h,
         unseen,
-        (width_m < max_opening_m - 1e-6).astype(float),
+        (grasps.width_m < max_opening_m - 1e-6).astype(float),
+        np.minimum(np.hypot(dx, dy), TILT_CLIP),
+        np.minimum(finger_step, clip),
+        np.clip(h - sides, -clip, clip),
     ], axis=-1)  # fmt: skip
+
+
+def _along(a: np.ndarray, angle_rad: np.ndarray, distance_m: np.ndarray | float,
+           cell_m: float) -> np.ndarray:  # fmt: skip
+    """(H, W) ``a`` at the cell ``distance_m`` from each cell along its closing axis
+    (angle in the world xy plane: columns are x, rows y), clipped to the grid."""
+    rows, cols = np.indices(a.shape)
+    steps = np.asarray(distance_m) / cell_m
+    r = np.clip(np.rint(rows + steps * np.sin(angle_rad)).astype(int), 0, a.shape[0] - 1)
+    c = np.clip(np.rint(cols + steps * np.cos(angle_rad)).astype(int), 0, a.shape[1] - 1)
+    return a[r, c]
 
 
 @dataclass(frozen=True)
