@@ -1,5 +1,7 @@
 """RF-Visual mapping on tiny scenes with a known answer."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from conftest import build_handmade
@@ -227,6 +229,24 @@ def test_candidate_areas_choose_the_highest_mean():
     assert len(areas) == 2
     assert areas[0].center_m[0] < 0.3  # the big hollow wins
     assert areas[0].mean_probability > areas[1].mean_probability
+
+
+def test_a_pile_a_tagged_body_mostly_explains_stays_a_place_to_look():
+    grid = VoxelGrid.covering((0, 0, 0), (0.6, 0.3, 0.15), 0.01)
+    C = np.zeros(grid.shape, np.float32)
+    C[5:25, 5:25, 0:10] = 1  # two equal piles' hollows, 20 x 20 x 10 cm each
+    C[35:55, 5:25, 0:10] = 1
+    F = np.zeros_like(C)
+    F[35:55, 5:25, 0:10] = 0.8  # tagged items' bodies fill most of the second
+    target = TargetDescription((0.06, 0.06, 0.04))
+    occ = occupancy_distribution(grid, C, F, target)
+    alone = dataclasses.replace(occ, unexplained=None)  # clusters of the fused map itself
+    assert [a.center_m[0] < 0.3 for a in candidate_areas(alone)] == [True]  # it vanished
+    areas = candidate_areas(occ)
+    assert [a.center_m[0] < 0.3 for a in areas] == [True, False]  # first, then the other
+    assert areas[1].total_probability == pytest.approx(0.2 / 1.2, rel=0.05)  # what it holds
+    plain = occupancy_distribution(grid, C, None, target)
+    assert plain.unexplained is None and len(candidate_areas(plain)) == 2
 
 
 def test_a_small_dense_strip_does_not_outrank_the_piles():

@@ -23,6 +23,10 @@ class OccupancyMap:
             or the positive kernel of a tagged target.
         fused: C + R = C (1 - F) (untagged target), or the positive target kernel.
         probability: the occupancy distribution; sums to 1 unless nothing is uncertain.
+        unexplained: for an untagged target among tagged items, the distribution the
+            visual uncertainty alone gives (no tagged item's body taken out), which
+            :func:`candidate_areas` clusters so that a pile RF partly explains stays a
+            place to look; None where it is ``probability`` itself.
     """
 
     grid: VoxelGrid
@@ -30,6 +34,7 @@ class OccupancyMap:
     rf: np.ndarray
     fused: np.ndarray
     probability: np.ndarray
+    unexplained: np.ndarray | None = None
 
 
 def occupancy_distribution(
@@ -66,6 +71,7 @@ def occupancy_distribution(
     if not np.all(np.isfinite(C)):
         raise ValueError("visual: contains NaN or inf")
     k = target_kernel(grid.voxel_size_m, np.asarray(target.dims_m))
+    unexplained = None
     if target_tag_m is not None:
         R = -rf_kernel(grid, np.asarray(target_tag_m), np.asarray(target.dims_m),
                        target_tag_covariance_m2)  # fmt: skip
@@ -80,10 +86,18 @@ def occupancy_distribution(
         R = -C * F
         fused = C + R
         spread = signal.fftconvolve(fused, k, mode="same") * (C > 0)
-    spread = np.clip(spread, 0.0, None).astype(np.float32)  # FFT round-off
+        if F.any():
+            unexplained = _normalized(signal.fftconvolve(C, k, mode="same") * (C > 0))
+    return OccupancyMap(grid, C, R.astype(np.float32), fused.astype(np.float32),
+                        _normalized(spread), unexplained)  # fmt: skip
+
+
+def _normalized(spread: np.ndarray) -> np.ndarray:
+    """``spread`` without FFT round-off below zero, scaled to sum to 1 (float32; all zeros
+    stays zeros)."""
+    spread = np.clip(spread, 0.0, None).astype(np.float32)
     total = float(spread.sum())
-    probability = spread / total if total > 0 else spread
-    return OccupancyMap(grid, C, R.astype(np.float32), fused.astype(np.float32), probability)
+    return spread / total if total > 0 else spread
 
 
 @dataclass(frozen=True)
@@ -109,15 +123,20 @@ def candidate_areas(
     """Cluster the distribution (26-connected voxels at or above ``level`` times its
     maximum) and sort the clusters by mean probability, best first (paper Sec. V).
 
-    A cluster holding less than ``min_share`` of the probability is left out while a larger
-    one exists (an addition to the paper: a small, dense strip the scan never saw, at the
-    workspace's edge, would otherwise come first)."""
+    Two additions to the paper: a cluster holding less than ``min_share`` of the
+    probability is left out while a larger one exists (a small, dense strip the scan never
+    saw, at the workspace's edge, would otherwise come first); and the clusters are drawn
+    on what the visual uncertainty alone leaves possible (``occupancy.unexplained``), then
+    weighed by the RF-Visual probability, so a pile whose probability a tagged item's body
+    lowered is still a place to look, ranked by what it still holds, rather than vanishing
+    below ``level`` because of RF alone."""
     P = occupancy.probability
     if not 0.0 < level < 1.0:
         raise ValueError(f"level: must be in (0, 1), got {level}")
     if P.max() <= 0:
         return []
-    labels, n = ndimage.label(level * P.max() <= P, structure=np.ones((3, 3, 3)))
+    support = P if occupancy.unexplained is None else occupancy.unexplained
+    labels, n = ndimage.label(level * support.max() <= support, structure=np.ones((3, 3, 3)))
     index = np.arange(1, n + 1)
     sizes = ndimage.sum_labels(np.ones_like(P), labels, index)
     totals = ndimage.sum_labels(P, labels, index)

@@ -427,7 +427,7 @@ def focus_on_target(view: WorkAreaView, touch_m: float) -> WorkAreaView:
         own = np.mean(view.target_mask[labels == label]) > 0.5
         if label and (own or not near[labels == label].any()):
             labels[labels == label] = 0
-    focused = dataclasses.replace(occ, probability=P)
+    focused = dataclasses.replace(occ, probability=P, unexplained=None)
     return dataclasses.replace(view, labels=labels, occupancy=focused, target_mask=None)
 
 
