@@ -11,7 +11,9 @@ from fusebot.bench.rfid import accuracy
 from fusebot.bench.runner import TIMING_FIELDS, Job, run_jobs
 from fusebot.bench.suites import SUITES, get_suite
 from fusebot.bench.summary import (
+    by_pile_size,
     mcnemar_exact_p,
+    oracle_counts,
     paired_ratio,
     percentiles,
     summarize,
@@ -213,6 +215,29 @@ def test_a_paired_suite_compares_each_group_with_its_first_world_for_world(tmp_p
     report = write_report(summary, tmp_path, []).read_text()
     assert "| `num-tags` | 6-9 | fusebot ÷ itself at 0 | 100% | 5.67 | 0.80" in report
     assert (tmp_path / "num-tags_paired.png").is_file()
+
+
+def test_table1_is_reported_by_pile_size_over_the_papers_whole_range(tmp_path):
+    drawn = [s.distractors for _, _, s in get_suite("table1").scenarios(60, seed=3)]
+    assert min(drawn) < 14 and max(drawn) > 36 and all(10 <= d <= 40 for d in drawn)
+
+    def world(policy, index, distractors, success, actions, oracle):
+        r = _record(policy, index, success, actions) | {"suite": "table1",
+                                                         "scenario": {"distractors": distractors}}
+        r["result"]["oracle_actions"] = oracle
+        return r  # fmt: skip
+    records = [world(p, k, d, True, n, o) for p, n in (("fusebot", 3), ("oracle", 2))
+               for k, d, o in ((0, 12, 2), (1, 25, 3), (2, 40, 3))]  # fmt: skip
+    records.append(world("fusebot", 3, 19, False, 15, 4) | {"error": None})
+    sizes = by_pile_size(records)
+    assert list(sizes) == ["10-19", "20-29", "30-40"]
+    assert (sizes["10-19"]["fusebot"]["n"], sizes["10-19"]["fusebot"]["successes"]) == (2, 1)
+    assert sizes["30-40"]["fusebot"]["paired"]["oracle"]["actions_ratio"] == pytest.approx(1.5)
+    assert oracle_counts(records) == {2: 1, 3: 2, 4: 1}
+    report = write_report(summarize(records), tmp_path, [], (), sizes,
+                          oracle_counts(records)).read_text()  # fmt: skip
+    assert "| FuseBot (Untagged) — 20-29 distractors | 3 | 3 | 3 | 100%" in report
+    assert "2: 1, 3: 2, 4: 1; 10th / median / 90th percentile 2.3 / 3 / 3.7" in report
 
 
 def test_every_policy_searches_an_untouched_copy_of_the_one_build():

@@ -538,12 +538,13 @@ def _write_summary_and_report(out: Path, records: list[dict], rejected: list[str
     figures); return the report's path. Runs nothing: the records are the results."""
     from fusebot.bench.records import finite_json, read_records
     from fusebot.bench.report import write_report
-    from fusebot.bench.summary import summarize
+    from fusebot.bench.summary import by_pile_size, oracle_counts, summarize
 
     summary = summarize(records)
     text = json.dumps(finite_json(summary), indent=2, allow_nan=False)
     (out / "summary.json").write_text(text + "\n")
-    return write_report(summary, out, read_records(out / "runs.jsonl"), rejected)
+    return write_report(summary, out, read_records(out / "runs.jsonl"), rejected,
+                        by_pile_size(records), oracle_counts(records))
 
 
 def _say_rejected(episodes: Path, rejected: list[str]) -> None:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from fusebot.bench.records import WALL_PARTS
 from fusebot.bench.suites import SUITES, UNBURIABLE_TARGETS
-from fusebot.bench.summary import FAILURE_ACTIONS, PERCENTILES
+from fusebot.bench.summary import FAILURE_ACTIONS, PERCENTILES, percentiles
 from fusebot.search.episode import MOTION_PARTS
 
 #: The paper's Tables I-III (10th, median, 90th percentile; success rate where given).
@@ -106,10 +106,14 @@ def _table1_label(policy: str) -> str:
     return "FuseBot (Untagged)" if policy == "fusebot" else POLICY_LABELS.get(policy, policy)
 
 
-def write_report(summary: dict, out: Path, runs: list[dict],
-                 rejected: list[str] = ()) -> Path:  # fmt: skip
+def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str] = (),
+                 pile_sizes: dict | None = None,
+                 oracle_counts: dict | None = None) -> Path:  # fmt: skip
     """Write ``out/report.md`` (and the figures it shows) from ``summary``; return it.
-    ``rejected``: a note per line of the episodes file the summary could not use."""
+    ``rejected``: a note per line of the episodes file the summary could not use;
+    ``pile_sizes`` table1's statistics by pile size
+    (:func:`~fusebot.bench.summary.by_pile_size`) and ``oracle_counts`` its worlds' oracle
+    counts (:func:`~fusebot.bench.summary.oracle_counts`), where there are any."""
     lines = ["# FuseBot benchmark report", "",
              "Percentiles of actions and times are over successful episodes (as in the paper); "
              "the success interval is Wilson's 95 %. The failure-penalized mean counts a failed "
@@ -151,6 +155,7 @@ def write_report(summary: dict, out: Path, runs: list[dict],
             label = _table1_label(policy)
             lines.append(_row(label, t1[policy], PAPER_TABLE2_S.get(label), time=True))
         lines.append("")
+    lines += _pile_size_section(pile_sizes or {}, oracle_counts or {})
     ablation = summary.get("policy-ablation", {}).get("all", {})
     if ablation:
         lines += ["## Table III — extraction policy (suite `policy-ablation`)", "", ACTIONS_HEAD]
@@ -180,6 +185,27 @@ def write_report(summary: dict, out: Path, runs: list[dict],
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def _pile_size_section(pile_sizes: dict, oracle_counts: dict) -> list[str]:
+    """Table I by the distractors in a world, and how many objects lay on the target."""
+    if not pile_sizes:
+        return []
+    lines = ["## Table I by pile size (suite `table1`)", "",
+             "The paper's trials had 1-3 piles and 10-40 distractors; each row is over the "
+             "worlds of that many distractors, paired within them.", "", ACTIONS_HEAD]  # fmt: skip
+    for size, by_policy in pile_sizes.items():
+        lines += [_row(f"{_table1_label(p)} — {size} distractors", by_policy[p], None)
+                  for p in _in_label_order(by_policy)]  # fmt: skip
+    if oracle_counts:
+        counts = [c for c, n in oracle_counts.items() for _ in range(n)]
+        p10, p50, p90 = (_fmt(v) for v in percentiles(counts))
+        shown = ", ".join(f"{c}: {n}" for c, n in oracle_counts.items())
+        lines += ["", f"The oracle count (objects lying directly on the target + 1) over the "
+                  f"{len(counts)} worlds: {shown}; 10th / median / 90th percentile {p10} / "
+                  f"{p50} / {p90}, beside the paper's FuseBot 2 / 3 / 6 and X-Ray 2 / 5 / 11 "
+                  "actions (it gives no count of its worlds)."]  # fmt: skip
+    return [*lines, ""]
 
 
 #: (RF on, the same policy with RF off) pairs the RF section compares, world for world.

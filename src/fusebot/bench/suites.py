@@ -85,25 +85,11 @@ def _seed(rng: np.random.Generator) -> int:
     return int(rng.integers(2**31))
 
 
-#: Distractors at least in the target's pile of a drawn scenario: in the two table1 runs
-#: of issue 13, 4 of 70 draws with 4-11 there could not be built, none of 94 with 12-15 or
-#: 20 and more (the one failure with 16-19 was a pencil case, no longer drawn).
-MIN_TARGET_PILE = 12
-
-
-def _fewest_distractors(piles: int, low: int = 10) -> int:
-    """The fewest distractors from ``low`` up that put :data:`MIN_TARGET_PILE` of them in
-    the target's pile of ``piles`` piles."""
-    return next(d for d in range(low, 1000)
-                if Scenario(piles=piles, distractors=d).pile_sizes()[0] - 1 >= MIN_TARGET_PILE)
-
-
 def _mixed(group: str, rng: np.random.Generator, name: str) -> Scenario:
-    """Table I: 1-3 piles, 10-40 distractors (at least :data:`MIN_TARGET_PILE` in the
-    target's pile: from 12 with one pile, 23 with two or three), 0-10 tagged, any target
-    kind the suites draw."""
+    """Table I: the paper's 1-3 piles and 10-40 distractors, 0-10 tagged, any target kind
+    the suites draw."""
     piles = int(rng.integers(1, 4))
-    distractors = int(rng.integers(_fewest_distractors(piles), 41))
+    distractors = int(rng.integers(10, 41))
     return Scenario(name=name, seed=_seed(rng), piles=piles,
                     distractors=distractors,
                     tagged_distractors=int(rng.integers(0, min(10, distractors) + 1)),
@@ -233,13 +219,13 @@ def _no_draw(group: str, rng: np.random.Generator, name: str) -> Scenario:
 SUITES = {
     s.name: s
     for s in [
-        Suite("table1", 4, ("untagged",), (*RF_ROWS, "xray-gq", "oracle"), _mixed),
-        Suite("table1-tagged", 4, ("tagged",), ("fusebot", "oracle"), _mixed),
+        Suite("table1", 5, ("untagged",), (*RF_ROWS, "xray-gq", "oracle"), _mixed),
+        Suite("table1-tagged", 5, ("tagged",), ("fusebot", "oracle"), _mixed),
         Suite("complexity", 3, ("2piles-20", "3piles-25", "3piles-42"), RF_ROWS, _complexity),
         Suite("num-tags", 4, tuple(TAG_BINS), RF_ROWS, _num_tags, paired=True),
         Suite("tag-distance", 4, ("touching", "opposite", "other_piles"), RF_ROWS,
               _tag_distance, paired=True),
-        Suite("policy-ablation", 4, ("untagged",), ("fusebot", "naive", "oracle"), _mixed),
+        Suite("policy-ablation", 5, ("untagged",), ("fusebot", "naive", "oracle"), _mixed),
         VariantSuite("faults", 1, tuple(FAULT_GROUPS), ("fusebot",), _no_draw,
                      fault_changes=FAULT_GROUPS),
         VariantSuite("soft-items", 1, tuple(SOFT_GROUPS), ("fusebot", "xray", "oracle"),

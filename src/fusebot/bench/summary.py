@@ -6,7 +6,7 @@ ratio on the scenarios both solved, with a bootstrap interval); where the wall t
 from __future__ import annotations
 
 import math
-from collections import defaultdict
+from collections import Counter, defaultdict
 
 import numpy as np
 from scipy.stats import binomtest
@@ -18,6 +18,8 @@ from fusebot.search.episode import MOTION_PARTS, EpisodeConfig
 PERCENTILES = (10, 50, 90)
 #: What a failed episode counts as in the failure-penalized mean: the action limit.
 FAILURE_ACTIONS = EpisodeConfig().max_actions
+#: Table I's bins of the distractors in a world (inclusive): the paper's 10-40 in thirds.
+PILE_SIZE_BINS = {"10-19": (10, 19), "20-29": (20, 29), "30-40": (30, 40)}
 #: Bootstrap resamples of the paired action ratio (fixed seed: the interval is
 #: reproducible from the records).
 BOOTSTRAP_RESAMPLES = 2000
@@ -90,6 +92,25 @@ def summarize(records: list[dict]) -> dict:
     for suite, groups in out.items():
         _pair_with_first_group(suite, groups, cells)
     return dict(out)
+
+
+def by_pile_size(records: list[dict], suite: str = "table1") -> dict:
+    """{bin: {policy: statistics}} of ``suite``'s records, binned by their scenario's
+    distractors (:data:`PILE_SIZE_BINS`) and paired within each bin as :func:`summarize`
+    pairs the policies of a group (records of other sizes are left out)."""
+    binned = [r | {"group": b} for r in records if r["suite"] == suite
+              for b, (lo, hi) in PILE_SIZE_BINS.items()
+              if lo <= r["scenario"]["distractors"] <= hi]  # fmt: skip
+    groups = summarize(binned).get(suite, {})
+    return {b: groups[b] for b in PILE_SIZE_BINS if b in groups}
+
+
+def oracle_counts(records: list[dict], suite: str = "table1") -> dict[int, int]:
+    """{oracle count: scenarios} over ``suite``'s built scenarios: the count (objects lying
+    directly on the target + 1) is the world's, the same for every policy."""
+    counts = {_scenario_key(r): r["result"]["oracle_actions"] for r in records
+              if r["suite"] == suite and r["error"] is None}  # fmt: skip
+    return dict(sorted(Counter(counts.values()).items()))
 
 
 def _pair_with_first_group(suite: str, groups: dict, cells: dict) -> None:
