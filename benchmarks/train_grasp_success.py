@@ -16,23 +16,41 @@ grasps of the worlds with an odd index are held out: the script fits an L2-regul
 logistic regression on the rest and prints the reliability table on both (per 0.1-wide
 bin of predicted chance: grasps, mean prediction, measured rate). ``--samples`` keeps
 the executed grasps (and reuses them when the file exists).
+
+The best of a view's candidates looks better than it is, so the chance of the grasps
+policies actually choose is calibrated on their own outcomes:
+
+    .venv/bin/python benchmarks/train_grasp_success.py --calibrate EPISODES.jsonl [...]
+
+reads every grasp of those ``fusebot bench`` runs (development seeds only, made with the
+model at ``--out`` while it had no calibration), fits the lifted share to the recorded
+chance by isotonic regression, reads it at 12 blocks of equal grasps (and at 0 and 1) and
+writes those knots into the model at ``--out``, with its reliability table before and
+after on those grasps.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import minimize
+from calibrate_grasps import grasps as executed_grasps
+from scipy.optimize import isotonic_regression, minimize
 from scipy.special import expit, log_expit
 
 import fusebot.sim  # noqa: F401  (GL backend)
 from fusebot.bench.suites import SUITES
 from fusebot.geometry import pose_look_down
 from fusebot.perception import AnalyticGrasps, DepthSegmenter
-from fusebot.perception.grasp_success import FEATURES, GraspSuccessModel, grasp_features
+from fusebot.perception.grasp_success import (
+    FEATURES,
+    GraspSuccess,
+    GraspSuccessModel,
+    grasp_features,
+)
 from fusebot.robot import GraspCommand
 from fusebot.search.episode import workspace_heightmap
 from fusebot.sim.gripper import execute_grasp
@@ -98,6 +116,45 @@ def fit(x: np.ndarray, y: np.ndarray, l2: float = 1e-2) -> GraspSuccessModel:
     return GraspSuccessModel(mean, std, theta[:-1], float(theta[-1]))
 
 
+def calibration(chance: np.ndarray, lifted: np.ndarray, blocks: int = 12) -> GraspSuccess:
+    """The isotonic fit of ``lifted`` (N,) on the recorded ``chance`` (N,), read at
+    ``blocks`` runs of equally many grasps (their mean chance and mean fit), with knots at
+    0 (nothing) and 1 (the last block's rate) around them."""
+    order = np.argsort(chance, kind="stable")
+    q, fit = chance[order], isotonic_regression(lifted[order].astype(float)).x
+    runs = [r for r in np.array_split(np.arange(len(q)), blocks) if len(r)]
+    knots_q, knots_s = [0.0], [0.0]
+    for r in runs:
+        if q[r].mean() > knots_q[-1] + 1e-6:
+            knots_q.append(float(q[r].mean()))
+            knots_s.append(float(fit[r].mean()))
+    if knots_q[-1] < 1.0:
+        knots_q.append(1.0)
+        knots_s.append(knots_s[-1])
+    return GraspSuccess(tuple(knots_q), tuple(np.maximum.accumulate(knots_s)))
+
+
+def calibrate(model_path: Path, episodes: list[str]) -> None:
+    """Write into the model at ``model_path`` the calibration of the grasps in
+    ``episodes``, printing the reliability table before and after."""
+    model = GraspSuccessModel.load(model_path)
+    if model.calibration != GraspSuccess():
+        raise SystemExit(f"--out: {model_path} is calibrated already; calibrate runs of "
+                         "the uncalibrated model")  # fmt: skip
+    chance, lifted = executed_grasps(episodes)
+    if chance.size == 0:
+        raise SystemExit("--calibrate: no grasps in the given files")
+    fitted = calibration(chance, lifted)
+    print(f"{chance.size} grasps policies chose, {lifted.mean():.2f} lifted")
+    for label, p in (("recorded", chance), ("calibrated", fitted(chance))):
+        print(f"{label}:")
+        print("\n".join(reliability(p, lifted)))
+    print("knots:", ", ".join(f"{a:.3f} -> {b:.3f}" for a, b in
+                              zip(fitted.quality, fitted.success, strict=True)))  # fmt: skip
+    dataclasses.replace(model, calibration=fitted).save(model_path)
+    print(f"wrote {model_path}")
+
+
 def reliability(p: np.ndarray, y: np.ndarray, bins: int = 10) -> list[str]:
     """Lines of the reliability table: per bin of predicted chance, grasps, mean
     prediction and measured rate."""
@@ -121,7 +178,12 @@ def main() -> None:
     p.add_argument("--samples", type=Path, help="where to keep (or read) the executed grasps")
     p.add_argument("--out", type=Path,
                    default=Path("src/fusebot/perception/weights/grasp_success.npz"))
+    p.add_argument("--calibrate", nargs="+", metavar="EPISODES",
+                   help="calibrate the model at --out on these runs' grasps instead of fitting")
     args = p.parse_args()
+    if args.calibrate:
+        calibrate(args.out, args.calibrate)
+        return
     if args.samples and args.samples.exists():
         with np.load(args.samples) as f:
             x, y, world = f["x"], f["y"], f["world"]

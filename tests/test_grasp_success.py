@@ -22,14 +22,21 @@ from fusebot.sim.world import SettleTolerance
 def test_the_shipped_weights_load_and_round_trip(tmp_path):
     model = load_grasp_success()
     assert model.weights.shape == (len(FEATURES),) and np.all(np.isfinite(model.weights))
+    chance = np.linspace(0, 1, 11)
+    assert np.all(np.diff(model.calibration(chance)) >= 0)  # a calibration keeps the order
     model.save(tmp_path / "copy.npz")
     copy = GraspSuccessModel.load(tmp_path / "copy.npz")
     x = np.random.default_rng(0).normal(size=(5, len(FEATURES))) * model.std + model.mean
     np.testing.assert_allclose(copy.probability(x), model.probability(x))
     np.savez(tmp_path / "other.npz", features=np.array(["a"]), mean=[0.0], std=[1.0],
-             weights=[1.0], bias=0.0)  # fmt: skip
+             weights=[1.0], bias=0.0, knots_quality=[0.0, 1.0],
+             knots_success=[0.0, 1.0])  # fmt: skip
     with pytest.raises(ValueError, match="expects features"):
         GraspSuccessModel.load(tmp_path / "other.npz")
+    fields = dict(np.load(tmp_path / "copy.npz"))
+    np.savez(tmp_path / "knots.npz", **fields | {"knots_success": fields["knots_success"][::-1]})
+    with pytest.raises(ValueError, match="knots.npz: calibration knots: quality must"):
+        GraspSuccessModel.load(tmp_path / "knots.npz")
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
     with pytest.raises(ValueError, match="not a grasp-success model"):
         GraspSuccessModel.load(tmp_path / "junk.npz")

@@ -158,10 +158,9 @@ def _bad_weights(folder, kind: str) -> dict[str, str]:
     from fusebot.perception import edge_model, grasp_success
 
     module = edge_model if kind == "edge" else grasp_success
-    good = (edge_model.load_edge_model() if kind == "edge"
-            else grasp_success.load_grasp_success())  # fmt: skip
-    arrays = {k: np.asarray(v, float) for k, v in vars(good).items()}
     shipped = Path(module.__file__).parent / module.DEFAULT_WEIGHTS
+    with np.load(shipped) as f:
+        arrays = {k: f[k].astype(float) for k in f.files if k != "features"}
     files = {"cut short": shipped.read_bytes()[:300], "not an archive": b"junk\n"}
     paths = {}
     for name, data in files.items():

@@ -6,9 +6,11 @@ fingers fit; whether the item then comes up depends on more than fit: an item wi
 lying on it stays pinned, an edge cell aims the fingers off the item, fingers with little
 room beside it land on a neighbour. :data:`FEATURES` describe each cell's grasp by what
 the height map shows of those, and :class:`GraspSuccessModel` turns them into a
-probability. The weights shipped with FuseBot were fitted by
-``benchmarks/train_grasp_success.py`` to grasps executed in the simulated world on
-development seeds: sim-to-sim, to be refitted on a real robot's own outcomes. They are a
+probability, calibrated (:class:`GraspSuccess`) to what the grasps policies choose do: the
+best of a view's candidates looks better than it is. The weights shipped with FuseBot were
+fitted by ``benchmarks/train_grasp_success.py`` to grasps executed in the simulated world
+on development seeds, and calibrated on development runs of every policy: sim-to-sim, to
+be refitted on a real robot's own outcomes. They are a
 NumPy ``.npz`` of arrays (loaded with ``allow_pickle=False``), never code.
 """
 
@@ -116,39 +118,89 @@ def _along(a: np.ndarray, angle_rad: np.ndarray, distance_m: np.ndarray | float,
 
 
 @dataclass(frozen=True)
+class GraspSuccess:
+    """The chance that a grasp holds something, given its predicted quality: linear
+    between knots ``quality`` (ascending, in [0, 1]) and their ``success`` (non-decreasing,
+    in [0, 1]).
+
+    The default is the identity: the default grasp predictor's quality is a calibrated
+    chance already (:class:`GraspSuccessModel` carries its own calibration). For another
+    grasp network, measure the knots with ``benchmarks/calibrate_grasps.py`` on its own
+    runs of development seeds.
+    """
+
+    quality: tuple[float, ...] = (0.0, 1.0)
+    success: tuple[float, ...] = (0.0, 1.0)
+
+    def __post_init__(self) -> None:
+        q, s = np.asarray(self.quality, float), np.asarray(self.success, float)
+        if q.shape != s.shape or q.size < 2:
+            raise ValueError("quality, success: need two or more knots of each, as many")
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(s))):
+            raise ValueError("quality, success: must be finite")
+        if np.any(np.diff(q) <= 0) or np.any(np.diff(s) < 0):
+            raise ValueError("quality must increase and success must not decrease")
+        if q.min() < 0 or q.max() > 1 or s.min() < 0 or s.max() > 1:
+            raise ValueError("quality, success: must lie in [0, 1]")
+
+    def __call__(self, quality):
+        """The chance a grasp of this predicted quality holds something (a float, or an
+        array of the shape of ``quality``)."""
+        return np.interp(quality, self.quality, self.success)
+
+
+@dataclass(frozen=True)
 class GraspSuccessModel:
-    """Logistic regression over standardized :data:`FEATURES`.
+    """Logistic regression over standardized :data:`FEATURES`, then a calibration.
 
     Attributes:
         mean, std: (F,) feature standardization.
         weights: (F,) and ``bias``: the logit's.
+        calibration: the logistic chance mapped to the rate measured among the grasps
+            policies chose (the best of many candidates look better than they are), fitted
+            by ``benchmarks/train_grasp_success.py --calibrate`` on development runs;
+            the identity until then.
     """
 
     mean: np.ndarray
     std: np.ndarray
     weights: np.ndarray
     bias: float
+    calibration: GraspSuccess = GraspSuccess()
 
     def probability(self, features: np.ndarray) -> np.ndarray:
         """(...,) the chance that each grasp lifts something, of (..., F) features."""
+        return self.calibration(self.logistic(features))
+
+    def logistic(self, features: np.ndarray) -> np.ndarray:
+        """(...,) the logistic regression's chance, before the calibration."""
         return expit(((features - self.mean) / self.std) @ self.weights + self.bias)
 
     def save(self, path: Path) -> None:
         """Write the weights as plain arrays, with the feature names they expect."""
         np.savez(path, features=np.array(FEATURES), mean=self.mean, std=self.std,
-                 weights=self.weights, bias=np.array(self.bias))  # fmt: skip
+                 weights=self.weights, bias=np.array(self.bias),
+                 knots_quality=np.array(self.calibration.quality),
+                 knots_success=np.array(self.calibration.success))  # fmt: skip
 
     @classmethod
     def load(cls, path: Path) -> GraspSuccessModel:
         """Read weights written by :meth:`save`.
 
         Raises:
-            ValueError: not such a file, fitted on other features, or weights of other
-                shapes or not finite (:func:`~fusebot.perception.weights_file.read_weights`).
+            ValueError: not such a file, fitted on other features, weights of other
+                shapes or not finite (:func:`~fusebot.perception.weights_file.read_weights`),
+                or calibration knots that are not a calibration.
         """
         a = read_weights(path, "a grasp-success model", FEATURES,
-                         {"mean": ("F",), "std": ("F",), "weights": ("F",), "bias": ()})
-        return cls(a["mean"], a["std"], a["weights"], float(a["bias"]))
+                         {"mean": ("F",), "std": ("F",), "weights": ("F",), "bias": (),
+                          "knots_quality": ("K",), "knots_success": ("K",)})  # fmt: skip
+        try:
+            calibration = GraspSuccess(tuple(a["knots_quality"].tolist()),
+                                       tuple(a["knots_success"].tolist()))  # fmt: skip
+        except ValueError as err:
+            raise ValueError(f"weights: {path}: calibration knots: {err}") from None
+        return cls(a["mean"], a["std"], a["weights"], float(a["bias"]), calibration)
 
 
 @cache

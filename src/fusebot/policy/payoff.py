@@ -25,39 +25,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fusebot.mapping import TagBodyKernels, TagBodyModel, candidate_areas
+from fusebot.perception.grasp_success import GraspSuccess
 from fusebot.policy.base import Choice, SearchMaps, WorkAreaView, graspable_masks
 from fusebot.policy.fusebot import mask_scores
-
-
-@dataclass(frozen=True)
-class GraspSuccess:
-    """The chance that a grasp holds something, given its predicted quality: linear
-    between knots ``quality`` (ascending, in [0, 1]) and their ``success`` (non-decreasing,
-    in [0, 1]).
-
-    The default is the identity: the default grasp predictor's quality is a calibrated
-    chance (``benchmarks/train_grasp_success.py`` prints its reliability table). For
-    another grasp network, measure the knots with ``benchmarks/calibrate_grasps.py`` on
-    its own runs of development seeds.
-    """
-
-    quality: tuple[float, ...] = (0.0, 1.0)
-    success: tuple[float, ...] = (0.0, 1.0)
-
-    def __post_init__(self) -> None:
-        q, s = np.asarray(self.quality, float), np.asarray(self.success, float)
-        if q.shape != s.shape or q.size < 2:
-            raise ValueError("quality, success: need two or more knots of each, as many")
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(s))):
-            raise ValueError("quality, success: must be finite")
-        if np.any(np.diff(q) <= 0) or np.any(np.diff(s) < 0):
-            raise ValueError("quality must increase and success must not decrease")
-        if q.min() < 0 or q.max() > 1 or s.min() < 0 or s.max() > 1:
-            raise ValueError("quality, success: must lie in [0, 1]")
-
-    def __call__(self, quality: float) -> float:
-        """The chance a grasp of this predicted quality holds something."""
-        return float(np.interp(quality, self.quality, self.success))
 
 
 @dataclass(frozen=True)
