@@ -7,12 +7,20 @@ from conftest import SMALL_WORKSPACE, build_handmade
 
 from fusebot.bench.ceiling import TrueTagBodies
 from fusebot.geometry import D415_640x480, VoxelGrid, square_scan_poses
-from fusebot.mapping import PaperKernels, TagBodyKernels, TagKernel, VisualMap
+from fusebot.mapping import (
+    PaperKernels,
+    TagBodyKernels,
+    TagKernel,
+    VisualMap,
+    candidate_areas,
+    occupancy_distribution,
+)
 from fusebot.mapping.tag_bodies import ITEM_VOLUME_SHARE, _fill_to
 from fusebot.mapping.visual import UNKNOWN
 from fusebot.robot import RGBDFrame
 from fusebot.search.scan import workspace_grid
 from fusebot.sim.rf_channel import tag_pose_m
+from fusebot.task import TargetDescription
 
 
 @pytest.fixture(scope="module")
@@ -73,6 +81,20 @@ def test_the_ceiling_fills_the_true_body_and_the_body_model_lands_on_it(scene):
     assert on_ball > (paper * truth).sum() / paper.sum()  # the paper's: 0.27
     world.move_to_bin(1)  # a removed item fills nothing
     assert TrueTagBodies(world).filled(grid, visual.state, []).sum() == 0
+
+
+def test_tagged_bodies_reweigh_the_places_to_look_but_never_remove_one(scene):
+    world, grid, visual, _ = scene
+    C, target = visual.uncertainty(), TargetDescription(world.objects[0].kind.dims_m)
+    truth = TrueTagBodies(world).filled(grid, visual.state, [])  # as much as RF can explain
+    plain = candidate_areas(occupancy_distribution(grid, C, None, target))
+    explained = candidate_areas(occupancy_distribution(grid, C, truth, target))
+    assert len(explained) == len(plain) >= 2
+    for a in plain:  # the same places, each found again
+        b = min(explained, key=lambda e: np.linalg.norm(e.center_m - a.center_m))
+        assert b.n_voxels == a.n_voxels and np.linalg.norm(b.center_m - a.center_m) < 0.01
+        under_ball = np.linalg.norm(a.center_m[:2] - tag_pose_m(world, 1)[0][:2]) < 0.05
+        assert (b.total_probability < a.total_probability) == under_ball  # reweighed
 
 
 def test_an_uncertain_or_ambiguous_tag_spreads_or_weighs_its_body_less(scene):
