@@ -146,6 +146,23 @@ def test_bench_cli_writes_summary_and_report(tmp_path, monkeypatch):
     assert read_records(tmp_path / "episodes.jsonl") == episodes
 
 
+def test_the_rfid_bench_times_each_scan_and_measures_the_one_without_the_rf_loop(capsys):
+    from fusebot.bench.rfid import LOCALIZERS, localization_rows, setting
+    from fusebot.sim.robot import SimRobot
+
+    channel, reader = setting("fcc")
+    overburden = {"overburden": LOCALIZERS["overburden"]}
+    with SimRobot(_jobs(1)[0].scenario) as robot:
+        rows = {loop: localization_rows(robot, channel, 3, {}, overburden, reader, rf_loop=loop)
+                for loop in (True, False)}  # fmt: skip
+    assert [len(r) for r in rows.values()] == [3, 3]  # a row per tag placed
+    with_loop, without = (rows[k][0]["scan_motion_s"] for k in (True, False))
+    assert 5 < without < with_loop - 5  # the loop around the edges is seconds of motion
+    assert all(r["error_m"] is not None and r["error_m"] < 0.1 for r in rows[False])
+    assert main(["rfid-bench", "--settings", "fcc,nowhere", "--out", "/tmp/x"]) == 2
+    assert "settings: unknown 'nowhere'" in capsys.readouterr().err
+
+
 def test_rf_stats_count_the_errors_within_the_reported_std():
     def row(error, std, reads=50, unseen=0):
         return {"localizer": "overburden", "error_m": error, "std_max_m": std,

@@ -314,14 +314,17 @@ def _cmd_rfid_bench(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
     from rich.table import Table
 
-    from fusebot.bench.rfid import run_rfid_bench
+    from fusebot.bench.policies import parse_names
+    from fusebot.bench.rfid import SETTINGS, run_rfid_bench
 
+    settings = tuple(parse_names(args.settings, "settings", SETTINGS)) if args.settings else None
     console = Console()
     with Progress(TextColumn("localizing tags"), BarColumn(), TextColumn("{task.completed}/"
                   "{task.total}"), TimeRemainingColumn(), console=console) as bar:  # fmt: skip
         task = bar.add_task("tags", total=args.tags)
         summary = run_rfid_bench(args.tags, args.seed, Path(args.out),
-                                 lambda done, total: bar.update(task, completed=done))  # fmt: skip
+                                 lambda done, total: bar.update(task, completed=done),
+                                 settings)  # fmt: skip
 
     def cm(v):
         return "n/a" if v is None else f"{v * 100:.2f} cm"
@@ -342,7 +345,8 @@ def _cmd_rfid_bench(args: argparse.Namespace) -> int:
     console.print(f"  same reads, pile ignored (free space): median {cm(free['median_error_m'])}, "
                   f"p90 {cm(free['p90_error_m'])}")  # fmt: skip
     table = Table(title="by reader model and world variant (overburden localizer)")
-    for column in ("setting", "median", "p90", "occluded p90", "within 3 std", "s / tag"):
+    for column in ("setting", "median", "p90", "occluded p90", "within 3 std", "s / tag",
+                   "scan motion"):
         table.add_column(column, justify="left" if column == "setting" else "right")
     for row in summary["settings"]:
         within = row["within_k_std"]["3"]
@@ -350,7 +354,8 @@ def _cmd_rfid_bench(args: argparse.Namespace) -> int:
                       cm(row["p90_error_occluded_m"]),
                       "n/a" if within is None else f"{within:.2f}",
                       "n/a" if row["mean_time_per_tag_s"] is None
-                      else f"{row['mean_time_per_tag_s']:.3f}")  # fmt: skip
+                      else f"{row['mean_time_per_tag_s']:.3f}",
+                      f"{row['scan_motion_s_median']:.1f} s")  # fmt: skip
     console.print(table)
     console.print(f"wrote {Path(args.out) / 'summary.json'}, tags.jsonl, error_cdf.png, "
                   "error_vs_std.png")  # fmt: skip
@@ -643,6 +648,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--tags", type=_positive_int, default=50, help="tags to localize at least")
     s.add_argument("--seed", type=_non_negative_int, default=0)
     s.add_argument("--out", type=_output_folder, default="out/rfid-bench", help="output folder")
+    s.add_argument("--settings", default=None,
+                   help="comma-separated settings to measure, the first counted (default: all)")
     s.set_defaults(func=_cmd_rfid_bench)
 
     rf = sub.add_parser("rf", help="RFID tools for real data").add_subparsers(

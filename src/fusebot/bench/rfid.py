@@ -65,10 +65,14 @@ SETTINGS: dict[str, tuple[str, str, dict, dict]] = {
                        {"item_scatter_m": 0.003, "metal_scatter_m": 0.03}, {}),
     "fcc-line": ("the default world read along one straight line over the workspace's middle "
                  "(errors and stds in the line's coordinates)", "fcc", {}, {}),
+    "fcc-square-only": ("the default world read along the camera's square only, without the "
+                        "RF loop around the workspace's edges (a shorter scan)", "fcc", {}, {}),
 }  # fmt: skip
 #: The settings whose reads come from a straight line at the scan's height along x through
 #: the workspace's center (the frames, for the overburden, still from the search's scan).
 LINE_SCAN_SETTINGS = frozenset({"fcc-line"})
+#: The settings whose scan leaves out the RF loop (``run_scan(rf_loop=False)``).
+NO_RF_LOOP_SETTINGS = frozenset({"fcc-square-only"})
 #: The localizers compared on the same reads: name -> effective index of the overburden
 #: (None: free space, the pile ignored).
 LOCALIZERS: dict[str, float | None] = {"overburden": EFFECTIVE_INDEX, "free_space": None}
@@ -92,17 +96,21 @@ def setting(name: str) -> tuple[ChannelConfig, ReaderModel]:
 def localization_rows(
     robot: SimRobot, channel: ChannelConfig, seed: int, label: dict,
     localizers: dict[str, float | None], reader: ReaderModel | None = None,
-    line_scan: bool = False,
+    line_scan: bool = False, rf_loop: bool = True,
 ) -> list[dict]:  # fmt: skip
     """Run the search's scan with a fresh channel (and ``reader``, default the robot's),
     localize with each of ``localizers`` (see :data:`LOCALIZERS`) and compare with the
-    truth: one row per tag placed and localizer. The localizer is told the reader's phase
-    period and whether it relocks on every hop (data-sheet facts), nothing else about the
-    world. With ``line_scan`` the reads are those of :func:`read_along_line` instead."""
+    truth: one row per tag placed and localizer, with the scan's motion time
+    (``scan_motion_s``). The localizer is told the reader's phase period and whether it
+    relocks on every hop (data-sheet facts), nothing else about the world. With
+    ``line_scan`` the reads are those of :func:`read_along_line` instead; without
+    ``rf_loop`` the scan leaves out its RF loop."""
     robot.channel = RFChannel(robot.generated.world, channel, np.random.default_rng(seed),
                               reader or robot.channel.reader)  # fmt: skip
     config = LocalizerConfig(phase_period_rad=robot.channel.reader.phase_period_rad)
-    scan = run_scan(robot)
+    t_motion = robot.motion_time_s
+    scan = run_scan(robot, rf_loop=rf_loop)
+    label = {**label, "scan_motion_s": robot.motion_time_s - t_motion}
     if line_scan:
         scan = dataclasses.replace(scan, reads=read_along_line(robot))
     overburden = scan_overburden(scan, robot.workspace)
@@ -215,29 +223,38 @@ def _both(rows: list[dict]) -> dict:
 
 
 def run_rfid_bench(
-    n_tags: int, seed: int, out: Path, progress: Callable[[int, int], None] | None = None
+    n_tags: int, seed: int, out: Path, progress: Callable[[int, int], None] | None = None,
+    settings: tuple[str, ...] | None = None,
 ) -> dict:
-    """Localize at least ``n_tags`` tags (10 per pile set) and write ``out/summary.json``,
-    ``out/tags.jsonl`` (one row per tag and setting, appended as it is measured) and
-    ``out/error_cdf.png`` and ``out/error_vs_std.png``. Returns the summary."""
+    """Localize at least ``n_tags`` tags (10 per pile set) in each of ``settings`` (names of
+    :data:`SETTINGS`, all by default; the first one's tags are counted and its statistics
+    head the summary) and write ``out/summary.json``, ``out/tags.jsonl`` (one row per tag
+    and setting, appended as it is measured) and ``out/error_cdf.png`` and
+    ``out/error_vs_std.png``. Returns the summary."""
     if n_tags < 1:
         raise ValueError(f"tags: must be >= 1, got {n_tags}")
+    settings = tuple(SETTINGS) if settings is None else settings
+    unknown = [name for name in settings if name not in SETTINGS]
+    if unknown or not settings:
+        raise ValueError(f"settings: unknown {', '.join(unknown) or 'none given'}; choose "
+                         f"from {', '.join(SETTINGS)}")  # fmt: skip
     out.mkdir(parents=True, exist_ok=True)
     rows_path = out / "tags.jsonl"
     rows_path.write_text("")
     run = provenance()  # before the first scan: what ran, from what
-    rows: dict[str, list[dict]] = {name: [] for name in SETTINGS}
-    default = next(iter(SETTINGS))
+    rows: dict[str, list[dict]] = {name: [] for name in settings}
+    default = settings[0]
     t_start = time.perf_counter()
     world_index = 0
     while len(rows[default]) // len(LOCALIZERS) < n_tags:
         scenario = bench_scenario(seed, world_index)
         with SimRobot(scenario) as robot:
-            for name in SETTINGS:
+            for name in settings:
                 label = {"setting": name, "world_seed": scenario.seed}
                 channel, reader = setting(name)
                 new = localization_rows(robot, channel, scenario.seed, label, LOCALIZERS,
-                                        reader, name in LINE_SCAN_SETTINGS)  # fmt: skip
+                                        reader, name in LINE_SCAN_SETTINGS,
+                                        name not in NO_RF_LOOP_SETTINGS)  # fmt: skip
                 rows[name].extend(new)
                 with rows_path.open("a") as fh:
                     fh.writelines(json.dumps(r) + "\n" for r in new)
@@ -254,8 +271,10 @@ def run_rfid_bench(
         "effective_index": EFFECTIVE_INDEX,
         "mean_time_per_tag_s": _time_per_tag(rows[default]),
         "settings": [{"setting": name, "about": SETTINGS[name][0], "reader": SETTINGS[name][1],
-                      **_both(rows[name]), "mean_time_per_tag_s": _time_per_tag(rows[name])}
-                     for name in SETTINGS],  # fmt: skip
+                      **_both(rows[name]), "mean_time_per_tag_s": _time_per_tag(rows[name]),
+                      "scan_motion_s_median": float(np.median(
+                          [r["scan_motion_s"] for r in rows[name]]))}
+                     for name in settings],  # fmt: skip
         "channel": dataclasses.asdict(channel),
         "reader": {k: v for k, v in dataclasses.asdict(reader).items() if k != "frequencies_hz"}
         | {"frequencies_hz": [min(reader.frequencies_hz), max(reader.frequencies_hz),
@@ -293,7 +312,7 @@ def _plot_cdf(rows: dict[str, list[dict]], path: Path) -> None:
             if len(e):
                 ax.plot(e, np.arange(1, len(e) + 1) / len(e), style, color=color,
                         label=f"{name}, {localizer}",
-                        lw=2 if name == next(iter(SETTINGS)) else 1)  # fmt: skip
+                        lw=2 if name == next(iter(rows)) else 1)  # fmt: skip
     for target in (1.5, 3.0):
         ax.axvline(target, color="gray", lw=0.8)
     ax.set_xlabel("3D localization error (cm); gray: the 1.5 and 3 cm targets")
