@@ -5,7 +5,7 @@ import os
 
 import pytest
 
-from fusebot.bench.records import read_records
+from fusebot.bench.records import read_episodes, read_records
 from fusebot.bench.report import write_report
 from fusebot.bench.rfid import accuracy
 from fusebot.bench.runner import TIMING_FIELDS, Job, run_jobs
@@ -214,6 +214,24 @@ def test_summary_pairs_policies_and_penalizes_failures():
     b = summarize(records)["s"]["all"]["b"]
     assert b["fallback_share"] == pytest.approx(2 / 34)
     assert b["paired"]["a"]["actions_ratio"] == pytest.approx(2.0)
+
+
+def test_a_scenario_that_could_not_be_built_is_counted_as_skipped(tmp_path):
+    from fusebot.bench.runner import _failed
+    from fusebot.sim.scenario import ScenarioError
+
+    job = _jobs(1, ("fusebot", "oracle"))[0]
+    path = tmp_path / "episodes.jsonl"
+    lines = [json.dumps(r) for r in _failed(job, ScenarioError("never hidden"), 3.0, "run")]
+    old = json.loads(lines[0])  # a record of the runner before it wrote result: null
+    del old["result"]
+    path.write_text("\n".join([*lines, json.dumps(old | {"policy": "xray"})]) + "\n")
+    records, rejected = read_episodes(path)
+    assert (len(records), rejected) == (3, [])
+    ran = _record("fusebot", 1, True, 3) | {"suite": "tiny"}
+    summary = summarize([*records, ran])
+    assert summary["tiny"]["all"]["fusebot"]["skipped"] == 1
+    assert "| `tiny` | all | 1 | 1 |" in write_report(summary, tmp_path, []).read_text()
 
 
 def test_a_paired_suite_compares_each_group_with_its_first_world_for_world(tmp_path):

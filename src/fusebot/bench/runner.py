@@ -107,7 +107,8 @@ def _head(job: Job, policy: str, run_id: str | None) -> dict:
 
 def _failed(job: Job, err: ScenarioError, wall_s: float, run_id: str | None) -> list[dict]:
     """The records of ``job``'s policies when its world could not be had."""
-    return [_head(job, p, run_id) | {"error": str(err), "wall_s": wall_s} for p in job.policies]
+    return [_head(job, p, run_id) | {"error": str(err), "result": None, "wall_s": wall_s}
+            for p in job.policies]  # fmt: skip
 
 
 def _search(job: Job, built, build: dict, run_id: str | None) -> list[dict]:
