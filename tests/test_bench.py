@@ -265,6 +265,8 @@ def test_table1_is_reported_by_pile_size_over_the_papers_whole_range(tmp_path):
     records = [world(p, k, d, True, n, o) for p, n in (("fusebot", 3), ("oracle", 2))
                for k, d, o in ((0, 12, 2), (1, 25, 3), (2, 40, 3))]  # fmt: skip
     records.append(world("fusebot", 3, 19, False, 15, 4) | {"error": None})
+    records.append(_record("fusebot", 4, True, 2) | {"suite": "table1"})  # says no size
+    records[-1]["result"]["oracle_actions"] = None  # nor a count
     sizes = by_pile_size(records)
     assert list(sizes) == ["10-19", "20-29", "30-40"]
     assert (sizes["10-19"]["fusebot"]["n"], sizes["10-19"]["fusebot"]["successes"]) == (2, 1)

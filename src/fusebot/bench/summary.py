@@ -100,16 +100,24 @@ def by_pile_size(records: list[dict], suite: str = "table1") -> dict:
     pairs the policies of a group (records of other sizes are left out)."""
     binned = [r | {"group": b} for r in records if r["suite"] == suite
               for b, (lo, hi) in PILE_SIZE_BINS.items()
-              if lo <= r["scenario"]["distractors"] <= hi]  # fmt: skip
+              if lo <= _distractors(r) <= hi]  # fmt: skip
     groups = summarize(binned).get(suite, {})
     return {b: groups[b] for b in PILE_SIZE_BINS if b in groups}
+
+
+def _distractors(record: dict) -> float:
+    """The distractors of a record's scenario (NaN where it does not say: in no bin)."""
+    scenario = record.get("scenario")
+    count = scenario.get("distractors") if isinstance(scenario, dict) else None
+    return count if isinstance(count, int) and not isinstance(count, bool) else math.nan
 
 
 def oracle_counts(records: list[dict], suite: str = "table1") -> dict[int, int]:
     """{oracle count: scenarios} over ``suite``'s built scenarios: the count (objects lying
     directly on the target + 1) is the world's, the same for every policy."""
     counts = {_scenario_key(r): r["result"]["oracle_actions"] for r in records
-              if r["suite"] == suite and r["error"] is None}  # fmt: skip
+              if r["suite"] == suite and r["error"] is None
+              and r["result"]["oracle_actions"] is not None}  # fmt: skip
     return dict(sorted(Counter(counts.values()).items()))
 
 
@@ -146,7 +154,8 @@ def _policy_stats(rows: list[dict]) -> dict:
     low, high = wilson_interval(len(wins), len(results))
     actions = [res["n_actions"] for res in wins]
     times = [episode_time_s(res) for res in wins]
-    gaps = [res["n_actions"] - res["oracle_actions"] for res in wins]
+    gaps = [res["n_actions"] - res["oracle_actions"] for res in wins
+            if res["oracle_actions"] is not None]  # fmt: skip
     penalized = [res["n_actions"] if res["success"] else FAILURE_ACTIONS for res in results]
     steps = [a for res in results for a in res["actions"]]
     stats = {"n": len(results), "successes": len(wins), "success_rate": len(wins) / len(results),
