@@ -66,13 +66,12 @@ def _episode_problem(value: object) -> str | None:
         return "not JSON (cut short?)"
     if not isinstance(value, dict):
         return "not an episode record"
-    # A scenario that could not be built: its records name the error and, before the
-    # runner wrote ``result: null`` too, held no result at all.
-    unbuilt = isinstance(value.get("error"), str)
-    missing = [k for k in RECORD_FIELDS if k not in value and not (unbuilt and k == "result")]
+    if isinstance(value.get("error"), str):  # a scenario that could not be built: before
+        value = {"result": None} | value  # the runner wrote result: null, it had none
+    missing = [k for k in RECORD_FIELDS if k not in value]
     if missing:
         return f"no {missing[0]!r} (not an episode record)"
-    problem = _mistyped(value | {"result": value.get("result")}, RECORD_FIELDS, "")
+    problem = _mistyped(value, RECORD_FIELDS, "")
     if problem is None and value["error"] is None:
         if value["result"] is None:
             return "an episode without a result"
