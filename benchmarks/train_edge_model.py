@@ -25,6 +25,7 @@ import fusebot.sim  # noqa: F401  (GL backend)
 from fusebot.bench.segmentation import evaluate, labelled_views
 from fusebot.perception import DepthSegmenter
 from fusebot.perception.edge_model import FEATURES, EdgeModel, edge_features
+from fusebot.perception.perceptron import fit_perceptron
 
 NEGATIVES_PER_POSITIVE = 6
 
@@ -41,42 +42,6 @@ def examples(views, table_m: float) -> tuple[np.ndarray, np.ndarray]:
             xs.append(features[use])
             ys.append((a != b)[use].astype(float))
     return np.concatenate(xs), np.concatenate(ys)
-
-
-def fit(x: np.ndarray, y: np.ndarray, hidden: int, epochs: int, seed: int = 0,
-        batch: int = 4096, lr: float = 3e-3) -> EdgeModel:  # fmt: skip
-    """A ReLU perceptron trained by Adam on the mean cross-entropy."""
-    rng = np.random.default_rng(seed)
-    mean, std = x.mean(axis=0), x.std(axis=0) + 1e-9
-    z_all = (x - mean) / std
-    params = [rng.normal(scale=1 / np.sqrt(x.shape[1]), size=(x.shape[1], hidden)),
-              np.zeros(hidden), rng.normal(scale=1 / np.sqrt(hidden), size=hidden),
-              np.zeros(())]  # fmt: skip
-    m1 = [np.zeros_like(p) for p in params]
-    m2 = [np.zeros_like(p) for p in params]
-    t = 0
-    for epoch in range(epochs):
-        loss = 0.0
-        order = rng.permutation(len(x))
-        for start in range(0, len(x), batch):
-            j = order[start : start + batch]
-            z, target = z_all[j], y[j]
-            w1, b1, w2, b2 = params
-            hid = np.maximum(z @ w1 + b1, 0.0)
-            logit = hid @ w2 + b2
-            loss += float(np.sum(np.logaddexp(0.0, logit) - target * logit))
-            g = (1.0 / (1.0 + np.exp(-logit)) - target) / len(j)
-            g_hid = np.outer(g, w2) * (hid > 0)
-            grads = [z.T @ g_hid, g_hid.sum(axis=0), hid.T @ g, g.sum()]
-            t += 1
-            for k, grad in enumerate(grads):
-                m1[k] = 0.9 * m1[k] + 0.1 * grad
-                m2[k] = 0.999 * m2[k] + 0.001 * grad**2
-                params[k] = params[k] - lr * (m1[k] / (1 - 0.9**t)) / (
-                    np.sqrt(m2[k] / (1 - 0.999**t)) + 1e-8)
-        print(f"epoch {epoch + 1}/{epochs}: cross-entropy {loss / len(x):.4f}", flush=True)
-    w1, b1, w2, b2 = params
-    return EdgeModel(mean, std, w1, b1, w2, float(b2))
 
 
 def main() -> None:
@@ -98,7 +63,8 @@ def main() -> None:
     keep = np.concatenate([pos, neg])
     print(f"scenes {train.start}-{train.stop - 1}: {len(y)} item edges, {len(pos)} boundaries;"
           f" training on {len(keep)} ({', '.join(FEATURES)})")  # fmt: skip
-    model = fit(x[keep], y[keep], args.hidden, args.epochs)
+    fitted = fit_perceptron(x[keep], y[keep], args.hidden, args.epochs)
+    model = EdgeModel(**vars(fitted))
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     model.save(out)

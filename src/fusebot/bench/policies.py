@@ -7,6 +7,7 @@ from collections.abc import Callable
 from fusebot.bench.ceiling import TrueTagBodies
 from fusebot.bench.oracle import OraclePolicy
 from fusebot.mapping import PaperKernels
+from fusebot.perception.xray_network import load_xray_network
 from fusebot.policy import (
     ExpectedPayoffPolicy,
     FuseBotPolicy,
@@ -26,6 +27,9 @@ POLICIES: dict[str, Callable[[SimRobot], Policy]] = {
     "xray": lambda robot: XRayPolicy(tuple(robot.target_description().dims_m)),
     "xray-gq": lambda robot: XRayPolicy(tuple(robot.target_description().dims_m),
                                         tau=FuseBotPolicy().tau, name="xray-gq"),
+    "xray-learned": lambda robot: XRayPolicy(tuple(robot.target_description().dims_m),
+                                             name="xray-learned",
+                                             network=load_xray_network()),
     "fusebot-no-rf": lambda robot: FuseBotPolicy(name="fusebot-no-rf", uses_rf=False),
     "fusebot-paper-rf": lambda robot: FuseBotPolicy(name="fusebot-paper-rf",
                                                     tag_bodies=PaperKernels()),

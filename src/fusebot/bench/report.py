@@ -25,14 +25,17 @@ POLICY_LABELS = {"fusebot": "FuseBot", "expected-payoff": "Expected payoff (beyo
                  "fusebot-no-rf": "FuseBot, RF off",
                  "fusebot-paper-rf": "FuseBot, paper's RF kernel",
                  "fusebot-rf-ceiling": "FuseBot, negative-RF ceiling",
-                 "expected-payoff-no-rf": "Expected payoff, RF off", "xray": "X-Ray",
-                 "xray-gq": "X-Ray, grasps above tau", "naive": "Naive extraction",
+                 "expected-payoff-no-rf": "Expected payoff, RF off",
+                 "xray": "X-Ray, perfect network (upper bound)",
+                 "xray-learned": "X-Ray, learned network",
+                 "xray-gq": "X-Ray, perfect network, grasps above tau", "naive": "Naive extraction",
                  "largest": "Largest-first", "random": "Random",
                  "oracle": "Oracle (executed)"}  # fmt: skip
 COLORS = {"fusebot": "tab:green", "expected-payoff": "tab:red", "fusebot-no-rf": "tab:olive",
           "fusebot-paper-rf": "tab:brown", "fusebot-rf-ceiling": "lime",
           "expected-payoff-no-rf": "salmon",
-          "xray": "tab:blue", "xray-gq": "tab:cyan", "naive": "tab:orange", "largest": "tab:purple",
+          "xray": "tab:blue", "xray-learned": "navy", "xray-gq": "tab:cyan",
+          "naive": "tab:orange", "largest": "tab:purple",
           "random": "tab:gray", "oracle": "black"}  # fmt: skip
 TABLE1_FIGURE = "table1.png"
 FIGURES = {"complexity": "fig6a_complexity.png", "num-tags": "fig6b_num_tags.png",

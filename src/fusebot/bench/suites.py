@@ -219,7 +219,8 @@ def _no_draw(group: str, rng: np.random.Generator, name: str) -> Scenario:
 SUITES = {
     s.name: s
     for s in [
-        Suite("table1", 5, ("untagged",), (*RF_ROWS, "xray-gq", "oracle"), _mixed),
+        Suite("table1", 5, ("untagged",), (*RF_ROWS, "xray-learned", "xray-gq", "oracle"),
+              _mixed),
         Suite("table1-tagged", 5, ("tagged",), ("fusebot", "oracle"), _mixed),
         Suite("complexity", 3, ("2piles-20", "3piles-25", "3piles-42"), RF_ROWS, _complexity),
         Suite("num-tags", 4, tuple(TAG_BINS), RF_ROWS, _num_tags, paired=True),

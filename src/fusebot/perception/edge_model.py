@@ -11,14 +11,13 @@ arrays (loaded with ``allow_pickle=False``), never code. CPU, no download.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 
 import numpy as np
-from scipy.special import expit
 
-from fusebot.perception.weights_file import model_at, read_weights
+from fusebot.perception.perceptron import Perceptron
+from fusebot.perception.weights_file import model_at
 
 #: What each edge is described by, in this order (heights in meters; colors as r, g, b
 #: in [0, 1]; chromaticity is the color over r + g + b, so shading divides out).
@@ -94,36 +93,13 @@ def _step(a: np.ndarray, axis: int, k: int = 1) -> np.ndarray:
     return np.abs(d) if d.ndim == 2 else np.linalg.norm(d, axis=-1)
 
 
-@dataclass(frozen=True)
-class EdgeModel:
-    """A two-layer perceptron over standardized :data:`FEATURES`.
-
-    Attributes:
-        mean, std: (F,) feature standardization.
-        w1, b1: (F, K) and (K,) hidden layer (ReLU).
-        w2, b2: (K,) and () output logit.
-    """
-
-    mean: np.ndarray
-    std: np.ndarray
-    w1: np.ndarray
-    b1: np.ndarray
-    w2: np.ndarray
-    b2: float
-
-    def logit(self, features: np.ndarray) -> np.ndarray:
-        """(...,) boundary logits of (..., F) features."""
-        z = (features - self.mean) / self.std
-        return np.maximum(z @ self.w1 + self.b1, 0.0) @ self.w2 + self.b2
-
-    def probability(self, features: np.ndarray) -> np.ndarray:
-        """(...,) probability that each edge separates two items."""
-        return expit(self.logit(features))
+class EdgeModel(Perceptron):
+    """The :class:`~fusebot.perception.perceptron.Perceptron` over :data:`FEATURES`: the
+    probability that each edge separates two items."""
 
     def save(self, path: Path) -> None:
         """Write the weights as plain arrays, with the feature names they expect."""
-        np.savez(path, features=np.array(FEATURES), mean=self.mean, std=self.std,
-                 w1=self.w1, b1=self.b1, w2=self.w2, b2=np.array(self.b2))  # fmt: skip
+        self.write(path, FEATURES)
 
     @classmethod
     def load(cls, path: Path) -> EdgeModel:
@@ -133,10 +109,7 @@ class EdgeModel:
             ValueError: not such a file, trained on other features, or weights of other
                 shapes or not finite (:func:`~fusebot.perception.weights_file.read_weights`).
         """
-        a = read_weights(path, "an edge model", FEATURES,
-                         {"mean": ("F",), "std": ("F",), "w1": ("F", "K"), "b1": ("K",),
-                          "w2": ("K",), "b2": ()})  # fmt: skip
-        return cls(a["mean"], a["std"], a["w1"], a["b1"], a["w2"], float(a["b2"]))
+        return cls.read(path, "an edge model", FEATURES)
 
 
 @cache

@@ -1,11 +1,13 @@
-"""The X-Ray baseline (Danielczuk et al., IROS 2020), with its learned distribution
-replaced by the quantity the network is trained to output.
+"""The X-Ray baseline (Danielczuk et al., IROS 2020), with its learned network or with the
+quantity that network is trained to output.
 
-X-Ray's network maps a depth image and the target's bounding box to a 2D occupancy
-distribution. Its training labels are the Minkowski sum of the target's footprint (box
-aspect ratios, in-plane rotations marginalised) with the part of the heap that can hide it.
+X-Ray's network maps a depth image and the target's mask to a 2D occupancy distribution.
+Its training labels are the Minkowski sum of the target's footprint (box aspect ratios,
+in-plane rotations marginalised) with the part of the heap that can hide it.
 :func:`xray_distribution` computes that label analytically from the observed surface: the
-network at its best, not the network. X-Ray then removes the segmented object whose mask
+network at its best (``xray``, the upper bound). ``xray-learned`` asks the network itself
+(:class:`~fusebot.perception.xray_network.XRayNetwork`, trained on that label in our
+world). X-Ray then removes the segmented object whose mask
 holds the most of the distribution, without regard to grasp quality, and uses no RF.
 ``xray-gq`` is the same with a grasp planner's threshold: only masks whose best grasp
 beats FuseBot's tau compete (the X-Ray paper plans its grasps with a grasp planner).
@@ -24,6 +26,7 @@ import numpy as np
 from scipy.signal import fftconvolve
 
 from fusebot.perception import HeightMap
+from fusebot.perception.xray_network import XRayNetwork
 from fusebot.policy.base import (
     Choice,
     SearchMaps,
@@ -93,22 +96,31 @@ class XRayPolicy:
         target_dims_m: the target's bounding box (what X-Ray is told about it).
         tau: with a value, only masks whose best grasp beats it compete (``xray-gq``);
             None for X-Ray as published, which ignores grasp quality.
+        network: the learned network that gives the distribution; None for the label it
+            is trained on (:func:`xray_distribution`, a perfect network).
     """
 
     target_dims_m: tuple[float, float, float]
     tau: float | None = None
     name: str = "xray"
     uses_rf: bool = False
+    network: XRayNetwork | None = None
+
+    def distribution(self, surface: HeightMap) -> np.ndarray:
+        """(H, W) the distribution over ``surface``'s cells (sums to 1, or all zero)."""
+        if self.network is None:
+            return xray_distribution(surface, self.target_dims_m)
+        return self.network.distribution(surface, self.target_dims_m)
 
     def looks(self, maps: SearchMaps, rng: np.random.Generator) -> list[np.ndarray]:
-        dist = xray_distribution(maps.surface, self.target_dims_m)
+        dist = self.distribution(maps.surface)
         return distribution_peaks(maps.surface, dist) if dist.any() else heap_looks(maps.surface)
 
     def choose(self, view: WorkAreaView, rng: np.random.Generator) -> Choice | None:
         grasps = graspable_masks(view)
         if not grasps:
             return None
-        dist = xray_distribution(view.heightmap, self.target_dims_m)
+        dist = self.distribution(view.heightmap)
         labels = [int(m) for m in np.unique(view.labels) if m != 0]
         if dist.any():
             scores, fallback = {m: float(dist[view.labels == m].sum()) for m in labels}, None
