@@ -188,6 +188,13 @@ def test_perception_on_a_synthetic_height_map():
     assert len(np.unique(labels[10:25, 10:25])) == 1
     red = RedDetector().detect(hm)
     assert red is not None and red[17, 17] and not red[40, 40]
+    sliver = rgb.copy()
+    sliver[10:25, 10:25] = 100
+    sliver[10:15, 10:15] = (220, 20, 15)  # 5 x 5 cells, 4 cm^2: a buried target's corner
+    assert RedDetector().detect(HeightMap((0.0, 0.0), 0.004, h, sliver))[12, 12]
+    sliver[10:15, 10:15] = 100
+    sliver[10:13, 10:14] = (220, 20, 15)  # 3 x 4 cells, 1.9 cm^2: a speck, not a target
+    assert RedDetector().detect(HeightMap((0.0, 0.0), 0.004, h, sliver)) is None
     grasps = AnalyticGrasps().predict(hm)
     assert grasps.quality[17, 17] > 0.8  # a 6 cm block in the open: graspable
     assert grasps.quality[30, 30] == 0  # the table: nothing to grasp

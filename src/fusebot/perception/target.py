@@ -20,7 +20,10 @@ class RedDetector:
     hue_deg: float = 12.0
     min_saturation: float = 0.55
     min_value: float = 0.25
-    min_area_m2: float = 0.0006  # 6 cm^2: about a quarter of the smallest target's face
+    #: 2 cm^2 (13 cells of 4 mm): a target mostly buried still shows; at 6 cm^2 (a quarter of
+    #: the smallest target's face) a partly visible one on development worlds went unseen
+    #: for several grasps, and FuseBot dug around it.
+    min_area_m2: float = 0.0002
 
     def mask(self, rgb: np.ndarray) -> np.ndarray:
         """(H, W) bool red pixels of an (H, W, 3) uint8 image, small blobs removed."""
