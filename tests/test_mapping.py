@@ -1,6 +1,5 @@
 """RF-Visual mapping on tiny scenes with a known answer."""
 
-import dataclasses
 
 import numpy as np
 import pytest
@@ -231,20 +230,25 @@ def test_candidate_areas_choose_the_highest_mean():
     assert areas[0].mean_probability > areas[1].mean_probability
 
 
-def test_a_pile_a_tagged_body_mostly_explains_stays_a_place_to_look():
+def test_tagged_bodies_move_probability_within_their_pile_not_to_other_piles():
     grid = VoxelGrid.covering((0, 0, 0), (0.6, 0.3, 0.15), 0.01)
     C = np.zeros(grid.shape, np.float32)
     C[5:25, 5:25, 0:10] = 1  # two equal piles' hollows, 20 x 20 x 10 cm each
     C[35:55, 5:25, 0:10] = 1
     F = np.zeros_like(C)
-    F[35:55, 5:25, 0:10] = 0.8  # tagged items' bodies fill most of the second
+    F[35:45, 5:25, 0:10] = 0.8  # tagged items' bodies fill most of the second's left half
     target = TargetDescription((0.06, 0.06, 0.04))
     occ = occupancy_distribution(grid, C, F, target)
-    alone = dataclasses.replace(occ, unexplained=None)  # clusters of the fused map itself
-    assert [a.center_m[0] < 0.3 for a in candidate_areas(alone)] == [True]  # it vanished
+    P = occ.probability
+    assert P[:30].sum() == pytest.approx(0.5, abs=1e-3)  # each pile keeps its visual share
+    assert P[30:].sum() == pytest.approx(0.5, abs=1e-3)
+    assert P[45:].sum() > 3 * P[30:45].sum()  # within the pile, off the tagged bodies
     areas = candidate_areas(occ)
-    assert [a.center_m[0] < 0.3 for a in areas] == [True, False]  # first, then the other
-    assert areas[1].total_probability == pytest.approx(0.2 / 1.2, rel=0.05)  # what it holds
+    assert sorted(a.center_m[0] < 0.3 for a in areas) == [False, True]  # both piles stay
+    F[35:55, 5:25, 0:10] = 1.0  # a pile of tagged items only: nowhere left for the target
+    occ = occupancy_distribution(grid, C, F, target)
+    assert occ.probability[30:].sum() == pytest.approx(0.0, abs=1e-6)
+    assert [a.center_m[0] < 0.3 for a in candidate_areas(occ)] == [True]
     plain = occupancy_distribution(grid, C, None, target)
     assert plain.unexplained is None and len(candidate_areas(plain)) == 2
 

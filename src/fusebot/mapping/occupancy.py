@@ -22,7 +22,8 @@ class OccupancyMap:
         rf: R, minus the chance that a tagged item fills an unseen voxel, ``-C F`` (<= 0),
             or the positive kernel of a tagged target.
         fused: C + R = C (1 - F) (untagged target), or the positive target kernel.
-        probability: the occupancy distribution; sums to 1 unless nothing is uncertain.
+        probability: the occupancy distribution; sums to 1 unless nothing is uncertain. With
+            tagged items, each pile holds the share ``unexplained`` gives it.
         unexplained: for an untagged target among tagged items, the distribution the
             visual uncertainty alone gives (no tagged item's body taken out), which
             :func:`candidate_areas` clusters so that a pile RF partly explains stays a
@@ -51,7 +52,14 @@ def occupancy_distribution(
     ``F`` the chance that another, tagged item fills a voxel
     (:class:`~fusebot.mapping.tag_bodies.TagBodyModel`; with the paper's kernels this is
     the paper's ``(C + R)+``), zero in observed voxels (the target cannot be where the
-    camera saw free space or another surface). Tagged target localized at ``target_tag_m``:
+    camera saw free space or another surface). Each pile then keeps the share the visual
+    uncertainty alone gives it (:func:`pile_shares_kept`): RF moves the probability within
+    a pile, off its tagged items' bodies and onto what they leave unexplained, but not from
+    one pile to another, unless its tagged items explain all of a pile. An addition to the
+    paper: taken out of a pile's unseen volume, a tagged item's body had sent the search to
+    other piles whose unseen volume is just as full of (untagged) items, and tags beside
+    the target cost actions even when their true bodies were known (tag-distance, touching:
+    1.65x RF off; docs/search.md). Tagged target localized at ``target_tag_m``:
     a positive RF kernel there (paper Sec. IV, "Generalizing"), widened by the estimate's
     covariance and zero in observed voxels too, unless that leaves nothing (the estimate
     lies wholly in observed space: the paper's kernel alone).
@@ -79,17 +87,38 @@ def occupancy_distribution(
         spread = signal.fftconvolve(fused, k, mode="same")
         unseen = spread * (C > 0)
         spread = unseen if unseen.max() > 1e-6 * max(float(spread.max()), 1e-30) else spread
+        probability = _normalized(spread)
     else:
         F = np.zeros_like(C) if filled is None else np.asarray(filled, dtype=np.float32)
         if F.shape != C.shape or not np.all((F >= 0) & (F <= 1)):
             raise ValueError(f"filled: expected shape {C.shape} with values in [0, 1]")
         R = -C * F
         fused = C + R
-        spread = signal.fftconvolve(fused, k, mode="same") * (C > 0)
+        probability = _normalized(signal.fftconvolve(fused, k, mode="same") * (C > 0))
         if F.any():
             unexplained = _normalized(signal.fftconvolve(C, k, mode="same") * (C > 0))
-    return OccupancyMap(grid, C, R.astype(np.float32), fused.astype(np.float32),
-                        _normalized(spread), unexplained)  # fmt: skip
+            probability = pile_shares_kept(probability, unexplained)
+    return OccupancyMap(grid, C, R.astype(np.float32), fused.astype(np.float32), probability,
+                        unexplained)  # fmt: skip
+
+
+#: A pile holding less than this of the fused distribution is one its tagged items explain
+#: wholly (FFT round-off aside): it loses its share.
+EXPLAINED_PILE = 1e-6
+
+
+def pile_shares_kept(probability: np.ndarray, unexplained: np.ndarray) -> np.ndarray:
+    """(X, Y, Z) float32: ``probability`` rescaled within each pile (a 26-connected region
+    where ``unexplained`` is positive) so that the pile holds the share ``unexplained``
+    gives it, then normalized; a pile its tagged items explain wholly (less than
+    :data:`EXPLAINED_PILE` left) holds nothing."""
+    labels, n = ndimage.label(unexplained > 0, structure=np.ones((3, 3, 3)))
+    index = np.arange(1, n + 1)
+    want = ndimage.sum_labels(unexplained, labels, index)
+    have = ndimage.sum_labels(probability, labels, index)
+    left = have > EXPLAINED_PILE
+    scale = np.where(left, want / np.where(left, have, 1.0), 0.0)
+    return _normalized(probability * np.concatenate([[0.0], scale])[labels])
 
 
 def _normalized(spread: np.ndarray) -> np.ndarray:
