@@ -1,6 +1,5 @@
 """RF-Visual mapping on tiny scenes with a known answer."""
 
-
 import numpy as np
 import pytest
 from conftest import build_handmade
