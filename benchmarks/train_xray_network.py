@@ -1,8 +1,8 @@
 """Train X-Ray's occupancy network on our world, and score it on held-out worlds (issue 30).
 
     OPENBLAS_NUM_THREADS=1 MUJOCO_GL=egl .venv/bin/python benchmarks/train_xray_network.py
-        [--seed 21] [--worlds 60] [--validate-seed 22] [--validate-worlds 15]
-        [--hidden 64] [--epochs 25] [--workers 2] [--views DIR]
+        [--seed 21] [--worlds 100] [--validate-seed 22] [--validate-worlds 20]
+        [--hidden 64] [--epochs 30] [--workers 2] [--views DIR]
         [--out src/fusebot/perception/weights/xray_mlp.npz]
 
 Views, as X-Ray's code gathers them: the work-area height maps of X-Ray's own searches
@@ -122,11 +122,11 @@ def scores(net: XRayNetwork, views) -> dict[str, float]:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seed", type=int, default=21)
-    p.add_argument("--worlds", type=int, default=60)
+    p.add_argument("--worlds", type=int, default=100)
     p.add_argument("--validate-seed", type=int, default=22)
-    p.add_argument("--validate-worlds", type=int, default=15)
+    p.add_argument("--validate-worlds", type=int, default=20)
     p.add_argument("--hidden", type=int, default=64)
-    p.add_argument("--epochs", type=int, default=25)
+    p.add_argument("--epochs", type=int, default=30)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--views", type=Path, default=None)
     p.add_argument("--out", default="src/fusebot/perception/weights/xray_mlp.npz")
