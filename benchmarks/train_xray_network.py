@@ -35,8 +35,7 @@ from fusebot.perception import HeightMap
 from fusebot.perception.perceptron import fit_perceptron
 from fusebot.perception.xray_network import (
     XRayNetwork,
-    block_mean,
-    coarse_block,
+    coarse,
     coarse_heights,
     xray_features,
 )
@@ -90,9 +89,8 @@ def labelled(views) -> tuple[np.ndarray, np.ndarray]:
     """(N, F) features and (N,) label shares of every coarse cell of ``views``."""
     xs, ys = [], []
     for hm, dims in views:
-        block = coarse_block(hm.cell_m)
-        x = xray_features(coarse_heights(hm.height_m, block), dims)
-        label = block_mean((xray_distribution(hm, dims) > 0).astype(float), block)
+        x = xray_features(coarse_heights(hm.height_m, hm.cell_m), dims)
+        label = coarse((xray_distribution(hm, dims) > 0).astype(float), hm.cell_m)
         xs.append(x.reshape(-1, x.shape[-1]))
         ys.append(label.ravel())
     return np.concatenate(xs), np.concatenate(ys)
@@ -106,10 +104,9 @@ def scores(net: XRayNetwork, views) -> dict[str, float]:
         t = time.perf_counter()
         net.distribution(hm, dims)
         times.append(time.perf_counter() - t)
-        block = coarse_block(hm.cell_m)
         predicted.append(net.coarse_probability(hm, dims).ravel() > 0.5)
-        truth.append(block_mean((xray_distribution(hm, dims) > 0).astype(float),
-                                block).ravel() > 0.5)  # fmt: skip
+        truth.append(coarse((xray_distribution(hm, dims) > 0).astype(float),
+                            hm.cell_m).ravel() > 0.5)  # fmt: skip
     p, t = np.concatenate(predicted), np.concatenate(truth)
     recall, specificity = np.mean(p[t]), np.mean(~p[~t])
     return {"balanced_accuracy": float((recall + specificity) / 2),

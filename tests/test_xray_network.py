@@ -8,8 +8,7 @@ from fusebot.bench.segmentation import labelled_views
 from fusebot.perception.xray_network import (
     FEATURES,
     XRayNetwork,
-    block_mean,
-    coarse_block,
+    coarse,
     load_xray_network,
 )
 from fusebot.policy.xray import XRayPolicy, xray_distribution
@@ -31,7 +30,7 @@ def test_the_shipped_network_reads_back_exactly_and_strange_files_are_refused(tm
     with pytest.raises(ValueError, match="weights: .* is not an X-Ray network"):
         XRayNetwork.load(tmp_path / "text.npz")
     with pytest.raises(ValueError, match="cell_m"):
-        coarse_block(0.005)
+        coarse(np.zeros((4, 4)), 0.02)  # cells coarser than the network's
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +46,7 @@ def test_on_real_scans_the_network_finds_where_the_label_says_the_target_can_hid
     truth, guess, inside = [], [], []
     for hm, _ in views:
         label = xray_distribution(hm, dims)
-        truth.append(block_mean((label > 0).astype(float), coarse_block(hm.cell_m)).ravel() > 0.5)
+        truth.append(coarse((label > 0).astype(float), hm.cell_m).ravel() > 0.5)
         guess.append(net.coarse_probability(hm, dims).ravel() > 0.5)
         learned = net.distribution(hm, dims)
         if learned.any():
@@ -67,3 +66,15 @@ def test_xray_learned_scores_masks_by_its_own_distribution(views):
     np.testing.assert_allclose(perfect, xray_distribution(hm, dims))
     assert learned.shape == perfect.shape
     assert not np.array_equal(learned, perfect)  # a network, not the label
+
+
+def test_xray_learned_searches_a_simulated_world_through_both_of_its_maps():
+    """Its looks read the scan's 1 cm surface, its choices the 4 mm work-area views."""
+    from fusebot.bench.episode import run_sim_episode
+    from fusebot.sim.scenario import Scenario
+
+    scenario = Scenario(workspace_size_m=(0.6, 0.6), piles=1, distractors=10,
+                        tagged_distractors=0, target="toy_block", seed=2)  # fmt: skip
+    result = run_sim_episode(scenario, "xray-learned")
+    assert result.policy == "xray-learned" and result.actions
+    assert result.actions[0].fallback is None  # it found where the target can hide

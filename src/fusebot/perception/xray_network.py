@@ -52,19 +52,37 @@ FEATURES = (
 DEFAULT_WEIGHTS = "weights/xray_mlp.npz"
 
 
-def coarse_block(cell_m: float) -> int:
-    """How many of a height map's cells make one coarse cell along each axis."""
-    block = int(round(COARSE_CELL_M / cell_m))
-    if block < 1 or not np.isclose(block * cell_m, COARSE_CELL_M, rtol=0.05):
-        raise ValueError(f"cell_m: {cell_m} m does not tile the network's "
-                         f"{COARSE_CELL_M} m cells")  # fmt: skip
-    return block
+def coarse(values: np.ndarray, cell_m: float) -> np.ndarray:
+    """(h, w) ``values`` (H, W) on ``cell_m`` cells resampled to the network's grid
+    (:data:`COARSE_CELL_M`, same origin, covering the map): each coarse cell the mean of
+    the cells within one coarse cell of its centre (a box of ``COARSE_CELL_M / cell_m``
+    cells), so 4 mm maps average 3 x 3 cells and 1 cm maps take their nearest cell."""
+    if not (np.isfinite(cell_m) and 0 < cell_m <= COARSE_CELL_M):
+        raise ValueError(f"cell_m: must be in (0, {COARSE_CELL_M}] m, got {cell_m}")
+    box = max(1, int(round(COARSE_CELL_M / cell_m)))
+    smooth = ndimage.uniform_filter(np.asarray(values, float), box, mode="nearest")
+    H, W = smooth.shape
+    rows = _centres(H, cell_m)
+    cols = _centres(W, cell_m)
+    return smooth[np.ix_(rows, cols)]
 
 
-def coarse_heights(height_m: np.ndarray, block: int) -> np.ndarray:
-    """(ceil(H / block), ceil(W / block)) mean heights, meters, of ``block`` x ``block``
-    cells of ``height_m`` (H, W), NaN filled from the nearest seen cell (all table if none
-    is seen), clipped to [0, :data:`MAX_HEIGHT_M`]."""
+def fine_index(n: int, cell_m: float) -> np.ndarray:
+    """(n,) the coarse cell each of ``n`` cells of ``cell_m`` lies in, along one axis."""
+    m = len(_centres(n, cell_m))
+    return np.minimum(((np.arange(n) + 0.5) * cell_m // COARSE_CELL_M).astype(int), m - 1)
+
+
+def _centres(n: int, cell_m: float) -> np.ndarray:
+    """The cell, of ``n`` cells of ``cell_m``, holding each coarse cell's centre."""
+    m = max(1, int(np.ceil(n * cell_m / COARSE_CELL_M - 1e-9)))
+    return np.minimum(((np.arange(m) + 0.5) * COARSE_CELL_M / cell_m).astype(int), n - 1)
+
+
+def coarse_heights(height_m: np.ndarray, cell_m: float) -> np.ndarray:
+    """(h, w) heights on the network's grid (:func:`coarse`), meters, of ``height_m``
+    (H, W) on ``cell_m`` cells, NaN filled from the nearest seen cell (all table if none is
+    seen), clipped to [0, :data:`MAX_HEIGHT_M`]."""
     seen = np.isfinite(height_m)
     if seen.any():
         nearest = ndimage.distance_transform_edt(~seen, return_distances=False,
@@ -72,15 +90,7 @@ def coarse_heights(height_m: np.ndarray, block: int) -> np.ndarray:
         height = height_m[nearest[0], nearest[1]]
     else:
         height = np.zeros(height_m.shape)
-    return block_mean(np.clip(height, 0.0, MAX_HEIGHT_M), block)
-
-
-def block_mean(a: np.ndarray, block: int) -> np.ndarray:
-    """(ceil(H / block), ceil(W / block)) means of ``block`` x ``block`` cells of ``a``
-    (H, W), its last row and column repeated to fill the last blocks."""
-    H, W = a.shape
-    a = np.pad(a, ((0, -H % block), (0, -W % block)), mode="edge")
-    return a.reshape(a.shape[0] // block, block, -1, block).mean(axis=(1, 3))
+    return coarse(np.clip(height, 0.0, MAX_HEIGHT_M), cell_m)
 
 
 def target_mask_raster(target_dims_m) -> np.ndarray:
@@ -113,18 +123,18 @@ class XRayNetwork(Perceptron):
 
     def coarse_probability(self, surface: HeightMap, target_dims_m) -> np.ndarray:
         """(h, w) per coarse cell, the chance it holds part of a hidden placement."""
-        coarse = coarse_heights(surface.height_m, coarse_block(surface.cell_m))
-        return self.probability(xray_features(coarse, target_dims_m))
+        heights = coarse_heights(surface.height_m, surface.cell_m)
+        return self.probability(xray_features(heights, target_dims_m))
 
     def distribution(self, surface: HeightMap, target_dims_m) -> np.ndarray:
-        """(H, W) float64 over ``surface``'s cells: the network's output, each coarse cell's
-        value on its cells, scaled to sum to 1 (all zero where the network sees nowhere to
-        hide the target: every cell below one in a thousand)."""
-        block = coarse_block(surface.cell_m)
+        """(H, W) float64 over ``surface``'s cells (any cell up to a coarse one): the
+        network's output, each coarse cell's value on the cells in it, scaled to sum to 1
+        (all zero where the network sees nowhere to hide the target: every cell below one
+        in a thousand)."""
         p = self.coarse_probability(surface, target_dims_m)
         p = np.where(p >= 1e-3, p, 0.0)
         H, W = surface.height_m.shape
-        fine = np.repeat(np.repeat(p, block, axis=0), block, axis=1)[:H, :W]
+        fine = p[np.ix_(fine_index(H, surface.cell_m), fine_index(W, surface.cell_m))]
         total = fine.sum()
         return fine / total if total > 0 else fine
 
