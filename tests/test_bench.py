@@ -319,3 +319,21 @@ def test_a_policy_that_solves_every_world_is_drawn(tmp_path):
     records = [_record("fusebot", k, True, 3) | {"suite": "table1"} for k in range(10)]
     write_report(summarize(records), tmp_path, [])
     assert (tmp_path / "table1.png").stat().st_size > 10_000
+
+
+def test_the_command_line_lists_every_suite_and_policy_and_shows_defaults(capsys, monkeypatch):
+    from fusebot.bench.policies import POLICIES
+    from fusebot.cli import POLICY_NAMES, SUITE_NAMES
+
+    monkeypatch.setenv("COLUMNS", "400")  # no line breaks inside hyphenated names
+    assert tuple(SUITES) == SUITE_NAMES and set(POLICY_NAMES) == set(POLICIES)
+    with pytest.raises(SystemExit):
+        main(["bench", "--help"])
+    text = capsys.readouterr().out
+    assert all(name in text for name in SUITE_NAMES)
+    assert "(default: 10)" in text and "(default: 0)" in text and "(default: local)" in text
+    with pytest.raises(SystemExit):
+        main(["demo", "--help"])
+    text = capsys.readouterr().out
+    assert "(default: paper-2piles-20)" in text and "(default: the scenario's own)" in text
+    assert all(name in text for name in POLICY_NAMES)

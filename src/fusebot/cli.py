@@ -231,12 +231,9 @@ def _check_voxel(workspace, voxel_size_m: float, name: str) -> None:
 def _episode_arguments(s: argparse.ArgumentParser) -> None:
     """The arguments of one simulated episode: scenario, seed, policy, reader."""
     s.add_argument("--scenario", default="paper-2piles-20", help="bundled name or TOML file")
-    s.add_argument("--seed", type=_non_negative_int, default=None, help="override the seed")
-    s.add_argument(
-        "--policy", default="fusebot",
-        help="fusebot, expected-payoff, fusebot-no-rf, xray, xray-gq, naive, largest, random "
-        "or oracle"
-    )
+    s.add_argument("--seed", type=_non_negative_int, default=None,
+                   help="override the seed (default: the scenario's own)")
+    s.add_argument("--policy", default="fusebot", help=_one_of(POLICY_NAMES))
     _settings_arguments(s)
 
 
@@ -564,10 +561,21 @@ class _Parser(argparse.ArgumentParser):
     abbreviated options (``--su`` is not ``--suite``)."""
 
     def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", _HelpFormatter)
         super().__init__(*args, allow_abbrev=False, **kwargs)
 
     def error(self, message: str):
         self.exit(2, f"{self.prog}: error: {_one_line(message)}\n")
+
+
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Every option's default in its help, unless it has none or its help names it."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        none = any(action.default is v for v in (None, False, argparse.SUPPRESS))
+        if none or "default" in (action.help or ""):
+            return action.help
+        return super()._get_help_string(action)
 
 
 def _one_line(text: str) -> str:
@@ -589,7 +597,8 @@ def _parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("scene", help="build a scenario and write pictures of the scan")
     s.add_argument("--scenario", default="paper-2piles-20", help="bundled name or TOML file")
-    s.add_argument("--seed", type=_non_negative_int, default=None, help="override the seed")
+    s.add_argument("--seed", type=_non_negative_int, default=None,
+                   help="override the seed (default: the scenario's own)")
     s.add_argument("--out", type=_output_folder, default="out/scene", help="output folder")
     s.add_argument("--no-noise", action="store_true", help="perfect depth")
     s.set_defaults(func=_cmd_scene)
@@ -603,7 +612,8 @@ def _parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("map", help="scan a scenario and write its RF-Visual map (Fig. 3)")
     s.add_argument("--scenario", default="paper-2piles-20", help="bundled name or TOML file")
-    s.add_argument("--seed", type=_non_negative_int, default=None, help="override the seed")
+    s.add_argument("--seed", type=_non_negative_int, default=None,
+                   help="override the seed (default: the scenario's own)")
     s.add_argument("--voxel", type=_positive_float, default=0.025, help="voxel size (m)")
     s.add_argument("--out", type=_output_folder, default="out/map", help="output folder")
     s.add_argument("--octomap", type=_output_file, default=None, metavar="FILE.bt",
@@ -623,17 +633,18 @@ def _parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_record)
 
     s = sub.add_parser("bench", help="policies against each other on a suite of seeded worlds")
-    s.add_argument("--suite", default=None, help="table1, table1-tagged, complexity, num-tags, "
-                   "tag-distance or policy-ablation")  # fmt: skip
+    s.add_argument("--suite", default=None, help=_one_of(SUITE_NAMES))
     s.add_argument("--scenarios", nargs="+", default=None, metavar="FILE.toml",
                    help="your own scenario files instead of a suite: one group per file, "
                         "--episodes seeds from each file's")  # fmt: skip
     s.add_argument("--episodes", type=_positive_int, default=10, help="scenarios per group")
-    s.add_argument("--seed", type=_non_negative_int, default=0)
+    s.add_argument("--seed", type=_non_negative_int, default=0,
+                   help="the suite's seed: one seed, one set of worlds")
     s.add_argument("--policies", default=None, help="comma-separated; default: the suite's")
     s.add_argument("--groups", default=None, help="comma-separated: run only these groups")
     s.add_argument("--workers", type=_positive_int, default=1, help="episodes run in parallel")
-    s.add_argument("--backend", choices=("local", "ray"), default="local")
+    s.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="where episodes run: worker processes here, or a Ray cluster")
     _settings_arguments(s)
     s.add_argument("--out", type=_output_folder, default=None,
                    help="output folder (default out/bench/SUITE)")
@@ -646,7 +657,7 @@ def _parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("rfid-bench", help="RFID localization accuracy in random piles")
     s.add_argument("--tags", type=_positive_int, default=50, help="tags to localize at least")
-    s.add_argument("--seed", type=_non_negative_int, default=0)
+    s.add_argument("--seed", type=_non_negative_int, default=0, help="the piles' seed")
     s.add_argument("--out", type=_output_folder, default="out/rfid-bench", help="output folder")
     s.add_argument("--settings", default=None,
                    help="comma-separated settings to measure, the first counted (default: all)")
@@ -680,8 +691,20 @@ MAX_EPISODES = 10_000
 #: The world's reader models (fusebot.sim.reader.READERS, the default first), for
 #: ``--reader``; kept here so that parsing imports no simulator.
 READER_NAMES = ("fcc", "etsi", "idealized")
+#: The benchmark's suites and policies (fusebot.bench.suites.SUITES and
+#: fusebot.bench.policies.POLICIES), for ``--help``; kept here for the same reason.
+SUITE_NAMES = ("table1", "table1-tagged", "complexity", "num-tags", "tag-distance",
+               "policy-ablation", "faults", "soft-items")  # fmt: skip
+POLICY_NAMES = ("fusebot", "expected-payoff", "fusebot-no-rf", "expected-payoff-no-rf",
+                "fusebot-paper-rf", "fusebot-rf-ceiling", "xray", "xray-learned", "xray-gq",
+                "naive", "largest", "random", "oracle")  # fmt: skip
 #: Reader unit conventions ``fusebot rf localize --units`` accepts (fusebot.adapters).
 READER_UNIT_NAMES = ("impinj", "impinj-etsi", "thingmagic", "si")
+
+
+def _one_of(names: tuple[str, ...]) -> str:
+    """``names`` as a help text: "a, b or c"."""
+    return f"{', '.join(names[:-1])} or {names[-1]}"
 
 
 def _finite_float(text: str) -> float:
