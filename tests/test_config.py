@@ -56,6 +56,19 @@ def test_the_command_line_refuses_a_bad_config_in_one_line(tmp_path, capsys):
     assert err.count("\n") == 0 and "episode.max_actions" in err
 
 
+def test_validate_checks_a_config_as_it_checks_a_scenario(tmp_path, capsys):
+    assert main(["validate", str(EXAMPLE)]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed["reader"] == "etsi" and printed["episode"]["max_actions"] == 12
+    assert printed["episode"]["touch_m"] == RunConfig().episode.touch_m  # with its defaults
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[episode]\nmax_actions = inf\n")
+    assert main(["validate", str(bad)]) == 2
+    assert "episode.max_actions" in capsys.readouterr().err
+    assert main(["validate", "paper-1pile"]) == 0
+    assert json.loads(capsys.readouterr().out)["name"] == "paper-1pile"
+
+
 def test_a_config_reaches_the_episode_and_is_in_its_record():
     """One grasp allowed: the episode stops after it; the record carries the settings and
     its key their label, so it never resumes a default run's episode."""

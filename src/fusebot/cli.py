@@ -23,10 +23,13 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
+    from fusebot.bench.config import is_config_file, load_config
     from fusebot.sim.scenario import load_scenario
 
-    s = load_scenario(args.scenario)
-    print(json.dumps(s.model_dump(mode="json"), indent=2))
+    if is_config_file(args.file):
+        print(json.dumps(load_config(args.file).to_json(), indent=2))
+    else:
+        print(json.dumps(load_scenario(args.file).model_dump(mode="json"), indent=2))
     return 0
 
 
@@ -591,8 +594,10 @@ def _parser() -> argparse.ArgumentParser:
     s = sub.add_parser("scenarios", help="list the bundled scenarios")
     s.set_defaults(func=_cmd_scenarios)
 
-    s = sub.add_parser("validate", help="check a scenario file and print it with defaults")
-    s.add_argument("scenario", help="bundled name or TOML file")
+    s = sub.add_parser("validate", help="check a scenario or a run configuration (--config) "
+                       "and print it with its defaults")  # fmt: skip
+    s.add_argument("file", help="a bundled scenario's name, or a scenario or configuration "
+                   "TOML file")  # fmt: skip
     s.set_defaults(func=_cmd_validate)
 
     s = sub.add_parser("scene", help="build a scenario and write pictures of the scan")

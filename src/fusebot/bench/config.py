@@ -131,10 +131,23 @@ def load_config(path: str | Path) -> RunConfig:
     return config_from_dict(data, str(path))
 
 
+#: The top-level keys a run configuration may have.
+CONFIG_KEYS = frozenset({"reader", "reader_model", "episode", "perception", *SECTIONS})
+
+
+def is_config_file(path: str | Path) -> bool:
+    """Whether the file at ``path`` reads as a run configuration (a TOML file with one of
+    :data:`CONFIG_KEYS` at its top), not a scenario; False for anything else."""
+    try:
+        return bool(CONFIG_KEYS & set(tomllib.loads(Path(path).read_text())))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return False
+
+
 def config_from_dict(data: dict, source: str = "config") -> RunConfig:
     """Validate ``data`` (a parsed TOML file, see the module doc) into a :class:`RunConfig`."""
     data = dict(data)
-    known = {"reader", "reader_model", "episode", "perception", *SECTIONS}
+    known = CONFIG_KEYS
     unknown = sorted(set(data) - known)
     if unknown:
         raise ConfigError(f"{source}: {unknown[0]}: unknown section (known: "
