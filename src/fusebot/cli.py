@@ -37,7 +37,6 @@ def _cmd_scene(args: argparse.Namespace) -> int:
     import time
 
     import numpy as np
-    from rich.console import Console
     from rich.table import Table
 
     from fusebot.geometry import square_scan_poses
@@ -47,7 +46,7 @@ def _cmd_scene(args: argparse.Namespace) -> int:
     from fusebot.sim.truth import covering_objects, oracle_actions
     from fusebot.viz import label_image, save_contact_sheet
 
-    console = Console()
+    console = _console()
     scenario = load_scenario(args.scenario, seed=args.seed)
     t0 = time.perf_counter()
     with console.status(f"building {scenario.name} (seed {scenario.seed}): drop, settle, verify"):
@@ -111,14 +110,12 @@ def _cmd_scene(args: argparse.Namespace) -> int:
 def _cmd_demo(args: argparse.Namespace) -> int:
     import json
 
-    from rich.console import Console
-
     from fusebot.bench.episode import run_sim_episode
     from fusebot.bench.policies import parse_policies
     from fusebot.sim.scenario import load_scenario
     from fusebot.viz import save_step_figure
 
-    console = Console()
+    console = _console()
     scenario = load_scenario(args.scenario, seed=args.seed)
     (policy,) = parse_policies(args.policy)
     config = _run_config(args, scenario.workspace)
@@ -160,13 +157,12 @@ def _cmd_map(args: argparse.Namespace) -> int:
     import time
 
     import numpy as np
-    from rich.console import Console
 
     from fusebot.mapping import candidate_areas
     from fusebot.search import map_scan, run_scan
     from fusebot.viz import save_map_figure
 
-    console = Console()
+    console = _console()
     config = _run_config(args)
     recorder = _recorder(args.rrd)
     with contextlib.ExitStack() as stack:
@@ -263,14 +259,13 @@ def _run_config(args: argparse.Namespace, *workspaces):
 
 
 def _cmd_record(args: argparse.Namespace) -> int:
-    from rich.console import Console
 
     from fusebot.adapters.rosbag import BagRecordingRobot, BagWriter
     from fusebot.bench.episode import run_sim_episode
     from fusebot.bench.policies import parse_policies
     from fusebot.sim.scenario import load_scenario
 
-    console = Console()
+    console = _console()
     scenario = load_scenario(args.scenario, seed=args.seed)
     (policy,) = parse_policies(args.policy)
     config = _run_config(args, scenario.workspace)
@@ -310,7 +305,6 @@ def _record_mapping(recorder, mapping) -> None:
 
 
 def _cmd_rfid_bench(args: argparse.Namespace) -> int:
-    from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
     from rich.table import Table
 
@@ -318,7 +312,7 @@ def _cmd_rfid_bench(args: argparse.Namespace) -> int:
     from fusebot.bench.rfid import SETTINGS, run_rfid_bench
 
     settings = tuple(parse_names(args.settings, "settings", SETTINGS)) if args.settings else None
-    console = Console()
+    console = _console()
     with Progress(TextColumn("localizing tags"), BarColumn(), TextColumn("{task.completed}/"
                   "{task.total}"), TimeRemainingColumn(), console=console) as bar:  # fmt: skip
         task = bar.add_task("tags", total=args.tags)
@@ -363,7 +357,6 @@ def _cmd_rfid_bench(args: argparse.Namespace) -> int:
 
 
 def _cmd_rf_localize(args: argparse.Namespace) -> int:
-    from rich.console import Console
     from rich.table import Table
 
     from fusebot.adapters import READER_UNITS, load_reads
@@ -382,7 +375,7 @@ def _cmd_rf_localize(args: argparse.Namespace) -> int:
                              phase_period_rad=units.phase_period_rad)  # fmt: skip
     loc = localize_tags(reads, volume, config=config)
     rows = [_estimate_json(est) for est in loc.estimates.values()]
-    console = Console()
+    console = _console()
     model = "free space" if args.free_space else "a table at z = 0"
     console.print(f"{len(reads)} reads of {len(rows)} tags ({dropped} outside the pose log's "
                   f"span dropped), localized in {model}")  # fmt: skip
@@ -579,6 +572,15 @@ class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         if none or "default" in (action.help or ""):
             return action.help
         return super()._get_help_string(action)
+
+
+def _console():
+    """A Rich console. Piped or written to a file, it is as wide as its tables need: Rich
+    would cut them to 80 columns (EPCs and item names cut short)."""
+    from rich.console import Console
+
+    console = Console()
+    return console if console.is_terminal else Console(width=1000)
 
 
 def _one_line(text: str) -> str:
