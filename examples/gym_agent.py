@@ -58,10 +58,11 @@ def run(env: gym.Env, episodes: int, seed: int) -> list[dict]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", default="paper-1pile")
-    parser.add_argument("--episodes", type=int, default=3)
-    parser.add_argument("--seed", type=int, default=0)
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser.add_argument("--scenario", default="paper-1pile", help="bundled name or TOML file")
+    parser.add_argument("--episodes", type=int, default=3, help="episodes to run")
+    parser.add_argument("--seed", type=int, default=0, help="the first episode's seed")
     args = parser.parse_args()
     env = gym.make("fusebot/MechanicalSearch-v0", scenario=args.scenario)
     for summary in run(env, args.episodes, args.seed):
