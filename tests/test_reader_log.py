@@ -36,12 +36,14 @@ def test_the_localize_command_finds_the_tags_of_the_sample_log(tmp_path, free_sp
     assert sum(t["quality"] == "ok" for t in result["tags"]) >= 2
 
 
-def test_the_localize_table_keeps_whole_epcs_when_piped(tmp_path, capsys):
-    out = tmp_path / "estimates.json"
+def test_the_localize_table_keeps_whole_epcs_when_piped_and_the_plot_is_drawn(tmp_path,
+                                                                              capsys):
+    out, plot = tmp_path / "estimates.json", tmp_path / "tags.png"
     assert main(["rf", "localize", "--reads", str(READS), "--poses", str(POSES),
-                 "--out", str(out)]) == 0  # fmt: skip
+                 "--out", str(out), "--plot", str(plot)]) == 0  # fmt: skip
     printed = capsys.readouterr().out  # captured: not a terminal, as in a pipe
     assert all(t["epc"] in printed for t in json.loads(out.read_text())["tags"])
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_a_line_scans_log_gives_the_ring_around_the_line_with_honest_stds(tmp_path):

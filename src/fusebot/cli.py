@@ -410,6 +410,12 @@ def _cmd_rf_localize(args: argparse.Namespace) -> int:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)  # as every other --out
         Path(args.out).write_text(json.dumps(result, indent=2))
         console.print(f"wrote {args.out}")
+    if args.plot:
+        from fusebot.viz import save_tag_figure
+
+        save_tag_figure(reads.antenna_m, list(loc.estimates.values()), Path(args.plot),
+                        (volume.lower_m, volume.upper_m))  # fmt: skip
+        console.print(f"wrote {args.plot}")
     return 0
 
 
@@ -688,6 +694,8 @@ def _parser() -> argparse.ArgumentParser:
                    "from the table to below it)")  # fmt: skip
     s.add_argument("--out", type=_output_file, default=None,
                    help="write the estimates as JSON here")
+    s.add_argument("--plot", type=_output_file, default=None, metavar="FILE.png",
+                   help="draw the antenna's path and the estimates with their ellipses")
     s.set_defaults(func=_cmd_rf_localize)
     return p
 

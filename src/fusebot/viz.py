@@ -86,7 +86,7 @@ def save_map_figure(
             "Blues_r"),
            ("c) RF-Visual C + R (mean over z)", occupancy.fused.mean(axis=2), "magma"),
            ("d) occupancy distribution (sum over z)", P.sum(axis=2), "jet")]  # fmt: skip
-    fig, axes = plt.subplots(1, 5, figsize=(24, 4.4))
+    fig, axes = plt.subplots(1, 5, figsize=(24, 4.4), layout="constrained")  # bars clear
     for ax, (title, img, cmap) in zip(axes[:4], top, strict=True):
         im = ax.imshow(img.T, origin="lower", extent=(x0, x1, y0, y1), cmap=cmap)
         fig.colorbar(im, ax=ax, shrink=0.8)
@@ -163,3 +163,53 @@ def save_step_figure(index: int, view, choice, path: Path, truth_xy_m=None) -> P
         a.set_xlabel("x (m)")
         a.set_ylabel("y (m)")
     return _save(fig, path, dpi=90)
+
+
+def save_tag_figure(antenna_m: np.ndarray, estimates: Sequence, path: Path,
+                    volume_m: tuple | None = None) -> Path:  # fmt: skip
+    """The antenna's path and every tag's estimate, from above (x-y) and from the side
+    (x-z): each estimate a dot with its 2-std ellipse in that plane (from its covariance),
+    green when ``ok``, orange when ``ambiguous`` (an unobservable direction's ellipse runs
+    off the search volume, drawn as ``volume_m``: (lower, upper) corners, m), labelled by
+    its EPC's last four characters.
+
+    Args:
+        antenna_m: (N, 3) the antenna's positions, world frame, meters.
+        estimates: :class:`~fusebot.rf.TagEstimate` of the tags.
+    """
+    from matplotlib.patches import Ellipse, Rectangle
+
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5.5), layout="constrained")
+    for ax, (i, j), name in zip(axes, [(0, 1), (0, 2)], ["from above", "from the side"],
+                                strict=True):  # fmt: skip
+        ax.plot(antenna_m[:, i], antenna_m[:, j], "-", color="gray", lw=1, label="antenna")
+        if volume_m is not None:
+            lo, hi = np.asarray(volume_m[0]), np.asarray(volume_m[1])
+            ax.add_patch(Rectangle((lo[i], lo[j]), hi[i] - lo[i], hi[j] - lo[j], fill=False,
+                                   ls="--", ec="black", lw=0.8, label="search volume"))
+        for est in estimates:
+            if est.position_m is None:
+                continue
+            color = "tab:green" if est.quality.value == "ok" else "tab:orange"
+            p = np.asarray(est.position_m)
+            ax.plot(p[i], p[j], "o", color=color, ms=5)
+            ax.annotate(est.epc[-4:], (p[i], p[j]), fontsize=7, xytext=(3, 3),
+                        textcoords="offset points")  # fmt: skip
+            if est.covariance_m2 is not None:
+                cov = np.asarray(est.covariance_m2)[np.ix_([i, j], [i, j])]
+                w, v = np.linalg.eigh(cov)
+                w = np.sqrt(np.clip(w, 0.0, None))
+                angle = float(np.degrees(np.arctan2(v[1, 1], v[0, 1])))
+                ax.add_patch(Ellipse((p[i], p[j]), 4 * w[1], 4 * w[0], angle=angle,
+                                     fill=False, ec=color, lw=1))  # fmt: skip
+        corners = [antenna_m] if volume_m is None else [antenna_m, np.asarray(volume_m)]
+        span = np.concatenate(corners)[:, [i, j]]
+        lo, hi = span.min(axis=0) - 0.05, span.max(axis=0) + 0.05
+        ax.set_xlim(lo[0], hi[0])  # the view the scan and the volume need; an
+        ax.set_ylim(lo[1], hi[1])  # unobservable direction's ellipse runs off it
+        ax.set_aspect("equal")
+        ax.set_xlabel("xyz"[i] + " (m)")
+        ax.set_ylabel("xyz"[j] + " (m)")
+        ax.set_title(f"{name}: tags (2-std ellipses; green ok, orange ambiguous)", fontsize=9)
+    axes[0].legend(loc="best", fontsize=8)
+    return _save(fig, path, dpi=110)
