@@ -13,7 +13,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from fusebot.bench.config import ConfigError, config_from_dict
-from fusebot.cli import _finite_float, _non_negative_int, _positive_float, _positive_int, main
+from fusebot.cli import main
+from fusebot.cli.arguments import finite_float, non_negative_int, positive_float, positive_int
 from fusebot.sim.scenario import Scenario, ScenarioError, load_scenario
 
 SCENARIO_FIELDS = list(Scenario.model_fields)
@@ -79,8 +80,8 @@ def test_any_configuration_is_taken_or_refused_in_one_line(data):
 
 
 @given(st.text(max_size=20))
-@pytest.mark.parametrize("parse", [_finite_float, _non_negative_int, _positive_float,
-                                   _positive_int])  # fmt: skip
+@pytest.mark.parametrize("parse", [finite_float, non_negative_int, positive_float,
+                                   positive_int])  # fmt: skip
 def test_a_number_argument_is_finite_and_in_range_or_refused(parse, text):
     try:
         value = parse(text)
@@ -88,9 +89,9 @@ def test_a_number_argument_is_finite_and_in_range_or_refused(parse, text):
         assert one_line(str(err))
     else:
         assert math.isfinite(value)
-        if parse in (_non_negative_int, _positive_int):
-            assert value >= (1 if parse is _positive_int else 0)
-        if parse is _positive_float:
+        if parse in (non_negative_int, positive_int):
+            assert value >= (1 if parse is positive_int else 0)
+        if parse is positive_float:
             assert value > 0
 
 

@@ -1,0 +1,179 @@
+"""What the command line's commands share: the parser that refuses bad input in one
+line, the argument types, the names it offers without importing the simulator, the
+episode and settings arguments, and the Rich console."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from functools import partial
+from pathlib import Path
+
+
+class Parser(argparse.ArgumentParser):
+    """Bad arguments in one line, naming the argument (the usage is in ``--help``); no
+    abbreviated options (``--su`` is not ``--suite``)."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", _HelpFormatter)
+        super().__init__(*args, allow_abbrev=False, **kwargs)
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {one_line(message)}\n")
+
+
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Every option's default in its help, unless it has none or its help names it."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        none = any(action.default is v for v in (None, False, argparse.SUPPRESS))
+        if none or "default" in (action.help or ""):
+            return action.help
+        return super()._get_help_string(action)
+
+
+def make_console():
+    """A Rich console. Piped or written to a file, it is as wide as its tables need: Rich
+    would cut them to 80 columns (EPCs and item names cut short)."""
+    from rich.console import Console
+
+    console = Console()
+    return console if console.is_terminal else Console(width=1000)
+
+
+def one_line(text: str) -> str:
+    """``text`` with its line breaks shown, not taken (a message quoting user input)."""
+    return text.replace("\r", "\\r").replace("\n", "\\n")
+
+
+#: The most episodes per group ``fusebot bench`` takes: its jobs are drawn before it starts,
+#: and 10,000 episodes of a policy are about two days of this machine.
+MAX_EPISODES = 10_000
+#: The world's reader models (fusebot.sim.reader.READERS, the default first), for
+#: ``--reader``; kept here so that parsing imports no simulator.
+READER_NAMES = ("fcc", "etsi", "idealized")
+#: The benchmark's suites and policies (fusebot.bench.suites.SUITES and
+#: fusebot.bench.policies.POLICIES), for ``--help``; kept here for the same reason.
+SUITE_NAMES = ("table1", "table1-tagged", "complexity", "num-tags", "tag-distance",
+               "policy-ablation", "faults", "soft-items")  # fmt: skip
+POLICY_NAMES = ("fusebot", "expected-payoff", "fusebot-no-rf", "expected-payoff-no-rf",
+                "fusebot-paper-rf", "fusebot-rf-ceiling", "xray", "xray-learned", "xray-gq",
+                "naive", "largest", "random", "oracle")  # fmt: skip
+#: Reader unit conventions ``fusebot rf localize --units`` accepts (fusebot.adapters).
+READER_UNIT_NAMES = ("impinj", "impinj-etsi", "thingmagic", "si")
+
+
+def one_of(names: tuple[str, ...]) -> str:
+    """``names`` as a help text: "a, b or c"."""
+    return f"{', '.join(names[:-1])} or {names[-1]}"
+
+
+def finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"must be finite and > 0, got {text}")
+    return value
+
+
+def output_folder(text: str) -> str:
+    """A folder the command may write into: not a file, under a writable folder (made
+    when the command writes)."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a file, not a folder")
+    _check_writable_ancestor(path, path)
+    return text
+
+
+def output_file(text: str) -> str:
+    """A file the command may write: not a folder, under a writable folder (made when the
+    command writes)."""
+    path = Path(text)
+    if path.is_dir() or text.endswith(("/", "\\")):
+        raise argparse.ArgumentTypeError(f"{text} is a folder, not a file")
+    _check_writable_ancestor(path.parent, path)
+    return text
+
+
+def _check_writable_ancestor(folder: Path, target: Path) -> None:
+    """``folder``'s nearest existing ancestor (itself included) is a folder we may write
+    in, so that ``target`` can be made there."""
+
+    ancestor = folder
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise argparse.ArgumentTypeError(f"{ancestor} is a file: {target} cannot be made")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"{ancestor} is not writable")
+
+
+def _int_at_least(low: int, text: str) -> int:
+    """``text`` as an integer of at least ``low`` (an argparse type, by :func:`partial`)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < low:
+        raise argparse.ArgumentTypeError(f"must be >= {low}, got {value}")
+    return value
+
+
+positive_int = partial(_int_at_least, 1)
+non_negative_int = partial(_int_at_least, 0)
+
+
+def episode_arguments(s: argparse.ArgumentParser) -> None:
+    """The arguments of one simulated episode: scenario, seed, policy, reader."""
+    s.add_argument("--scenario", default="paper-2piles-20", help="bundled name or TOML file")
+    s.add_argument("--seed", type=non_negative_int, default=None,
+                   help="override the seed (default: the scenario's own)")
+    s.add_argument("--policy", default="fusebot", help=one_of(POLICY_NAMES))
+    settings_arguments(s)
+
+
+def settings_arguments(s: argparse.ArgumentParser) -> None:
+    """The run's settings: the world's reader and a configuration file."""
+    s.add_argument("--reader", choices=READER_NAMES, default=None,
+                   help="the world's RFID reader (default fcc: a hopping commercial reader)")
+    s.add_argument("--config", default=None, metavar="FILE.toml",
+                   help="every other setting (fusebot.bench.config), e.g. the localizer's")
+
+
+def run_config(args: argparse.Namespace, *workspaces):
+    """The run's settings: ``--config``'s file (default: the benchmark's), its reader
+    replaced by ``--reader`` when given; its voxel size checked on every one of the
+    ``workspaces`` the run will map, before any world is built."""
+    import dataclasses
+
+    from fusebot.bench.config import RunConfig, load_config
+
+    config = load_config(args.config) if args.config else RunConfig()
+    for workspace in workspaces:
+        check_voxel(workspace, config.episode.voxel_size_m, "[episode] voxel_size_m")
+    return config if args.reader is None else dataclasses.replace(config, reader=args.reader)
+
+
+def check_voxel(workspace, voxel_size_m: float, name: str) -> None:
+    """Refuse a voxel size whose grid over ``workspace`` would be too large, naming the
+    argument or field ``name``, before anything is built."""
+    from fusebot.search.scan import workspace_grid
+
+    try:
+        workspace_grid(workspace, voxel_size_m)
+    except ValueError as err:
+        raise ValueError(f"{name}: {err}") from None

@@ -1,0 +1,261 @@
+"""Commands on one world: list and check scenarios, build a scene, map a scan, run and
+record one search episode."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from functools import partial
+from pathlib import Path
+
+from fusebot.cli.arguments import check_voxel, make_console, run_config
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    from fusebot.sim.scenario import bundled_scenario_names, load_scenario
+
+    for name in bundled_scenario_names():
+        s = load_scenario(name)
+        print(f"{name:20s} piles={s.piles} distractors={s.distractors} "
+              f"tagged={s.tagged_distractors} target={s.target}")  # fmt: skip
+    return 0
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    from fusebot.bench.config import is_config_file, load_config
+    from fusebot.sim.scenario import load_scenario
+
+    if is_config_file(args.file):
+        print(json.dumps(load_config(args.file).to_json(), indent=2))
+    else:
+        print(json.dumps(load_scenario(args.file).model_dump(mode="json"), indent=2))
+    return 0
+
+
+def cmd_scene(args: argparse.Namespace) -> int:
+    import time
+
+    import numpy as np
+    from rich.table import Table
+
+    from fusebot.geometry import square_scan_poses
+    from fusebot.sim.camera import DepthNoise
+    from fusebot.sim.generate import generate_world
+    from fusebot.sim.scenario import load_scenario
+    from fusebot.sim.truth import covering_objects, oracle_actions
+    from fusebot.viz import label_image, save_contact_sheet
+
+    console = make_console()
+    scenario = load_scenario(args.scenario, seed=args.seed)
+    t0 = time.perf_counter()
+    with console.status(f"building {scenario.name} (seed {scenario.seed}): drop, settle, verify"):
+        gen = generate_world(scenario, noise=DepthNoise(enabled=not args.no_noise))
+    built_s = time.perf_counter() - t0
+    world, camera = gen.world, gen.camera
+    try:
+        covers = covering_objects(world)
+        table = Table(title=f"{scenario.name}  seed {scenario.seed}  (attempt {gen.attempt})")
+        for col in ("#", "item", "pile", "dims cm", "RF", "tag EPC", "z cm", "covers target"):
+            table.add_column(col)
+        pos = world.positions_m()
+        for o in world.objects:
+            dims = "x".join(f"{d * 100:.0f}" for d in o.kind.dims_m)
+            table.add_row(
+                str(o.index), o.name, str(o.pile), dims, o.kind.rf_material.value,
+                o.tag.epc if o.tag else "", f"{pos[o.index, 2] * 100:.1f}",
+                "yes" if o.index in covers else "",
+            )  # fmt: skip
+        console.print(table)
+        console.print(
+            f"built in {built_s:.1f} s; target visible fraction "
+            f"{gen.target_visible_fraction:.2f}; oracle count {oracle_actions(world)} actions"
+        )
+        out = Path(args.out)
+        poses = square_scan_poses(scenario.workspace)
+        rng = np.random.default_rng(np.random.SeedSequence([scenario.seed, 2]))
+        titles = [f"pose {k}: ({T[0, 3]:+.2f}, {T[1, 3]:+.2f}) m" for k, T in enumerate(poses)]
+        with console.status("rendering the scan"):
+            rgb = [camera.rgb(T, rng) for T in poses]
+            depth = [camera.depth(T, rng) for T in poses]
+            seg = [label_image(camera.segmentation(T)) for T in poses]
+        written = [
+            save_contact_sheet(rgb, out / "scan_rgb.png", titles),
+            save_contact_sheet(depth, out / "scan_depth.png", titles, cmap="viridis",
+                               colorbar_label="depth (m); black: no return"),
+            save_contact_sheet(seg, out / "scan_segmentation.png", titles),
+        ]  # fmt: skip
+        summary = {
+            "scenario": scenario.model_dump(mode="json"),
+            "attempt": gen.attempt,
+            "build_time_s": built_s,
+            "target_visible_fraction": gen.target_visible_fraction,
+            "target_covered_by": sorted(covers),
+            "oracle_actions": oracle_actions(world),
+            "objects": [
+                {"index": o.index, "name": o.name, "kind": o.kind.name, "pile": o.pile,
+                 "dims_m": o.kind.dims_m.tolist(), "rf_material": o.kind.rf_material.value,
+                 "epc": o.tag.epc if o.tag else None, "position_m": pos[o.index].tolist()}
+                for o in world.objects
+            ],
+        }  # fmt: skip
+        (out / "scene.json").write_text(json.dumps(summary, indent=2))
+        for p in [*written, out / "scene.json"]:
+            console.print(f"wrote {p}")
+    finally:
+        camera.close()
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    import json
+
+    from fusebot.bench.episode import run_sim_episode
+    from fusebot.bench.policies import parse_policies
+    from fusebot.sim.scenario import load_scenario
+    from fusebot.viz import save_step_figure
+
+    console = make_console()
+    scenario = load_scenario(args.scenario, seed=args.seed)
+    (policy,) = parse_policies(args.policy)
+    config = run_config(args, scenario.workspace)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    truth: dict = {}
+
+    def remember_truth(robot):
+        truth["xy"] = robot.generated.world.positions_m()[0, :2].copy()
+
+    recorder = _recorder(args.rrd)
+
+    def on_step(index, view, choice, mapping):
+        kind = "the target" if choice.mask == -1 else f"mask {choice.mask}"
+        console.print(f"step {index + 1}: grasp {kind}, score {choice.score:.4f}, "
+                      f"quality {choice.grasp_quality:.2f}")  # fmt: skip
+        save_step_figure(index, view, choice, out / f"step_{index + 1:02d}.png", truth.get("xy"))
+        if recorder is not None:
+            _record_mapping(recorder, mapping)
+
+    wrap = None if recorder is None else partial(_recording_robot, recorder=recorder)
+    with console.status(f"{scenario.name} seed {scenario.seed}: build, scan, map, search"):
+        result = run_sim_episode(scenario, policy, config, on_step=on_step,
+                                 truth_hook=remember_truth, wrap_robot=wrap)  # fmt: skip
+    if recorder is not None:
+        recorder.close()
+        console.print(f"wrote {args.rrd} (Rerun: rerun {args.rrd})")
+    (out / "episode.json").write_text(json.dumps(result.to_json(), indent=2))
+    verdict = "retrieved the target" if result.success else f"failed: {result.failure_reason}"
+    console.print(f"{verdict} in {result.n_actions} actions (oracle count "
+                  f"{result.oracle_actions}); motion {result.motion_time_s:.0f} s, planning "
+                  f"{result.planning_time_s:.1f} s")  # fmt: skip
+    console.print(f"wrote {out / 'episode.json'} and {result.n_actions} step pictures")
+    return 0
+
+
+def cmd_map(args: argparse.Namespace) -> int:
+    import contextlib
+    import time
+
+    import numpy as np
+
+    from fusebot.mapping import candidate_areas
+    from fusebot.search import map_scan, run_scan
+    from fusebot.viz import save_map_figure
+
+    console = make_console()
+    config = run_config(args)
+    recorder = _recorder(args.rrd)
+    with contextlib.ExitStack() as stack:
+        if args.bag is not None:  # a recording, real or simulated: no ground truth
+            from fusebot.adapters.rosbag import BagRobot
+
+            robot = BagRobot(args.bag)
+            check_voxel(robot.workspace, args.voxel, "--voxel")
+            target, database, truth = robot.target, robot.database, None
+            source = f"the bag {args.bag}"
+        else:
+            from fusebot.sim.scenario import load_scenario
+
+            scenario = load_scenario(args.scenario, seed=args.seed)
+            check_voxel(scenario.workspace, args.voxel, "--voxel")  # before the build
+            with console.status(f"building {scenario.name} (seed {scenario.seed})"):
+                robot = stack.enter_context(config.sim_robot(scenario))
+            target, database = robot.target_description(), robot.tag_database()
+            truth = robot.generated.world.positions_m()[0]  # ground truth, for the picture
+            source = "9 RGB-D frames, RFID reads along the path"
+        t0 = time.perf_counter()
+        with console.status(f"scanning: {source}"):
+            scan = run_scan(robot if recorder is None else _recording_robot(robot, recorder))
+        with console.status("RF-Visual mapping"):
+            mapping = map_scan(scan, robot.workspace, database, target, args.voxel,
+                               config.episode.localizer)  # fmt: skip
+        elapsed = time.perf_counter() - t0
+    areas = candidate_areas(mapping.occupancy)
+    tags = [mapping.localization.estimates[e].position_m for e in mapping.kernel_tags]
+    path = save_map_figure(mapping.occupancy, Path(args.out) / "rf_visual_map.png", tags, truth,
+                           areas)  # fmt: skip
+    if args.octomap:
+        from fusebot.adapters.octomap import write_octomap
+
+        console.print(f"wrote {write_octomap(mapping.visual, args.octomap)} (OctoMap)")
+    if recorder is not None:
+        _record_mapping(recorder, mapping)
+        recorder.close()
+        console.print(f"wrote {args.rrd} (Rerun: rerun {args.rrd})")
+    console.print(f"{len(scan.frames)} frames, {len(scan.reads)} RF reads, "
+                  f"{len(mapping.localization.estimates)} tags heard, {len(tags)} kernels; "
+                  f"scan + map in {elapsed:.2f} s")  # fmt: skip
+    for rank, a in enumerate(areas[:5], start=1):
+        x, y, z = a.center_m
+        where = "" if truth is None else (
+            f", {float(np.hypot(*(a.center_m[:2] - truth[:2]))):.2f} m from the target (truth)")
+        console.print(f"  area {rank}: center ({x:+.3f}, {y:+.3f}, {z:.3f}) m, {a.n_voxels} "
+                      f"voxels, mean p {a.mean_probability:.2e}, share "
+                      f"{a.total_probability:.2f}{where}")  # fmt: skip
+    console.print(f"wrote {path}")
+    return 0
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+
+    from fusebot.adapters.rosbag import BagRecordingRobot, BagWriter
+    from fusebot.bench.episode import run_sim_episode
+    from fusebot.bench.policies import parse_policies
+    from fusebot.sim.scenario import load_scenario
+
+    console = make_console()
+    scenario = load_scenario(args.scenario, seed=args.seed)
+    (policy,) = parse_policies(args.policy)
+    config = run_config(args, scenario.workspace)
+    with BagWriter(args.out) as writer:
+        def recording(robot):
+            return BagRecordingRobot(robot, writer, robot.target_description(),
+                                     robot.tag_database())  # fmt: skip
+
+        with console.status(f"{scenario.name} seed {scenario.seed}: the episode, recorded"):
+            result = run_sim_episode(scenario, policy, config, wrap_robot=recording)
+    verdict = "retrieved the target" if result.success else f"failed: {result.failure_reason}"
+    console.print(f"{verdict} in {result.n_actions} actions; wrote the bag {args.out} (replay "
+                  f"its scan: fusebot map --bag {args.out})")  # fmt: skip
+    return 0
+
+
+def _recorder(path: str | None):
+    """A Rerun recorder writing to ``path`` (None: no recording)."""
+    if path is None:
+        return None
+    from fusebot.adapters.rerun_recording import RerunRecorder
+
+    return RerunRecorder(path)
+
+
+def _recording_robot(robot, recorder):
+    from fusebot.adapters.rerun_recording import RecordingRobot
+
+    return RecordingRobot(robot, recorder)
+
+
+def _record_mapping(recorder, mapping) -> None:
+    """The visual map, the distribution and the tag estimates of ``mapping``, now."""
+    recorder.visual_map(mapping.visual)
+    recorder.distribution(mapping.occupancy)
+    recorder.tags(mapping.localization)
