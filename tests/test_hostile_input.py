@@ -317,7 +317,7 @@ def test_episode_counts_below_one_get_one_bound_and_a_volume_reads_as_numbers(ca
         with pytest.raises(SystemExit):
             main(["bench", "--suite", "table1", "--episodes", count])
         assert f"must be >= 1, got {count}" in capsys.readouterr().err
-    from fusebot.rf.localize import SearchVolume
+    from fusebot.rf import SearchVolume
 
     with pytest.raises(ValueError) as err:
         SearchVolume((1.0, 1.0, 1.0), (0.0, 0.0, 0.0))

@@ -18,7 +18,7 @@ from fusebot.rf import (
     offset_groups,
     remove_offsets,
 )
-from fusebot.rf.localize import C_M_S
+from fusebot.rf.phase_model import C_M_S
 from fusebot.robot import RFIDReads
 
 VOLUME = SearchVolume((-0.5, -0.4, 0.0), (0.5, 0.4, 0.35))
@@ -238,7 +238,7 @@ def test_known_reader_offsets_are_removed_and_two_antenna_ports_fit_apart():
 def test_two_ray_model_removes_the_table_bias(fresnel, value):
     """A table reflection (a dielectric of permittivity 3.3, or one coefficient at every
     angle) biases a free-space fit; the two-ray refinement of the same kind removes it."""
-    from fusebot.rf.localize import _model_phasor, _Table
+    from fusebot.rf.phase_model import Table, model_phasor
 
     rng = np.random.default_rng(5)
     path = square_path()
@@ -246,7 +246,7 @@ def test_two_ray_model_removes_the_table_bias(fresnel, value):
     f = np.tile(FREQS, len(path))
     tag = np.array([0.12, -0.08, 0.10])
     offsets = np.tile(rng.uniform(0, 2 * np.pi, len(FREQS)), len(path))
-    model = _model_phasor(np.append(tag, value), a, f, _Table(0.0, fresnel))[0]
+    model = model_phasor(np.append(tag, value), a, f, Table(0.0, fresnel))[0]
     th = np.mod(np.angle(model) + offsets, 2 * np.pi)
     free = localize_tag(a, f, th, VOLUME, config=FREE_SPACE)
     config = LocalizerConfig() if fresnel else LocalizerConfig(table_permittivity=None)
@@ -346,28 +346,29 @@ def test_excess_gradient_matches_finite_differences():
 def test_fit_jacobian_matches_finite_differences(model):
     """The refinement's analytic Jacobian, offsets projected out, is the residuals'
     derivative."""
-    from fusebot.rf.localize import _excess_fn, _jacobian, _residuals, _Table
+    from fusebot.rf.phase_model import Table, jacobian, residuals
+    from fusebot.rf.uncertainty import excess_fn
 
     rng = np.random.default_rng(9)
     tag = np.array([0.1, -0.05, 0.04])
     a, f, th = measure(square_path(), tag, rng, noise_rad=0.2)
     _, channel = np.unique(f, return_inverse=True)
-    excess = _excess_fn(Overburden(bumpy_surface(rng)), a) if "overburden" in model else None
+    excess = excess_fn(Overburden(bumpy_surface(rng)), a) if "overburden" in model else None
     fresnel = model.startswith("fresnel")
     x = tag + 0.01 if model == "free_space" else np.append(tag + 0.01, 3.2 if fresnel else -0.25)
     harmonic = 2 if model.endswith("_pi") else 1
-    table = None if model == "free_space" else _Table(0.0, fresnel)
+    table = None if model == "free_space" else Table(0.0, fresnel)
     args = (a, f, np.exp(1j * harmonic * th), channel, len(FREQS), table, excess, harmonic)
     h = 1e-7
-    numeric = np.stack([(_residuals(x + h * e, *args) - _residuals(x - h * e, *args)) / (2 * h)
+    numeric = np.stack([(residuals(x + h * e, *args) - residuals(x - h * e, *args)) / (2 * h)
                         for e in np.eye(len(x))], axis=1)  # fmt: skip
-    analytic = _jacobian(x, *args)
+    analytic = jacobian(x, *args)
     assert np.linalg.norm(analytic - numeric) < 1e-4 * np.linalg.norm(numeric)
 
 
 def test_hologram_is_the_formula():
     """The vectorised hologram equals its definition (module doc) computed directly."""
-    from fusebot.rf.localize import hologram
+    from fusebot.rf.phase_model import hologram
 
     rng = np.random.default_rng(10)
     a, f, th = measure(square_path(step=0.05), np.array([0.0, 0.1, 0.05]), rng, 0.1)
@@ -406,12 +407,12 @@ def test_reads_count_as_independent_by_the_stretches_of_path_each_channel_covers
     """Residuals correlate over half a wavelength of motion: a reader on every channel
     along 1 m counts channels x 1 m / (lambda / 2); one whose channels each cover two
     10 cm stays counts a few per channel."""
-    from fusebot.rf.localize import _independent_reads
+    from fusebot.rf.uncertainty import independent_reads
 
     wavelength = 0.33
     line = np.column_stack([np.linspace(0, 1, 101), np.zeros(101), np.full(101, 0.6)])
     every = np.repeat(line, 4, axis=0), np.tile(np.arange(4), 101)
-    assert _independent_reads(*every, wavelength) == pytest.approx(4 * 1.0 / (wavelength / 2))
+    assert independent_reads(*every, wavelength) == pytest.approx(4 * 1.0 / (wavelength / 2))
     hops = np.arange(101) // 10 % 5  # stays of 10 positions (9 cm) on 5 channels, in turn
-    counted = _independent_reads(line, hops, wavelength)
+    counted = independent_reads(line, hops, wavelength)
     assert counted == pytest.approx(11, abs=0.5)  # 11 stays, each under half a wavelength

@@ -3,21 +3,18 @@
 Searcher code: never imports the world.
 """
 
+from fusebot.rf.config import LocalizerConfig
 from fusebot.rf.database import TagDatabase, TaggedItem
-from fusebot.rf.localize import (
+from fusebot.rf.estimate import (
     Axis,
     AxisQuality,
     LineCoordinates,
     Localization,
-    LocalizerConfig,
     Quality,
     SearchVolume,
     TagEstimate,
-    localize_tag,
-    localize_tags,
-    offset_groups,
-    remove_offsets,
 )
+from fusebot.rf.localize import localize_tag, localize_tags, offset_groups, remove_offsets
 from fusebot.rf.overburden import EFFECTIVE_INDEX, ExcessModel, Overburden
 
 __all__ = [
