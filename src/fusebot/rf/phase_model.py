@@ -28,6 +28,9 @@ class Table:
 
 
 def check_reads(antenna_m, frequency_hz, phase_rad):
+    """The reads as float arrays, (N, 3) antenna positions (m), (N,) frequencies (Hz) and
+    (N,) phases (rad), checked: ValueError names a wrong shape, NaN or inf, no reads or a
+    frequency that is not positive."""
     a = np.asarray(antenna_m, dtype=float)
     f = np.asarray(frequency_hz, dtype=float)
     th = np.asarray(phase_rad, dtype=float)
