@@ -26,7 +26,7 @@ POLICY_LABELS = {"fusebot": "FuseBot", "expected-payoff": "Expected payoff (beyo
                  "fusebot-paper-rf": "FuseBot, paper's RF kernel",
                  "fusebot-rf-ceiling": "FuseBot, negative-RF ceiling",
                  "expected-payoff-no-rf": "Expected payoff, RF off",
-                 "xray": "X-Ray, perfect network (upper bound)",
+                 "xray": "X-Ray, perfect network",
                  "xray-learned": "X-Ray, learned network",
                  "xray-gq": "X-Ray, perfect network, grasps above tau", "naive": "Naive extraction",
                  "largest": "Largest-first", "random": "Random",

@@ -5,7 +5,8 @@ X-Ray's network maps a depth image and the target's mask to a 2D occupancy distr
 Its training labels are the Minkowski sum of the target's footprint (box aspect ratios,
 in-plane rotations marginalised) with the part of the heap that can hide it.
 :func:`xray_distribution` computes that label analytically from the observed surface: the
-network at its best (``xray``, the upper bound). ``xray-learned`` asks the network itself
+network at its best (``xray``: its training target, not a bound on the search: in
+table1 the learned network used 0.82x its actions). ``xray-learned`` asks the network itself
 (:class:`~fusebot.perception.xray_network.XRayNetwork`, trained on that label in our
 world). X-Ray then removes the segmented object whose mask
 holds the most of the distribution, without regard to grasp quality, and uses no RF.
