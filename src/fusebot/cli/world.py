@@ -216,7 +216,6 @@ def cmd_map(args: argparse.Namespace) -> int:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
-
     from fusebot.adapters.rosbag import BagRecordingRobot, BagWriter
     from fusebot.bench.episode import run_sim_episode
     from fusebot.bench.policies import parse_policies
