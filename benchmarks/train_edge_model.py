@@ -63,8 +63,7 @@ def main() -> None:
     keep = np.concatenate([pos, neg])
     print(f"scenes {train.start}-{train.stop - 1}: {len(y)} item edges, {len(pos)} boundaries;"
           f" training on {len(keep)} ({', '.join(FEATURES)})")  # fmt: skip
-    fitted = fit_perceptron(x[keep], y[keep], args.hidden, args.epochs)
-    model = EdgeModel(**vars(fitted))
+    model = fit_perceptron(EdgeModel, x[keep], y[keep], args.hidden, args.epochs)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     model.save(out)

@@ -142,8 +142,7 @@ def main() -> None:
     keep = np.concatenate([inside, others])
     print(f"seed {args.seed}: {len(train)} views, {len(y)} coarse cells, {len(inside)} in the "
           f"label; training on {len(keep)}")  # fmt: skip
-    fitted = fit_perceptron(x[keep], y[keep], args.hidden, args.epochs)
-    net = XRayNetwork(**vars(fitted))
+    net = fit_perceptron(XRayNetwork, x[keep], y[keep], args.hidden, args.epochs)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     net.save(out)

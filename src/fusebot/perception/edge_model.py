@@ -12,7 +12,6 @@ arrays (loaded with ``allow_pickle=False``), never code. CPU, no download.
 from __future__ import annotations
 
 from functools import cache
-from pathlib import Path
 
 import numpy as np
 
@@ -97,19 +96,8 @@ class EdgeModel(Perceptron):
     """The :class:`~fusebot.perception.perceptron.Perceptron` over :data:`FEATURES`: the
     probability that each edge separates two items."""
 
-    def save(self, path: Path) -> None:
-        """Write the weights as plain arrays, with the feature names they expect."""
-        self.write(path, FEATURES)
-
-    @classmethod
-    def load(cls, path: Path) -> EdgeModel:
-        """Read weights written by :meth:`save`.
-
-        Raises:
-            ValueError: not such a file, trained on other features, or weights of other
-                shapes or not finite (:func:`~fusebot.perception.weights_file.read_weights`).
-        """
-        return cls.read(path, "an edge model", FEATURES)
+    features = FEATURES
+    kind = "an edge model"
 
 
 @cache

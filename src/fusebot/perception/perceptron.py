@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TypeVar
+from typing import ClassVar, TypeVar
 
 import numpy as np
 from scipy.special import expit
@@ -23,13 +23,17 @@ P = TypeVar("P", bound="Perceptron")
 
 @dataclass(frozen=True)
 class Perceptron:
-    """Standardized features -> ReLU hidden layer -> one logit.
+    """Standardized features -> ReLU hidden layer -> one logit. A model is a subclass that
+    names its ``features`` and, for messages, its ``kind``.
 
     Attributes:
         mean, std: (F,) feature standardization.
         w1, b1: (F, K) and (K,) hidden layer (ReLU).
         w2, b2: (K,) and () output logit.
     """
+
+    features: ClassVar[tuple[str, ...]] = ()
+    kind: ClassVar[str] = "a perceptron"
 
     mean: np.ndarray
     std: np.ndarray
@@ -47,31 +51,32 @@ class Perceptron:
         """(...,) the modelled probability of (..., F) features."""
         return expit(self.logit(features))
 
-    def write(self, path: Path, features: tuple[str, ...]) -> None:
-        """Write the weights as plain arrays, with the names of the ``features`` they expect."""
-        np.savez(path, features=np.array(features), mean=self.mean, std=self.std,
+    def save(self, path: Path) -> None:
+        """Write the weights as plain arrays, with the names of the features they expect."""
+        np.savez(path, features=np.array(self.features), mean=self.mean, std=self.std,
                  w1=self.w1, b1=self.b1, w2=self.w2, b2=np.array(self.b2))  # fmt: skip
 
     @classmethod
-    def read(cls: type[P], path: Path, kind: str, features: tuple[str, ...]) -> P:
-        """Read weights written by :meth:`write` for a ``kind`` model (for messages) fitted on
-        ``features``.
+    def load(cls: type[P], path: Path) -> P:
+        """Read weights written by :meth:`save` for this model's features.
 
         Raises:
             ValueError: not such a file, fitted on other features, or weights of other
-                shapes or not finite (:func:`~fusebot.perception.weights_file.read_weights`).
+                shapes or not finite (:func:`~fusebot.perception.weights_file.read_weights`),
+                one line naming ``path``.
         """
-        a = read_weights(path, kind, features,
+        a = read_weights(path, cls.kind, cls.features,
                          {"mean": ("F",), "std": ("F",), "w1": ("F", "K"), "b1": ("K",),
                           "w2": ("K",), "b2": ()})  # fmt: skip
         return cls(a["mean"], a["std"], a["w1"], a["b1"], a["w2"], float(a["b2"]))
 
 
-def fit_perceptron(x: np.ndarray, y: np.ndarray, hidden: int, epochs: int, seed: int = 0,
-                   batch: int = 4096, lr: float = 3e-3, log=print) -> Perceptron:  # fmt: skip
-    """A :class:`Perceptron` of ``hidden`` units fitted by Adam on the mean cross-entropy of
-    (N, F) features ``x`` against (N,) targets ``y`` in [0, 1] (a share is a soft label);
-    ``log`` is given each epoch's line."""
+def fit_perceptron(model: type[P], x: np.ndarray, y: np.ndarray, hidden: int, epochs: int,
+                   seed: int = 0, batch: int = 4096, lr: float = 3e-3,
+                   log=print) -> P:  # fmt: skip
+    """A ``model`` (a :class:`Perceptron` subclass) of ``hidden`` units fitted by Adam on the
+    mean cross-entropy of (N, F) features ``x`` against (N,) targets ``y`` in [0, 1] (a
+    share is a soft label); ``log`` is given each epoch's line."""
     rng = np.random.default_rng(seed)
     mean, std = x.mean(axis=0), x.std(axis=0) + 1e-9
     z_all = (x - mean) / std
@@ -102,4 +107,4 @@ def fit_perceptron(x: np.ndarray, y: np.ndarray, hidden: int, epochs: int, seed:
                     np.sqrt(m2[k] / (1 - 0.999**t)) + 1e-8)
         log(f"epoch {epoch + 1}/{epochs}: cross-entropy {loss / len(x):.4f}")
     w1, b1, w2, b2 = params
-    return Perceptron(mean, std, w1, b1, w2, float(b2))
+    return model(mean, std, w1, b1, w2, float(b2))

@@ -121,6 +121,9 @@ def xray_features(coarse: np.ndarray, target_dims_m) -> np.ndarray:
 class XRayNetwork(Perceptron):
     """The learned network: :meth:`distribution` of a height map and the target's box."""
 
+    features = FEATURES
+    kind = "an X-Ray network"
+
     def coarse_probability(self, surface: HeightMap, target_dims_m) -> np.ndarray:
         """(h, w) per coarse cell, the chance it holds part of a hidden placement."""
         heights = coarse_heights(surface.height_m, surface.cell_m)
@@ -137,15 +140,6 @@ class XRayNetwork(Perceptron):
         fine = p[np.ix_(fine_index(H, surface.cell_m), fine_index(W, surface.cell_m))]
         total = fine.sum()
         return fine / total if total > 0 else fine
-
-    def save(self, path) -> None:
-        """Write the weights as plain arrays, with the feature names they expect."""
-        self.write(path, FEATURES)
-
-    @classmethod
-    def load(cls, path) -> XRayNetwork:
-        """Read weights written by :meth:`save` (ValueError, one line, for anything else)."""
-        return cls.read(path, "an X-Ray network", FEATURES)
 
 
 @cache
