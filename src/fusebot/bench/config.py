@@ -147,11 +147,10 @@ def is_config_file(path: str | Path) -> bool:
 def config_from_dict(data: dict, source: str = "config") -> RunConfig:
     """Validate ``data`` (a parsed TOML file, see the module doc) into a :class:`RunConfig`."""
     data = dict(data)
-    known = CONFIG_KEYS
-    unknown = sorted(set(data) - known)
+    unknown = sorted(set(data) - CONFIG_KEYS)
     if unknown:
         raise ConfigError(f"{source}: {unknown[0]}: unknown section (known: "
-                          f"{', '.join(sorted(known))})")  # fmt: skip
+                          f"{', '.join(sorted(CONFIG_KEYS))})")  # fmt: skip
     reader = data.get("reader", DEFAULT_READER)
     if not isinstance(reader, str) or reader not in READERS:
         raise ConfigError(f"{source}: reader: one of {', '.join(READERS)}, got {reader!r}")

@@ -107,8 +107,6 @@ def cmd_scene(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    import json
-
     from fusebot.bench.episode import run_sim_episode
     from fusebot.bench.policies import parse_policies
     from fusebot.sim.scenario import load_scenario

@@ -69,14 +69,19 @@ def coarse(values: np.ndarray, cell_m: float) -> np.ndarray:
 
 def fine_index(n: int, cell_m: float) -> np.ndarray:
     """(n,) the coarse cell each of ``n`` cells of ``cell_m`` lies in, along one axis."""
-    m = len(_centres(n, cell_m))
-    return np.minimum(((np.arange(n) + 0.5) * cell_m // COARSE_CELL_M).astype(int), m - 1)
+    last = _coarse_count(n, cell_m) - 1
+    return np.minimum(((np.arange(n) + 0.5) * cell_m // COARSE_CELL_M).astype(int), last)
 
 
 def _centres(n: int, cell_m: float) -> np.ndarray:
     """The cell, of ``n`` cells of ``cell_m``, holding each coarse cell's centre."""
-    m = max(1, int(np.ceil(n * cell_m / COARSE_CELL_M - 1e-9)))
+    m = _coarse_count(n, cell_m)
     return np.minimum(((np.arange(m) + 0.5) * COARSE_CELL_M / cell_m).astype(int), n - 1)
+
+
+def _coarse_count(n: int, cell_m: float) -> int:
+    """How many coarse cells cover ``n`` cells of ``cell_m`` along one axis."""
+    return max(1, int(np.ceil(n * cell_m / COARSE_CELL_M - 1e-9)))
 
 
 def coarse_heights(height_m: np.ndarray, cell_m: float) -> np.ndarray:
