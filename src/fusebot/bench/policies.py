@@ -46,9 +46,16 @@ POLICIES: dict[str, Callable[[SimRobot], Policy]] = {
 
 
 def parse_names(text: str, field: str, known) -> list[str]:
-    """Comma-separated names out of ``known``, checked; ValueError names ``field`` and the
-    unknown, empty or repeated one."""
-    names = [n.strip() for n in text.split(",")]
+    """Comma-separated names out of ``known``, checked (:func:`check_names`)."""
+    return check_names([n.strip() for n in text.split(",")], field, known, text)
+
+
+def check_names(names, field: str, known, text: str | None = None) -> list[str]:
+    """``names`` (a sequence of str), each out of ``known``, as a list; ValueError names
+    ``field`` and the unknown, empty or repeated one (``text``: what the user typed, for
+    the message; default the names joined by commas)."""
+    names = list(names)
+    text = ",".join(names) if text is None else text
     if not any(names):
         raise ValueError(f"{field}: give at least one name")
     if not all(names):

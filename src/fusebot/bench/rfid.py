@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fusebot.bench.policies import check_names
 from fusebot.bench.provenance import provenance
 from fusebot.geometry import SCAN_HEIGHT_M, pose_look_down, square_scan_poses
 from fusebot.rf import EFFECTIVE_INDEX, LocalizerConfig, Quality, SearchVolume, localize_tags
@@ -233,11 +234,8 @@ def run_rfid_bench(
     ``out/error_vs_std.png``. Returns the summary."""
     if n_tags < 1:
         raise ValueError(f"tags: must be >= 1, got {n_tags}")
-    settings = tuple(SETTINGS) if settings is None else settings
-    unknown = [name for name in settings if name not in SETTINGS]
-    if unknown or not settings:
-        raise ValueError(f"settings: unknown {', '.join(unknown) or 'none given'}; choose "
-                         f"from {', '.join(SETTINGS)}")  # fmt: skip
+    settings = tuple(SETTINGS if settings is None else check_names(settings, "settings",
+                                                                   SETTINGS))  # fmt: skip
     out.mkdir(parents=True, exist_ok=True)
     rows_path = out / "tags.jsonl"
     rows_path.write_text("")
