@@ -118,12 +118,15 @@ def fit(x: np.ndarray, y: np.ndarray, l2: float = 1e-2) -> GraspSuccessModel:
 
 def calibration(chance: np.ndarray, lifted: np.ndarray, blocks: int = 12) -> GraspSuccess:
     """The isotonic fit of ``lifted`` (N,) on the recorded ``chance`` (N,), read at
-    ``blocks`` runs of equally many grasps (their mean chance and mean fit), with knots at
-    0 (nothing) and 1 (the last block's rate) around them."""
+    ``blocks`` runs of equally many grasps (their mean chance and mean fit), held flat
+    beyond them (knots at 0 with the first block's rate, at 1 with the last's), as an
+    isotonic fit extrapolates: below the chosen grasps' range there is nothing to say
+    the rate falls further. (A knot at 0 -> 0 had pulled the few low chances down: on a
+    fresh run, recorded 0.56 held 0.75 over 44 grasps.)"""
     order = np.argsort(chance, kind="stable")
     q, fit = chance[order], isotonic_regression(lifted[order].astype(float)).x
     runs = [r for r in np.array_split(np.arange(len(q)), blocks) if len(r)]
-    knots_q, knots_s = [0.0], [0.0]
+    knots_q, knots_s = [0.0], [float(fit[runs[0]].mean())]
     for r in runs:
         if q[r].mean() > knots_q[-1] + 1e-6:
             knots_q.append(float(q[r].mean()))
