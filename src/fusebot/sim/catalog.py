@@ -263,13 +263,42 @@ def item_kind(name: str, soft: bool = False) -> ItemKind:
 
 #: RGBA of the target: a saturated red, as in the paper (HSV hue ~0).
 TARGET_RGBA = (0.85, 0.06, 0.05, 1.0)
+#: The colors of an order's targets, in order (name, RGBA): red as in the paper, then a
+#: saturated green (hue 120 deg) and blue (hue 225 deg). The searcher is told each
+#: target's color by name, as a person placing the order would say it.
+TARGET_COLORS = (("red", TARGET_RGBA), ("green", (0.1, 0.75, 0.1, 1.0)),
+                 ("blue", (0.1, 0.3, 0.9, 1.0)))  # fmt: skip
 
 #: Hues (degrees) a distractor may take: everything at least 40 degrees from red.
 DISTRACTOR_HUE_RANGE_DEG = (40.0, 320.0)
+#: How far a distractor's hue stays from every other target color of an order, degrees.
+TARGET_HUE_CLEARANCE_DEG = 40.0
 
 
-def distractor_rgba(rng: np.random.Generator) -> tuple[float, float, float, float]:
-    """A random non-red color (hue 40-320 deg, muted to vivid) for a distractor."""
-    hue = rng.uniform(*DISTRACTOR_HUE_RANGE_DEG) / 360.0
-    r, g, b = colorsys.hsv_to_rgb(hue, rng.uniform(0.25, 0.85), rng.uniform(0.35, 0.9))
+def distractor_hue_bands(n_targets: int) -> list[tuple[float, float]]:
+    """The hue ranges (degrees, ascending) a distractor may take beside an order of
+    ``n_targets``: :data:`DISTRACTOR_HUE_RANGE_DEG` less
+    :data:`TARGET_HUE_CLEARANCE_DEG` either side of each target color after the first."""
+    bands = [DISTRACTOR_HUE_RANGE_DEG]
+    for _, rgba in TARGET_COLORS[1:n_targets]:
+        hue = colorsys.rgb_to_hsv(*rgba[:3])[0] * 360.0
+        lo, hi = hue - TARGET_HUE_CLEARANCE_DEG, hue + TARGET_HUE_CLEARANCE_DEG
+        bands = [part for a, b in bands for part in ((a, min(b, lo)), (max(a, hi), b))
+                 if part[1] > part[0]]  # fmt: skip
+    return bands
+
+
+def distractor_rgba(rng: np.random.Generator, n_targets: int = 1,
+                    ) -> tuple[float, float, float, float]:  # fmt: skip
+    """A random color (muted to vivid) for a distractor, of a hue no target of an order of
+    ``n_targets`` has (:func:`distractor_hue_bands`; hue 40-320 deg for one target)."""
+    bands = distractor_hue_bands(n_targets)
+    if len(bands) == 1:
+        hue = rng.uniform(*bands[0])
+    else:
+        widths = np.array([b - a for a, b in bands])
+        u = rng.uniform(0.0, widths.sum())
+        k = min(int(np.searchsorted(np.cumsum(widths), u, side="right")), len(bands) - 1)
+        hue = bands[k][0] + u - (np.cumsum(widths)[k] - widths[k])
+    r, g, b = colorsys.hsv_to_rgb(hue / 360.0, rng.uniform(0.25, 0.85), rng.uniform(0.35, 0.9))
     return (r, g, b, 1.0)

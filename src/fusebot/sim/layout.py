@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from fusebot.sim.catalog import CATALOG, TARGET_RGBA, ItemKind, distractor_rgba, item_kind
+from fusebot.sim.catalog import CATALOG, TARGET_COLORS, ItemKind, distractor_rgba, item_kind
 from fusebot.sim.scenario import (
     PILE_GAP_M,
     Scenario,
@@ -38,7 +38,7 @@ class ObjectSpec:
     """One item to spawn.
 
     Attributes:
-        index: position in the world's object list (0 is the target).
+        index: position in the world's object list (the order's targets first).
         kind: catalog entry.
         rgba: color.
         pile: index of the pile it is dropped on.
@@ -46,7 +46,9 @@ class ObjectSpec:
         drop_xy_m: (2,) where on the table it is dropped, world frame.
         drop_rank: drop order; lower ranks are dropped first and end up lower in the pile.
         drop_quat: (4,) orientation it is dropped with, MuJoCo (w, x, y, z).
-        covers_target: dropped to hide the target: aimed at whatever of it still shows.
+        cover_of: the target (its index) it is dropped to hide: aimed at whatever of it
+            still shows; None for any other item.
+        order_index: its place in the order, for a target; None for a distractor.
     """
 
     index: int
@@ -57,15 +59,19 @@ class ObjectSpec:
     drop_xy_m: tuple[float, float]
     drop_rank: float
     drop_quat: tuple[float, float, float, float]
-    covers_target: bool = False
+    cover_of: int | None = None
+    order_index: int | None = None
 
     @property
     def is_target(self) -> bool:
-        return self.index == 0
+        return self.order_index is not None
 
     @property
     def name(self) -> str:
-        return "target" if self.is_target else f"obj{self.index:02d}_{self.kind.name}"
+        """``target`` (the order's first), ``target1``, ``target2`` or ``objNN_kind``."""
+        if self.is_target:
+            return f"target{self.order_index or ''}"
+        return f"obj{self.index:02d}_{self.kind.name}"
 
 
 @dataclass(frozen=True)
@@ -134,21 +140,26 @@ def random_epc(rng: np.random.Generator) -> str:
 
 
 def plan_layout(scenario: Scenario, rng: np.random.Generator) -> PileLayout:
-    """Choose the items and where to drop them so the settled pile honours the scenario's
-    target visibility (checked later, after physics); no item carries a tag yet."""
+    """Choose the items and where to drop them so the settled pile honours each target's
+    visibility (checked later, after physics); no item carries a tag yet. The order's
+    targets come first (indices ``0 .. K-1``), target ``k`` in the ``k``-th pile from
+    the first target's."""
     names = sorted(CATALOG)
     soft = scenario.soft_items
-    kinds = [item_kind(scenario.target, soft)] + [
+    order = scenario.order()
+    n_targets = len(order)
+    kinds = [item_kind(t.kind, soft) for t in order] + [
         item_kind(names[i], soft) for i in rng.integers(len(names), size=scenario.distractors)
     ]
     target_pile = int(rng.integers(scenario.piles))
     # Distractors dealt to piles in the sizes the scenario prescribes (target's pile first).
     sizes = scenario.pile_sizes()
-    sizes[0] -= 1  # the target itself
-    pile_of = [(target_pile + k) % scenario.piles for k, n in enumerate(sizes) for _ in range(n)]
     piles = np.empty(len(kinds), dtype=int)
-    piles[0] = target_pile
-    piles[1 + rng.permutation(scenario.distractors)] = pile_of
+    for k in range(n_targets):
+        piles[k] = (target_pile + k) % scenario.piles
+        sizes[k % scenario.piles] -= 1  # the targets themselves
+    pile_of = [(target_pile + k) % scenario.piles for k, n in enumerate(sizes) for _ in range(n)]
+    piles[n_targets + rng.permutation(scenario.distractors)] = pile_of
 
     radii = np.array(
         [pile_radius_m(sum(k.footprint_area_m2 for k, p in zip(kinds, piles, strict=True)
@@ -161,26 +172,38 @@ def plan_layout(scenario: Scenario, rng: np.random.Generator) -> PileLayout:
     target_dir = rng.normal(size=2)
     target_dir /= np.linalg.norm(target_dir)
     offsets = np.zeros((len(kinds), 2))
-    ranks = rng.uniform(1.0, 2.0, size=len(kinds))
+    ranks = rng.uniform(1.0, 2.0, size=len(kinds) - n_targets + 1)
+    ranks = np.concatenate([np.repeat(ranks[:1], n_targets), ranks[1:]])
     # A heap: drop points concentrate toward the pile center.
-    offsets[1:] = np.clip(rng.normal(scale=HEAP_SPREAD, size=(len(kinds) - 1, 2)), -0.9, 0.9)
-    vis = scenario.target_visibility
-    offsets[0] = target_dir * {Visibility.OCCLUDED: 0.3, Visibility.PARTIAL: 0.6,
-                               Visibility.VISIBLE: 0.3}[vis]  # fmt: skip
-    ranks[0] = {Visibility.OCCLUDED: 0.0, Visibility.PARTIAL: 1.6, Visibility.VISIBLE: 3.0}[vis]
-    cover: list[int] = []
-    if vis is Visibility.OCCLUDED:
-        cover = _bury_target(kinds, piles, target_pile, radii[target_pile], offsets, ranks, rng)
+    offsets[n_targets:] = np.clip(rng.normal(scale=HEAP_SPREAD,
+                                             size=(len(kinds) - n_targets, 2)), -0.9, 0.9)
+    cover: dict[int, int] = {}
+    for t, spec in enumerate(order):
+        # Targets sharing a pile lie apart, spread around its center.
+        turn = 2 * np.pi * (t // scenario.piles) / -(-n_targets // scenario.piles)
+        direction = np.array([[np.cos(turn), -np.sin(turn)], [np.sin(turn), np.cos(turn)]])
+        vis = spec.visibility
+        offsets[t] = direction @ target_dir * {Visibility.OCCLUDED: 0.3, Visibility.PARTIAL: 0.6,
+                                               Visibility.VISIBLE: 0.3}[vis]  # fmt: skip
+        ranks[t] = {Visibility.OCCLUDED: 0.0, Visibility.PARTIAL: 1.6,
+                    Visibility.VISIBLE: 3.0}[vis]  # fmt: skip
+    for t, spec in enumerate(order):
+        if spec.visibility is Visibility.OCCLUDED:
+            mates = [u for u in range(n_targets) if piles[u] == piles[t]]
+            share = _bury_target(kinds, piles, t, n_targets, radii[piles[t]], offsets, ranks,
+                                 rng, mates.index(t), len(mates))  # fmt: skip
+            cover.update(dict.fromkeys(share, t))
 
     objects = []
     for i, kind in enumerate(kinds):
         xy = centers[piles[i]] + offsets[i] * radii[piles[i]]
+        rgba = TARGET_COLORS[i][1] if i < n_targets else distractor_rgba(rng, n_targets)
         objects.append(
             ObjectSpec(
-                index=i, kind=kind, rgba=TARGET_RGBA if i == 0 else distractor_rgba(rng),
-                pile=int(piles[i]), tag=None, drop_xy_m=(float(xy[0]), float(xy[1])),
-                drop_rank=float(ranks[i]), drop_quat=_resting_quat(kind, rng),
-                covers_target=i in cover,
+                index=i, kind=kind, rgba=rgba, pile=int(piles[i]), tag=None,
+                drop_xy_m=(float(xy[0]), float(xy[1])), drop_rank=float(ranks[i]),
+                drop_quat=_resting_quat(kind, rng), cover_of=cover.get(i),
+                order_index=i if i < n_targets else None,
             )
         )  # fmt: skip
     return PileLayout(centers, radii, tuple(objects))
@@ -189,30 +212,36 @@ def plan_layout(scenario: Scenario, rng: np.random.Generator) -> PileLayout:
 def _bury_target(
     kinds: list[ItemKind],
     piles: np.ndarray,
-    target_pile: int,
+    target: int,
+    n_targets: int,
     radius_m: float,
     offsets: np.ndarray,
     ranks: np.ndarray,
     rng: np.random.Generator,
+    share: int = 0,
+    shares: int = 1,
 ) -> list[int]:
-    """Plan drops that hide the target as a person would: some items first (the heap the
+    """Plan drops that hide ``target`` as a person would: some items first (the heap the
     target is laid on), a ring of items around it, then the largest items first, each aimed
     at what of the target still shows until it is hidden and on the heap after that. So the
-    target ends up just hidden, not at the bottom under every item of its pile. Edits
-    ``offsets`` (in pile radii) and ``ranks`` in place; returns the covering items."""
-    same = [int(i) for i in rng.permutation(len(kinds)) if i != 0 and piles[i] == target_pile]
+    target ends up just hidden, not at the bottom under every item of its pile. Of the
+    pile's distractors it takes every ``shares``-th from ``share`` on (targets sharing a
+    pile share its items). Edits ``offsets`` (in pile radii) and ``ranks`` in place;
+    returns the covering items."""
+    same = [int(i) for i in rng.permutation(len(kinds))
+            if i >= n_targets and piles[i] == piles[target]][share::shares]  # fmt: skip
     n_ring = int(np.ceil(RING_FRACTION * len(same)))
     n_base = max(0, min(int(BASE_FRACTION * len(same)), len(same) - n_ring - MIN_COVER))
     base, ring, cover = same[:n_base], same[n_base : n_base + n_ring], same[n_base + n_ring :]
     cover.sort(key=lambda i: -kinds[i].footprint_area_m2)
     for k, i in enumerate(base):
         ranks[i] = 0.01 * k / len(base)  # the heap the target is laid on
-    ranks[0] = 0.02
-    reach = np.max(kinds[0].dims_m[:2]) / 2
+    ranks[target] = 0.02
+    reach = np.max(kinds[target].dims_m[:2]) / 2
     for k, i in enumerate(ring):
         ang = 2 * np.pi * k / len(ring) + rng.uniform(-0.3, 0.3)
         dist = reach + np.min(kinds[i].dims_m[:2]) / 2 + 0.005
-        offsets[i] = offsets[0] + dist / radius_m * np.array([np.cos(ang), np.sin(ang)])
+        offsets[i] = offsets[target] + dist / radius_m * np.array([np.cos(ang), np.sin(ang)])
         ranks[i] = 0.1 + 0.01 * k
     for k, i in enumerate(cover):
         ranks[i] = 0.5 + 0.01 * k  # dropped over what still shows; see World.build_piles
@@ -243,9 +272,9 @@ def handmade_layout(
         tag = Tag(random_epc(rng), mount) if i in tagged else None
         objects.append(
             ObjectSpec(
-                index=i, kind=kind, rgba=TARGET_RGBA if i == 0 else distractor_rgba(rng),
+                index=i, kind=kind, rgba=TARGET_COLORS[0][1] if i == 0 else distractor_rgba(rng),
                 pile=0, tag=tag, drop_xy_m=(float(xy[0]), float(xy[1])), drop_rank=float(i),
-                drop_quat=_resting_quat(kind, None),
+                drop_quat=_resting_quat(kind, None), order_index=0 if i == 0 else None,
             )
         )  # fmt: skip
     centers = np.mean([xy for _, xy in items], axis=0, keepdims=True)

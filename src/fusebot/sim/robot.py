@@ -20,7 +20,7 @@ from fusebot.geometry import (
 from fusebot.rf import TagDatabase, TaggedItem
 from fusebot.robot import GraspCommand, GraspFeedback, RFIDReads, RGBDFrame
 from fusebot.sim.camera import DepthNoise
-from fusebot.sim.catalog import RFMaterial
+from fusebot.sim.catalog import TARGET_COLORS, RFMaterial
 from fusebot.sim.faults import (
     Faults,
     faulty_depth,
@@ -182,10 +182,15 @@ class SimRobot:
         return T_world_cam[:3, :3] @ ANTENNA_IN_CAMERA_M + T_world_cam[:3, 3]
 
     def target_description(self) -> TargetDescription:
-        """What the searcher is told about the target: its size and, if tagged, its EPC."""
-        target = self.generated.world.objects[0]
-        dims = tuple(float(v) for v in target.kind.dims_m)
-        return TargetDescription(dims, target.tag.epc if target.tag else None)
+        """What the searcher is told about the (first) target: its size, its color and,
+        if tagged, its EPC."""
+        return self.target_descriptions()[0]
+
+    def target_descriptions(self) -> list[TargetDescription]:
+        """What the searcher is told about the order's targets, in order."""
+        return [TargetDescription(tuple(float(v) for v in o.kind.dims_m),
+                                  o.tag.epc if o.tag else None, TARGET_COLORS[o.order_index][0])
+                for o in self.generated.world.objects if o.is_target]  # fmt: skip
 
     def tag_database(self) -> TagDatabase:
         """The manufacturer's records of every tagged item in the scenario (EPC, kind,

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Annotated
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from fusebot.geometry import Workspace
 from fusebot.sim.catalog import CATALOG
@@ -25,6 +25,8 @@ PILE_LAYERS = 3.5
 #: Share of the distractors in the target's pile: a person hiding an item under a pile
 #: makes that pile a big one, and rigid items bury a target only in numbers.
 TARGET_PILE_SHARE = 0.5
+#: An order's pile without a target takes distractors as if it held this share of one.
+EMPTY_PILE_WEIGHT = 0.25
 #: Clearance between neighbouring piles and between a pile and the workspace edge, meters.
 PILE_GAP_M = 0.04
 
@@ -50,13 +52,38 @@ class TagPlacement(StrEnum):
 
 _TARGET_KINDS = sorted(k.name for k in CATALOG.values() if k.can_be_target)
 _MEAN_FOOTPRINT_M2 = float(np.mean([k.footprint_area_m2 for k in CATALOG.values()]))
+#: The most targets one order may hold: each is told from the others by its color
+#: (:data:`fusebot.sim.catalog.TARGET_COLORS`).
+MAX_TARGETS = 3
+
+
+class TargetSpec(BaseModel):
+    """One target of an order: its catalog ``kind``, whether it carries a tag, and how
+    much of it the scan shows once the piles are built."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    kind: str
+    tagged: bool = False
+    visibility: Visibility = Visibility.OCCLUDED
+
+    @field_validator("kind")
+    @classmethod
+    def _check_kind(cls, kind: str) -> str:
+        if kind not in _TARGET_KINDS:
+            raise ValueError(f"{kind!r} is not one of {', '.join(_TARGET_KINDS)}")
+        return kind
 
 
 class Scenario(BaseModel):
     """One seeded mechanical-search scenario (paper Sec. VII-A).
 
     Sizes in meters. ``distractors`` counts every non-target item; ``tagged_distractors``
-    of them carry an RFID tag. ``soft_items`` (the default) builds gloves, socks, beanies
+    of them carry an RFID tag. The target is ``target`` (tagged if ``target_tagged``,
+    shown as ``target_visibility`` asks); an order of several is ``targets`` instead, a
+    list of :class:`TargetSpec` (at most :data:`MAX_TARGETS`): target ``k`` lies in pile
+    ``k`` counted from the first target's (so 1 pile holds them all), and the tag
+    placements are relative to the first. ``soft_items`` (the default) builds gloves, socks, beanies
     and stuffed animals as articulated soft bodies, as they are; ``False`` builds them as
     rigid shapes (a world variant; the same items as the soft world draws for a seed).
     """
@@ -76,6 +103,9 @@ class Scenario(BaseModel):
     target: str = "toy_car"
     target_tagged: bool = False
     target_visibility: Visibility = Visibility.OCCLUDED
+    targets: Annotated[list[TargetSpec], Field(min_length=1, max_length=MAX_TARGETS)] | None = (
+        None
+    )
     tag_placement: TagPlacement = TagPlacement.RANDOM
     soft_items: bool = True
 
@@ -85,6 +115,9 @@ class Scenario(BaseModel):
             raise ValueError(f"name: must be printable on one line, got {self.name!r}")
         if self.target not in _TARGET_KINDS:
             raise ValueError(f"target: {self.target!r} is not one of {', '.join(_TARGET_KINDS)}")
+        single = {"target", "target_tagged", "target_visibility"} & self.model_fields_set
+        if self.targets is not None and single:
+            raise ValueError(f"targets: give either targets or {', '.join(sorted(single))}")
         if self.tagged_distractors > self.distractors:
             raise ValueError("tagged_distractors: more than distractors")
         needs_tag = self.tag_placement in (TagPlacement.TOUCHING, TagPlacement.OPPOSITE)
@@ -106,11 +139,27 @@ class Scenario(BaseModel):
             )
         return self
 
+    def order(self) -> list[TargetSpec]:
+        """The targets to retrieve, in order: ``targets``, or the one ``target``."""
+        if self.targets is not None:
+            return list(self.targets)
+        return [TargetSpec(kind=self.target, tagged=self.target_tagged,
+                           visibility=self.target_visibility)]  # fmt: skip
+
     def pile_sizes(self) -> list[int]:
-        """Objects per pile, the target's pile first (it holds the target too): at least
-        :data:`TARGET_PILE_SHARE` of the distractors, the rest dealt evenly to the others."""
+        """Objects per pile, the first target's pile first. One target: its pile holds at
+        least :data:`TARGET_PILE_SHARE` of the distractors, the rest are dealt evenly to
+        the others. An order: target ``k`` lies in pile ``k`` (modulo the piles), and the
+        distractors are dealt in proportion to the targets a pile holds plus
+        :data:`EMPTY_PILE_WEIGHT` (a pile hides its targets only in numbers)."""
+        targets = [len(range(k, len(self.order()), self.piles)) for k in range(self.piles)]
         if self.piles == 1:
-            return [self.distractors + 1]
+            return [self.distractors + targets[0]]
+        if len(self.order()) > 1:
+            weights = np.array(targets) + EMPTY_PILE_WEIGHT
+            shares = np.floor(self.distractors * weights / weights.sum()).astype(int)
+            shares[: self.distractors - shares.sum()] += 1  # the rounding's remainder
+            return [int(n + t) for n, t in zip(shares, targets, strict=True)]
         own = max(
             -(-self.distractors // self.piles), int(np.ceil(TARGET_PILE_SHARE * self.distractors))
         )
@@ -118,7 +167,7 @@ class Scenario(BaseModel):
         others = [
             rest // (self.piles - 1) + (k < rest % (self.piles - 1)) for k in range(self.piles - 1)
         ]
-        return [own + 1, *others]
+        return [n + t for n, t in zip([own, *others], targets, strict=True)]
 
     @property
     def workspace(self) -> Workspace:
@@ -157,8 +206,10 @@ def bundled_scenario_names() -> list[str]:
     )
 
 
-def load_scenario(name_or_path: str | Path, seed: int | None = None) -> Scenario:
-    """Load a bundled scenario by name or a TOML file by path; ``seed`` overrides its seed."""
+def load_scenario(name_or_path: str | Path, seed: int | None = None,
+                  targets: list[dict] | None = None) -> Scenario:  # fmt: skip
+    """Load a bundled scenario by name or a TOML file by path; ``seed`` overrides its seed
+    and ``targets`` (a list of :class:`TargetSpec` fields) its target or targets."""
     path = Path(name_or_path)
     if path.suffix == ".toml" or path.exists():
         if not path.is_file():
@@ -176,4 +227,8 @@ def load_scenario(name_or_path: str | Path, seed: int | None = None) -> Scenario
         raise ScenarioError(f"{source}: not valid TOML ({err})") from None
     if seed is not None:
         data["seed"] = seed
+    if targets is not None:
+        for name in ("target", "target_tagged", "target_visibility"):
+            data.pop(name, None)
+        data["targets"] = targets
     return scenario_from_dict(data, source)

@@ -45,7 +45,8 @@ def tag_rng(seed: int) -> np.random.Generator:
 
 def attach_tags(world: World, scenario: Scenario) -> None:
     """Give ``scenario.tagged_distractors`` distractors of the settled ``world`` a tag, as
-    ``scenario.tag_placement`` asks (and the target one if ``target_tagged``):
+    ``scenario.tag_placement`` asks (and every target of the order that is tagged), the
+    placements relative to the order's first target:
 
     - ``random``: the first of the stream's priority order;
     - ``other_piles``: the first of that order among the piles without the target;
@@ -59,7 +60,8 @@ def attach_tags(world: World, scenario: Scenario) -> None:
     """
     rng = tag_rng(scenario.seed)
     n_items = len(world.objects)
-    order = 1 + rng.permutation(n_items - 1)
+    targets = scenario.order()
+    order = len(targets) + rng.permutation(n_items - len(targets))
     epcs = [random_epc(rng) for _ in range(n_items)]
     faces = rng.integers(6, size=n_items)
     chosen = _ordered_candidates(world, scenario.tag_placement, order)
@@ -69,7 +71,7 @@ def attach_tags(world: World, scenario: Scenario) -> None:
             f"tagged_distractors: {n} requested but only {len(chosen)} distractors are in "
             f"piles allowed by tag_placement {scenario.tag_placement.value!r}"
         )
-    tagged = set(chosen[:n]) | ({0} if scenario.target_tagged else set())
+    tagged = set(chosen[:n]) | {k for k, t in enumerate(targets) if t.tagged}
     world.objects = tuple(
         dataclasses.replace(o, tag=Tag(epcs[o.index], _mount(o.kind.tag_mounts_m[faces[o.index]]))
                             if o.index in tagged else None)  # any tag it had is taken off

@@ -92,13 +92,24 @@ def oracle_actions(world: World, index: int = 0) -> int:
     return len(objects_above(world, index)) + 1
 
 
+def order_oracle_actions(world: World) -> int:
+    """The oracle's count for the whole order (every target of the world): one per
+    distractor lying directly on any target, counted once however many it covers, then one
+    per target (a target lying on another is grasped as a target). For one target it is
+    :func:`oracle_actions`."""
+    targets = {o.index for o in world.objects if o.is_target}
+    above = set().union(*(objects_above(world, t) for t in targets))
+    return len(above - targets) + len(targets)
+
+
 def visible_fraction(camera: WristCamera, poses: Sequence[np.ndarray], index: int = 0) -> float:
-    """How much of the target the scan shows: the most target pixels any pose sees, over
-    the most pixels the target fills in any pose when rendered alone (0 if it is outside
-    every view). A per-pose ratio would call a target that grazes one image's edge visible.
+    """How much of target ``index`` the scan shows: the most of its pixels any pose sees,
+    over the most pixels it fills in any pose when the order's targets are rendered alone
+    (0 if it is outside every view). A per-pose ratio would call a target that grazes one
+    image's edge visible.
     """
-    if index != 0:
-        raise ValueError("index: only the target (0) can be rendered alone")
+    if not camera.world.objects[index].is_target:
+        raise ValueError(f"index: object {index} is not a target; only targets render alone")
     seen = max(int(np.count_nonzero(camera.segmentation(T) == index)) for T in poses)
     alone = max(
         int(np.count_nonzero(camera.segmentation(T, target_only=True) == index)) for T in poses
@@ -107,16 +118,17 @@ def visible_fraction(camera: WristCamera, poses: Sequence[np.ndarray], index: in
 
 
 def visible_target_xy(
-    camera: WristCamera, height_m: float = 0.6, poses: Sequence[np.ndarray] = ()
+    camera: WristCamera, height_m: float = 0.6, poses: Sequence[np.ndarray] = (),
+    index: int = 0,
 ) -> np.ndarray | None:
-    """(2,) world xy centroid of the target pixels seen from straight above the target at
+    """(2,) world xy centroid of target ``index``'s pixels seen from straight above it at
     ``height_m`` or from any of ``poses`` (4, 4), whichever shows the most of it; None if
     none shows."""
     world = camera.world
-    above = pose_look_down(np.array([*world.positions_m()[0, :2], height_m]))
+    above = pose_look_down(np.array([*world.positions_m()[index, :2], height_m]))
     best, best_pose = None, None
     for T in [above, *poses]:
-        shows = camera.segmentation(T) == 0
+        shows = camera.segmentation(T) == index
         if shows.any() and (best is None or shows.sum() > best.sum()):
             best, best_pose = shows, T
     if best is None:

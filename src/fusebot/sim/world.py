@@ -43,7 +43,7 @@ class World:
     """A MuJoCo model with one free body per object, a table and a floating gripper.
 
     Attributes:
-        objects: the spawned items, index 0 the target.
+        objects: the spawned items, the order's targets first (index 0 the first).
         workspace: the searched region of the table.
         model, data: the MuJoCo model and state.
         dropped: which objects have been released onto the table (the rest are staged).
@@ -263,22 +263,24 @@ class World:
         self,
         rng: np.random.Generator,
         tol: SettleTolerance,
-        aim_cover: Callable[[], np.ndarray | None] | None = None,
+        aim_cover: Callable[[int], np.ndarray | None] | None = None,
     ) -> bool:
         """Drop every object in rank order over its pile, re-drop any that leave the
         workspace (up to 3 rounds), then settle.
 
         Args:
-            aim_cover: where a covering item should land, (2,) world xy: what of the target
-                still shows; None once it is hidden (then the item's planned heap point is
-                used, so a hidden target is not buried deeper on purpose).
+            aim_cover: where an item covering target ``t`` should land, ``aim_cover(t)``
+                (2,) world xy: what of that target still shows; None once it is hidden
+                (then the item's planned heap point is used, so a hidden target is not
+                buried deeper on purpose).
 
         Returns:
             whether the piles came to rest with every object inside the workspace.
         """
         for i in sorted(range(len(self.objects)), key=lambda k: self.objects[k].drop_rank):
             obj = self.objects[i]
-            aim = aim_cover() if obj.covers_target and aim_cover is not None else None
+            covers = obj.cover_of is not None and aim_cover is not None
+            aim = aim_cover(obj.cover_of) if covers else None
             self.drop_over(i, np.asarray(obj.drop_xy_m) if aim is None else aim)
         settled = self.settle(tol)
         for _ in range(3):
