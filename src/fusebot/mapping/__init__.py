@@ -15,6 +15,7 @@ from fusebot.mapping.occupancy import (
     OccupancyMap,
     candidate_areas,
     occupancy_distribution,
+    order_distribution,
 )
 from fusebot.mapping.tag_bodies import PaperKernels, TagBodyKernels, TagBodyModel
 from fusebot.mapping.visual import VisualMap
@@ -30,6 +31,7 @@ __all__ = [
     "VisualMap",
     "candidate_areas",
     "occupancy_distribution",
+    "order_distribution",
     "rf_certainty",
     "rf_kernel",
     "target_kernel",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -99,6 +100,31 @@ def occupancy_distribution(
             unexplained = _normalized(signal.fftconvolve(C, k, mode="same") * (C > 0))
             probability = pile_shares_kept(probability, unexplained)
     return OccupancyMap(grid, C, R.astype(np.float32), fused.astype(np.float32), probability,
+                        unexplained)  # fmt: skip
+
+
+def order_distribution(maps: Sequence[OccupancyMap]) -> OccupancyMap:
+    """The distribution of an order's remaining targets, one map per target (on one grid,
+    of one visual map): the mean of their distributions, so it sums to 1 and a voxel
+    holds the chance that a target drawn at random among them lies there. Eq. 1 then
+    scores a mask by the mean of what it covers of each target: an item covering two
+    scores as much as both together. Its ``rf``, ``fused`` and ``unexplained`` are the
+    means of theirs (``unexplained`` taken as ``probability`` where a map has none). One
+    map is its own order's distribution."""
+    if not maps:
+        raise ValueError("maps: an order has at least one target")
+    if len(maps) == 1:
+        return maps[0]
+
+    def mean(arrays: list[np.ndarray]) -> np.ndarray:
+        return (np.sum(arrays, axis=0) / len(arrays)).astype(np.float32)
+
+    unexplained = None
+    if any(m.unexplained is not None for m in maps):
+        unexplained = mean([m.probability if m.unexplained is None else m.unexplained
+                            for m in maps])  # fmt: skip
+    return OccupancyMap(maps[0].grid, maps[0].visual, mean([m.rf for m in maps]),
+                        mean([m.fused for m in maps]), mean([m.probability for m in maps]),
                         unexplained)  # fmt: skip
 
 

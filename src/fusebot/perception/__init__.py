@@ -11,7 +11,7 @@ from fusebot.perception.heightmap import (
     update_surface,
 )
 from fusebot.perception.segmentation import DepthSegmenter, Segmenter
-from fusebot.perception.target import RedDetector
+from fusebot.perception.target import ColorDetector
 
 __all__ = [
     "AnalyticGrasps",
@@ -19,7 +19,7 @@ __all__ = [
     "GraspMap",
     "GraspPredictor",
     "HeightMap",
-    "RedDetector",
+    "ColorDetector",
     "Segmenter",
     "heightmap_from_frame",
     "top_surface",

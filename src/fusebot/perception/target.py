@@ -1,8 +1,11 @@
 """Target detection by color (paper Sec. VII-A: the target is red, found by HSV
-segmentation; any template-matching network could replace it)."""
+segmentation; any template-matching network could replace it). An order of several
+targets tells them apart by color: each target's detector is the same one turned to its
+color's hue (:meth:`ColorDetector.for_target`)."""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -10,12 +13,17 @@ from matplotlib.colors import rgb_to_hsv
 from scipy import ndimage
 
 from fusebot.perception.heightmap import HeightMap
+from fusebot.task import TargetDescription
+
+#: Hue of each color a target may be named by, degrees (HSV).
+COLOR_HUES_DEG = {"red": 0.0, "green": 120.0, "blue": 225.0}
 
 
 @dataclass(frozen=True)
-class RedDetector:
-    """Red in HSV: hue within ``hue_deg`` of 0 (two bands, either side of the wrap),
-    saturation and value above their minimums, blobs of at least ``min_area_m2``."""
+class ColorDetector:
+    """A color in HSV: hue within ``hue_deg`` of ``hue_center_deg`` (red by default, in two
+    bands either side of the wrap), saturation and value above their minimums, blobs of at
+    least ``min_area_m2``."""
 
     hue_deg: float = 12.0
     min_saturation: float = 0.55
@@ -24,22 +32,37 @@ class RedDetector:
     #: the smallest target's face) a partly visible one on development worlds went unseen
     #: for several grasps, and FuseBot dug around it.
     min_area_m2: float = 0.0002
+    hue_center_deg: float = 0.0
+
+    def for_target(self, target: TargetDescription) -> ColorDetector:
+        """This detector turned to ``target``'s color (:meth:`for_color`)."""
+        return self.for_color(target.color)
+
+    def for_color(self, color: str) -> ColorDetector:
+        """This detector turned to the hue of ``color``, a name.
+
+        Raises:
+            ValueError: a color without a hue in :data:`COLOR_HUES_DEG`."""
+        if color not in COLOR_HUES_DEG:
+            raise ValueError(f"color: {color!r} is not one of {', '.join(COLOR_HUES_DEG)}")
+        return dataclasses.replace(self, hue_center_deg=COLOR_HUES_DEG[color])
 
     def mask(self, rgb: np.ndarray) -> np.ndarray:
-        """(H, W) bool red pixels of an (H, W, 3) uint8 image, small blobs removed."""
+        """(H, W) bool pixels of the color in an (H, W, 3) uint8 image."""
         hsv = rgb_to_hsv(rgb.astype(np.float32) / 255.0)
         hue = hsv[..., 0] * 360.0
-        red = (hue <= self.hue_deg) | (hue >= 360.0 - self.hue_deg)
-        return red & (hsv[..., 1] >= self.min_saturation) & (hsv[..., 2] >= self.min_value)
+        lo, hi = self.hue_center_deg - self.hue_deg, self.hue_center_deg + self.hue_deg
+        near = ((hue >= lo) & (hue <= hi)) | (hue >= lo + 360.0) | (hue <= hi - 360.0)
+        return near & (hsv[..., 1] >= self.min_saturation) & (hsv[..., 2] >= self.min_value)
 
     def detect(self, heightmap: HeightMap) -> np.ndarray | None:
-        """(H, W) bool mask of the largest red blob on the height map's top surface, or None
-        if no blob reaches the minimum area."""
-        red = ndimage.binary_opening(self.mask(heightmap.rgb)) & np.isfinite(heightmap.height_m)
-        labels, n = ndimage.label(red)
+        """(H, W) bool mask of the largest blob of the color on the height map's top
+        surface, or None if no blob reaches the minimum area."""
+        hit = ndimage.binary_opening(self.mask(heightmap.rgb)) & np.isfinite(heightmap.height_m)
+        labels, n = ndimage.label(hit)
         if n == 0:
             return None
-        sizes = ndimage.sum_labels(red, labels, np.arange(1, n + 1))
+        sizes = ndimage.sum_labels(hit, labels, np.arange(1, n + 1))
         best = int(np.argmax(sizes))
         if sizes[best] * heightmap.cell_m**2 < self.min_area_m2:
             return None

@@ -14,6 +14,12 @@ without a single RF read; a policy with a ``tag_bodies`` model
 the default :class:`~fusebot.mapping.TagBodyKernels`. Ends when a grasp of the target
 holds something and the target no longer shows (the gripper may have lifted an item lying
 on it), after ``max_actions`` grasps, or after ``max_consecutive_failures`` empty grasps.
+
+An order of several targets (each told apart by its color) is searched at once: one map,
+whose distribution is the mean of the remaining targets' (an item that covers two is worth
+both), the first target that shows is grasped, a target grasp that holds and leaves that
+target out of view strikes it off the list, and the search ends when the list is empty,
+after ``max_actions`` grasps per target, or after ``max_consecutive_failures`` empty grasps.
 """
 
 from __future__ import annotations
@@ -29,10 +35,10 @@ from scipy import ndimage
 from fusebot.geometry import SCAN_HEIGHT_M, Workspace, pose_look_down
 from fusebot.perception import (
     AnalyticGrasps,
+    ColorDetector,
     DepthSegmenter,
     GraspPredictor,
     HeightMap,
-    RedDetector,
     Segmenter,
     heightmap_from_frame,
 )
@@ -49,7 +55,7 @@ from fusebot.robot import (
 )
 from fusebot.search.rf_tracking import TagTracker
 from fusebot.search.scan import RFVisualMapping, Scan, grid_volume, map_scan, remap, run_scan
-from fusebot.task import TargetDescription
+from fusebot.task import TargetDescription, as_order
 
 
 @dataclass(frozen=True)
@@ -90,7 +96,8 @@ class EpisodeConfig:
 
 @dataclass
 class ActionRecord:
-    """One grasp. The ground truth is filled in by the benchmark runner: ``lifted``, the
+    """One grasp; ``target``, for a target grasp, which target of the order it aimed at
+    (0 for a single target). The ground truth is filled in by the benchmark runner: ``lifted``, the
     items the grasp carried off; ``empty_cause``, why it carried none; ``truth``, how the
     grasp went (the simulator's trace of it, items by name). ``planning_time_s`` is the
     searcher's whole step in this machine's seconds: the choice (each look's perception and
@@ -110,6 +117,7 @@ class ActionRecord:
     target_visible_after: bool
     planning_time_s: float
     fallback: str | None = None
+    target: int | None = None
     lifted: list[str] = field(default_factory=list)
     empty_cause: str | None = None
     truth: dict = field(default_factory=dict)
@@ -126,7 +134,10 @@ class EpisodeResult:
     ``robot_errors`` the calls the robot could not complete (each tried once more);
     ``motion_parts_s`` the motion split by what it was for (:data:`MOTION_PARTS`: the
     scan, the looks over the work areas, the grasps with their trips to the bin, the
-    views from over each grasp), summing to ``motion_time_s``.
+    views from over each grasp), summing to ``motion_time_s``. Per target of the order:
+    ``believed_retrieved``, whether the searcher struck it off (a grasp of it held and it
+    left the view), and ``retrieved``, the truth the benchmark fills in (it is in the bin);
+    ``success`` is every target retrieved.
     """
 
     policy: str
@@ -143,6 +154,8 @@ class EpisodeResult:
     motion_parts_s: dict[str, float] = field(default_factory=dict)
     oracle_actions: int | None = None
     segmentation: str = "depth"
+    believed_retrieved: list[bool] = field(default_factory=list)
+    retrieved: list[bool] = field(default_factory=list)
     actions: list[ActionRecord] = field(default_factory=list)
 
     def to_json(self) -> dict:
@@ -151,11 +164,12 @@ class EpisodeResult:
 
 @dataclass(frozen=True)
 class Perception:
-    """The work-area perception stack; each part is replaceable."""
+    """The work-area perception stack; each part is replaceable. The detector is turned
+    to each target of an order in turn (``detector.for_target(target)``)."""
 
     segmenter: Segmenter = field(default_factory=DepthSegmenter)
     grasps: GraspPredictor = field(default_factory=AnalyticGrasps)
-    detector: RedDetector = field(default_factory=RedDetector)
+    detector: ColorDetector = field(default_factory=ColorDetector)
 
 
 class EpisodeAborted(Exception):
@@ -219,19 +233,39 @@ CLEAR_TARGET = FuseBotPolicy()
 StepHook = Callable[[int, WorkAreaView, object, RFVisualMapping], None]
 
 
+#: The order's targets still to find: their detectors, by place in the order.
+Detectors = dict[int, ColorDetector]
+#: A target in view: (its place in the order, its (H, W) bool mask on the height map).
+Sighting = tuple[int, np.ndarray]
+
+
+def sightings(hm: HeightMap, detectors: Detectors) -> dict[int, np.ndarray]:
+    """{place in the order: (H, W) bool mask} of every target still to find that shows on
+    ``hm``."""
+    return {k: m for k, d in detectors.items() if (m := d.detect(hm)) is not None}
+
+
+def spot(hm: HeightMap, detectors: Detectors) -> Sighting | None:
+    """The target that shows most on ``hm`` (the largest blob), or None."""
+    return largest(sightings(hm, detectors))
+
+
+def largest(seen: dict[int, np.ndarray]) -> Sighting | None:
+    """The sighting of the largest mask in ``seen`` (:func:`sightings`), or None."""
+    return max(seen.items(), key=lambda f: int(f[1].sum()), default=None)
+
+
 def perceive(hm: HeightMap, mapping: RFVisualMapping, perception: Perception,
-             target_mask: np.ndarray | None = None) -> WorkAreaView:  # fmt: skip
-    """Masks, grasps and the target on a work-area height map (``target_mask``: the
-    detector's answer on ``hm``, when it was already asked)."""
-    if target_mask is None:
-        target_mask = perception.detector.detect(hm)
+             sighting: Sighting | None) -> WorkAreaView:  # fmt: skip
+    """Masks, grasps and the target in view (``sighting``, from :func:`spot`) on a
+    work-area height map."""
     return WorkAreaView(hm, perception.segmenter.segment(hm), perception.grasps.predict(hm),
-                        target_mask, mapping.occupancy)  # fmt: skip
+                        None if sighting is None else sighting[1], mapping.occupancy)  # fmt: skip
 
 
 def run_episode(
     robot: Robot,
-    target: TargetDescription,
+    target: TargetDescription | Sequence[TargetDescription],
     database: TagDatabase,
     policy: Policy,
     result: EpisodeResult,
@@ -240,13 +274,23 @@ def run_episode(
     perception: Perception | None = None,
     on_step: StepHook | None = None,
 ) -> EpisodeResult:
-    """Search for ``target`` and fill ``result``; a failed search is a result, not an error.
+    """Search for ``target`` (or every target of an order) and fill ``result``; a failed
+    search is a result, not an error.
 
     ``on_step(index, view, choice, mapping)`` is called before every grasp (for pictures).
     """
     cfg = config or EpisodeConfig()
     perception = perception or Perception()
+    order = as_order(target)
+    detectors = {k: perception.detector.for_target(t) for k, t in enumerate(order)}
+    max_actions = cfg.max_actions * len(order)
+    result.believed_retrieved = [False] * len(order)
     robot = TimedRobot(robot)
+
+    def left() -> list[TargetDescription]:
+        """The targets still to find."""
+        return [order[k] for k in detectors]
+
     t0 = time.perf_counter()
 
     def searcher_s(since_s: float, robot_since_s: float) -> float:
@@ -258,20 +302,21 @@ def run_episode(
         scan = run_scan(robot, rf_loop=policy.uses_rf)
         if not policy.uses_rf:
             scan = Scan(scan.frames, RFIDReads.empty())
-        mapping = map_scan(scan, robot.workspace, database, target, cfg.voxel_size_m,
+        mapping = map_scan(scan, robot.workspace, database, order, cfg.voxel_size_m,
                            cfg.localizer, getattr(policy, "tag_bodies", None))  # fmt: skip
         tracker = TagTracker(mapping.localization, grid_volume(mapping.occupancy.grid),
                              cfg.localizer)  # fmt: skip
-        spotted = target_in_frames(scan.frames, robot.workspace, cfg, perception.detector)
+        spotted = target_in_frames(scan.frames, robot.workspace, cfg, detectors)
         failures = 0
         failed: list[np.ndarray] = []  # xy of grasps that took nothing
-        showing: WorkAreaView | None = None  # the look-again view, when it shows the target
-        while result.n_actions < cfg.max_actions:
+        showing: tuple[WorkAreaView, int] | None = None  # a look-again view showing a target
+        while result.n_actions < max_actions:
             t_plan, robot_plan = time.perf_counter(), robot.robot_time_s
             robot.part = "looks"
-            choice = view = None
+            choice = view = in_view = None
             if showing is not None:  # grasp the target the moment a frame shows it
-                view = avoid_failed(showing, failed, cfg.failed_grasp_radius_m)
+                view, in_view = showing
+                view = avoid_failed(view, failed, cfg.failed_grasp_radius_m)
                 choice = _decide(view, policy, rng, cfg)
             if choice is None:
                 maps = SearchMaps(mapping.occupancy, mapping.visual, mapping.surface)
@@ -282,16 +327,18 @@ def run_episode(
                     robot.move_camera(pose_look_down(np.array([*look_xy, cfg.view_height_m])))
                     frame = robot.capture()
                     mapping.visual.integrate([frame])  # every frame the robot takes is mapped
-                    mapping = remap(mapping, database, target, frame)
+                    mapping = remap(mapping, database, left(), frame)
                     hm = workspace_heightmap(frame, robot.workspace, cfg.heightmap_cell_m)
-                    view = avoid_failed(perceive(hm, mapping, perception), failed,
+                    sighting = spot(hm, detectors)
+                    in_view = None if sighting is None else sighting[0]
+                    view = avoid_failed(perceive(hm, mapping, perception, sighting), failed,
                                         cfg.failed_grasp_radius_m)  # fmt: skip
                     choice = _decide(view, policy, rng, cfg)
                     if choice is not None:
                         break
             looks_reads = robot.read_rfid()  # the scene has not changed since the last grasp
             if policy.uses_rf and tracker.observe(looks_reads, Overburden(mapping.surface)):
-                mapping = remap(mapping, database, target, localization=tracker.localization)
+                mapping = remap(mapping, database, left(), localization=tracker.localization)
                 view = dataclasses.replace(view, occupancy=mapping.occupancy)
                 choice = _decide(view, policy, rng, cfg)
             step_plan = searcher_s(t_plan, robot_plan)
@@ -314,30 +361,37 @@ def run_episode(
             if policy.uses_rf:
                 tracker.after_grasp(after_reads, *changed, feedback.holding,
                                     Overburden(mapping.surface))  # fmt: skip
-            mapping = remap(mapping, database, target, after,
-                            tracker.localization if policy.uses_rf else None)  # fmt: skip
             after_hm = workspace_heightmap(after, robot.workspace, cfg.heightmap_cell_m)
-            shown = perception.detector.detect(after_hm)
-            visible = shown is not None
-            showing = perceive(after_hm, mapping, perception, shown) if visible else None
+            seen = sightings(after_hm, detectors)
+            aimed = in_view if choice.mask == -1 else None
+            if aimed is not None and feedback.holding and aimed not in seen:
+                result.believed_retrieved[aimed] = True  # holding it, its color gone from view
+                del detectors[aimed]
+            shown = largest({k: m for k, m in seen.items() if k in detectors})
+            if detectors:
+                mapping = remap(mapping, database, left(), after,
+                                tracker.localization if policy.uses_rf else None)  # fmt: skip
+                showing = None if shown is None else (
+                    perceive(after_hm, mapping, perception, shown), shown[0])
             step_plan += searcher_s(t_after, robot_after)
             c = choice.command
             result.actions.append(ActionRecord(
                 result.n_actions - 1, "target" if choice.mask == -1 else "extract", choice.mask,
                 choice.score, choice.grasp_quality, list(c.position_m), c.yaw_rad, c.opening_m,
-                feedback.holding, feedback.finger_width_m, visible, step_plan,
-                choice.fallback))  # fmt: skip
+                feedback.holding, feedback.finger_width_m, bool(seen), step_plan,
+                choice.fallback, aimed))  # fmt: skip
             failures = 0 if feedback.holding else failures + 1
             if not feedback.holding:
                 failed.append(np.asarray(choice.command.position_m[:2]))
-            if choice.mask == -1 and feedback.holding and not visible:
-                result.believed_success = True  # holding, and the red item is gone from view
+            if not detectors:
+                result.believed_success = True  # every target held and gone from view
                 break
             if failures >= cfg.max_consecutive_failures:
                 result.failure_reason = f"{failures} consecutive grasps took nothing"
                 break
         else:
-            result.failure_reason = f"{cfg.max_actions} grasp actions without the target"
+            what = "the target" if len(order) == 1 else "every target"
+            result.failure_reason = f"{max_actions} grasp actions without {what}"
     except EpisodeAborted as abort:  # the robot failed a call twice: the episode ends
         result.failure_reason = str(abort)
     result.motion_time_s = robot.motion_time_s
@@ -432,12 +486,14 @@ def focus_on_target(view: WorkAreaView, touch_m: float) -> WorkAreaView:
 
 
 def target_in_frames(frames: Sequence[RGBDFrame], workspace: Workspace, cfg: EpisodeConfig,
-                     detector: RedDetector) -> np.ndarray | None:  # fmt: skip
-    """(2,) world xy of the largest target blob any of ``frames`` shows, or None."""
+                     detectors: Detectors) -> np.ndarray | None:  # fmt: skip
+    """(2,) world xy of the largest blob of any target that any of ``frames`` shows, or
+    None."""
     best: tuple[int, np.ndarray] | None = None
     for frame in frames:
         hm = workspace_heightmap(frame, workspace, cfg.heightmap_cell_m)
-        mask = detector.detect(hm)
+        sighting = spot(hm, detectors)
+        mask = None if sighting is None else sighting[1]
         if mask is not None and (best is None or mask.sum() > best[0]):
             rows, cols = np.nonzero(mask)
             best = (int(mask.sum()), hm.xy_m(rows, cols).mean(axis=0))

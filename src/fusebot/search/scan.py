@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,6 +22,7 @@ from fusebot.mapping import (
     TagKernel,
     VisualMap,
     occupancy_distribution,
+    order_distribution,
 )
 from fusebot.perception import HeightMap, top_surface, update_surface
 from fusebot.rf import (
@@ -33,7 +35,7 @@ from fusebot.rf import (
     localize_tags,
 )
 from fusebot.robot import RFIDReads, RGBDFrame, Robot
-from fusebot.task import TargetDescription
+from fusebot.task import TargetDescription, as_order
 
 
 @dataclass(frozen=True)
@@ -112,6 +114,8 @@ class RFVisualMapping:
         surface: the workspace's observed top surface: the scan's (:func:`scan_surface`),
             each cell replaced where a later frame saw it.
         bodies: what the tagged items fill, from their estimates (the map's RF half).
+        occupancy: the distribution of the target, or of an order's targets still to
+            find (:func:`~fusebot.mapping.order_distribution`).
     """
 
     visual: VisualMap
@@ -126,15 +130,15 @@ def map_scan(
     scan: Scan,
     workspace: Workspace,
     database: TagDatabase,
-    target: TargetDescription,
+    target: TargetDescription | Sequence[TargetDescription],
     voxel_size_m: float = 0.025,
     localizer: LocalizerConfig | None = None,
     bodies: TagBodyModel | None = None,
 ) -> RFVisualMapping:
     """Localize the tags (charging the delay through the pile the frames saw; ``localizer``
     the settings, default :class:`~fusebot.rf.LocalizerConfig`'s), integrate the frames,
-    and build the occupancy distribution, the tagged items' bodies from ``bodies``
-    (default :class:`~fusebot.mapping.TagBodyKernels`).
+    and build the occupancy distribution of ``target`` (or of an order's targets), the
+    tagged items' bodies from ``bodies`` (default :class:`~fusebot.mapping.TagBodyKernels`).
 
     Tags that gave a position (ok or ambiguous) and are in the database get a kernel; the
     target's own tag, if heard, gives the positive kernel instead.
@@ -174,26 +178,36 @@ def _distribution(
     visual: VisualMap,
     localization: Localization,
     database: TagDatabase,
-    target: TargetDescription,
+    targets: TargetDescription | Sequence[TargetDescription],
     bodies: TagBodyModel,
 ) -> tuple[OccupancyMap, tuple[str, ...]]:
     """The occupancy distribution of ``visual`` and the localized tags (their bodies as
-    ``bodies`` has them), and the EPCs whose kernels went into it."""
-    tags, used, target_tag = kernel_inputs(localization, database, target)
-    at = cov = None
-    if target_tag is not None:
-        at, cov = target_tag.position_m, target_tag.covariance_m2
-    filled = bodies.filled(grid, visual.state, tags)
-    occupancy = occupancy_distribution(grid, visual.uncertainty(), filled, target, at, cov)
-    return occupancy, used
+    ``bodies`` has them) for each target, their order's distribution, and the EPCs whose
+    kernels went into it. For one target of an order, the others' tags are tagged items
+    like any (their bodies fill space that target is not in)."""
+    maps, used = [], ()
+    C = visual.uncertainty()
+    filled: dict[tuple[str, ...], np.ndarray] = {}  # by the tags that fill it
+    for target in as_order(targets):
+        tags, used_here, target_tag = kernel_inputs(localization, database, target)
+        at = cov = None
+        if target_tag is not None:
+            at, cov = target_tag.position_m, target_tag.covariance_m2
+        if used_here not in filled:
+            filled[used_here] = bodies.filled(grid, visual.state, tags)
+        maps.append(occupancy_distribution(grid, C, filled[used_here], target, at, cov))
+        used = tuple(dict.fromkeys([*used, *used_here]))
+    return order_distribution(maps), used
 
 
-def remap(mapping: RFVisualMapping, database: TagDatabase, target: TargetDescription,
+def remap(mapping: RFVisualMapping, database: TagDatabase,
+          target: TargetDescription | Sequence[TargetDescription],
           frame: RGBDFrame | None = None,
           localization: Localization | None = None) -> RFVisualMapping:  # fmt: skip
     """After the scene or what is known of it changed: the surface updated with ``frame``
     (if given), the tag estimates replaced by ``localization`` (if given), and the
-    distribution rebuilt from the (updated) visual map."""
+    distribution of ``target`` (or of an order's targets still to find) rebuilt from the
+    (updated) visual map."""
     localization = localization or mapping.localization
     occupancy, used = _distribution(mapping.occupancy.grid, mapping.visual, localization,
                                     database, target, mapping.bodies)  # fmt: skip
