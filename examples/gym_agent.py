@@ -1,6 +1,7 @@
-"""A greedy visual agent on fusebot/MechanicalSearch-v0: grasp the target when it shows,
-else the best grasp in view (no RF, no map). A starting point for your own policy: swap
-``choose`` for your segmentation or grasp network.
+"""A greedy visual agent on fusebot/MechanicalSearch-v0: grasp a target still on the
+table when one shows (each told by its color), else the best grasp in view (no RF, no
+map). A starting point for your own policy: swap ``choose`` for your segmentation or grasp
+network.
 
     MUJOCO_GL=egl .venv/bin/python examples/gym_agent.py [--scenario paper-1pile]
         [--episodes 3] [--seed 0]
@@ -17,13 +18,14 @@ import numpy as np
 
 import fusebot.envs  # noqa: F401  (registers fusebot/MechanicalSearch-v0)
 from fusebot.geometry import CameraIntrinsics
-from fusebot.perception import AnalyticGrasps, RedDetector, heightmap_from_frame
+from fusebot.perception import AnalyticGrasps, ColorDetector, heightmap_from_frame
 from fusebot.robot import RGBDFrame
 
 
 def choose(obs: dict, info: dict, low: np.ndarray, high: np.ndarray) -> np.ndarray:
     """The action (x, y, z, yaw, opening) for observation ``obs``: the best analytic grasp
-    on the red target when it shows, else the best one in view."""
+    on a remaining target that shows (``obs["targets_left"]``, colors in
+    ``info["targets"]``), else the best one in view."""
     rgb, depth = obs["rgb"], obs["depth_m"]
     fx, fy, cx, cy = info["intrinsics"]
     intrinsics = CameraIntrinsics(rgb.shape[1], rgb.shape[0], fx, fy, cx, cy)
@@ -31,7 +33,9 @@ def choose(obs: dict, info: dict, low: np.ndarray, high: np.ndarray) -> np.ndarr
                       obs["camera_pose"], intrinsics)  # fmt: skip
     hm = heightmap_from_frame(frame, low[:2], high[:2])
     grasps = AnalyticGrasps().predict(hm)
-    target = RedDetector().detect(hm)
+    shown = [ColorDetector().for_color(t["color"]).detect(hm)
+             for t, left in zip(info["targets"], obs["targets_left"], strict=True) if left]
+    target = next((mask for mask in shown if mask is not None), None)
     quality = grasps.quality if target is None else np.where(target, grasps.quality, -1.0)
     row, col = np.unravel_index(int(np.argmax(quality)), quality.shape)
     x, y = hm.xy_m(np.array([row]), np.array([col]))[0]

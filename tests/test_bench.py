@@ -71,7 +71,7 @@ def _summary_without_timing(records):
             for st in by_policy.values():
                 for q in (10, 50, 90):
                     st.pop(f"time_p{q}_s"), st.pop(f"planning_p{q}_s")
-                st.pop("wall_s_mean"), st.pop("build_s_median")
+                st.pop("wall_s_mean"), st.pop("build_s_median"), st.pop("step_p50_s")
     return s
 
 

@@ -8,7 +8,7 @@ from conftest import write_small_scenario
 
 from fusebot.geometry import D415_640x480, VoxelGrid, Workspace
 from fusebot.mapping import OccupancyMap
-from fusebot.perception import AnalyticGrasps, DepthSegmenter, GraspMap, HeightMap, RedDetector
+from fusebot.perception import AnalyticGrasps, ColorDetector, DepthSegmenter, GraspMap, HeightMap
 from fusebot.policy import (
     ExpectedPayoffPolicy,
     FuseBotPolicy,
@@ -186,15 +186,15 @@ def test_perception_on_a_synthetic_height_map():
     labels = DepthSegmenter().segment(hm)
     assert len(np.unique(labels[labels > 0])) == 3
     assert len(np.unique(labels[10:25, 10:25])) == 1
-    red = RedDetector().detect(hm)
+    red = ColorDetector().detect(hm)
     assert red is not None and red[17, 17] and not red[40, 40]
     sliver = rgb.copy()
     sliver[10:25, 10:25] = 100
     sliver[10:15, 10:15] = (220, 20, 15)  # 5 x 5 cells, 4 cm^2: a buried target's corner
-    assert RedDetector().detect(HeightMap((0.0, 0.0), 0.004, h, sliver))[12, 12]
+    assert ColorDetector().detect(HeightMap((0.0, 0.0), 0.004, h, sliver))[12, 12]
     sliver[10:15, 10:15] = 100
     sliver[10:13, 10:14] = (220, 20, 15)  # 3 x 4 cells, 1.9 cm^2: a speck, not a target
-    assert RedDetector().detect(HeightMap((0.0, 0.0), 0.004, h, sliver)) is None
+    assert ColorDetector().detect(HeightMap((0.0, 0.0), 0.004, h, sliver)) is None
     grasps = AnalyticGrasps().predict(hm)
     assert grasps.quality[17, 17] > 0.8  # a 6 cm block in the open: graspable
     assert grasps.quality[30, 30] == 0  # the table: nothing to grasp
@@ -233,7 +233,7 @@ def test_the_scan_spots_a_visible_target_and_each_view_is_cut_to_what_it_sees():
     cfg = EpisodeConfig()
     with SimRobot(scenario) as robot:
         scan = run_scan(robot, rf_loop=False)
-        spotted = target_in_frames(scan.frames, robot.workspace, cfg, RedDetector())
+        spotted = target_in_frames(scan.frames, robot.workspace, cfg, {0: ColorDetector()})
         truth = robot.generated.world.positions_m()[0, :2]
         assert spotted is not None and np.linalg.norm(spotted - truth) < 0.04
         corner = robot.workspace.center_m + [0.3, 0.3, 0.0]

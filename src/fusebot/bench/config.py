@@ -16,7 +16,7 @@ Sections (all optional; a field left out keeps its default):
     [perception.segmenter]    # fusebot.perception.DepthSegmenter
     [perception.grasps]       # fusebot.perception.AnalyticGrasps (learned_success = false:
                               # the geometric quality, without the grasp-success model)
-    [perception.detector]     # fusebot.perception.RedDetector
+    [perception.detector]     # fusebot.perception.ColorDetector
 
 The world's sections (reader, channel, depth noise, motion, faults) and the searcher's (episode,
 localizer, perception) are apart on purpose: setting one never sets the other.
@@ -34,7 +34,7 @@ from pathlib import Path
 
 from pydantic import ConfigDict, ValidationError, create_model
 
-from fusebot.perception import AnalyticGrasps, DepthSegmenter, RedDetector
+from fusebot.perception import AnalyticGrasps, ColorDetector, DepthSegmenter
 from fusebot.rf import LocalizerConfig
 from fusebot.search.episode import EpisodeConfig, Perception
 from fusebot.sim.camera import DepthNoise
@@ -75,7 +75,7 @@ class RunConfig:
     episode: EpisodeConfig = field(default_factory=EpisodeConfig)
     segmenter: DepthSegmenter = field(default_factory=DepthSegmenter)
     grasps: AnalyticGrasps = field(default_factory=AnalyticGrasps)
-    detector: RedDetector = field(default_factory=RedDetector)
+    detector: ColorDetector = field(default_factory=ColorDetector)
 
     def reader_preset(self) -> ReaderModel:
         """The world's reader: the preset with :attr:`reader_model`'s changes."""
@@ -111,7 +111,7 @@ class RunConfig:
 #: The world's TOML sections: name (a RunConfig field) -> the dataclass it fills.
 SECTIONS = {"channel": ChannelConfig, "depth_noise": DepthNoise, "motion": MotionModel,
             "faults": Faults}
-PERCEPTION = {"segmenter": DepthSegmenter, "grasps": AnalyticGrasps, "detector": RedDetector}
+PERCEPTION = {"segmenter": DepthSegmenter, "grasps": AnalyticGrasps, "detector": ColorDetector}
 
 
 def load_config(path: str | Path) -> RunConfig:

@@ -42,7 +42,14 @@ POLICIES: dict[str, Callable[[SimRobot], Policy]] = {
     "largest": lambda robot: LargestFirstPolicy(),
     "random": lambda robot: RandomPolicy(),
     "oracle": lambda robot: OraclePolicy(robot.generated.world),
+    "fusebot-in-turn": lambda robot: FuseBotPolicy(name="fusebot-in-turn"),
+    "expected-payoff-in-turn": lambda robot: ExpectedPayoffPolicy(
+        name="expected-payoff-in-turn"),
 }
+#: The policies that search an order's targets one after another, each with a scan and a
+#: map of its own, as a system that knows one target at a time must (the baseline of
+#: searching for all of them at once); on one target they are the policy itself.
+IN_TURN = ("fusebot-in-turn", "expected-payoff-in-turn")
 
 
 def parse_names(text: str, field: str, known) -> list[str]:

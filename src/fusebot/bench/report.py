@@ -7,6 +7,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from fusebot.bench.records import WALL_PARTS
+from fusebot.bench.report_orders import ORDERS_SUITE, orders_section
 from fusebot.bench.suites import SUITES, UNBURIABLE_TARGETS
 from fusebot.bench.summary import FAILURE_ACTIONS, PERCENTILES, percentiles
 from fusebot.search.episode import MOTION_PARTS
@@ -22,6 +23,8 @@ PAPER_FIG6_MEDIANS = {
     "tag-distance": {"fusebot": {"other_piles": 2, "opposite": 3, "touching": 3}, "xray": 7},
 }
 POLICY_LABELS = {"fusebot": "FuseBot", "expected-payoff": "Expected payoff (beyond the paper)",
+                 "fusebot-in-turn": "FuseBot, one target after another",
+                 "expected-payoff-in-turn": "Expected payoff, one target after another",
                  "fusebot-no-rf": "FuseBot, RF off",
                  "fusebot-paper-rf": "FuseBot, paper's RF kernel",
                  "fusebot-rf-ceiling": "FuseBot, negative-RF ceiling",
@@ -110,13 +113,14 @@ def _table1_label(policy: str) -> str:
 
 
 def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str] = (),
-                 pile_sizes: dict | None = None,
-                 oracle_counts: dict | None = None) -> Path:  # fmt: skip
+                 pile_sizes: dict | None = None, oracle_counts: dict | None = None,
+                 records: list[dict] = ()) -> Path:  # fmt: skip
     """Write ``out/report.md`` (and the figures it shows) from ``summary``; return it.
     ``rejected``: a note per line of the episodes file the summary could not use;
     ``pile_sizes`` table1's statistics by pile size
     (:func:`~fusebot.bench.summary.by_pile_size`) and ``oracle_counts`` its worlds' oracle
-    counts (:func:`~fusebot.bench.summary.oracle_counts`), where there are any."""
+    counts (:func:`~fusebot.bench.summary.oracle_counts`), where there are any;
+    ``records`` the episodes themselves (the picture of one order's search)."""
     lines = ["# FuseBot benchmark report", "",
              "Percentiles of actions and times are over successful episodes (as in the paper); "
              "the success interval is Wilson's 95 %. The failure-penalized mean counts a failed "
@@ -166,7 +170,8 @@ def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str]
             lines.append(_row(POLICY_LABELS.get(policy, policy), ablation[policy],
                               PAPER_TABLE3.get(policy)))  # fmt: skip
         lines.append("")
-    tabled = ("table1", "policy-ablation")  # table1-tagged: every policy in its own section
+    # table1-tagged: every policy in its own section; orders: a section of their own
+    tabled = ("table1", "policy-ablation", ORDERS_SUITE)
     for suite in [*(s for s in FIGURES if s in summary),
                   *(s for s in summary if s not in FIGURES and s not in tabled)]:  # fmt: skip
         png = FIGURES.get(suite, f"{suite}.png")
@@ -183,6 +188,7 @@ def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str]
                 lines.append(_row(f"{POLICY_LABELS.get(policy, policy)} — {group}",
                                   by_policy[policy], None))  # fmt: skip
         lines.append("")
+    lines += orders_section(summary, list(records), out)
     lines += _rf_section(summary)
     lines += _wall_time_section(summary, merge_runs(runs))
     path = out / "report.md"

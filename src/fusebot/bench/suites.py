@@ -130,6 +130,31 @@ def _target(rng: np.random.Generator) -> str:
     return TARGET_KINDS[int(rng.integers(len(TARGET_KINDS)))]
 
 
+#: The multi-target suite's groups: name -> targets per order.
+ORDER_SIZES = {"k2": 2, "k3": 3}
+#: How an order's targets carry tags, each drawn with equal chance: none, some (at least
+#: one and not all), all.
+ORDER_TAGGING = ("untagged", "mixed", "tagged")
+
+
+def _order(group: str, rng: np.random.Generator, name: str) -> Scenario:
+    """An order of ``ORDER_SIZES[group]`` targets of different kinds, all hidden: 1-3
+    piles, 10 distractors per target and up to 15 more (several targets need more items
+    to hide them than table1's one; 45 at most), 0-10 of them tagged; the targets
+    untagged, mixed or tagged (:data:`ORDER_TAGGING`)."""
+    k = ORDER_SIZES[group]
+    piles = int(rng.integers(1, 4))
+    distractors = int(rng.integers(10 * k + 5, min(10 * k + 15, 45) + 1))
+    kinds = rng.choice(TARGET_KINDS, size=k, replace=False)
+    tagging = ORDER_TAGGING[int(rng.integers(len(ORDER_TAGGING)))]
+    tagged = {"untagged": np.zeros(k, bool), "tagged": np.ones(k, bool),
+              "mixed": rng.permutation(np.arange(k) < rng.integers(1, k))}[tagging]  # fmt: skip
+    return Scenario(name=name, seed=_seed(rng), piles=piles, distractors=distractors,
+                    tagged_distractors=int(rng.integers(0, 11)),
+                    targets=[{"kind": str(kind), "tagged": bool(t)}
+                             for kind, t in zip(kinds, tagged, strict=True)])  # fmt: skip
+
+
 #: The faults suite's groups: name -> the faults (fields of fusebot.sim.faults.Faults).
 FAULT_GROUPS: dict[str, dict] = {
     "none": {},
@@ -227,6 +252,8 @@ SUITES = {
         Suite("tag-distance", 4, ("touching", "opposite", "other_piles"), RF_ROWS,
               _tag_distance, paired=True),
         Suite("policy-ablation", 5, ("untagged",), ("fusebot", "naive", "oracle"), _mixed),
+        Suite("multi-target", 1, tuple(ORDER_SIZES), ("fusebot", "fusebot-in-turn", "oracle"),
+              _order),
         VariantSuite("faults", 1, tuple(FAULT_GROUPS), ("fusebot",), _no_draw,
                      fault_changes=FAULT_GROUPS),
         VariantSuite("soft-items", 1, tuple(SOFT_GROUPS), ("fusebot", "xray", "oracle"),

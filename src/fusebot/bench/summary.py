@@ -171,6 +171,10 @@ def _policy_stats(rows: list[dict]) -> dict:
     stats["motion_parts_p50_s"] = {part: float(np.median([m.get(part, 0.0) for m in split]))
                                    for part in MOTION_PARTS} if split else None  # fmt: skip
     stats["oracle_gap_mean"] = float(np.mean(gaps)) if gaps else None
+    retrieved = [bool(v) for res in results for v in (res.get("retrieved") or [res["success"]])]
+    stats["targets"], stats["targets_retrieved"] = len(retrieved), sum(retrieved)
+    step_s = [a["planning_time_s"] for a in steps if "planning_time_s" in a]
+    stats["step_p50_s"] = float(np.median(step_s)) if step_s else None
     stats["fallback_share"] = (
         sum(a.get("fallback") is not None for a in steps) / len(steps) if steps else None
     )

@@ -56,10 +56,11 @@ READER_NAMES = ("fcc", "etsi", "idealized")
 #: The benchmark's suites and policies (fusebot.bench.suites.SUITES and
 #: fusebot.bench.policies.POLICIES), for ``--help``; kept here for the same reason.
 SUITE_NAMES = ("table1", "table1-tagged", "complexity", "num-tags", "tag-distance",
-               "policy-ablation", "faults", "soft-items")  # fmt: skip
+               "policy-ablation", "multi-target", "faults", "soft-items")  # fmt: skip
 POLICY_NAMES = ("fusebot", "expected-payoff", "fusebot-no-rf", "expected-payoff-no-rf",
                 "fusebot-paper-rf", "fusebot-rf-ceiling", "xray", "xray-learned", "xray-gq",
-                "naive", "largest", "random", "oracle")  # fmt: skip
+                "naive", "largest", "random", "oracle", "fusebot-in-turn",
+                "expected-payoff-in-turn")  # fmt: skip
 #: Reader unit conventions ``fusebot rf localize --units`` accepts (fusebot.adapters).
 READER_UNIT_NAMES = ("impinj", "impinj-etsi", "thingmagic", "si")
 
@@ -137,11 +138,26 @@ positive_int = partial(_int_at_least, 1)
 non_negative_int = partial(_int_at_least, 0)
 
 
+def target_list(text: str) -> list[dict]:
+    """``KIND[:tagged],KIND...`` as the scenario's ``targets`` (an argparse type; the kinds
+    are checked with the scenario)."""
+    targets = []
+    for part in text.split(","):
+        kind, _, tag = part.strip().partition(":")
+        if not kind or tag not in ("", "tagged"):
+            raise argparse.ArgumentTypeError(f"expected KIND or KIND:tagged, got {part!r}")
+        targets.append({"kind": kind, "tagged": tag == "tagged"})
+    return targets
+
+
 def episode_arguments(s: argparse.ArgumentParser) -> None:
-    """The arguments of one simulated episode: scenario, seed, policy, reader."""
+    """The arguments of one simulated episode: scenario, seed, targets, policy, reader."""
     s.add_argument("--scenario", default="paper-2piles-20", help="bundled name or TOML file")
     s.add_argument("--seed", type=non_negative_int, default=None,
                    help="override the seed (default: the scenario's own)")
+    s.add_argument("--targets", type=target_list, default=None, metavar="KIND,KIND",
+                   help="search for an order of these targets instead of the scenario's "
+                        "(up to 3; KIND:tagged for a tagged one)")  # fmt: skip
     s.add_argument("--policy", default="fusebot", help=one_of(POLICY_NAMES))
     settings_arguments(s)
 

@@ -157,7 +157,7 @@ def _write_summary_and_report(out: Path, records: list[dict], rejected: list[str
     text = json.dumps(finite_json(summary), indent=2, allow_nan=False)
     (out / "summary.json").write_text(text + "\n")
     return write_report(summary, out, read_records(out / "runs.jsonl"), rejected,
-                        by_pile_size(records), oracle_counts(records))
+                        by_pile_size(records), oracle_counts(records), records)
 
 
 def _say_rejected(episodes: Path, rejected: list[str]) -> None:

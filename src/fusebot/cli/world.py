@@ -113,7 +113,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from fusebot.viz import save_step_figure
 
     console = make_console()
-    scenario = load_scenario(args.scenario, seed=args.seed)
+    scenario = load_scenario(args.scenario, seed=args.seed, targets=args.targets)
     (policy,) = parse_policies(args.policy)
     config = run_config(args, scenario.workspace)
     out = Path(args.out)
@@ -141,7 +141,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         recorder.close()
         console.print(f"wrote {args.rrd} (Rerun: rerun {args.rrd})")
     (out / "episode.json").write_text(json.dumps(result.to_json(), indent=2))
-    verdict = "retrieved the target" if result.success else f"failed: {result.failure_reason}"
+    verdict = _verdict(result)
     console.print(f"{verdict} in {result.n_actions} actions (oracle count "
                   f"{result.oracle_actions}); motion {result.motion_time_s:.0f} s, planning "
                   f"{result.planning_time_s:.1f} s")  # fmt: skip
@@ -220,7 +220,9 @@ def cmd_record(args: argparse.Namespace) -> int:
     from fusebot.sim.scenario import load_scenario
 
     console = make_console()
-    scenario = load_scenario(args.scenario, seed=args.seed)
+    scenario = load_scenario(args.scenario, seed=args.seed, targets=args.targets)
+    if len(scenario.order()) > 1:
+        raise ValueError("targets: a bag records one target's search; give one target")
     (policy,) = parse_policies(args.policy)
     config = run_config(args, scenario.workspace)
     with BagWriter(args.out) as writer:
@@ -230,10 +232,20 @@ def cmd_record(args: argparse.Namespace) -> int:
 
         with console.status(f"{scenario.name} seed {scenario.seed}: the episode, recorded"):
             result = run_sim_episode(scenario, policy, config, wrap_robot=recording)
-    verdict = "retrieved the target" if result.success else f"failed: {result.failure_reason}"
+    verdict = _verdict(result)
     console.print(f"{verdict} in {result.n_actions} actions; wrote the bag {args.out} (replay "
                   f"its scan: fusebot map --bag {args.out})")  # fmt: skip
     return 0
+
+
+def _verdict(result) -> str:
+    """How an episode (an :class:`~fusebot.search.episode.EpisodeResult`) ended, in words."""
+    found, wanted = sum(result.retrieved), len(result.retrieved)
+    if result.success:
+        return "retrieved the target" if wanted == 1 else f"retrieved all {wanted} targets"
+    if wanted == 1:
+        return f"failed: {result.failure_reason}"
+    return f"retrieved {found} of {wanted} targets; failed: {result.failure_reason}"
 
 
 def _recorder(path: str | None):

@@ -23,14 +23,17 @@ does.
   ``rf_count`` (number of valid rows), ``rf_tag`` (M,) int64 index into
   ``info["epcs"]`` (-1 padding), ``rf_antenna_m`` (M, 3), ``rf_frequency_hz`` (M,),
   ``rf_phase_rad`` (M,) in [0, 2 pi), ``rf_rssi_dbm`` (M,). ``info["target_epc"]`` is the
-  target's EPC when it is tagged.
+  (first) target's EPC when it is tagged.
+- ``targets_left`` (K,) int8: 1 for each target of the order still on the table (one
+  target: K = 1). ``info["targets"]`` describes them (kind, color, EPC or None), in order.
 
 **Reward and termination** match the benchmark (the limits of ``config.episode``,
 :class:`~fusebot.search.episode.EpisodeConfig`):
-every grasp costs ``1 / max_actions``; the grasp that carries the target off the table
-earns 1 and terminates (ground truth, as the benchmark scores it); ``max_consecutive_failures``
-grasps in a row that hold nothing terminate; after ``max_actions`` grasps the episode is
-truncated. A return is ``success - actions / max_actions``.
+every grasp costs ``1 / max_actions``; a grasp that carries a target off the table earns
+1 per target (ground truth, as the benchmark scores it), and the last one terminates;
+``max_consecutive_failures`` grasps in a row that hold nothing terminate; after
+``max_actions`` grasps per target the episode is truncated. A return is the targets
+retrieved less ``actions / max_actions``.
 """
 
 from __future__ import annotations
@@ -46,7 +49,7 @@ from fusebot.geometry import D415_640x480, pose_look_down
 from fusebot.robot import MAX_OPENING_M, GraspCommand, RFIDReads, RGBDFrame
 from fusebot.search import run_scan
 from fusebot.sim.robot import SimRobot
-from fusebot.sim.scenario import Scenario, ScenarioError, load_scenario
+from fusebot.sim.scenario import Scenario, ScenarioError, load_scenario, scenario_from_dict
 
 #: Smallest opening an action may ask for, m.
 MIN_OPENING_M = 0.01
@@ -69,6 +72,9 @@ class MechanicalSearchEnv(gym.Env):
     Args:
         scenario: a bundled scenario's name, a TOML file, or a
             :class:`~fusebot.sim.scenario.Scenario`; each reset replaces its seed.
+        targets: an order to search for instead of the scenario's target(s): catalog
+            kinds, or :class:`~fusebot.sim.scenario.TargetSpec` fields (``{"kind":
+            "tape_roll", "tagged": True}``), at most three.
         config: the world's and the episode's settings (:class:`~fusebot.bench.config.RunConfig`,
             default the benchmark's; a TOML file's: ``load_config``): the reader, channel,
             camera noise and motion of the world, and the limits (``max_actions``,
@@ -81,12 +87,19 @@ class MechanicalSearchEnv(gym.Env):
 
     def __init__(self, scenario: str | Scenario = "paper-1pile",
                  config: RunConfig | None = None, max_reads: int = 16384,
-                 render_mode: str | None = None) -> None:  # fmt: skip
+                 render_mode: str | None = None,
+                 targets: list[str | dict] | None = None) -> None:  # fmt: skip
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode: None or 'rgb_array', got {render_mode!r}")
         if max_reads < 1:
             raise ValueError(f"max_reads: must be >= 1, got {max_reads}")
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+        if targets is not None:
+            specs = [{"kind": t} if isinstance(t, str) else t for t in targets]
+            self.scenario = scenario_from_dict(
+                self.scenario.model_dump(exclude={"target", "target_tagged", "target_visibility"})
+                | {"targets": specs}, "targets")  # fmt: skip
+        self.n_targets = len(self.scenario.order())
         self.config = config or RunConfig()
         self.max_reads = max_reads
         self.render_mode = render_mode
@@ -108,6 +121,7 @@ class MechanicalSearchEnv(gym.Env):
             "rf_frequency_hz": spaces.Box(0.0, 6e9, (m,), np.float64),
             "rf_phase_rad": spaces.Box(0.0, 2 * np.pi, (m,), np.float32),
             "rf_rssi_dbm": spaces.Box(-150.0, 30.0, (m,), np.float32),
+            "targets_left": spaces.MultiBinary(self.n_targets),
         })  # fmt: skip
 
     # -- Gymnasium API ---------------------------------------------------------------------
@@ -122,7 +136,7 @@ class MechanicalSearchEnv(gym.Env):
         self._frame = scan.frames[-1]
         database = self._robot.tag_database()
         self._epcs = sorted({*(t.epc for t in database), *scan.reads.epc.tolist()})[:MAX_TAGS]
-        self._actions = self._failures = 0
+        self._actions = self._failures = self._retrieved = 0
         return self._observation(), self._info()
 
     def step(self, action):
@@ -146,10 +160,12 @@ class MechanicalSearchEnv(gym.Env):
         robot.move_camera(pose_look_down(np.array([a[0], a[1], limits.view_height_m])))
         self._frame = robot.capture()
         self._reads = RFIDReads.concatenate([self._reads, robot.read_rfid()])
-        success = bool(world.removed[0])
-        reward = float(success) - 1.0 / limits.max_actions
+        retrieved = int(world.removed[: self.n_targets].sum())
+        reward = float(retrieved - self._retrieved) - 1.0 / limits.max_actions
+        self._retrieved = retrieved
+        success = retrieved == self.n_targets
         terminated = success or self._failures >= limits.max_consecutive_failures
-        truncated = not terminated and self._actions >= limits.max_actions
+        truncated = not terminated and self._actions >= limits.max_actions * self.n_targets
         info = self._info() | {"holding": feedback.holding,
                                "finger_width_m": feedback.finger_width_m,
                                "lifted": [world.objects[i].name
@@ -204,13 +220,18 @@ class MechanicalSearchEnv(gym.Env):
             "rf_frequency_hz": padded(reads.frequency_hz, 0.0, np.float64),
             "rf_phase_rad": padded(np.mod(reads.phase_rad, 2 * np.pi), 0.0, np.float32),
             "rf_rssi_dbm": padded(reads.rssi_dbm, 0.0, np.float32),
+            "targets_left": (~self._robot.generated.world.removed[: self.n_targets]
+                             ).astype(np.int8),  # fmt: skip
         }
 
     def _info(self) -> dict[str, Any]:
         robot = self._robot
         k = robot.intrinsics
-        target = robot.target_description()
-        return {"epcs": list(self._epcs), "target_epc": target.epc, "n_actions": self._actions,
-                "success": bool(robot.generated.world.removed[0]),
+        order = robot.target_descriptions()
+        kinds = [o.kind.name for o in robot.generated.world.objects if o.is_target]
+        return {"epcs": list(self._epcs), "target_epc": order[0].epc, "n_actions": self._actions,
+                "targets": [{"kind": kind, "color": t.color, "epc": t.epc}
+                            for kind, t in zip(kinds, order, strict=True)],
+                "success": bool(robot.generated.world.removed[: self.n_targets].all()),
                 "scenario_seed": robot.scenario.seed,
                 "intrinsics": (k.fx, k.fy, k.cx, k.cy)}  # fmt: skip

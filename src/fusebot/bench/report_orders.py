@@ -1,0 +1,106 @@
+"""The ``multi-target`` suite in the report: orders of several targets searched at once,
+against the same policy searching them one after another and the executed oracle, and a
+picture of one order's search (which target each grasp served)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fusebot.bench.summary import PERCENTILES
+
+#: The suite this section reports.
+ORDERS_SUITE = "multi-target"
+#: Its picture of one order's search.
+ORDER_FIGURE = "multi_target_order.png"
+#: Each policy searching all targets at once, and its one-after-another baseline.
+BASELINES = {"fusebot": "fusebot-in-turn", "expected-payoff": "expected-payoff-in-turn"}
+#: The colors of the order's targets (``fusebot.sim.catalog.TARGET_COLORS``, by place).
+TARGET_COLORS = ("tab:red", "tab:green", "tab:blue")
+ORDERS_HEAD = ("| group | policy | targets retrieved | orders done [95 % CI] | actions 10th / "
+               "median / 90th pctl (orders done) | ÷ one after another [95 % CI] (both done) "
+               "| ÷ executed oracle, likewise | median step (s) | n |\n"
+               "|---|---|---|---|---|---|---|---|---|")  # fmt: skip
+
+
+def orders_section(summary: dict, records: list[dict], out: Path) -> list[str]:
+    """The suite's table per group and policy, and the picture of the first order of its
+    largest group that every policy ran (written to ``out``); nothing without the suite."""
+    groups = summary.get(ORDERS_SUITE)
+    if not groups:
+        return []
+    lines = [f"## Several targets in one search (suite `{ORDERS_SUITE}`)", "",
+             "An order of K targets in one pile set. A policy searches for all of them at "
+             "once (one map, the mean of the remaining targets' distributions) or, as its "
+             "`-in-turn` twin, one after another with a scan and a map for each. Actions "
+             "count for the whole order; a ratio pairs the worlds both finished.", "",
+             ORDERS_HEAD]  # fmt: skip
+    for group in sorted(g for g in groups if g != "all"):
+        for policy, stats in sorted(groups[group].items()):
+            lines.append(_order_row(group, policy, stats))
+    if _plot_order(records, out / ORDER_FIGURE):
+        lines += ["", f"![One order's search: the target each grasp served]({ORDER_FIGURE})"]
+    return [*lines, ""]
+
+
+def _order_row(group: str, policy: str, s: dict) -> str:
+    """One policy's row of :data:`ORDERS_HEAD`."""
+    lo, hi = s["success_ci95"]
+    actions = " / ".join("–" if s[f"actions_p{q}"] is None else f"{s[f'actions_p{q}']:.1f}"
+                         for q in PERCENTILES)  # fmt: skip
+    step = "–" if s["step_p50_s"] is None else f"{s['step_p50_s']:.3f}"
+    return (f"| {group} | {policy} | {s['targets_retrieved']} / {s['targets']} | "
+            f"{s['success_rate']:.0%} [{lo:.0%}, {hi:.0%}] | {actions} | "
+            f"{_ratio(s['paired'].get(BASELINES.get(policy, '')))} | "
+            f"{_ratio(s['paired'].get('oracle'))} | {step} | {s['n']} |")
+
+
+def _ratio(pair: dict | None) -> str:
+    """A paired action ratio with its interval and the worlds it is over; a dash without."""
+    if pair is None or pair["actions_ratio"] is None:
+        return "–"
+    lo, hi = pair["actions_ratio_ci95"]
+    return f"{pair['actions_ratio']:.2f} [{lo:.2f}, {hi:.2f}] ({pair['both_solved']})"
+
+
+def _plot_order(records: list[dict], path: Path) -> bool:
+    """Draw one order's search per policy, a square per grasp colored by the target it
+    served (its record's ``truth["served"]``: gray for none, the first where it served
+    several), hollow where it lifted nothing, a star on each target grasp; the order is
+    the first world of the largest K that every policy ran. False when there is none."""
+    runs = [r for r in records if r["suite"] == ORDERS_SUITE and r["error"] is None]
+    policies = sorted({r["policy"] for r in runs})
+    worlds: dict[tuple, dict[str, dict]] = {}
+    for r in runs:
+        worlds.setdefault((r["group"], r["index"]), {})[r["policy"]] = r
+    full = [k for k, by in worlds.items() if len(by) == len(policies)]
+    if not full:
+        return False
+    key = max(full, key=lambda k: (k[0], -k[1]))
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8.0, 0.6 + 0.5 * len(policies)))
+    for row, policy in enumerate(policies):
+        result = worlds[key][policy]["result"]
+        for action in result["actions"]:
+            served = action.get("truth", {}).get("served") or []
+            color = TARGET_COLORS[served[0] % len(TARGET_COLORS)] if served else "0.6"
+            x = action["index"]
+            ax.scatter(x, row, s=140, marker="s", edgecolors=color, linewidths=2,
+                       facecolors=color if action["holding"] else "none")  # fmt: skip
+            if action["kind"] == "target":
+                ax.scatter(x, row, s=40, marker="*", color="black")
+        targets = result.get("retrieved") or [result["success"]]
+        ax.text(result["n_actions"] + 0.3, row, f"{sum(targets)} of {len(targets)} retrieved",
+                va="center", fontsize=8)
+    ax.set_yticks(range(len(policies)), policies)
+    ax.set_xlabel("grasp (color: the target it served, gray none; hollow: lifted nothing; "
+                  "star: a target grasp)")  # fmt: skip
+    ax.set_title(f"{ORDERS_SUITE} {key[0]}, world {key[1]}: which target each grasp served")
+    ax.set_ylim(-0.7, len(policies) - 0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return True
