@@ -1,13 +1,16 @@
 """Decision-time benchmark: the searcher's own compute per grasp, on one core.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_decision.py [--worlds N]
-        [--seed S] [--policies fusebot,expected-payoff,xray] [--out out/bench/decision.json]
+        [--seed S] [--policies fusebot,expected-payoff,xray] [--suite table1 --group G]
+        [--out out/bench/decision.json]
 
-Runs every policy on N table1 worlds (seed 1 by default: a development seed) one episode at
-a time and reports, per policy, the median searcher time per step: choosing a grasp (looks,
-perception of every look frame, mapping it, the policy), and the whole episode's searcher
-time (scan mapping and RF localization, every update after a grasp included) divided by
-its grasps. The simulator's rendering and physics are not counted (``TimedRobot``).
+Runs every policy on N worlds of a suite's group (table1's by default; ``--suite
+multi-target --group k3`` for orders of three; seed 1 by default: a development seed) one
+episode at a time and reports, per policy, the median searcher time per step: choosing a
+grasp (looks, perception of every look frame, mapping it, the policy), and the whole
+episode's searcher time (scan mapping and RF localization, every update after a grasp
+included) divided by its grasps. The simulator's rendering and physics are not counted
+(``TimedRobot``).
 """
 
 from __future__ import annotations
@@ -30,12 +33,18 @@ def main() -> None:
     p.add_argument("--worlds", type=int, default=8)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--policies", default="fusebot,expected-payoff,xray")
+    p.add_argument("--suite", default="table1")
+    p.add_argument("--group", default=None, help="default: the suite's first")
     p.add_argument("--out", default="out/bench/decision.json")
     args = p.parse_args()
-    suite, policies = get_suite("table1"), parse_policies(args.policies)
+    suite, policies = get_suite(args.suite), parse_policies(args.policies)
+    group = args.group or suite.groups[0]
+    if group not in suite.groups:
+        raise SystemExit(f"group: {group!r} is not one of {', '.join(suite.groups)}")
     steps: dict[str, list[float]] = {name: [] for name in policies}
     per_grasp: dict[str, list[float]] = {name: [] for name in policies}
-    for _, _, scenario in suite.scenarios(args.worlds, args.seed):
+    for index in range(args.worlds):
+        scenario = suite.scenario(group, index, args.seed)
         built = generate_world(scenario)
         try:
             for name in policies:

@@ -18,8 +18,9 @@ BASELINES = {"fusebot": "fusebot-in-turn", "expected-payoff": "expected-payoff-i
 TARGET_COLORS = ("tab:red", "tab:green", "tab:blue")
 ORDERS_HEAD = ("| group | policy | targets retrieved | orders done [95 % CI] | actions 10th / "
                "median / 90th pctl (orders done) | ÷ one after another [95 % CI] (both done) "
-               "| ÷ executed oracle, likewise | median step (s) | n |\n"
-               "|---|---|---|---|---|---|---|---|---|")  # fmt: skip
+               "| ÷ executed oracle, likewise | median time: episode / scan (s) | "
+               "median step (s) | n |\n"
+               "|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
 
 
 def orders_section(summary: dict, records: list[dict], out: Path) -> list[str]:
@@ -48,10 +49,12 @@ def _order_row(group: str, policy: str, s: dict) -> str:
     actions = " / ".join("–" if s[f"actions_p{q}"] is None else f"{s[f'actions_p{q}']:.1f}"
                          for q in PERCENTILES)  # fmt: skip
     step = "–" if s["step_p50_s"] is None else f"{s['step_p50_s']:.3f}"
+    parts = s["motion_parts_p50_s"] or {}
+    time = "–" if s["time_p50_s"] is None else f"{s['time_p50_s']:.0f} / {parts['scan']:.0f}"
     return (f"| {group} | {policy} | {s['targets_retrieved']} / {s['targets']} | "
             f"{s['success_rate']:.0%} [{lo:.0%}, {hi:.0%}] | {actions} | "
             f"{_ratio(s['paired'].get(BASELINES.get(policy, '')))} | "
-            f"{_ratio(s['paired'].get('oracle'))} | {step} | {s['n']} |")
+            f"{_ratio(s['paired'].get('oracle'))} | {time} | {step} | {s['n']} |")
 
 
 def _ratio(pair: dict | None) -> str:
@@ -65,7 +68,7 @@ def _ratio(pair: dict | None) -> str:
 def _plot_order(records: list[dict], path: Path) -> bool:
     """Draw one order's search per policy, a square per grasp colored by the target it
     served (its record's ``truth["served"]``: gray for none, the first where it served
-    several), hollow where it lifted nothing, a star on each target grasp; the order is
+    several), hollow where the gripper held nothing, a star on each target grasp; the order is
     the first world of the largest K that every policy ran. False when there is none."""
     runs = [r for r in records if r["suite"] == ORDERS_SUITE and r["error"] is None]
     policies = sorted({r["policy"] for r in runs})
@@ -81,7 +84,7 @@ def _plot_order(records: list[dict], path: Path) -> bool:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(8.0, 0.6 + 0.5 * len(policies)))
+    fig, ax = plt.subplots(figsize=(9.0, 1.0 + 0.5 * len(policies)))
     for row, policy in enumerate(policies):
         result = worlds[key][policy]["result"]
         for action in result["actions"]:
@@ -92,12 +95,15 @@ def _plot_order(records: list[dict], path: Path) -> bool:
                        facecolors=color if action["holding"] else "none")  # fmt: skip
             if action["kind"] == "target":
                 ax.scatter(x, row, s=40, marker="*", color="black")
-        targets = result.get("retrieved") or [result["success"]]
-        ax.text(result["n_actions"] + 0.3, row, f"{sum(targets)} of {len(targets)} retrieved",
-                va="center", fontsize=8)
+    end = max(worlds[key][p]["result"]["n_actions"] for p in policies)
+    for row, policy in enumerate(policies):
+        targets = worlds[key][policy]["result"].get("retrieved") or [False]
+        ax.text(end + 0.2, row, f"{sum(targets)} of {len(targets)} retrieved", va="center",
+                fontsize=8)  # fmt: skip
+    ax.set_xlim(-0.7, end + 2.5)
     ax.set_yticks(range(len(policies)), policies)
-    ax.set_xlabel("grasp (color: the target it served, gray none; hollow: lifted nothing; "
-                  "star: a target grasp)")  # fmt: skip
+    ax.set_xlabel("grasp: the color of the target it served (gray: none); hollow: nothing "
+                  "held; star: a target grasp")  # fmt: skip
     ax.set_title(f"{ORDERS_SUITE} {key[0]}, world {key[1]}: which target each grasp served")
     ax.set_ylim(-0.7, len(policies) - 0.3)
     fig.tight_layout()
