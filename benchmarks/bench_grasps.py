@@ -38,7 +38,7 @@ from fusebot.bench.grasp_causes import EmptyCause, empty_cause
 from fusebot.geometry import pose_look_down
 from fusebot.perception import AnalyticGrasps, DepthSegmenter
 from fusebot.robot import GraspCommand
-from fusebot.search.episode import workspace_heightmap
+from fusebot.search.views import workspace_heightmap
 from fusebot.sim.gripper import execute_grasp
 from fusebot.sim.robot import SimRobot
 from fusebot.sim.scenario import Scenario, load_scenario

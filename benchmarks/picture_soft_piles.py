@@ -32,7 +32,7 @@ from fusebot.geometry import (  # noqa: E402
 )
 from fusebot.perception import AnalyticGrasps  # noqa: E402
 from fusebot.robot import GraspCommand  # noqa: E402
-from fusebot.search.episode import workspace_heightmap  # noqa: E402
+from fusebot.search.views import workspace_heightmap  # noqa: E402
 from fusebot.sim.camera import WristCamera  # noqa: E402
 from fusebot.sim.layout import handmade_layout  # noqa: E402
 from fusebot.sim.robot import SimRobot  # noqa: E402

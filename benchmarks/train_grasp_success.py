@@ -52,7 +52,7 @@ from fusebot.perception.grasp_success import (
     grasp_features,
 )
 from fusebot.robot import GraspCommand
-from fusebot.search.episode import workspace_heightmap
+from fusebot.search.views import workspace_heightmap
 from fusebot.sim.gripper import execute_grasp
 from fusebot.sim.robot import SimRobot
 from fusebot.sim.world import SettleTolerance

@@ -12,7 +12,7 @@ from fusebot.perception.grasp_success import (
     load_grasp_success,
 )
 from fusebot.robot import GraspCommand
-from fusebot.search.episode import workspace_heightmap
+from fusebot.search.views import workspace_heightmap
 from fusebot.sim.gripper import execute_grasp
 from fusebot.sim.robot import SimRobot
 from fusebot.sim.scenario import Scenario

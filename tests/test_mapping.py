@@ -344,7 +344,7 @@ def test_a_real_view_stands_no_phantoms_over_lower_surfaces():
     as many as with no filling at all (cells that straddle an edge keep their highest
     point); filled with the highest neighbour, 11.8 %."""
     from fusebot.geometry import pose_look_down
-    from fusebot.search.episode import workspace_heightmap
+    from fusebot.search.views import workspace_heightmap
     from fusebot.sim.robot import SimRobot
     from fusebot.sim.scenario import Scenario
     from fusebot.sim.truth import top_at

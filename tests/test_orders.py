@@ -84,7 +84,7 @@ def two_visible_world():
 def test_the_world_shows_each_target_in_its_own_color(two_visible_world):
     """On a real scan frame: each target's detector finds its own target and not the other."""
     from fusebot.geometry import pose_look_down
-    from fusebot.search.episode import spot, workspace_heightmap
+    from fusebot.search.views import spot, workspace_heightmap
     from fusebot.sim.robot import SimRobot
     from fusebot.sim.truth import order_oracle_actions, visible_target_xy
 

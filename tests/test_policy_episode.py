@@ -19,7 +19,8 @@ from fusebot.policy import (
 from fusebot.rf import TagDatabase
 from fusebot.robot import GraspFeedback, RFIDReads, RGBDFrame
 from fusebot.search import run_scan
-from fusebot.search.episode import EpisodeConfig, EpisodeResult, run_episode
+from fusebot.search.episode import EpisodeConfig, run_episode
+from fusebot.search.records import EpisodeResult
 from fusebot.task import TargetDescription
 
 GRID = VoxelGrid((0.0, 0.0, 0.0), 0.025, (4, 4, 6))
@@ -223,7 +224,7 @@ def test_the_scan_spots_a_visible_target_and_each_view_is_cut_to_what_it_sees():
     view's height map is the full footprint's on the cells it keeps, NaN on the rest."""
     from fusebot.geometry import pose_look_down
     from fusebot.perception import heightmap_from_frame
-    from fusebot.search.episode import target_in_frames, workspace_heightmap
+    from fusebot.search.views import target_in_frames, workspace_heightmap
     from fusebot.sim.robot import SimRobot
     from fusebot.sim.scenario import Scenario
 
@@ -233,7 +234,8 @@ def test_the_scan_spots_a_visible_target_and_each_view_is_cut_to_what_it_sees():
     cfg = EpisodeConfig()
     with SimRobot(scenario) as robot:
         scan = run_scan(robot, rf_loop=False)
-        spotted = target_in_frames(scan.frames, robot.workspace, cfg, {0: ColorDetector()})
+        spotted = target_in_frames(scan.frames, robot.workspace, cfg.heightmap_cell_m,
+                                   {0: ColorDetector()})
         truth = robot.generated.world.positions_m()[0, :2]
         assert spotted is not None and np.linalg.norm(spotted - truth) < 0.04
         corner = robot.workspace.center_m + [0.3, 0.3, 0.0]

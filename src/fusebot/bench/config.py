@@ -36,7 +36,8 @@ from pydantic import ConfigDict, ValidationError, create_model
 
 from fusebot.perception import AnalyticGrasps, ColorDetector, DepthSegmenter
 from fusebot.rf import LocalizerConfig
-from fusebot.search.episode import EpisodeConfig, Perception
+from fusebot.search.episode import EpisodeConfig
+from fusebot.search.views import Perception
 from fusebot.sim.camera import DepthNoise
 from fusebot.sim.faults import Faults
 from fusebot.sim.generate import GeneratedWorld

@@ -10,7 +10,8 @@ from fusebot.bench.config import RunConfig
 from fusebot.bench.grasp_causes import empty_cause, grasp_truth
 from fusebot.bench.policies import IN_TURN, POLICIES
 from fusebot.robot import GraspCommand, Robot
-from fusebot.search.episode import EpisodeResult, StepHook, run_episode
+from fusebot.search.episode import StepHook, run_episode
+from fusebot.search.records import EpisodeResult
 from fusebot.sim.generate import GeneratedWorld
 from fusebot.sim.scenario import Scenario
 from fusebot.sim.truth import covering_objects, order_oracle_actions

@@ -10,7 +10,7 @@ from fusebot.bench.records import WALL_PARTS
 from fusebot.bench.report_orders import ORDERS_SUITE, orders_section
 from fusebot.bench.suites import SUITES, UNBURIABLE_TARGETS
 from fusebot.bench.summary import FAILURE_ACTIONS, PERCENTILES, percentiles
-from fusebot.search.episode import MOTION_PARTS
+from fusebot.search.timed_robot import MOTION_PARTS
 
 #: The paper's Tables I-III (10th, median, 90th percentile; success rate where given).
 PAPER_TABLE1 = {"FuseBot (Untagged)": (2, 3, 6, 0.95), "FuseBot (Tagged)": (2, 2, 5, 0.95),

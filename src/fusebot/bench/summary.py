@@ -12,7 +12,8 @@ import numpy as np
 from scipy.stats import binomtest
 
 from fusebot.bench.records import WALL_PARTS
-from fusebot.search.episode import MOTION_PARTS, EpisodeConfig
+from fusebot.search.episode import EpisodeConfig
+from fusebot.search.timed_robot import MOTION_PARTS
 
 #: The paper's percentiles (Tables I-III).
 PERCENTILES = (10, 50, 90)

@@ -239,7 +239,7 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 
 def _verdict(result) -> str:
-    """How an episode (an :class:`~fusebot.search.episode.EpisodeResult`) ended, in words."""
+    """How an episode (an :class:`~fusebot.search.records.EpisodeResult`) ended, in words."""
     found, wanted = sum(result.retrieved), len(result.retrieved)
     if result.success:
         return "retrieved the target" if wanted == 1 else f"retrieved all {wanted} targets"
