@@ -206,12 +206,14 @@ def test_summary_pairs_policies_and_penalizes_failures():
     records = [_record("a", 0, True, 2), _record("b", 0, True, 4, fallbacks=2),
                _record("a", 1, True, 3), _record("b", 1, False, 15),
                _record("a", 2, False, 15), _record("b", 2, False, 15)]  # fmt: skip
+    records[1]["result"]["motion_time_s"] = 21.0  # b's search of world 0 took 22 s, a's 11
     a = summarize(records)["s"]["all"]["a"]
     assert a["actions_penalized_mean"] == pytest.approx((2 + 3 + 15) / 3)
     assert a["actions_p50"] == pytest.approx(2.5)  # over successes only
     vs_b = a["paired"]["b"]
     assert (vs_b["n"], vs_b["only_this"], vs_b["only_other"], vs_b["both_solved"]) == (3, 1, 0, 1)
     assert vs_b["actions_ratio"] == pytest.approx(0.5) and vs_b["mcnemar_p"] == 1.0
+    assert vs_b["time_ratio"] == pytest.approx(0.5)  # on the world both solved
     b = summarize(records)["s"]["all"]["b"]
     assert b["fallback_share"] == pytest.approx(2 / 34)
     assert b["paired"]["a"]["actions_ratio"] == pytest.approx(2.0)

@@ -18,9 +18,9 @@ BASELINES = {"fusebot": "fusebot-in-turn", "expected-payoff": "expected-payoff-i
 TARGET_COLORS = ("tab:red", "tab:green", "tab:blue")
 ORDERS_HEAD = ("| group | policy | targets retrieved | orders done [95 % CI] | actions 10th / "
                "median / 90th pctl (orders done) | ÷ one after another [95 % CI] (both done) "
-               "| ÷ executed oracle, likewise | median time: episode / scan (s) | "
-               "median step (s) | n |\n"
-               "|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
+               "| ÷ executed oracle, likewise | time ÷ one after another, likewise | "
+               "median time: episode / scan (s) | median step (s) | n |\n"
+               "|---|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
 
 
 def orders_section(summary: dict, records: list[dict], out: Path) -> list[str]:
@@ -54,15 +54,18 @@ def _order_row(group: str, policy: str, s: dict) -> str:
     return (f"| {group} | {policy} | {s['targets_retrieved']} / {s['targets']} | "
             f"{s['success_rate']:.0%} [{lo:.0%}, {hi:.0%}] | {actions} | "
             f"{_ratio(s['paired'].get(BASELINES.get(policy, '')))} | "
-            f"{_ratio(s['paired'].get('oracle'))} | {time} | {step} | {s['n']} |")
+            f"{_ratio(s['paired'].get('oracle'))} | "
+            f"{_ratio(s['paired'].get(BASELINES.get(policy, '')), 'time')} | {time} | {step} | "
+            f"{s['n']} |")
 
 
-def _ratio(pair: dict | None) -> str:
-    """A paired action ratio with its interval and the worlds it is over; a dash without."""
-    if pair is None or pair["actions_ratio"] is None:
+def _ratio(pair: dict | None, what: str = "actions") -> str:
+    """A paired ratio of ``what`` (actions or time) with its interval and the worlds it is
+    over; a dash without."""
+    if pair is None or pair.get(f"{what}_ratio") is None:
         return "–"
-    lo, hi = pair["actions_ratio_ci95"]
-    return f"{pair['actions_ratio']:.2f} [{lo:.2f}, {hi:.2f}] ({pair['both_solved']})"
+    lo, hi = pair[f"{what}_ratio_ci95"]
+    return f"{pair[f'{what}_ratio']:.2f} [{lo:.2f}, {hi:.2f}] ({pair['both_solved']})"
 
 
 def _plot_order(records: list[dict], path: Path) -> bool:

@@ -191,8 +191,9 @@ def _policy_stats(rows: list[dict]) -> dict:
 
 def _paired(results: dict[str, dict[tuple, dict]], policy: str) -> dict[str, dict]:
     """``policy`` against every other policy of the cell, on the scenarios both ran: how
-    many each solved alone, McNemar's exact p, and ``policy``'s actions over the other's
-    on the scenarios both solved with its bootstrap 95 % interval."""
+    many each solved alone, McNemar's exact p, and ``policy``'s actions (and its search
+    and retrieval time) over the other's on the scenarios both solved, each with its
+    bootstrap 95 % interval."""
     mine = results[policy]
     out = {}
     for other, theirs in sorted(results.items()):
@@ -201,11 +202,14 @@ def _paired(results: dict[str, dict[tuple, dict]], policy: str) -> dict[str, dic
         common = sorted(mine.keys() & theirs.keys())
         only_mine = sum(mine[k]["success"] and not theirs[k]["success"] for k in common)
         only_theirs = sum(theirs[k]["success"] and not mine[k]["success"] for k in common)
-        pairs = [(mine[k]["n_actions"], theirs[k]["n_actions"]) for k in common
-                 if mine[k]["success"] and theirs[k]["success"]]  # fmt: skip
-        ratio, interval = paired_ratio(pairs)
+        both = [k for k in common if mine[k]["success"] and theirs[k]["success"]]
+        ratio, interval = paired_ratio([(mine[k]["n_actions"], theirs[k]["n_actions"])
+                                        for k in both])  # fmt: skip
+        time_ratio, time_interval = paired_ratio([(episode_time_s(mine[k]),
+                                                   episode_time_s(theirs[k])) for k in both])
         out[other] = {"n": len(common), "only_this": only_mine, "only_other": only_theirs,
                       "mcnemar_p": mcnemar_exact_p(only_mine, only_theirs),
-                      "both_solved": len(pairs), "actions_ratio": ratio,
-                      "actions_ratio_ci95": interval}  # fmt: skip
+                      "both_solved": len(both), "actions_ratio": ratio,
+                      "actions_ratio_ci95": interval, "time_ratio": time_ratio,
+                      "time_ratio_ci95": time_interval}  # fmt: skip
     return out
