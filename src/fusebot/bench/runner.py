@@ -9,8 +9,11 @@ cluster (``pip install fusebot[ray]``).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
+import signal
+import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -189,8 +192,9 @@ def _run_local(worlds: list[list[Job]], workers: int, run_id: str | None,
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     ctx = multiprocessing.get_context("spawn")  # fresh processes: no inherited GL context
-    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_leave_interrupts_to_parent)
-    futures = [pool.submit(run_world, w, run_id) for w in worlds]
+    with _workers_ignore_interrupts():
+        pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_ignore_interrupts)
+        futures = [pool.submit(run_world, w, run_id) for w in worlds]  # spawns the workers
     try:
         for f in as_completed(futures):
             yield f.result()
@@ -202,12 +206,28 @@ def _run_local(worlds: list[list[Job]], workers: int, run_id: str | None,
     pool.shutdown()
 
 
-def _leave_interrupts_to_parent() -> None:
-    """A worker ignores Ctrl-C (the terminal sends it to the whole process group): the
-    parent decides, and terminates the workers, so an interrupt prints no trace per
-    worker."""
-    import signal
+@contextlib.contextmanager
+def _workers_ignore_interrupts() -> Iterator[None]:
+    """Workers spawned inside it are born ignoring Ctrl-C: it is ignored here meanwhile,
+    an ignored signal stays ignored across exec, and Python then installs no
+    KeyboardInterrupt of its own. The terminal sends Ctrl-C to the whole process group;
+    the parent decides and terminates the workers, so an interrupt prints no trace per
+    worker, even one still importing (with only :func:`_ignore_interrupts`, run once a
+    worker has started, a Ctrl-C 3 s in on a loaded machine had a worker print a
+    traceback). Outside the main thread, where no handler can be set, it does nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
+
+def _ignore_interrupts() -> None:
+    """A worker's initializer: Ctrl-C is the parent's to handle (for a worker the pool
+    spawns later, to replace one that died)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
