@@ -172,8 +172,8 @@ def plan_layout(scenario: Scenario, rng: np.random.Generator) -> PileLayout:
     target_dir = rng.normal(size=2)
     target_dir /= np.linalg.norm(target_dir)
     offsets = np.zeros((len(kinds), 2))
-    ranks = rng.uniform(1.0, 2.0, size=len(kinds) - n_targets + 1)
-    ranks = np.concatenate([np.repeat(ranks[:1], n_targets), ranks[1:]])
+    ranks = np.zeros(len(kinds))  # every target's is set by its visibility below
+    ranks[n_targets - 1 :] = rng.uniform(1.0, 2.0, size=len(kinds) - n_targets + 1)  # as for one
     # A heap: drop points concentrate toward the pile center.
     offsets[n_targets:] = np.clip(rng.normal(scale=HEAP_SPREAD,
                                              size=(len(kinds) - n_targets, 2)), -0.9, 0.9)
