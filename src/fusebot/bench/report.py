@@ -7,7 +7,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from fusebot.bench.records import WALL_PARTS
-from fusebot.bench.report_orders import ORDERS_SUITE, orders_section
+from fusebot.bench.report_orders import ORDERS_SUITE, orders_section, ratio_text
 from fusebot.bench.suites import SUITES, UNBURIABLE_TARGETS
 from fusebot.bench.summary import FAILURE_ACTIONS, PERCENTILES, percentiles
 from fusebot.search.timed_robot import MOTION_PARTS
@@ -63,11 +63,8 @@ def _pair_text(pair: dict | None) -> str:
     """A paired comparison (:func:`fusebot.bench.summary._paired`'s) as the tables show it."""
     if pair is None or pair["n"] == 0:
         return "–"
-    ratio = "–"
-    if pair["actions_ratio"] is not None:
-        lo, hi = pair["actions_ratio_ci95"]
-        ratio = f"{pair['actions_ratio']:.2f} [{lo:.2f}, {hi:.2f}] ({pair['both_solved']})"
-    return f"{ratio}; {pair['only_this']} / {pair['only_other']}, p {pair['mcnemar_p']:.2g}"
+    return (f"{ratio_text(pair)}; {pair['only_this']} / {pair['only_other']}, "
+            f"p {pair['mcnemar_p']:.2g}")
 
 
 def _row(label: str, s: dict, paper: tuple | None, time: bool = False) -> str:

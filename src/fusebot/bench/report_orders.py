@@ -7,6 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from fusebot.bench.summary import PERCENTILES
+from fusebot.sim.catalog import TARGET_COLORS
 
 #: The suite this section reports.
 ORDERS_SUITE = "multi-target"
@@ -14,8 +15,6 @@ ORDERS_SUITE = "multi-target"
 ORDER_FIGURE = "multi_target_order.png"
 #: Each policy searching all targets at once, and its one-after-another baseline.
 BASELINES = {"fusebot": "fusebot-in-turn", "expected-payoff": "expected-payoff-in-turn"}
-#: The colors of the order's targets (``fusebot.sim.catalog.TARGET_COLORS``, by place).
-TARGET_COLORS = ("tab:red", "tab:green", "tab:blue")
 ORDERS_HEAD = ("| group | policy | targets retrieved | orders done [95 % CI] | actions 10th / "
                "median / 90th pctl (orders done) | ÷ one after another [95 % CI] (both done) "
                "| ÷ executed oracle, likewise | time ÷ one after another, likewise | "
@@ -53,15 +52,15 @@ def _order_row(group: str, policy: str, s: dict) -> str:
     time = "–" if s["time_p50_s"] is None else f"{s['time_p50_s']:.0f} / {parts['scan']:.0f}"
     return (f"| {group} | {policy} | {s['targets_retrieved']} / {s['targets']} | "
             f"{s['success_rate']:.0%} [{lo:.0%}, {hi:.0%}] | {actions} | "
-            f"{_ratio(s['paired'].get(BASELINES.get(policy, '')))} | "
-            f"{_ratio(s['paired'].get('oracle'))} | "
-            f"{_ratio(s['paired'].get(BASELINES.get(policy, '')), 'time')} | {time} | {step} | "
+            f"{ratio_text(s['paired'].get(BASELINES.get(policy, '')))} | "
+            f"{ratio_text(s['paired'].get('oracle'))} | "
+            f"{ratio_text(s['paired'].get(BASELINES.get(policy, '')), 'time')} | {time} | {step} | "
             f"{s['n']} |")
 
 
-def _ratio(pair: dict | None, what: str = "actions") -> str:
-    """A paired ratio of ``what`` (actions or time) with its interval and the worlds it is
-    over; a dash without."""
+def ratio_text(pair: dict | None, what: str = "actions") -> str:
+    """A paired ratio of ``what`` (actions or time; :func:`fusebot.bench.summary._paired`'s)
+    with its interval and the worlds it is over; a dash without."""
     if pair is None or pair.get(f"{what}_ratio") is None:
         return "–"
     lo, hi = pair[f"{what}_ratio_ci95"]
@@ -92,7 +91,7 @@ def _plot_order(records: list[dict], path: Path) -> bool:
         result = worlds[key][policy]["result"]
         for action in result["actions"]:
             served = action.get("truth", {}).get("served") or []
-            color = TARGET_COLORS[served[0] % len(TARGET_COLORS)] if served else "0.6"
+            color = TARGET_COLORS[served[0]][1][:3] if served else "0.6"  # the world's
             x = action["index"]
             ax.scatter(x, row, s=140, marker="s", edgecolors=color, linewidths=2,
                        facecolors=color if action["holding"] else "none")  # fmt: skip

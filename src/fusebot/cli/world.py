@@ -137,9 +137,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     with console.status(f"{scenario.name} seed {scenario.seed}: build, scan, map, search"):
         result = run_sim_episode(scenario, policy, config, on_step=on_step,
                                  truth_hook=remember_truth, wrap_robot=wrap)  # fmt: skip
-    if recorder is not None:
-        recorder.close()
-        console.print(f"wrote {args.rrd} (Rerun: rerun {args.rrd})")
+    _close_recording(console, recorder, args.rrd)
     (out / "episode.json").write_text(json.dumps(result.to_json(), indent=2))
     verdict = _verdict(result)
     console.print(f"{verdict} in {result.n_actions} actions (oracle count "
@@ -197,8 +195,7 @@ def cmd_map(args: argparse.Namespace) -> int:
         console.print(f"wrote {write_octomap(mapping.visual, args.octomap)} (OctoMap)")
     if recorder is not None:
         _record_mapping(recorder, mapping)
-        recorder.close()
-        console.print(f"wrote {args.rrd} (Rerun: rerun {args.rrd})")
+    _close_recording(console, recorder, args.rrd)
     console.print(f"{len(scan.frames)} frames, {len(scan.reads)} RF reads, "
                   f"{len(mapping.localization.estimates)} tags heard, {len(tags)} kernels; "
                   f"scan + map in {elapsed:.2f} s")  # fmt: skip
@@ -255,6 +252,13 @@ def _recorder(path: str | None):
     from fusebot.adapters.rerun_recording import RerunRecorder
 
     return RerunRecorder(path)
+
+
+def _close_recording(console, recorder, path: str | None) -> None:
+    """Close the Rerun recorder writing to ``path`` and say so (nothing without one)."""
+    if recorder is not None:
+        recorder.close()
+        console.print(f"wrote {path} (Rerun: rerun {path})")
 
 
 def _recording_robot(robot, recorder):
