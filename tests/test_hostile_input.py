@@ -263,6 +263,7 @@ def test_a_report_over_any_records_is_written_or_refused_in_one_line(tmp_path_fa
             target[key] = value
     lines = [json.dumps(r) for r in records] + junk
     (folder / "episodes.jsonl").write_text("\n".join(lines) + "\n")
+    capsys.readouterr()  # what an earlier example printed is not this one's
     code = main(["report", str(folder)])
     err = capsys.readouterr().err
     if code == 2:

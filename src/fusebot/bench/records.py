@@ -22,6 +22,8 @@ RECORD_FIELDS = {"key": "name", "suite": "name", "seed": "int", "group": "name",
                  "index": "int", "policy": "name", "error": "str?", "result": "dict?"}
 RESULT_FIELDS = {"success": "bool", "n_actions": "int", "oracle_actions": "int?",
                  "motion_time_s": "number", "planning_time_s": "number", "actions": "list"}
+#: What each of a result's actions holds for a summary and the orders picture.
+ACTION_FIELDS = {"index": "int", "kind": "name", "holding": "bool", "planning_time_s": "number"}
 
 
 def read_records(path: Path) -> list[dict]:
@@ -79,8 +81,8 @@ def _episode_problem(value: object) -> str | None:
         if missing:
             return f"its result has no {missing[0]!r}"
         problem = _mistyped(value["result"], RESULT_FIELDS, "result.")
-        if problem is None and not all(isinstance(a, dict) for a in value["result"]["actions"]):
-            problem = "result.actions holds something that is not an action"
+        if problem is None:
+            problem = _actions_problem(value["result"]["actions"])
         parts = value["result"].get("motion_parts_s", {})
         if problem is None and not (isinstance(parts, dict)
                                     and all(_is(v, "number") for v in parts.values())):
@@ -88,6 +90,20 @@ def _episode_problem(value: object) -> str | None:
         if problem is None:
             problem = _cost_problem(value)
     return problem
+
+
+def _actions_problem(actions: list) -> str | None:
+    """What is wrong with the first faulty one of a result's ``actions``, or None."""
+    for number, action in enumerate(actions):
+        if not isinstance(action, dict):
+            return f"result.actions[{number}] is not an action"
+        missing = [k for k in ACTION_FIELDS if k not in action]
+        if missing:
+            return f"result.actions[{number}] has no {missing[0]!r}"
+        problem = _mistyped(action, ACTION_FIELDS, f"result.actions[{number}].")
+        if problem is not None:
+            return problem
+    return None
 
 
 def _cost_problem(record: dict) -> str | None:
