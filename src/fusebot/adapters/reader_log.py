@@ -29,8 +29,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation, Slerp
+from scipy.spatial.transform import Rotation
 
+from fusebot.geometry import PoseLog
 from fusebot.robot import RFIDReads
 
 #: The FCC channel table (ChannelIndex 1 ... 50), Hz.
@@ -71,37 +72,6 @@ READER_UNITS: dict[str, ReaderUnits] = {
     "thingmagic": ReaderUnits(1e-3, np.pi / 180, np.pi, 1.0, 1e3, None, 1),
     "si": ReaderUnits(1.0, 1.0, 2 * np.pi, 1.0, 1.0, None, 0),
 }
-
-
-@dataclass(frozen=True)
-class PoseLog:
-    """The antenna's (or the tool's) poses over time.
-
-    Attributes:
-        time_s: (P,) increasing timestamps, seconds.
-        position_m: (P, 3) world positions.
-        rotation: the tool's orientations at those times, or None (positions are the
-            antenna's own).
-    """
-
-    time_s: np.ndarray
-    position_m: np.ndarray
-    rotation: Rotation | None = None
-
-    def antenna_at(self, time_s: np.ndarray, offset_m=None) -> tuple[np.ndarray, np.ndarray]:
-        """((N, 3) antenna positions at ``time_s`` (N,), (N,) bool inside the log's span):
-        the position interpolated, plus the tool-frame ``offset_m`` (3,) rotated by the
-        interpolated orientation when given (it needs orientations)."""
-        t = np.asarray(time_s, float)
-        inside = (t >= self.time_s[0]) & (t <= self.time_s[-1])
-        tc = np.clip(t, self.time_s[0], self.time_s[-1])
-        pos = np.column_stack([np.interp(tc, self.time_s, self.position_m[:, i])
-                               for i in range(3)])  # fmt: skip
-        if offset_m is not None:
-            if self.rotation is None:
-                raise ValueError("antenna offset: the pose log has no orientations (qx..qw)")
-            pos = pos + Slerp(self.time_s, self.rotation)(tc).apply(np.asarray(offset_m, float))
-        return pos, inside
 
 
 def read_pose_log(path: str | Path) -> PoseLog:

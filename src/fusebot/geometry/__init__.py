@@ -2,6 +2,7 @@
 
 from fusebot.geometry.camera import CameraIntrinsics, D415_640x480, points_from_depth
 from fusebot.geometry.frames import check_pose, pose_look_down
+from fusebot.geometry.pose_log import PoseLog
 from fusebot.geometry.voxels import VoxelGrid
 from fusebot.geometry.workspace import SCAN_HEIGHT_M, Workspace, sample_polyline, square_scan_poses
 
@@ -9,6 +10,7 @@ __all__ = [
     "SCAN_HEIGHT_M",
     "D415_640x480",
     "CameraIntrinsics",
+    "PoseLog",
     "VoxelGrid",
     "Workspace",
     "check_pose",

@@ -141,6 +141,11 @@ class SimRobot:
     def motion_time_s(self) -> float:
         return self._motion_time_s
 
+    @property
+    def camera_pose(self) -> np.ndarray:
+        """(4, 4) where the camera is now (the last pose it was moved to)."""
+        return self._T_world_cam.copy()
+
     def move_camera(self, T_world_cam: np.ndarray) -> None:
         """Move, the reader listening all along (its slots timed by the motion model)."""
         T = check_pose(T_world_cam, "T_world_cam")

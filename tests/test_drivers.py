@@ -1,0 +1,143 @@
+"""The drivers against the real SDKs: sllurp's LLRP client talking to a reader emulator
+whose every message goes through pyllrp's codec, over TCP on loopback."""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import time
+
+import numpy as np
+import pytest
+
+from fusebot.drivers.llrp import LLRPReader, ReaderSettings
+from fusebot.drivers.llrp_emulator import LLRPEmulator, TagReport, reports_of
+from fusebot.robot import RFIDReads
+
+EPCS = ("E200" + "A1" * 10, "E200" + "B2" * 10)
+
+
+def _reports(n: int, start_us: int = 1_000_000) -> list[TagReport]:
+    """``n`` reads of two tags, 10 ms apart, over the FCC channels."""
+    return [TagReport(EPCS[i % 2], 1, 1 + i % 50, (37 * i) % 4096, -5000 - i, start_us + 10_000 * i)
+            for i in range(n)]  # fmt: skip
+
+
+def _wait_for(reader: LLRPReader, n: int, timeout_s: float = 10.0) -> RFIDReads:
+    """The reads until ``n`` have arrived (or the time is up)."""
+    batches, end = [], time.monotonic() + timeout_s
+    while sum(map(len, batches)) < n and time.monotonic() < end:
+        reader.wait_quiet(0.05, 1.0)
+        batches.append(reader.reads())
+    return RFIDReads.concatenate(batches)
+
+
+@pytest.fixture
+def rig():
+    with LLRPEmulator() as emulator:
+        host, port = emulator.address
+        with LLRPReader(ReaderSettings(host, port, timeout_s=5.0)) as reader:
+            yield emulator, reader
+
+
+def test_the_reader_turns_each_report_into_a_read_in_si_units(rig):
+    """What the emulator reports (pyllrp-encoded) arrives through sllurp as reads in SI
+    units: EPC, port, the hop table's frequency, phase over 2 pi, dBm, seconds."""
+    emulator, reader = rig
+    emulator.emit(_reports(40))
+    reads = _wait_for(reader, 40)
+    assert len(reads) == 40 and reader.counts.malformed == 0
+    assert set(reads.epc) == set(EPCS)
+    i = np.arange(40)
+    np.testing.assert_allclose(reads.frequency_hz, 902.75e6 + 0.5e6 * (i % 50))
+    np.testing.assert_allclose(reads.phase_rad, (37 * i % 4096) * 2 * np.pi / 4096)
+    np.testing.assert_allclose(reads.rssi_dbm, (-5000 - i) / 100)
+    np.testing.assert_allclose(reads.timestamp_s, 1.0 + 0.01 * i)
+    assert np.all(reads.antenna_port == 0) and np.all(np.isnan(reads.antenna_m))
+
+
+def test_a_dropped_connection_is_reconnected_and_no_read_is_lost(rig):
+    """The reader's connection is cut mid-stream; what it reports while cut is held and
+    arrives once the client has reconnected and started the inventory again."""
+    emulator, reader = rig
+    reports = _reports(60)
+    emulator.emit(reports[:20])
+    before = _wait_for(reader, 20)
+    emulator.drop_connection()
+    emulator.emit(reports[20:])
+    after = _wait_for(reader, 40)
+    assert emulator.connections == 2 and reader.counts.connections == 2
+    got = RFIDReads.concatenate([before, after])
+    np.testing.assert_allclose(np.sort(got.timestamp_s), 1.0 + 0.01 * np.arange(60))
+
+
+def test_a_malformed_report_is_one_line_and_the_others_are_kept(rig, caplog):
+    """Reports the reader cannot mean (a channel outside the hop table, no phase): each
+    kind is logged in one line naming the field, counted, and the reads around them kept."""
+    from pyllrp import pyllrp as llrp
+
+    emulator, reader = rig
+    good = _reports(10)
+    bad_channel = [TagReport(EPCS[0], 1, 77, 0, -5000, 2_000_000 + k) for k in range(3)]
+    no_phase = llrp.RO_ACCESS_REPORT_Message(Parameters=[llrp.TagReportData_Parameter(Parameters=[
+        llrp.EPC_96_Parameter(EPC=int(EPCS[1], 16)), llrp.AntennaID_Parameter(AntennaID=1),
+        llrp.ChannelIndex_Parameter(ChannelIndex=3),
+        llrp.FirstSeenTimestampUTC_Parameter(Microseconds=3_000_000)])])  # fmt: skip
+    with caplog.at_level(logging.WARNING, logger="fusebot.drivers.llrp"):
+        emulator.emit(good[:5] + bad_channel)
+        emulator.send_raw(llrp.PackMessage(no_phase).tobytes())
+        emulator.emit(good[5:])
+        reads = _wait_for(reader, 10)
+        time.sleep(0.2)
+    assert len(reads) == 10 and reader.counts.malformed == 4
+    lines = [r.getMessage() for r in caplog.records if r.name == "fusebot.drivers.llrp"]
+    assert len(lines) == 2, lines
+    assert "ChannelIndex" in lines[0] and "ImpinjRFPhaseAngle" in lines[1], lines
+
+
+def test_reports_of_the_world_round_trip_to_its_reads():
+    """The world's reads, through the reader's units and back: equal to the reader's
+    steps (phase 2 pi / 4096, RSSI 0.01 dB, time 1 us); a frequency off the table refused."""
+    n = 50
+    rng = np.random.default_rng(0)
+    reads = RFIDReads(np.array([EPCS[0]] * n), np.zeros((n, 3)), 902.75e6 + 0.5e6 * np.arange(n),
+                      rng.uniform(0, 2 * np.pi, n), rng.uniform(-70, -30, n),
+                      np.sort(rng.uniform(0, 10, n)))  # fmt: skip
+    reports = reports_of(reads)
+    phase = np.array([r.phase for r in reports]) * 2 * np.pi / 4096
+    assert np.max(np.abs(np.angle(np.exp(1j * (phase - reads.phase_rad))))) <= np.pi / 4096
+    assert [r.channel_index for r in reports] == list(range(1, n + 1))
+    off = RFIDReads(reads.epc[:1], reads.antenna_m[:1], np.array([903.1e6]), reads.phase_rad[:1],
+                    reads.rssi_dbm[:1])  # fmt: skip
+    with pytest.raises(ValueError, match="frequency_hz"):
+        reports_of(off)
+
+
+def test_an_episode_over_the_drivers_matches_the_episode_in_process():
+    """The world's arm, its camera, and its RF channel reported by the emulated reader
+    over TCP and read by the LLRP driver: the same grasps and outcome as the episode that
+    calls the world directly (the reads differ only by the reader's rounding)."""
+    from fusebot.bench.episode import run_sim_episode
+    from fusebot.bench.loopback import loopback_robot
+    from fusebot.sim.generate import generate_world
+    from fusebot.sim.scenario import Scenario
+
+    scenario = Scenario(workspace_size_m=(0.6, 0.6), piles=1, distractors=10,
+                        tagged_distractors=3, target="toy_block",
+                        target_visibility="occluded", seed=5)  # fmt: skip
+    built = generate_world(scenario)
+    direct = run_sim_episode(scenario, "fusebot", built=built)
+    rigs = []
+    with contextlib.ExitStack() as stack:
+        def parts(robot):
+            rigs.append(stack.enter_context(loopback_robot(robot)))
+            return rigs[-1]
+
+        driven = run_sim_episode(scenario, "fusebot", built=built, wrap_robot=parts)
+    assert direct.success and driven.success
+    assert [a.kind for a in driven.actions] == [a.kind for a in direct.actions]
+    np.testing.assert_allclose([a.position_m for a in driven.actions],
+                               [a.position_m for a in direct.actions], atol=0.005)  # fmt: skip
+    reader = rigs[0].reader
+    assert reader.counts.reads > 1000 and reader.counts.malformed == 0
+    assert rigs[0].dropped_reads == 0
