@@ -113,10 +113,11 @@ def test_reports_of_the_world_round_trip_to_its_reads():
         reports_of(off)
 
 
-def test_an_episode_over_the_drivers_matches_the_episode_in_process():
-    """The world's arm, its camera, and its RF channel reported by the emulated reader
-    over TCP and read by the LLRP driver: the same grasps and outcome as the episode that
-    calls the world directly (the reads differ only by the reader's rounding)."""
+def test_an_episode_over_the_drivers_matches_the_episode_in_process(tmp_path):
+    """The world's arm; its camera's renders through the RealSense SDK (a software device,
+    recorded); its RF channel reported by the emulated reader over TCP to the LLRP driver:
+    the same grasps lift the same items as in the episode that calls the world directly.
+    (The points differ by the sensors' rounding: depth in 1 mm units, phase in 4096 steps.)"""
     from fusebot.bench.episode import run_sim_episode
     from fusebot.bench.loopback import loopback_robot
     from fusebot.sim.generate import generate_world
@@ -130,14 +131,88 @@ def test_an_episode_over_the_drivers_matches_the_episode_in_process():
     rigs = []
     with contextlib.ExitStack() as stack:
         def parts(robot):
-            rigs.append(stack.enter_context(loopback_robot(robot)))
+            rigs.append(stack.enter_context(loopback_robot(robot, tmp_path / "camera.db3")))
             return rigs[-1]
 
         driven = run_sim_episode(scenario, "fusebot", built=built, wrap_robot=parts)
-    assert direct.success and driven.success
-    assert [a.kind for a in driven.actions] == [a.kind for a in direct.actions]
+    assert direct.success and driven.success and direct.n_actions == driven.n_actions
+    assert [(a.kind, a.lifted) for a in driven.actions] == [(a.kind, a.lifted)
+                                                            for a in direct.actions]
     np.testing.assert_allclose([a.position_m for a in driven.actions],
-                               [a.position_m for a in direct.actions], atol=0.005)  # fmt: skip
+                               [a.position_m for a in direct.actions], atol=0.03)  # fmt: skip
     reader = rigs[0].reader
     assert reader.counts.reads > 1000 and reader.counts.malformed == 0
     assert rigs[0].dropped_reads == 0
+    assert (tmp_path / "camera.db3").stat().st_size > 100_000
+
+
+def test_world_frames_through_the_sdk_and_its_recording_come_back_in_meters(tmp_path):
+    """A world render streamed through the SDK's software device, recorded to a .db3 and
+    played back: the colour exactly, the depth to its 1 mm unit, no return (NaN) kept,
+    the intrinsics unchanged."""
+    from fusebot.drivers.realsense import RealSenseCamera, SoftwareRealSense
+    from fusebot.sim.robot import SimRobot
+    from fusebot.sim.scenario import Scenario
+
+    scenario = Scenario(workspace_size_m=(0.6, 0.6), piles=1, distractors=10, seed=2)
+    with SimRobot(scenario) as robot:
+        frames = [robot.capture() for _ in range(3)]
+    frames[0].depth_m[:10, :10] = np.nan
+    device = SoftwareRealSense(frames[0].intrinsics)
+    live = []
+    with RealSenseCamera(software=device, record_to=tmp_path / "scan.db3", timeout_s=0.5) as cam:
+        assert cam.intrinsics == frames[0].intrinsics
+        for frame in frames:
+            taken = None
+            while taken is None:
+                device.push(frame.rgb, frame.depth_m)
+                taken = cam.frames(0.5)
+            live.append(taken)
+    played = []
+    with RealSenseCamera(playback=tmp_path / "scan.db3", timeout_s=1.0) as cam:
+        assert cam.intrinsics == frames[0].intrinsics
+        while (taken := cam.frames(1.0)) is not None:
+            played.append(taken)
+    assert len(played) >= len(frames)
+    for frame, taken, again in zip(frames, live, played[-3:], strict=True):
+        for got in (taken, again):
+            np.testing.assert_array_equal(got.rgb, frame.rgb)
+            assert np.array_equal(np.isnan(got.depth_m), np.isnan(frame.depth_m))
+            assert np.nanmax(np.abs(got.depth_m - frame.depth_m)) <= 0.0005 + 1e-6
+
+
+RIG = """
+[workspace]
+x_m = [-0.4, 0.4]
+y_m = [-0.3, 0.3]
+
+[camera_in_tool]
+position_m = [0.0, 0.0, 0.08]
+quaternion_xyzw = [0.0, 0.0, 0.7071068, 0.7071068]
+
+[antenna]
+position_in_tool_m = [0.06, 0.0, 0.08]
+
+[clocks]
+reader_to_arm_s = -1.5
+"""
+
+
+def test_a_rig_file_gives_the_hand_eye_transform_and_bad_fields_are_named(tmp_path):
+    from fusebot.drivers.rig_file import load_rig
+
+    path = tmp_path / "rig.toml"
+    path.write_text(RIG)
+    workspace, cal = load_rig(path)
+    assert workspace.size_m == pytest.approx((0.8, 0.6))
+    np.testing.assert_allclose(cal.T_tool_cam[:3, :3] @ [1, 0, 0], [0, 1, 0], atol=1e-6)
+    np.testing.assert_allclose(cal.T_tool_cam[:3, 3], [0, 0, 0.08])
+    assert cal.clock_offset_s == -1.5 and cal.quiet_s == 0.1
+    for old, new, field in [("0.7071068, 0.7071068]", "0.5, 0.5]", "quaternion_xyzw"),
+                            ("x_m = [-0.4, 0.4]", "x_m = [0.4, -0.4]", "workspace.x_m"),
+                            ("reader_to_arm_s = -1.5", "reader_to_arm_s = nan", "reader_to_arm"),
+                            ("[antenna]", "[antena]", "antenna")]:  # fmt: skip
+        path.write_text(RIG.replace(old, new))
+        with pytest.raises(ValueError, match=field) as err:
+            load_rig(path)
+        assert "\n" not in str(err.value)

@@ -45,7 +45,8 @@ from fusebot.sim.motion import MotionModel
 from fusebot.sim.reader import DEFAULT_READER, READERS, ReaderModel
 from fusebot.sim.rf_channel import ChannelConfig
 from fusebot.sim.robot import SimRobot
-from fusebot.sim.scenario import Scenario, first_error
+from fusebot.sim.scenario import Scenario
+from fusebot.validation import first_error
 
 
 class ConfigError(ValueError):

@@ -51,6 +51,21 @@ class Arm(Protocol):
         ...
 
 
+@dataclass(frozen=True)
+class CameraFrame:
+    """One colour frame with its aligned depth.
+
+    Attributes:
+        rgb: (H, W, 3) uint8 colour.
+        depth_m: (H, W) float32 depth along the optical axis, meters; NaN for no return.
+        timestamp_s: the frame's timestamp on the camera's clock, seconds.
+    """
+
+    rgb: np.ndarray
+    depth_m: np.ndarray
+    timestamp_s: float
+
+
 @runtime_checkable
 class Camera(Protocol):
     """A wrist RGB-D camera, depth aligned to colour."""
@@ -60,8 +75,8 @@ class Camera(Protocol):
         """Pinhole intrinsics shared by colour and aligned depth (OpenCV convention)."""
         ...
 
-    def capture(self) -> tuple[np.ndarray, np.ndarray]:
-        """((H, W, 3) uint8 colour, (H, W) float32 depth in meters, NaN for no return)."""
+    def capture(self) -> CameraFrame:
+        """A frame of the camera's view now."""
         ...
 
 
@@ -139,9 +154,9 @@ class PartsRobot:
         self.arm.move_tool(check_pose(T_world_cam, "T_world_cam") @ self._T_cam_tool)
 
     def capture(self) -> RGBDFrame:
-        rgb, depth = self.camera.capture()
+        frame = self.camera.capture()
         T_world_cam = self.arm.tool_pose() @ self.calibration.T_tool_cam
-        return RGBDFrame(rgb=rgb, depth_m=depth, T_world_cam=T_world_cam,
+        return RGBDFrame(rgb=frame.rgb, depth_m=frame.depth_m, T_world_cam=T_world_cam,
                          intrinsics=self.camera.intrinsics)  # fmt: skip
 
     def read_rfid(self) -> RFIDReads:

@@ -1,4 +1,4 @@
-"""The simulated robot as parts: its arm and its camera, for a robot made of drivers
+"""The simulated robot's arm as a part, for a robot made of drivers
 (:class:`fusebot.drivers.parts.PartsRobot`) that talks to the world as to a real rig.
 
 The arm's moves run the world's RF channel as :meth:`SimRobot.move_camera` does, and hand
@@ -14,7 +14,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from fusebot.geometry import CameraIntrinsics, PoseLog, check_pose
+from fusebot.geometry import PoseLog, check_pose
 from fusebot.robot import GraspCommand, GraspFeedback, RFIDReads
 from fusebot.sim.robot import ANTENNA_IN_CAMERA_M, SimRobot
 
@@ -66,18 +66,3 @@ class SimArm:
 
     def grasp(self, command: GraspCommand) -> GraspFeedback:
         return self._robot.grasp(command)
-
-
-class SimCamera:
-    """The world's wrist camera (:class:`fusebot.drivers.parts.Camera`)."""
-
-    def __init__(self, robot: SimRobot) -> None:
-        self._robot = robot
-
-    @property
-    def intrinsics(self) -> CameraIntrinsics:
-        return self._robot.intrinsics
-
-    def capture(self) -> tuple[np.ndarray, np.ndarray]:
-        frame = self._robot.capture()
-        return frame.rgb, frame.depth_m

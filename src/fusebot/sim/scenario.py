@@ -18,6 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from fusebot.geometry import Workspace
 from fusebot.sim.catalog import CATALOG
+from fusebot.validation import first_error
 
 #: A pile of n objects is spawned in a disc of area sum(footprints) / PILE_LAYERS: about
 #: how many layers deep the settled pile ends up.
@@ -177,17 +178,6 @@ class Scenario(BaseModel):
 def pile_radius_m(total_footprint_m2: float) -> float:
     """Radius of the disc a pile of items with this total footprint is spawned over."""
     return max(0.07, float(np.sqrt(total_footprint_m2 / (np.pi * PILE_LAYERS))))
-
-
-def first_error(err: ValidationError) -> str:
-    """The first error pydantic found, in one line: ``field.path: message``."""
-    e = err.errors()[0]
-    msg = e["msg"].removeprefix("Value error, ")
-    if e["type"] == "extra_forbidden":
-        msg = "unknown field"
-    if not e["loc"]:  # a model-level check: its message already starts with the field
-        return msg
-    return f"{'.'.join(str(p) for p in e['loc'])}: {msg}"
 
 
 def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
