@@ -38,6 +38,7 @@ coordinates), :mod:`fusebot.rf.estimate` (what an estimate says) and
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
@@ -65,6 +66,35 @@ AT_BOUNDS_M = 1e-3
 #: than PEAK_SEPARATION_M from it, makes the estimate ambiguous.
 RIVAL_COST_RATIO = 1.1
 PEAK_SEPARATION_M = 0.05
+
+
+@dataclass(frozen=True)
+class TagFit:
+    """A tag's estimate with the model parameters it came from, to start a later fit.
+
+    Attributes:
+        estimate: what the reads say of the tag.
+        x: (3,) the fitted position, or (4,) with the table's parameter; None when the
+            reads gave no fit.
+        rival: whether another hologram peak fitted nearly as well (the estimate is then
+            ambiguous, whatever its covariance).
+    """
+
+    estimate: TagEstimate
+    x: np.ndarray | None = None
+    rival: bool = False
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """A tag's reads, ready for the phase model (see :func:`residuals` for ``args``)."""
+
+    args: tuple
+    k: np.ndarray
+    lower_m: np.ndarray
+    top_m: np.ndarray
+    bounds: tuple[np.ndarray, np.ndarray]
+    table: object
 
 
 def localize_tag(
@@ -95,7 +125,78 @@ def localize_tag(
     Raises:
         ValueError: malformed input (wrong shapes, NaN or inf, no reads), naming the argument.
     """
+    return fit_tag(antenna_m, frequency_hz, phase_rad, volume, epc, config, overburden,
+                   offset_group).estimate  # fmt: skip
+
+
+def fit_tag(antenna_m, frequency_hz, phase_rad, volume: SearchVolume, epc: str = "",
+            config: LocalizerConfig | None = None, overburden: ExcessModel | None = None,
+            offset_group: np.ndarray | None = None) -> TagFit:  # fmt: skip
+    """:func:`localize_tag`, with the fit's parameters (to start :func:`refit_tag`)."""
     cfg = config or LocalizerConfig()
+    problem = _problem(antenna_m, frequency_hz, phase_rad, volume, epc, cfg, overburden,
+                       offset_group)  # fmt: skip
+    if isinstance(problem, TagEstimate):
+        return TagFit(problem)
+    a, f, phasor, channel, n_groups, table, excess, m = problem.args
+    lo, top = problem.lower_m, problem.top_m
+    axes = [np.arange(lo[i], top[i] + 1e-9, cfg.coarse_step_m) for i in range(3)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
+    sub = np.linspace(0, len(a) - 1, min(len(a), cfg.coarse_max_reads)).astype(int)
+    k = problem.k
+    holo = hologram(grid.reshape(-1, 3), a[sub], k[sub], phasor[sub], channel[sub], n_groups)
+    holo = holo.reshape(grid.shape[:3])
+    peaks = np.flatnonzero((holo == ndimage.maximum_filter(holo, size=3)).ravel())
+    peaks = peaks[np.argsort(holo.ravel()[peaks])[::-1][: cfg.n_peaks]]
+
+    # Free-space fits, then the final channel model, screened on the hologram's reads; the
+    # two best candidates are refined on all reads.
+    few = (a[sub], f[sub], phasor[sub], channel[sub], n_groups)
+    hi = np.asarray(volume.upper_m)
+    seeds = sorted((refine((*few, None, None, m), grid.reshape(-1, 3)[idx], lo, hi, cfg)
+                    for idx in peaks), key=lambda ft: ft.cost)[:2]  # fmt: skip
+    starts = [ft.x for ft in seeds]
+    if table is not None:
+        g0 = cfg.table_bounds()[0]
+        starts = [np.append(x, g0) for x in starts]
+        starts += [np.r_[starts[0][:2], max(starts[0][2] - dz, lo[2]), g0]
+                   for dz in cfg.lower_restarts_m]  # fmt: skip
+    few_excess = None if overburden is None else excess_fn(overburden, a[sub])
+    candidates = sorted((refine((*few, table, few_excess, m), x0, *problem.bounds, cfg)
+                         for x0 in starts), key=lambda ft: ft.cost)[:2]  # fmt: skip
+    fits = sorted((refine(problem.args, ft.x, *problem.bounds, cfg) for ft in candidates),
+                  key=lambda ft: ft.cost)  # fmt: skip
+    best = fits[0]
+    rival = any(
+        fit.cost <= RIVAL_COST_RATIO * best.cost
+        and np.linalg.norm(fit.x[:3] - best.x[:3]) > PEAK_SEPARATION_M
+        for fit in fits[1:]
+    )
+    return _tag_fit(problem, best, rival, volume, epc, cfg)
+
+
+def refit_tag(antenna_m, frequency_hz, phase_rad, volume: SearchVolume, start: TagFit,
+              epc: str = "", config: LocalizerConfig | None = None,
+              overburden: ExcessModel | None = None,
+              offset_group: np.ndarray | None = None) -> TagFit:  # fmt: skip
+    """The tag's fit on (more) reads, started from an earlier fit ``start`` of the same tag:
+    one robust fit on all reads, no coarse search, and its rival peaks as ``start``'s (for
+    reads that grow a little at a time; :func:`fit_tag` looks afresh). Arguments as
+    :func:`localize_tag`'s."""
+    cfg = config or LocalizerConfig()
+    problem = _problem(antenna_m, frequency_hz, phase_rad, volume, epc, cfg, overburden,
+                       offset_group)  # fmt: skip
+    if isinstance(problem, TagEstimate) or start.x is None:
+        return fit_tag(antenna_m, frequency_hz, phase_rad, volume, epc, cfg, overburden,
+                       offset_group)  # fmt: skip
+    best = refine(problem.args, start.x, *problem.bounds, cfg)
+    return _tag_fit(problem, best, start.rival, volume, epc, cfg)
+
+
+def _problem(antenna_m, frequency_hz, phase_rad, volume: SearchVolume, epc: str,
+             cfg: LocalizerConfig, overburden: ExcessModel | None,
+             offset_group: np.ndarray | None) -> _Problem | TagEstimate:  # fmt: skip
+    """The reads checked and set up for the model, or the estimate of too few of them."""
     a, f, th = check_reads(antenna_m, frequency_hz, phase_rad)
     aperture = float(np.linalg.norm(a.max(axis=0) - a.min(axis=0)))
     if len(a) < MIN_READS or aperture < MIN_APERTURE_M:
@@ -110,62 +211,39 @@ def localize_tag(
     channel = channel.ravel()
     n_groups = int(channel.max()) + 1
     m = cfg.harmonic
-    k = m * 4 * np.pi * f / C_M_S
-    phasor = np.exp(1j * m * th)
-
     lo, hi = np.asarray(volume.lower_m), np.asarray(volume.upper_m)
     top = hi.copy()
     if overburden is not None:  # the tag is in the pile: search no higher than its top
         top[2] = max(min(hi[2], overburden.top_m + cfg.coarse_step_m), lo[2])
-    axes = [np.arange(lo[i], top[i] + 1e-9, cfg.coarse_step_m) for i in range(3)]
-    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
-    sub = np.linspace(0, len(a) - 1, min(len(a), cfg.coarse_max_reads)).astype(int)
-    holo = hologram(grid.reshape(-1, 3), a[sub], k[sub], phasor[sub], channel[sub], n_groups)
-    holo = holo.reshape(grid.shape[:3])
-    peaks = np.flatnonzero((holo == ndimage.maximum_filter(holo, size=3)).ravel())
-    peaks = peaks[np.argsort(holo.ravel()[peaks])[::-1][: cfg.n_peaks]]
-
-    # Free-space fits, then the final channel model, screened on the hologram's reads; the
-    # two best candidates are refined on all reads.
-    few = (a[sub], f[sub], phasor[sub], channel[sub], n_groups)
-    seeds = sorted((refine((*few, None, None, m), grid.reshape(-1, 3)[idx], lo, hi, cfg)
-                    for idx in peaks), key=lambda ft: ft.cost)[:2]  # fmt: skip
-    starts, bounds = [ft.x for ft in seeds], (lo, hi)
     table = cfg.table()
-    if table is not None:
-        # The table's permittivity or reflection coefficient is fitted within its range.
-        g0, g_low, g_high = cfg.table_bounds()
-        starts = [np.append(x, g0) for x in starts]
-        starts += [np.r_[starts[0][:2], max(starts[0][2] - dz, lo[2]), g0]
-                   for dz in cfg.lower_restarts_m]  # fmt: skip
+    bounds = (lo, hi)
+    if table is not None:  # the table's permittivity or reflection coefficient is fitted
+        _, g_low, g_high = cfg.table_bounds()
         bounds = (np.append(lo, g_low), np.append(hi, g_high))
-    excess = few_excess = None
-    if overburden is not None:
-        excess = excess_fn(overburden, a)
-        few_excess = excess_fn(overburden, a[sub])
-    candidates = sorted((refine((*few, table, few_excess, m), x0, *bounds, cfg)
-                         for x0 in starts), key=lambda ft: ft.cost)[:2]  # fmt: skip
-    args = (a, f, phasor, channel, n_groups, table, excess, m)
-    fits = [refine(args, ft.x, *bounds, cfg) for ft in candidates]
-    fits.sort(key=lambda ft: ft.cost)
-    best = fits[0]
-    rival = any(
-        fit.cost <= RIVAL_COST_RATIO * best.cost
-        and np.linalg.norm(fit.x[:3] - best.x[:3]) > PEAK_SEPARATION_M
-        for fit in fits[1:]
-    )
-    score = float(hologram(best.x[None, :3], a, k, phasor, channel, n_groups)[0])
+    excess = None if overburden is None else excess_fn(overburden, a)
+    args = (a, f, np.exp(1j * m * th), channel, n_groups, table, excess, m)
+    return _Problem(args, m * 4 * np.pi * f / C_M_S, lo, top, bounds, table)
+
+
+def _tag_fit(problem: _Problem, best, rival: bool, volume: SearchVolume, epc: str,
+             cfg: LocalizerConfig) -> TagFit:  # fmt: skip
+    """The estimate of the fit ``best``: its covariance, residual, hologram score, quality."""
+    args = problem.args
+    a, phasor, channel, n_groups, m = args[0], args[2], args[3], args[4], args[7]
+    lo, hi = np.asarray(volume.lower_m), np.asarray(volume.upper_m)
+    score = float(hologram(best.x[None, :3], a, problem.k, phasor, channel, n_groups)[0])
     r = residuals(best.x, *args)
     cov, unseen = position_covariance(best, r, args, cfg, float(np.linalg.norm(hi - lo)))
     chordal = np.sqrt(r[: len(a)] ** 2 + r[len(a) :] ** 2)
     residual = float(np.sqrt(np.mean((2 * np.arcsin(np.clip(chordal / 2, 0, 1))) ** 2))) / m
     ambiguous = rival or float(np.sqrt(np.linalg.eigvalsh(cov).max())) > AMBIGUOUS_STD_M
-    return TagEstimate(
+    estimate = TagEstimate(
         epc, best.x[:3].copy(), cov, residual, len(a),
         Quality.AMBIGUOUS if ambiguous else Quality.OK, score,
         at_bounds=_faces_touched(best.x[:3], lo, hi), unobservable=unseen,
         line=line_coordinates(a, best.x[:3], cov, unseen),
     )  # fmt: skip
+    return TagFit(estimate, best.x.copy(), rival)
 
 
 def _faces_touched(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> tuple[str, ...]:
