@@ -216,3 +216,22 @@ def test_a_rig_file_gives_the_hand_eye_transform_and_bad_fields_are_named(tmp_pa
         with pytest.raises(ValueError, match=field) as err:
             load_rig(path)
         assert "\n" not in str(err.value)
+
+
+def test_record_and_rerun_work_on_the_robot_of_drivers(tmp_path):
+    """``--rig loopback``: the bag recorder and the Rerun recorder wrap the robot made of
+    drivers as they wrap the simulated one; the bag's scan replays into a map."""
+    from conftest import write_small_scenario
+
+    from fusebot.cli import main
+
+    scenario = write_small_scenario(tmp_path / "small.toml")
+    bag = tmp_path / "episode"
+    assert main(["record", "--scenario", str(scenario), "--rig", "loopback",
+                 "--out", str(bag)]) == 0  # fmt: skip
+    assert main(["map", "--bag", str(bag), "--out", str(tmp_path / "map")]) == 0
+    assert (tmp_path / "map" / "rf_visual_map.png").stat().st_size > 10_000
+    rrd = tmp_path / "episode.rrd"
+    assert main(["demo", "--scenario", str(scenario), "--rig", "loopback", "--rrd", str(rrd),
+                 "--out", str(tmp_path / "demo")]) == 0  # fmt: skip
+    assert rrd.stat().st_size > 100_000 and (tmp_path / "demo" / "step_01.png").exists()

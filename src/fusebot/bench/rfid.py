@@ -19,6 +19,7 @@ import json
 import platform
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -66,12 +67,39 @@ SETTINGS: dict[str, tuple[str, str, dict, dict]] = {
                        {"item_scatter_m": 0.003, "metal_scatter_m": 0.03}, {}),
     "fcc-line": ("the default world read along one straight line over the workspace's middle "
                  "(errors and stds in the line's coordinates)", "fcc", {}, {}),
+    "fcc-line-far": ("the line 0.4 m higher (1 m above the table): the curvature of the phase "
+                     "profile weaker", "fcc", {}, {}),
+    "fcc-line-short": ("a 0.3 m line: a short aperture", "fcc", {}, {}),
+    "fcc-line-multipath": ("the line, with every item re-radiating and the tag's phase "
+                           "turning with its orientation", "fcc",
+                           {"item_scatter_m": 0.003, "metal_scatter_m": 0.03,
+                            "tag_orientation_phase_rad": 0.5}, {}),
+    "etsi-line": ("the line read by the ETSI reader: 4 channels", "etsi", {}, {}),
     "fcc-square-only": ("the default world read along the camera's square only, without the "
                         "RF loop around the workspace's edges (a shorter scan)", "fcc", {}, {}),
 }  # fmt: skip
-#: The settings whose reads come from a straight line at the scan's height along x through
-#: the workspace's center (the frames, for the overburden, still from the search's scan).
-LINE_SCAN_SETTINGS = frozenset({"fcc-line"})
+
+
+@dataclass(frozen=True)
+class LinePass:
+    """A straight pass of the antenna along x through the workspace's center.
+
+    Attributes:
+        height_m: the camera's height above the table (the antenna rides with it).
+        length_m: the pass's length; None: the workspace's, less 0.1 m at each end.
+    """
+
+    height_m: float = SCAN_HEIGHT_M
+    length_m: float | None = None
+
+
+#: The settings whose reads come from a straight line (the frames, for the overburden,
+#: still from the search's scan), and their lines.
+LINE_SCANS: dict[str, LinePass] = {
+    "fcc-line": LinePass(), "fcc-line-far": LinePass(height_m=SCAN_HEIGHT_M + 0.4),
+    "fcc-line-short": LinePass(length_m=0.3), "fcc-line-multipath": LinePass(),
+    "etsi-line": LinePass(),
+}  # fmt: skip
 #: The settings whose scan leaves out the RF loop (``run_scan(rf_loop=False)``).
 NO_RF_LOOP_SETTINGS = frozenset({"fcc-square-only"})
 #: The localizers compared on the same reads: name -> effective index of the overburden
@@ -97,7 +125,7 @@ def setting(name: str) -> tuple[ChannelConfig, ReaderModel]:
 def localization_rows(
     robot: SimRobot, channel: ChannelConfig, seed: int, label: dict,
     localizers: dict[str, float | None], reader: ReaderModel | None = None,
-    line_scan: bool = False, rf_loop: bool = True,
+    line: LinePass | None = None, rf_loop: bool = True,
 ) -> list[dict]:  # fmt: skip
     """Run the search's scan with a fresh channel (and ``reader``, default the robot's),
     localize with each of ``localizers`` (see :data:`LOCALIZERS`) and compare with the
@@ -112,8 +140,8 @@ def localization_rows(
     t_motion = robot.motion_time_s
     scan = run_scan(robot, rf_loop=rf_loop)
     label = {**label, "scan_motion_s": robot.motion_time_s - t_motion}
-    if line_scan:
-        scan = dataclasses.replace(scan, reads=read_along_line(robot))
+    if line is not None:
+        scan = dataclasses.replace(scan, reads=read_along_line(robot, line))
     overburden = scan_overburden(scan, robot.workspace)
     volume = SearchVolume.above(robot.workspace)
     world = robot.generated.world
@@ -137,12 +165,11 @@ def localization_rows(
     return rows
 
 
-def read_along_line(robot: SimRobot) -> RFIDReads:
-    """The reads of one straight pass at the scan's height along x through the workspace's
-    center, 0.1 m in from its edges."""
+def read_along_line(robot: SimRobot, line: LinePass) -> RFIDReads:
+    """The reads of one straight ``line`` pass."""
     ws = robot.workspace
-    ends = [ws.center_m + [sign * (ws.size_m[0] / 2 - 0.1), 0.0, SCAN_HEIGHT_M]
-            for sign in (-1, 1)]  # fmt: skip
+    half = (ws.size_m[0] / 2 - 0.1) if line.length_m is None else line.length_m / 2
+    ends = [ws.center_m + [sign * half, 0.0, line.height_m] for sign in (-1, 1)]
     robot.move_camera(pose_look_down(ends[0]))
     robot.read_rfid()  # not the way there
     robot.move_camera(pose_look_down(ends[1]))
@@ -177,6 +204,7 @@ def _row(obj, truth: np.ndarray, occluded: bool, est, label: dict) -> dict:
         ring = np.abs(est.line.of(truth) - [est.line.along_m, est.line.radius_m])
         row.update(line=True, error_m=float(np.linalg.norm(ring)),
                    along_error_m=float(ring[0]), radius_error_m=float(ring[1]),
+                   along_std_m=float(est.line.std_m[0]), radius_std_m=float(est.line.std_m[1]),
                    std_max_m=float(est.line.std_m.max()),
                    axis_error_over_std=float((ring / est.line.std_m).max()))  # fmt: skip
     return row
@@ -211,11 +239,27 @@ def accuracy(rows: list[dict], localizer: str = "overburden") -> dict:
         },
         "within_3_std_every_axis": float(np.mean(per_axis <= 3)) if len(errs) else None,
         "n_unobservable": sum(r["n_unobservable"] or 0 for r in rows),
+        "line": _line_accuracy([r for r in rows if r["error_m"] is not None and r["line"]]),
         "quality_counts": {
             q: sum(r["quality"] == q for r in rows)
             for q in [*(x.value for x in Quality), "not_read"]
         },  # fmt: skip
     }
+
+
+def _line_accuracy(rows: list[dict]) -> dict | None:
+    """A line scan's errors in its own coordinates, and how often the distance from the
+    line is within 3 of its reported standard deviations (None without line rows)."""
+    if not rows:
+        return None
+    along = np.array([r["along_error_m"] for r in rows])
+    radius = np.array([r["radius_error_m"] for r in rows])
+    std = np.array([r["radius_std_m"] for r in rows])
+    return {"n": len(rows), "along_error_median_m": float(np.median(along)),
+            "radius_error_median_m": float(np.median(radius)),
+            "radius_error_max_m": float(radius.max()),
+            "radius_std_median_m": float(np.median(std)),
+            "radius_within_3_std": float(np.mean(radius <= 3 * std))}  # fmt: skip
 
 
 def _both(rows: list[dict]) -> dict:
@@ -251,7 +295,7 @@ def run_rfid_bench(
                 label = {"setting": name, "world_seed": scenario.seed}
                 channel, reader = setting(name)
                 new = localization_rows(robot, channel, scenario.seed, label, LOCALIZERS,
-                                        reader, name in LINE_SCAN_SETTINGS,
+                                        reader, LINE_SCANS.get(name),
                                         name not in NO_RF_LOOP_SETTINGS)  # fmt: skip
                 rows[name].extend(new)
                 with rows_path.open("a") as fh:

@@ -159,6 +159,10 @@ def episode_arguments(s: argparse.ArgumentParser) -> None:
                    help="search for an order of these targets instead of the scenario's "
                         "(up to 3; KIND:tagged for a tagged one)")  # fmt: skip
     s.add_argument("--policy", default="fusebot", help=one_of(POLICY_NAMES))
+    s.add_argument("--rig", choices=("sim", "loopback"), default="sim",
+                   help="sim: the searcher calls the world; loopback: the world behind the "
+                        "real drivers (its camera through the RealSense SDK, its RF through "
+                        "an LLRP reader emulator over TCP)")  # fmt: skip
     settings_arguments(s)
 
 

@@ -4,8 +4,8 @@ record one search episode."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
-from functools import partial
 from pathlib import Path
 
 from fusebot.cli.arguments import check_voxel, make_console, run_config
@@ -133,10 +133,14 @@ def cmd_demo(args: argparse.Namespace) -> int:
         if recorder is not None:
             _record_mapping(recorder, mapping)
 
-    wrap = None if recorder is None else partial(_recording_robot, recorder=recorder)
-    with console.status(f"{scenario.name} seed {scenario.seed}: build, scan, map, search"):
-        result = run_sim_episode(scenario, policy, config, on_step=on_step,
-                                 truth_hook=remember_truth, wrap_robot=wrap)  # fmt: skip
+    with contextlib.ExitStack() as stack:
+        def searched(robot):
+            robot = _rigged(args.rig, stack, robot)
+            return robot if recorder is None else _recording_robot(robot, recorder)
+
+        with console.status(f"{scenario.name} seed {scenario.seed}: build, scan, map, search"):
+            result = run_sim_episode(scenario, policy, config, on_step=on_step,
+                                     truth_hook=remember_truth, wrap_robot=searched)  # fmt: skip
     _close_recording(console, recorder, args.rrd)
     (out / "episode.json").write_text(json.dumps(result.to_json(), indent=2))
     verdict = _verdict(result)
@@ -148,7 +152,6 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def cmd_map(args: argparse.Namespace) -> int:
-    import contextlib
     import time
 
     import numpy as np
@@ -222,10 +225,10 @@ def cmd_record(args: argparse.Namespace) -> int:
         raise ValueError("targets: a bag records one target's search; give one target")
     (policy,) = parse_policies(args.policy)
     config = run_config(args, scenario.workspace)
-    with BagWriter(args.out) as writer:
+    with BagWriter(args.out) as writer, contextlib.ExitStack() as stack:
         def recording(robot):
-            return BagRecordingRobot(robot, writer, robot.target_description(),
-                                     robot.tag_database())  # fmt: skip
+            return BagRecordingRobot(_rigged(args.rig, stack, robot), writer,
+                                     robot.target_description(), robot.tag_database())  # fmt: skip
 
         with console.status(f"{scenario.name} seed {scenario.seed}: the episode, recorded"):
             result = run_sim_episode(scenario, policy, config, wrap_robot=recording)
@@ -243,6 +246,16 @@ def _verdict(result) -> str:
     if wanted == 1:
         return f"failed: {result.failure_reason}"
     return f"retrieved {found} of {wanted} targets; failed: {result.failure_reason}"
+
+
+def _rigged(rig: str, stack: contextlib.ExitStack, robot):
+    """The robot the searcher talks to for the world's ``robot``: itself (``sim``), or the
+    world behind the real drivers (``loopback``), closed with ``stack``."""
+    if rig == "sim":
+        return robot
+    from fusebot.bench.loopback import loopback_robot
+
+    return stack.enter_context(loopback_robot(robot))
 
 
 def _recorder(path: str | None):

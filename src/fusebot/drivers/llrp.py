@@ -33,6 +33,14 @@ log = logging.getLogger(__name__)
 #: The fields each tag report must hold (sllurp's names), what the reader is asked for.
 REPORT_FIELDS = ("EPC-96", "AntennaID", "ChannelIndex", "FirstSeenTimestampUTC",
                  "ImpinjRFPhaseAngle", "ImpinjPeakRSSI")  # fmt: skip
+
+
+def _not_a_split_header(record: logging.LogRecord) -> bool:
+    """sllurp warns whenever a TCP read ends inside a message header, which it then reads
+    whole from the next: routine on a busy link, not a problem; those warnings go."""
+    return not record.getMessage().startswith("Too few bytes")
+
+
 #: sllurp's states of a reader that inventories and of one that lost its connection
 #: (``sllurp.llrp.LLRPReaderState``).
 _INVENTORYING, _DISCONNECTED = 18, 1
@@ -136,6 +144,9 @@ class LLRPReader:
         from sllurp.llrp import LLRPReaderClient, LLRPReaderConfig
 
         s = self.settings
+        sllurp_log = logging.getLogger("sllurp.llrp")
+        if _not_a_split_header not in sllurp_log.filters:
+            sllurp_log.addFilter(_not_a_split_header)
         self._client = LLRPReaderClient(s.host, s.port, LLRPReaderConfig(s.sllurp_config()),
                                         timeout=s.timeout_s)  # fmt: skip
         self._client.add_tag_report_callback(self._on_reports)
