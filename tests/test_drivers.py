@@ -235,3 +235,29 @@ def test_record_and_rerun_work_on_the_robot_of_drivers(tmp_path):
     assert main(["demo", "--scenario", str(scenario), "--rig", "loopback", "--rrd", str(rrd),
                  "--out", str(tmp_path / "demo")]) == 0  # fmt: skip
     assert rrd.stat().st_size > 100_000 and (tmp_path / "demo" / "step_01.png").exists()
+
+
+def test_the_real_rig_example_searches_the_robot_of_drivers(tmp_path):
+    """``examples/real_rig.py``'s search and items file, on the world behind the drivers
+    (what it would get from a real rig): the target is taken."""
+    import runpy
+    from pathlib import Path
+
+    from fusebot.bench.loopback import loopback_robot
+    from fusebot.sim.robot import SimRobot
+    from fusebot.sim.scenario import Scenario
+
+    example = runpy.run_path(str(Path(__file__).parents[1] / "examples" / "real_rig.py"))
+    scenario = Scenario(workspace_size_m=(0.6, 0.6), piles=1, distractors=10,
+                        tagged_distractors=3, target="toy_block",
+                        target_visibility="visible", seed=1)  # fmt: skip
+    with SimRobot(scenario) as world:
+        items = tmp_path / "items.toml"
+        items.write_text("".join(f'[[item]]\nepc = "{i.epc}"\nname = "{i.name}"\n'
+                                 f"dims_m = {list(i.dims_m)}\n"
+                                 for i in world.tag_database()))  # fmt: skip
+        database = example["load_items"](items)
+        assert {i.epc for i in database} == {i.epc for i in world.tag_database()}
+        with loopback_robot(world) as robot:
+            result = example["search"](robot, world.target_description(), database)
+        assert result.believed_success and world.generated.world.removed[0]

@@ -74,7 +74,8 @@ def test_a_line_scan_reports_the_ring_it_sees_and_the_angle_it_cannot():
     a numerically tiny variance), the ring's two coordinates with stds that hold the error."""
     line = np.column_stack([np.linspace(-0.35, 0.35, 36), np.zeros(36), np.full(36, 0.6)])
     rng = np.random.default_rng(2)
-    exact = LocalizerConfig(table_z_m=None, model_error_std_m=(0.0, 0.0))  # the model is right
+    exact = LocalizerConfig(table_z_m=None, model_error_std_m=(0.0, 0.0),
+                            line_phase_error_rad=0.0)  # the model is right
     normalized = []
     for tag in rng.uniform([-0.3, -0.3, 0.0], [0.3, 0.3, 0.25], size=(12, 3)):
         a, f, th = measure(line, tag, rng, 0.05)
@@ -416,3 +417,40 @@ def test_reads_count_as_independent_by_the_stretches_of_path_each_channel_covers
     hops = np.arange(101) // 10 % 5  # stays of 10 positions (9 cm) on 5 channels, in turn
     counted = independent_reads(line, hops, wavelength)
     assert counted == pytest.approx(11, abs=0.5)  # 11 stays, each under half a wavelength
+
+
+def test_a_short_line_scan_of_the_world_says_its_distance_is_weak():
+    """Real simulated line scans: the distance from a short line rests on a weak phase
+    curvature, so its reported std is larger than a long line's for every tag heard on
+    both; the distance errors stay within 3 of those stds."""
+    import dataclasses
+
+    from fusebot.bench.rfid import LinePass, read_along_line
+    from fusebot.rf import EFFECTIVE_INDEX, localize_tags
+    from fusebot.search import run_scan
+    from fusebot.search.scan import scan_overburden
+    from fusebot.sim.rf_channel import tag_pose_m
+    from fusebot.sim.robot import SimRobot
+    from fusebot.sim.scenario import Scenario
+
+    scenario = Scenario(workspace_size_m=(0.8, 0.6), piles=1, distractors=10,
+                        tagged_distractors=6, seed=11)  # fmt: skip
+    with SimRobot(scenario) as robot:
+        scan = run_scan(robot)
+        overburden = dataclasses.replace(scan_overburden(scan, robot.workspace),
+                                         effective_index=EFFECTIVE_INDEX)  # fmt: skip
+        volume, world = SearchVolume.above(robot.workspace), robot.generated.world
+        truth = {world.objects[i].tag.epc: tag_pose_m(world, i)[0]
+                 for i in robot.channel.tagged_objects()}  # fmt: skip
+        lines = {}
+        for name, line in (("long", LinePass()), ("short", LinePass(length_m=0.25))):
+            reads = read_along_line(robot, line)
+            lines[name] = localize_tags(reads, volume, overburden=overburden).estimates
+    both = [e for e in lines["long"] if e in lines["short"] and lines["long"][e].line
+            and lines["short"][e].line]  # fmt: skip
+    assert len(both) >= 3
+    for epc in both:
+        long, short = lines["long"][epc].line, lines["short"][epc].line
+        assert short.std_m[1] > long.std_m[1], epc
+        for ring in (long, short):
+            assert abs(ring.of(truth[epc])[1] - ring.radius_m) <= 3 * ring.std_m[1], epc

@@ -50,6 +50,14 @@ class LocalizerConfig:
             ``benchmarks/calibrate_rf_uncertainty.py`` on development piles as the error
             the rest of the covariance does not explain (seed 1, pile sets 100-107, 70
             tags: 0.74 and 0.81 cm).
+        line_phase_error_rad: the phase error the channel model leaves in a straight-line
+            scan's phase profile, at the ends of the aperture, as a curvature (multipath,
+            the antenna's and the tag's patterns). The distance from the line comes from
+            that curvature alone (phase ~ r + s^2 / 2r along the line), so it moves the
+            distance by ``2 lambda e r^2 / (pi L^2)`` (distance r, aperture L): added to
+            the distance's variance in the line's coordinates. Estimated by
+            ``benchmarks/calibrate_line_uncertainty.py`` on development line scans of the
+            world (seed 3, pile sets 100-102, five line settings, 125 tags: 0.304 rad).
     """
 
     coarse_step_m: float = 0.04
@@ -65,9 +73,12 @@ class LocalizerConfig:
     excess_scale_std: float = 0.75
     excess_tilt_std_m: float = 0.004
     model_error_std_m: tuple[float, float] = (0.0074, 0.0081)
+    line_phase_error_rad: float = 0.30
     phase_period_rad: float = 2 * np.pi
 
     def __post_init__(self) -> None:
+        if not (np.isfinite(self.line_phase_error_rad) and self.line_phase_error_rad >= 0):
+            raise ValueError(f"line_phase_error_rad: must be >= 0, got {self.line_phase_error_rad}")
         if not any(np.isclose(self.phase_period_rad, p) for p in (np.pi, 2 * np.pi)):
             raise ValueError(f"phase_period_rad: pi or 2 pi, got {self.phase_period_rad}")
         eps = self.table_permittivity

@@ -54,12 +54,16 @@ from fusebot.rf.estimate import (
 )
 from fusebot.rf.overburden import ExcessModel
 from fusebot.rf.phase_model import C_M_S, check_reads, hologram, refine, residuals
-from fusebot.rf.uncertainty import excess_fn, line_coordinates, position_covariance
+from fusebot.rf.uncertainty import (
+    MIN_APERTURE_M,
+    excess_fn,
+    line_coordinates,
+    position_covariance,
+)
 from fusebot.robot import RFIDReads
 
 #: Below this many reads, or antenna positions spread less than MIN_APERTURE_M, no estimate.
 MIN_READS = 12
-MIN_APERTURE_M = 0.05
 #: An estimate this close to a face of the search volume stands on it, meters.
 AT_BOUNDS_M = 1e-3
 #: A refined hologram peak whose fit cost is within this factor of the best one, farther
@@ -241,7 +245,8 @@ def _tag_fit(problem: _Problem, best, rival: bool, volume: SearchVolume, epc: st
         epc, best.x[:3].copy(), cov, residual, len(a),
         Quality.AMBIGUOUS if ambiguous else Quality.OK, score,
         at_bounds=_faces_touched(best.x[:3], lo, hi), unobservable=unseen,
-        line=line_coordinates(a, best.x[:3], cov, unseen),
+        line=line_coordinates(a, best.x[:3], cov, unseen, C_M_S / float(np.mean(args[1])),
+                              cfg.line_phase_error_rad),
     )  # fmt: skip
     return TagFit(estimate, best.x.copy(), rival)
 

@@ -20,14 +20,20 @@ UNOBSERVABLE_STD_M = 0.2
 #: Antenna positions whose RMS distance from their best-fit line is below this are a line
 #: scan: the estimate also comes as along-line position and distance from the line, meters.
 LINE_SPREAD_M = 0.01
+#: The least spread of antenna positions that gives an estimate, meters; the shortest
+#: aperture the line's curvature term divides by.
+MIN_APERTURE_M = 0.05
 
 
 def line_coordinates(antenna_m: np.ndarray, position_m: np.ndarray, cov: np.ndarray,
-                      unseen: np.ndarray) -> LineCoordinates | None:  # fmt: skip
+                     unseen: np.ndarray, wavelength_m: float = 0.33,
+                     phase_error_rad: float = 0.0) -> LineCoordinates | None:  # fmt: skip
     """``position_m`` (3,) with covariance ``cov`` (3, 3) in the coordinates of the line
     the (N, 3) ``antenna_m`` lie on (None when they are not on one, :data:`LINE_SPREAD_M`).
     Of the (K, 3) ``unseen`` directions, those around the line are left out of the
-    covariance; one along the line or away from it keeps its volume-sized variance."""
+    covariance; one along the line or away from it keeps its volume-sized variance. The
+    distance from the line also carries what a curvature error of ``phase_error_rad``
+    at the aperture's ends does to it (``LocalizerConfig.line_phase_error_rad``)."""
     origin = antenna_m.mean(axis=0)
     _, spread, Vt = np.linalg.svd(antenna_m - origin, full_matrices=False)
     if spread[1] / np.sqrt(len(antenna_m)) >= LINE_SPREAD_M:
@@ -40,7 +46,11 @@ def line_coordinates(antenna_m: np.ndarray, position_m: np.ndarray, cov: np.ndar
     jac = np.stack([direction, radial / max(radius, 1e-9)])  # d(along, radius)/d(position)
     around = unseen[np.abs(unseen @ jac.T).max(axis=1) < 0.3] if len(unseen) else unseen
     keep = np.eye(3) - around.T @ around
-    return LineCoordinates(origin, direction, along, radius, jac @ keep @ cov @ keep @ jac.T)
+    aperture = float(np.ptp((antenna_m - origin) @ direction))
+    curvature_std = (2 * wavelength_m * phase_error_rad / np.pi
+                     * radius**2 / max(aperture, MIN_APERTURE_M) ** 2)  # fmt: skip
+    covariance = jac @ keep @ cov @ keep @ jac.T + np.diag([0.0, curvature_std**2])
+    return LineCoordinates(origin, direction, along, radius, covariance)
 
 
 def position_covariance(fit, r, args, cfg: LocalizerConfig, span_m: float,

@@ -1,0 +1,80 @@
+"""One FuseBot search on a real rig: an LLRP reader, a RealSense camera, your arm.
+
+    python examples/real_rig.py --rig rig.toml --reader 192.168.1.50 --arm my_arm:UR5eArm \
+        --items items.toml --target-dims 0.06,0.06,0.06 [--target-epc E200...] \
+        [--camera SERIAL] [--out out/real]
+
+``--arm module:Class`` names your :class:`fusebot.drivers.parts.Arm` (FuseBot ships none:
+nothing here could exercise one against a real arm), built with no arguments.
+``--items`` lists the tagged items the search may meet, one table each:
+``[[item]] epc = "E200..."  name = "book"  dims_m = [0.2, 0.15, 0.03]``.
+``rig.toml`` is a rig file (:mod:`fusebot.drivers.rig_file`). Writes the episode's record
+to ``out/episode.json``; see docs/real-rig.md for the wiring, step by step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from fusebot.policy import FuseBotPolicy
+from fusebot.rf import TagDatabase, TaggedItem
+from fusebot.robot import Robot
+from fusebot.search.episode import run_episode
+from fusebot.search.records import EpisodeResult
+from fusebot.task import TargetDescription
+
+
+def search(robot: Robot, target: TargetDescription, database: TagDatabase,
+           seed: int = 0) -> EpisodeResult:  # fmt: skip
+    """One FuseBot search for ``target`` with ``robot`` (any Robot: the rig of parts, or the
+    world behind the drivers)."""
+    result = EpisodeResult("fusebot", "real-rig", seed)
+    return run_episode(robot, target, database, FuseBotPolicy(), result,
+                       np.random.default_rng(seed))  # fmt: skip
+
+
+def load_items(path: Path) -> TagDatabase:
+    """The tagged items of an items file (module doc)."""
+    items = tomllib.loads(path.read_text()).get("item", [])
+    return TagDatabase(TaggedItem(i["epc"], i["name"], tuple(i["dims_m"])) for i in items)
+
+
+def main() -> None:
+    from fusebot.drivers.llrp import LLRPReader, ReaderSettings
+    from fusebot.drivers.parts import PartsRobot
+    from fusebot.drivers.realsense import RealSenseCamera
+    from fusebot.drivers.rig_file import load_rig
+
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--rig", type=Path, required=True)
+    p.add_argument("--reader", required=True, help="the reader's host name or address")
+    p.add_argument("--arm", required=True, help="module:Class of your Arm")
+    p.add_argument("--items", type=Path, required=True)
+    p.add_argument("--target-dims", required=True, help="x,y,z in meters")
+    p.add_argument("--target-epc", default=None)
+    p.add_argument("--camera", default=None, help="the camera's serial (default: the first)")
+    p.add_argument("--out", type=Path, default=Path("out/real"))
+    args = p.parse_args()
+    workspace, calibration = load_rig(args.rig)
+    module, _, name = args.arm.partition(":")
+    arm = getattr(importlib.import_module(module), name)()
+    dims = tuple(float(v) for v in args.target_dims.split(","))
+    target = TargetDescription(dims, args.target_epc)
+    with LLRPReader(ReaderSettings(args.reader)) as reader, \
+            RealSenseCamera(args.camera) as camera:  # fmt: skip
+        robot = PartsRobot(arm, camera, reader, workspace, calibration)
+        result = search(robot, target, load_items(args.items))
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "episode.json").write_text(json.dumps(result.to_json(), indent=2))
+    done = f"believed retrieved: {result.believed_success} in {result.n_actions} grasps"
+    print(f"{done}; wrote {args.out / 'episode.json'}")  # noqa: T201
+
+
+if __name__ == "__main__":
+    main()
