@@ -194,11 +194,13 @@ class LLRPReader:
 
     def wait_quiet(self, quiet_s: float = 0.1, timeout_s: float = 5.0) -> bool:
         """Wait until the reader inventories and has reported nothing for ``quiet_s``
-        (the last reports of a move have arrived); False if ``timeout_s`` passed first."""
-        end = time.monotonic() + timeout_s
+        since the call or its last report, whichever is later (the last reports of a move
+        have arrived); False if ``timeout_s`` passed first."""
+        start = time.monotonic()
+        end = start + timeout_s
         while time.monotonic() < end:
             with self._lock:
-                quiet = time.monotonic() - self._last_report_s >= quiet_s
+                quiet = time.monotonic() - max(self._last_report_s, start) >= quiet_s
             if quiet and self._inventorying.is_set():
                 return True
             time.sleep(quiet_s / 4)
