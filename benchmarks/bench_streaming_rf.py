@@ -16,7 +16,6 @@ fits, and both localizers' accuracy on the same tags (the RF bench's statistics)
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import time
 from pathlib import Path
@@ -26,7 +25,7 @@ import numpy as np
 import fusebot.sim  # noqa: F401  (GL backend)
 from fusebot.bench.provenance import provenance
 from fusebot.bench.rfid import _row, accuracy, bench_scenario
-from fusebot.rf import EFFECTIVE_INDEX, LocalizerConfig, SearchVolume, localize_tags
+from fusebot.rf import LocalizerConfig, SearchVolume, localize_tags
 from fusebot.rf.streaming import StreamingLocalizer
 from fusebot.search import run_scan
 from fusebot.search.scan import scan_overburden
@@ -48,8 +47,7 @@ def main() -> None:
         scenario = bench_scenario(args.seed, index)
         with SimRobot(scenario) as robot:
             scan = run_scan(robot)
-            overburden = dataclasses.replace(scan_overburden(scan, robot.workspace),
-                                             effective_index=EFFECTIVE_INDEX)  # fmt: skip
+            overburden = scan_overburden(scan, robot.workspace)
             volume, config = SearchVolume.above(robot.workspace), LocalizerConfig()
             database, reads = robot.tag_database(), scan.reads
             t0 = time.process_time()

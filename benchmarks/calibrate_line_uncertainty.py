@@ -17,14 +17,13 @@ honest std), before and after.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 
 import numpy as np
 from scipy.optimize import minimize_scalar
 
 import fusebot.sim  # noqa: F401  (GL backend)
 from fusebot.bench.rfid import LINE_SCANS, bench_scenario, read_along_line, setting
-from fusebot.rf import EFFECTIVE_INDEX, LocalizerConfig, SearchVolume, localize_tags
+from fusebot.rf import LocalizerConfig, SearchVolume, localize_tags
 from fusebot.rf.phase_model import C_M_S
 from fusebot.rf.uncertainty import MIN_APERTURE_M
 from fusebot.search import run_scan
@@ -46,8 +45,7 @@ def line_rows(seed: int, worlds: int, first: int, names: list[str]) -> list[dict
                                           np.random.default_rng(scenario.seed), reader)  # fmt: skip
                 scan = run_scan(robot)
                 reads = read_along_line(robot, LINE_SCANS[name])
-                overburden = dataclasses.replace(scan_overburden(scan, robot.workspace),
-                                                 effective_index=EFFECTIVE_INDEX)  # fmt: skip
+                overburden = scan_overburden(scan, robot.workspace)
                 config = LocalizerConfig(phase_period_rad=reader.phase_period_rad,
                                          line_phase_error_rad=0.0)  # fmt: skip
                 loc = localize_tags(reads, SearchVolume.above(robot.workspace), None, config,

@@ -261,3 +261,19 @@ def test_the_real_rig_example_searches_the_robot_of_drivers(tmp_path):
         with loopback_robot(world) as robot:
             result = example["search"](robot, world.target_description(), database)
         assert result.believed_success and world.generated.world.removed[0]
+
+
+def test_a_reader_that_is_not_there_or_bad_settings_are_one_clear_error():
+    import socket
+
+    from fusebot.robot import RobotError
+
+    with socket.socket() as probe:  # a port nothing listens on
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    with pytest.raises(RobotError, match=f"reader 127.0.0.1:{port}: cannot connect"):
+        LLRPReader(ReaderSettings("127.0.0.1", port, timeout_s=1.0)).start()
+    for field, bad in (("antennas", {"antennas": (0,)}), ("tx_power_dbm", {"tx_power_dbm": np.nan}),
+                       ("timeout_s", {"timeout_s": -1.0})):  # fmt: skip
+        with pytest.raises(ValueError, match=field):
+            ReaderSettings("127.0.0.1", **bad)

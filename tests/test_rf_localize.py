@@ -423,10 +423,9 @@ def test_a_short_line_scan_of_the_world_says_its_distance_is_weak():
     """Real simulated line scans: the distance from a short line rests on a weak phase
     curvature, so its reported std is larger than a long line's for every tag heard on
     both; the distance errors stay within 3 of those stds."""
-    import dataclasses
 
     from fusebot.bench.rfid import LinePass, read_along_line
-    from fusebot.rf import EFFECTIVE_INDEX, localize_tags
+    from fusebot.rf import localize_tags
     from fusebot.search import run_scan
     from fusebot.search.scan import scan_overburden
     from fusebot.sim.rf_channel import tag_pose_m
@@ -437,8 +436,7 @@ def test_a_short_line_scan_of_the_world_says_its_distance_is_weak():
                         tagged_distractors=6, seed=11)  # fmt: skip
     with SimRobot(scenario) as robot:
         scan = run_scan(robot)
-        overburden = dataclasses.replace(scan_overburden(scan, robot.workspace),
-                                         effective_index=EFFECTIVE_INDEX)  # fmt: skip
+        overburden = scan_overburden(scan, robot.workspace)
         volume, world = SearchVolume.above(robot.workspace), robot.generated.world
         truth = {world.objects[i].tag.epc: tag_pose_m(world, i)[0]
                  for i in robot.channel.tagged_objects()}  # fmt: skip

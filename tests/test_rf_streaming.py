@@ -3,13 +3,11 @@ localizer does."""
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
 
 def test_streamed_reads_end_where_the_batch_fit_does_and_updates_are_mostly_refits():
-    from fusebot.rf import EFFECTIVE_INDEX, SearchVolume, localize_tags
+    from fusebot.rf import SearchVolume, localize_tags
     from fusebot.rf.streaming import StreamingLocalizer
     from fusebot.search import run_scan
     from fusebot.search.scan import scan_overburden
@@ -21,8 +19,7 @@ def test_streamed_reads_end_where_the_batch_fit_does_and_updates_are_mostly_refi
                         tagged_distractors=6, seed=8)  # fmt: skip
     with SimRobot(scenario) as robot:
         scan = run_scan(robot)
-        overburden = dataclasses.replace(scan_overburden(scan, robot.workspace),
-                                         effective_index=EFFECTIVE_INDEX)  # fmt: skip
+        overburden = scan_overburden(scan, robot.workspace)
         volume, reads = SearchVolume.above(robot.workspace), scan.reads
         batch = localize_tags(reads, volume, overburden=overburden)
         stream = StreamingLocalizer(volume, overburden=overburden)

@@ -239,7 +239,7 @@ def accuracy(rows: list[dict], localizer: str = "overburden") -> dict:
         },
         "within_3_std_every_axis": float(np.mean(per_axis <= 3)) if len(errs) else None,
         "n_unobservable": sum(r["n_unobservable"] or 0 for r in rows),
-        "line": _line_accuracy([r for r in rows if r["error_m"] is not None and r["line"]]),
+        "line": _line_accuracy([r for r in rows if r["error_m"] is not None and r.get("line")]),
         "quality_counts": {
             q: sum(r["quality"] == q for r in rows)
             for q in [*(x.value for x in Quality), "not_read"]

@@ -141,14 +141,14 @@ class LLRPReader:
         Raises:
             RobotError: the reader did not start within ``settings.timeout_s``.
         """
-        from sllurp.llrp import LLRPReaderClient, LLRPReaderConfig
+        from sllurp.llrp import LLRPReaderConfig
 
         s = self.settings
         sllurp_log = logging.getLogger("sllurp.llrp")
         if _not_a_split_header not in sllurp_log.filters:
             sllurp_log.addFilter(_not_a_split_header)
-        self._client = LLRPReaderClient(s.host, s.port, LLRPReaderConfig(s.sllurp_config()),
-                                        timeout=s.timeout_s)  # fmt: skip
+        self._client = _client_class()(s.host, s.port, LLRPReaderConfig(s.sllurp_config()),
+                                       timeout=s.timeout_s)  # fmt: skip
         self._client.add_tag_report_callback(self._on_reports)
         self._client.add_state_callback(_INVENTORYING, self._on_inventorying)
         self._client.add_state_callback(_DISCONNECTED, lambda *_: self._inventorying.clear())
@@ -244,6 +244,33 @@ class LLRPReader:
         return (epc.upper(), report["AntennaID"], channels[index - 1],
                 report["ImpinjRFPhaseAngle"], report["ImpinjPeakRSSI"],
                 report["FirstSeenTimestampUTC"])  # fmt: skip
+
+
+def _client_class():
+    """sllurp's reader client, but one whose failed connection attempts close their socket
+    (sllurp 3.0.5 drops it open, on the first attempt and on every reconnect)."""
+    import socket
+
+    from sllurp.llrp import LLRPReaderClient, ReaderConfigurationError
+
+    class Client(LLRPReaderClient):
+        def _connect_socket(self):
+            if self._socket:
+                raise ReaderConfigurationError("Already connected")
+            sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+            try:
+                sock.settimeout(self._socktimeout)
+                sock.connect((self._host, self._port))
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_KEEPALIVE, 1)
+                sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            except OSError:
+                sock.close()
+                raise
+            self._socket = sock
+            log.info("reader: connected to %s:%s", self._host, self._port)
+            return True
+
+    return Client
 
 
 class MalformedReport(ValueError):
