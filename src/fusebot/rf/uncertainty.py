@@ -26,14 +26,15 @@ MIN_APERTURE_M = 0.05
 
 
 def line_coordinates(antenna_m: np.ndarray, position_m: np.ndarray, cov: np.ndarray,
-                     unseen: np.ndarray, wavelength_m: float = 0.33,
-                     phase_error_rad: float = 0.0) -> LineCoordinates | None:  # fmt: skip
+                     unseen: np.ndarray, wavelength_m: float,
+                     phase_error_rad: float) -> LineCoordinates | None:  # fmt: skip
     """``position_m`` (3,) with covariance ``cov`` (3, 3) in the coordinates of the line
     the (N, 3) ``antenna_m`` lie on (None when they are not on one, :data:`LINE_SPREAD_M`).
     Of the (K, 3) ``unseen`` directions, those around the line are left out of the
     covariance; one along the line or away from it keeps its volume-sized variance. The
     distance from the line also carries what a curvature error of ``phase_error_rad``
-    at the aperture's ends does to it (``LocalizerConfig.line_phase_error_rad``)."""
+    at the aperture's ends does to it at ``wavelength_m``, meters
+    (``LocalizerConfig.line_phase_error_rad``)."""
     origin = antenna_m.mean(axis=0)
     _, spread, Vt = np.linalg.svd(antenna_m - origin, full_matrices=False)
     if spread[1] / np.sqrt(len(antenna_m)) >= LINE_SPREAD_M:
