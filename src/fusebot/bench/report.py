@@ -6,40 +6,17 @@ from __future__ import annotations
 from collections.abc import Iterable
 from pathlib import Path
 
+from fusebot.bench.policy_labels import PAPER_TABLE1, POLICY_LABELS, in_label_order, table1_label
 from fusebot.bench.records import WALL_PARTS
+from fusebot.bench.report_figures import plot_groups, plot_paired, plot_table1
 from fusebot.bench.report_orders import ORDERS_SUITE, orders_section, ratio_text
 from fusebot.bench.suites import SUITES, UNBURIABLE_TARGETS
 from fusebot.bench.summary import FAILURE_ACTIONS, PERCENTILES, percentiles
 from fusebot.search.timed_robot import MOTION_PARTS
 
-#: The paper's Tables I-III (10th, median, 90th percentile; success rate where given).
-PAPER_TABLE1 = {"FuseBot (Untagged)": (2, 3, 6, 0.95), "FuseBot (Tagged)": (2, 2, 5, 0.95),
-                "X-Ray": (2, 5, 11, 0.84)}  # fmt: skip
+#: The paper's Tables II and III (10th, median, 90th percentile).
 PAPER_TABLE2_S = {"FuseBot (Untagged)": (40, 62, 132), "X-Ray": (50, 142, 237)}
 PAPER_TABLE3 = {"fusebot": (2, 2.5, 4), "naive": (2.1, 4, 6.9)}
-#: Medians the paper's text gives for Fig. 6b and 6c (FuseBot; X-Ray over all scenarios).
-PAPER_FIG6_MEDIANS = {
-    "num-tags": {"fusebot": {"0": 4, "6-9": 2}, "xray": 7},
-    "tag-distance": {"fusebot": {"other_piles": 2, "opposite": 3, "touching": 3}, "xray": 7},
-}
-POLICY_LABELS = {"fusebot": "FuseBot", "expected-payoff": "Expected payoff (beyond the paper)",
-                 "fusebot-in-turn": "FuseBot, one target after another",
-                 "expected-payoff-in-turn": "Expected payoff, one target after another",
-                 "fusebot-no-rf": "FuseBot, RF off",
-                 "fusebot-paper-rf": "FuseBot, paper's RF kernel",
-                 "fusebot-rf-ceiling": "FuseBot, negative-RF ceiling",
-                 "expected-payoff-no-rf": "Expected payoff, RF off",
-                 "xray": "X-Ray, perfect network",
-                 "xray-learned": "X-Ray, learned network",
-                 "xray-gq": "X-Ray, perfect network, grasps above tau", "naive": "Naive extraction",
-                 "largest": "Largest-first", "random": "Random",
-                 "oracle": "Oracle (executed)"}  # fmt: skip
-COLORS = {"fusebot": "tab:green", "expected-payoff": "tab:red", "fusebot-no-rf": "tab:olive",
-          "fusebot-paper-rf": "tab:brown", "fusebot-rf-ceiling": "lime",
-          "expected-payoff-no-rf": "salmon",
-          "xray": "tab:blue", "xray-learned": "navy", "xray-gq": "tab:cyan",
-          "naive": "tab:orange", "largest": "tab:purple",
-          "random": "tab:gray", "oracle": "black"}  # fmt: skip
 TABLE1_FIGURE = "table1.png"
 FIGURES = {"complexity": "fig6a_complexity.png", "num-tags": "fig6b_num_tags.png",
            "tag-distance": "fig6c_tag_distance.png"}  # fmt: skip
@@ -97,18 +74,6 @@ TIME_HEAD = ("| System | 10th pctl (s) | Median (s) | 90th pctl (s) | median mot
              "|---|---|---|---|---|---|---|---|")  # fmt: skip
 
 
-def _in_label_order(by_policy: dict) -> list[str]:
-    """The policies of ``by_policy`` (policy names, or a dict keyed by them) in
-    :data:`POLICY_LABELS`' order, unknown ones last."""
-    order = list(POLICY_LABELS)
-    return sorted(by_policy, key=lambda p: (order.index(p) if p in order else len(order), p))
-
-
-def _table1_label(policy: str) -> str:
-    """How Tables I and II name a policy's row (the paper's names where it has them)."""
-    return "FuseBot (Untagged)" if policy == "fusebot" else POLICY_LABELS.get(policy, policy)
-
-
 def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str] = (),
                  pile_sizes: dict | None = None, oracle_counts: dict | None = None,
                  records: list[dict] = ()) -> Path:  # fmt: skip
@@ -142,28 +107,28 @@ def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str]
     if t1 or tagged:
         lines += ["## Table I — efficiency and success rate (suite `table1`, `table1-tagged`)",
                   "", ACTIONS_HEAD]  # fmt: skip
-        rows = [(_table1_label(p), st) for p, st in t1.items() if p == "fusebot"]
+        rows = [(table1_label(p), st) for p, st in t1.items() if p == "fusebot"]
         if "fusebot" in tagged:
             rows.append(("FuseBot (Tagged)", tagged["fusebot"]))
-        rows += [(_table1_label(p), t1[p]) for p in _in_label_order(t1) if p != "fusebot"]
+        rows += [(table1_label(p), t1[p]) for p in in_label_order(t1) if p != "fusebot"]
         lines += [_row(label, st, PAPER_TABLE1.get(label)) for label, st in rows]
         if t1:
-            _plot_table1(t1, out / TABLE1_FIGURE)
+            plot_table1(t1, out / TABLE1_FIGURE)
             lines += ["", f"![Table I]({TABLE1_FIGURE})"]
         lines += ["", "## Table II — search and retrieval time (suite `table1`)", "",
                   "Simulated robot motion (the same speeds for every policy) plus planning: "
                   "the searcher's own compute on this machine (perception, mapping, "
                   "localization, policy), not the simulator's rendering or physics.", "",
                   TIME_HEAD]  # fmt: skip
-        for policy in _in_label_order(t1):
-            label = _table1_label(policy)
+        for policy in in_label_order(t1):
+            label = table1_label(policy)
             lines.append(_row(label, t1[policy], PAPER_TABLE2_S.get(label), time=True))
         lines.append("")
     lines += _pile_size_section(pile_sizes or {}, oracle_counts or {})
     ablation = summary.get("policy-ablation", {}).get("all", {})
     if ablation:
         lines += ["## Table III — extraction policy (suite `policy-ablation`)", "", ACTIONS_HEAD]
-        for policy in _in_label_order(ablation):
+        for policy in in_label_order(ablation):
             lines.append(_row(POLICY_LABELS.get(policy, policy), ablation[policy],
                               PAPER_TABLE3.get(policy)))  # fmt: skip
         lines.append("")
@@ -172,16 +137,16 @@ def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str]
     for suite in [*(s for s in FIGURES if s in summary),
                   *(s for s in summary if s not in FIGURES and s not in tabled)]:  # fmt: skip
         png = FIGURES.get(suite, f"{suite}.png")
-        _plot_groups(summary[suite], suite, out / png)
+        plot_groups(summary[suite], suite, out / png)
         title = f"Fig. 6 — suite `{suite}`" if suite in FIGURES else f"Suite `{suite}`"
         lines += [f"## {title}", "", f"![{suite}]({png})", "", ACTIONS_HEAD]
-        if _plot_paired(summary[suite], suite, out / f"{suite}_paired.png"):
+        if plot_paired(summary[suite], suite, out / f"{suite}_paired.png"):
             lines += [f"![{suite}, each group against its first, world for world]"
                       f"({suite}_paired.png)", ""]  # fmt: skip
         several = _several_groups(summary[suite])  # a suite of one group: its "all" rows only
         for group in (g for g in summary[suite] if g == "all" or g in several):
             by_policy = summary[suite][group]
-            for policy in _in_label_order(by_policy):
+            for policy in in_label_order(by_policy):
                 lines.append(_row(f"{POLICY_LABELS.get(policy, policy)} — {group}",
                                   by_policy[policy], None))  # fmt: skip
         lines.append("")
@@ -201,8 +166,8 @@ def _pile_size_section(pile_sizes: dict, oracle_counts: dict) -> list[str]:
              "The paper's trials had 1-3 piles and 10-40 distractors; each row is over the "
              "worlds of that many distractors, paired within them.", "", ACTIONS_HEAD]  # fmt: skip
     for size, by_policy in pile_sizes.items():
-        lines += [_row(f"{_table1_label(p)} — {size} distractors", by_policy[p], None)
-                  for p in _in_label_order(by_policy)]  # fmt: skip
+        lines += [_row(f"{table1_label(p)} — {size} distractors", by_policy[p], None)
+                  for p in in_label_order(by_policy)]  # fmt: skip
     if oracle_counts:
         counts = [c for c, n in oracle_counts.items() for _ in range(n)]
         p10, p50, p90 = (_fmt(v) for v in percentiles(counts))
@@ -236,7 +201,7 @@ def _rf_section(summary: dict) -> list[str]:
     across = []
     for suite, groups in summary.items():
         for group, by_policy in groups.items():
-            for policy in _in_label_order(by_policy):
+            for policy in in_label_order(by_policy):
                 if "vs_first_group" in by_policy[policy]:
                     first = SUITES[suite].groups[0]
                     across.append(_rf_row(suite, group, f"{policy} ÷ itself at {first}",
@@ -347,123 +312,3 @@ def _runs_section(runs: list[dict]) -> list[str]:
     if any("commit" not in r for r in runs):
         lines += ["", "Runs without a commit were made before provenance was recorded."]
     return [*lines, ""]
-
-
-def _plot_table1(by_policy: dict, path: Path) -> None:
-    """Table I at a glance: each policy's success rate with its Wilson interval (left) and
-    its actions over successes, 10th-50th-90th percentile, beside the failure-penalized
-    mean (right); the paper's values as crosses."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    policies = _in_label_order(by_policy)
-    fig, (left, right) = plt.subplots(1, 2, figsize=(9, 3.4))
-    for i, policy in enumerate(policies):
-        s, color = by_policy[policy], COLORS.get(policy, "tab:red")
-        lo, hi = s["success_ci95"]
-        rate = s["success_rate"]
-        # Wilson's bound of 10 in 10 is 1 less a rounding: never a negative error bar
-        left.bar(i, rate, color=color, yerr=[[max(rate - lo, 0.0)], [max(hi - rate, 0.0)]],
-                 capsize=4)  # fmt: skip
-        if s["actions_p50"] is not None:
-            right.errorbar(i - 0.1, s["actions_p50"], fmt="o", color=color, capsize=4,
-                           yerr=[[s["actions_p50"] - s["actions_p10"]],
-                                 [s["actions_p90"] - s["actions_p50"]]])  # fmt: skip
-        right.plot(i + 0.1, s["actions_penalized_mean"], "s", color=color, mfc="none")
-        paper = PAPER_TABLE1.get(_table1_label(policy))
-        if paper is not None:
-            left.plot(i, paper[3], "kx", ms=8)
-            right.plot(i - 0.1, paper[1], "kx", ms=8)
-    for ax in (left, right):
-        ax.set_xticks(range(len(policies)), policies, fontsize=8, rotation=25, ha="right")
-    left.set_ylim(0, 1)
-    left.set_ylabel("success rate (95 % CI)")
-    right.set_ylabel("grasp actions")
-    right.set_title("median, 10th-90th (dot); failures as the limit, mean (square)",
-                    fontsize=8)  # fmt: skip
-    left.set_title(f"table1, {by_policy[policies[0]]['n']} scenarios; x: paper", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
-def _plot_paired(by_group: dict, suite: str, path: Path) -> bool:
-    """A paired suite's policies, each against itself in the suite's first group on the
-    same worlds: total actions over the first group's on the worlds both solved, with the
-    bootstrap 95 % interval, per group. Returns whether there was anything to draw."""
-    groups = [g for g in SUITES[suite].groups[1:] if g in by_group] if suite in SUITES else []
-    policies = _in_label_order({p for g in groups for p, s in by_group[g].items()
-                                if s.get("vs_first_group", {}).get("actions_ratio")})
-    if not policies:
-        return False
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    width = 0.8 / len(policies)
-    fig, ax = plt.subplots(figsize=(8.4, 3.6))
-    for k, policy in enumerate(policies):
-        for i, g in enumerate(groups):
-            pair = by_group[g].get(policy, {}).get("vs_first_group")
-            if not pair or pair["actions_ratio"] is None:
-                continue
-            lo, hi = pair["actions_ratio_ci95"]
-            x = i + (k - (len(policies) - 1) / 2) * width
-            ax.errorbar(x, pair["actions_ratio"], yerr=[[pair["actions_ratio"] - lo],
-                        [hi - pair["actions_ratio"]]], fmt="o", capsize=3,
-                        color=COLORS.get(policy, "tab:red"),
-                        label=POLICY_LABELS.get(policy, policy) if i == 0 else None)  # fmt: skip
-    ax.axhline(1.0, color="k", lw=0.8)
-    ax.set_xticks(range(len(groups)), groups)
-    ax.set_ylabel(f"actions ÷ the same worlds at {SUITES[suite].groups[0]}")
-    ax.set_title(f"{suite}, paired: each policy against itself in the first group "
-                 "(both solved; 95 % bootstrap)", fontsize=9)  # fmt: skip
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1))
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return True
-
-
-def _plot_groups(by_group: dict, suite: str, path: Path) -> None:
-    """Median actions per group and policy, with 10th-90th percentile error bars; the
-    paper's medians (where its text gives them) as crosses."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    order = SUITES[suite].groups if suite in SUITES else sorted(by_group)  # the suite's
-    groups = [g for g in order if g in by_group]
-    policies = _in_label_order({p for g in groups for p in by_group[g]})
-    width = 0.8 / max(len(policies), 1)
-    fig, ax = plt.subplots(figsize=(8.4, 3.6))
-    paper = PAPER_FIG6_MEDIANS.get(suite, {})
-    for k, policy in enumerate(policies):
-        xs, med, lo, hi = [], [], [], []
-        for i, g in enumerate(groups):
-            s = by_group[g].get(policy)
-            if s is None or s["actions_p50"] is None:
-                continue
-            xs.append(i + (k - (len(policies) - 1) / 2) * width)
-            med.append(s["actions_p50"])
-            lo.append(s["actions_p50"] - s["actions_p10"])
-            hi.append(s["actions_p90"] - s["actions_p50"])
-        ax.bar(xs, med, width, yerr=[lo, hi], capsize=3, color=COLORS.get(policy, "tab:red"),
-               label=POLICY_LABELS.get(policy, policy))  # fmt: skip
-        theirs = paper.get(policy)
-        for i, g in enumerate(groups):
-            value = theirs.get(g) if isinstance(theirs, dict) else theirs
-            if value is not None:
-                x = i + (k - (len(policies) - 1) / 2) * width
-                ax.plot(x, value, "kx", ms=8, label="paper median" if (k, i) == (0, 0) else None)
-    ax.set_xticks(range(len(groups)), groups)
-    ax.set_ylabel("grasp actions (successes)")
-    ax.set_title(f"{suite}: median, 10th-90th percentile")
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1))  # beside the bars
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
