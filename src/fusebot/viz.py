@@ -115,7 +115,8 @@ def save_map_figure(
 def save_step_figure(index: int, view, choice, path: Path, truth_xy_m=None) -> Path:
     """One extraction step (paper Fig. 2 and 4): the work-area view with its masks and the
     chosen grasp, the occupancy distribution summed over height over the same area, and
-    every mask's score (the chosen one highlighted)."""
+    every mask's score (the chosen one highlighted). ``truth_xy_m``: the targets' true
+    (x, y) positions, (2,) or (K, 2) meters, starred (None: no star)."""
     hm = view.heightmap
     H, W = hm.height_m.shape
     extent = (hm.origin_m[0], hm.origin_m[0] + W * hm.cell_m,
@@ -148,9 +149,10 @@ def save_step_figure(index: int, view, choice, path: Path, truth_xy_m=None) -> P
     ax.plot([extent[0], extent[1], extent[1], extent[0], extent[0]],
             [extent[2], extent[2], extent[3], extent[3], extent[2]], "w--", lw=1)  # fmt: skip
     ax.plot(x, y, "x", color="yellow", ms=10, mew=3)
-    if truth_xy_m is not None:
-        ax.plot(*truth_xy_m, "*", color="lime", ms=14, mec="black")
-    ax.set_title("occupancy distribution (sum over z); star: target (truth)", fontsize=9)
+    if truth_xy_m is not None:  # (2,) one target, or (K, 2) an order's
+        xy = np.atleast_2d(truth_xy_m)
+        ax.plot(xy[:, 0], xy[:, 1], "*", color="lime", ms=14, mec="black", ls="none")
+    ax.set_title("occupancy distribution (sum over z); stars: targets (truth)", fontsize=9)
     ax = axes[2]
     labels = sorted(choice.scores)
     values = [choice.scores[m] for m in labels]

@@ -16,8 +16,9 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
 
     for name in bundled_scenario_names():
         s = load_scenario(name)
+        targets = ",".join(t.kind + ":tagged" * t.tagged for t in s.order())  # as --targets
         print(f"{name:20s} piles={s.piles} distractors={s.distractors} "
-              f"tagged={s.tagged_distractors} target={s.target}")  # fmt: skip
+              f"tagged={s.tagged_distractors} targets={targets}")  # fmt: skip
     return 0
 
 
@@ -121,7 +122,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     truth: dict = {}
 
     def remember_truth(robot):
-        truth["xy"] = robot.generated.world.positions_m()[0, :2].copy()
+        world = robot.generated.world  # every target's true position, for the pictures
+        truth["xy"] = world.positions_m()[[o.index for o in world.objects if o.is_target], :2]
 
     recorder = _recorder(args.rrd)
 
