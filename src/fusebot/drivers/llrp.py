@@ -163,9 +163,12 @@ class LLRPReader:
         return self
 
     def stop(self) -> None:
-        """Stop the inventory and disconnect (waits up to ``settings.timeout_s``)."""
+        """Stop the inventory and disconnect (waits up to ``settings.timeout_s`` for the
+        reader to confirm; the connection is closed either way)."""
         if self._client is not None:
             self._client.disconnect(timeout=self.settings.timeout_s)
+            self._client.hard_disconnect()  # what the polite stop did not close, if anything
+            self._client.join(self.settings.timeout_s)
             self._client = None
 
     def __enter__(self) -> LLRPReader:

@@ -147,22 +147,23 @@ class LLRPEmulator:
                 message = llrp.UnpackMessageFromSocket(conn)
             except TimeoutError:
                 continue
-            reply = self._reply(message)
-            if reply is not None:
-                self._send(reply)
             name = type(message).__name__
             if name == "ADD_ROSPEC_Message":
                 trigger = message.getFirstParameterByClass(llrp.ROSpecStartTrigger_Parameter)
                 immediate = trigger.ROSpecStartTriggerType == llrp.ROSpecStartTriggerType.Immediate
-            if name == "START_ROSPEC_Message" or (name == "ENABLE_ROSPEC_Message" and immediate):
-                with self._lock:
+            starts = name == "START_ROSPEC_Message" or (name == "ENABLE_ROSPEC_Message"
+                                                       and immediate)  # fmt: skip
+            reply = self._reply(message)
+            with self._lock:  # the reply, then any held reports: nothing emitted between
+                if reply is not None:
+                    self._send(reply)
+                if starts:
                     self._inventorying = True
                     self._flush()
-            elif name in ("STOP_ROSPEC_Message", "DELETE_ROSPEC_Message",
-                          "DISABLE_ROSPEC_Message"):  # fmt: skip
-                with self._lock:
+                elif name in ("STOP_ROSPEC_Message", "DELETE_ROSPEC_Message",
+                              "DISABLE_ROSPEC_Message"):  # fmt: skip
                     self._inventorying = False
-            elif name == "CLOSE_CONNECTION_Message":
+            if name == "CLOSE_CONNECTION_Message":
                 return
 
     def _reply(self, message) -> object | None:
