@@ -67,7 +67,7 @@ class RealSenseCamera:
         self.playback, self.record_to = playback, record_to
         self.timeout_s = timeout_s
         self._software = software
-        self._pipeline = None  # what frames come from: an rs.pipeline or an rs.syncer
+        self._source = None  # where frames come from: an rs.pipeline or an rs.syncer
         self._stop = None
         self._align = None
         self.depth_scale_m = float("nan")
@@ -81,12 +81,12 @@ class RealSenseCamera:
         """
         rs = sdk()
         if self._software is not None:
-            self._pipeline, self._stop = self._software.open(self.record_to)
+            self._source, self._stop = self._software.open(self.record_to)
             depth, color = self._software.profiles
             self.depth_scale_m = self._software.depth_scale_m
         else:
             self._start_pipeline(rs)
-            profile = self._pipeline.get_active_profile()
+            profile = self._source.get_active_profile()
             self.depth_scale_m = float(profile.get_device().first_depth_sensor().get_depth_scale())
             color = profile.get_stream(rs.stream.color).as_video_stream_profile()
             depth = profile.get_stream(rs.stream.depth).as_video_stream_profile()
@@ -118,12 +118,12 @@ class RealSenseCamera:
             raise RobotError(f"realsense: cannot start ({err})") from err
         if profile.get_device().is_playback():
             profile.get_device().as_playback().set_real_time(False)
-        self._pipeline, self._stop = pipeline, pipeline.stop
+        self._source, self._stop = pipeline, pipeline.stop
 
     def stop(self) -> None:
         if self._stop is not None:
             self._stop()
-        self._pipeline = self._stop = None
+        self._source = self._stop = None
 
     def __enter__(self) -> RealSenseCamera:
         return self.start()
@@ -152,14 +152,14 @@ class RealSenseCamera:
 
     def frames(self, timeout_s: float) -> CameraFrame | None:
         """The next frame with both colour and depth, or None after ``timeout_s``."""
-        if self._pipeline is None:
+        if self._source is None:
             raise RobotError("realsense: not started")
         live = self._software is None and self.playback is None
-        while live and self._pipeline.poll_for_frames():  # drop what was queued before
+        while live and self._source.poll_for_frames():  # drop what was queued before
             pass
-        ok, frames = self._pipeline.try_wait_for_frames(int(timeout_s * 1000))
+        ok, frames = self._source.try_wait_for_frames(int(timeout_s * 1000))
         while ok and not (frames.get_depth_frame() and frames.get_color_frame()):
-            ok, frames = self._pipeline.try_wait_for_frames(int(timeout_s * 1000))
+            ok, frames = self._source.try_wait_for_frames(int(timeout_s * 1000))
         if not ok:
             return None
         if self._align is not None:
