@@ -277,3 +277,18 @@ def test_a_reader_that_is_not_there_or_bad_settings_are_one_clear_error():
                        ("timeout_s", {"timeout_s": -1.0})):  # fmt: skip
         with pytest.raises(ValueError, match=field):
             ReaderSettings("127.0.0.1", **bad)
+
+
+def test_live_reads_are_kept_as_a_reader_log_that_reads_back_the_same(rig, tmp_path):
+    """What the live reader streamed, written as a reader log (what ``fusebot rf localize``
+    takes) in the reader's own units, reads back as the same reads."""
+    from fusebot.adapters import READER_UNITS, read_reader_log, write_reader_log
+
+    emulator, reader = rig
+    emulator.emit(_reports(30))
+    live = _wait_for(reader, 30)
+    write_reader_log(live, tmp_path / "reads.csv", READER_UNITS["impinj"])
+    back = read_reader_log(tmp_path / "reads.csv", READER_UNITS["impinj"])
+    assert list(back.epc) == list(live.epc)
+    for field in ("frequency_hz", "phase_rad", "rssi_dbm", "timestamp_s", "antenna_port"):
+        np.testing.assert_allclose(getattr(back, field), getattr(live, field), err_msg=field)
