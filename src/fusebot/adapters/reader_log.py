@@ -136,16 +136,42 @@ def read_reader_log(path: str | Path, units: ReaderUnits) -> RFIDReads:
             if frequency <= 0:
                 raise ValueError(f"{path} line {line}: frequency: must be positive")
         columns["epc"].append(epc)
-        columns["t"].append(_number(path, line, row, "timestamp") * units.timestamp_s)
-        columns["port"].append(int(antenna) - units.first_antenna)
+        columns["t"].append(_number(path, line, row, "timestamp"))
+        columns["port"].append(int(antenna))
         columns["f"].append(frequency)
-        columns["phase"].append(_number(path, line, row, "phase") * units.phase_rad)
-        columns["rssi"].append(_number(path, line, row, "rssi") * units.rssi_db)
-    n = len(columns["epc"])
-    return RFIDReads(np.array(columns["epc"], dtype=str), np.full((n, 3), np.nan),
-                     np.array(columns["f"]), np.mod(columns["phase"], units.phase_period_rad),
-                     np.array(columns["rssi"]), np.array(columns["t"]),
-                     np.array(columns["port"], dtype=int))  # fmt: skip
+        columns["phase"].append(_number(path, line, row, "phase"))
+        columns["rssi"].append(_number(path, line, row, "rssi"))
+    return reads_in_si(columns["epc"], columns["port"], columns["f"], columns["phase"],
+                       columns["rssi"], columns["t"], units)  # fmt: skip
+
+
+def reads_in_si(epc, antenna, frequency_hz, phase, rssi, timestamp,
+                units: ReaderUnits) -> RFIDReads:  # fmt: skip
+    """Reads as a reader gives them, (N,) each: antenna numbers from
+    ``units.first_antenna``, phase, RSSI and timestamp in ``units``, the frequency already
+    in Hz; as :class:`RFIDReads` in SI units, ``antenna_m`` NaN (the reader's file or the
+    live reader's reports, alike)."""
+    n = len(epc)
+    return RFIDReads(np.array(epc, dtype=str), np.full((n, 3), np.nan),
+                     np.asarray(frequency_hz, dtype=float),
+                     np.mod(np.asarray(phase, dtype=float) * units.phase_rad,
+                            units.phase_period_rad),
+                     np.asarray(rssi, dtype=float) * units.rssi_db,
+                     np.asarray(timestamp, dtype=float) * units.timestamp_s,
+                     np.asarray(antenna, dtype=int) - units.first_antenna)  # fmt: skip
+
+
+def channel_indices(frequency_hz: np.ndarray, channels_hz) -> np.ndarray:
+    """(N,) the 1-based index of each (N,) frequency in the table ``channels_hz``.
+
+    Raises:
+        ValueError: a frequency is more than 1 Hz from every channel of the table.
+    """
+    table = np.asarray(channels_hz, dtype=float)
+    index = np.argmin(np.abs(np.asarray(frequency_hz)[:, None] - table[None]), axis=1)
+    if np.any(np.abs(table[index] - frequency_hz) > 1.0):
+        raise ValueError("reads.frequency_hz: not all in the reader's channel table")
+    return index + 1
 
 
 def load_reads(
@@ -182,11 +208,8 @@ def write_reader_log(reads: RFIDReads, path: str | Path, units: ReaderUnits) -> 
     have a channel table, every frequency in it, else ``frequency``): the inverse of
     :func:`read_reader_log`, for sample logs and tests."""
     if units.channels_hz is not None:
-        table = np.asarray(units.channels_hz)
-        index = np.argmin(np.abs(reads.frequency_hz[:, None] - table[None]), axis=1)
-        if np.any(np.abs(table[index] - reads.frequency_hz) > 1.0):
-            raise ValueError("reads.frequency_hz: not all in the reader's channel table")
-        channel_column, channel_values = "channel", (index + 1).astype(str)
+        channel_column = "channel"
+        channel_values = channel_indices(reads.frequency_hz, units.channels_hz).astype(str)
     else:
         channel_column = "frequency"
         channel_values = [f"{f / units.frequency_hz:.6f}" for f in reads.frequency_hz]

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fusebot.adapters.reader_log import FCC_CHANNELS_HZ, READER_UNITS, ReaderUnits
+from fusebot.adapters.reader_log import FCC_CHANNELS_HZ, READER_UNITS, ReaderUnits, reads_in_si
 from fusebot.robot import RFIDReads, RobotError
 
 log = logging.getLogger(__name__)
@@ -39,11 +39,6 @@ def _not_a_split_header(record: logging.LogRecord) -> bool:
     """sllurp warns whenever a TCP read ends inside a message header, which it then reads
     whole from the next: routine on a busy link, not a problem; those warnings go."""
     return not record.getMessage().startswith("Too few bytes")
-
-
-#: sllurp's states of a reader that inventories and of one that lost its connection
-#: (``sllurp.llrp.LLRPReaderState``).
-_INVENTORYING, _DISCONNECTED = 18, 1
 
 
 @dataclass(frozen=True)
@@ -141,7 +136,7 @@ class LLRPReader:
         Raises:
             RobotError: the reader did not start within ``settings.timeout_s``.
         """
-        from sllurp.llrp import LLRPReaderConfig
+        from sllurp.llrp import LLRPReaderConfig, LLRPReaderState
 
         s = self.settings
         sllurp_log = logging.getLogger("sllurp.llrp")
@@ -150,8 +145,9 @@ class LLRPReader:
         self._client = _client_class()(s.host, s.port, LLRPReaderConfig(s.sllurp_config()),
                                        timeout=s.timeout_s)  # fmt: skip
         self._client.add_tag_report_callback(self._on_reports)
-        self._client.add_state_callback(_INVENTORYING, self._on_inventorying)
-        self._client.add_state_callback(_DISCONNECTED, lambda *_: self._inventorying.clear())
+        self._client.add_state_callback(LLRPReaderState.STATE_INVENTORYING, self._on_inventorying)
+        self._client.add_state_callback(LLRPReaderState.STATE_DISCONNECTED,
+                                        lambda *_: self._inventorying.clear())  # fmt: skip
         try:
             self._client.connect()
         except OSError as err:
@@ -187,12 +183,7 @@ class LLRPReader:
             rows, self._rows = self._rows, []
         if not rows:
             return RFIDReads.empty()
-        epc, port, f, phase, rssi, t = zip(*rows, strict=True)
-        n, u = len(rows), self._units
-        reads = RFIDReads(np.array(epc, dtype=str), np.full((n, 3), np.nan), np.array(f),
-                          np.mod(np.array(phase) * u.phase_rad, u.phase_period_rad),
-                          np.array(rssi) * u.rssi_db, np.array(t) * u.timestamp_s,
-                          np.array(port, dtype=int) - u.first_antenna)  # fmt: skip
+        reads = reads_in_si(*zip(*rows, strict=True), self._units)
         return reads.select(np.argsort(reads.timestamp_s, kind="stable"))
 
     def wait_quiet(self, quiet_s: float = 0.1, timeout_s: float = 5.0) -> bool:
@@ -239,9 +230,10 @@ class LLRPReader:
         if not 1 <= index <= len(channels):
             raise MalformedReport("ChannelIndex", f"{index} outside the hop table "
                                                   f"(1-{len(channels)})")  # fmt: skip
-        if not 0 <= report["ImpinjRFPhaseAngle"] < 4096:
+        steps = round(self._units.phase_period_rad / self._units.phase_rad)
+        if not 0 <= report["ImpinjRFPhaseAngle"] < steps:
             raise MalformedReport("ImpinjRFPhaseAngle",
-                                  f"{report['ImpinjRFPhaseAngle']} outside 0-4095")
+                                  f"{report['ImpinjRFPhaseAngle']} outside 0-{steps - 1}")
         epc = report["EPC-96"]
         epc = epc.decode() if isinstance(epc, bytes) else str(epc)
         return (epc.upper(), report["AntennaID"], channels[index - 1],

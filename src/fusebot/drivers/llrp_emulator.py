@@ -25,13 +25,15 @@ from dataclasses import dataclass
 import numpy as np
 from pyllrp import pyllrp as llrp
 
-from fusebot.adapters.reader_log import FCC_CHANNELS_HZ
+from fusebot.adapters.reader_log import FCC_CHANNELS_HZ, READER_UNITS, channel_indices
 from fusebot.robot import RFIDReads
 
 log = logging.getLogger(__name__)
 
 #: Impinj's IANA enterprise number, the vendor of its LLRP extensions.
 IMPINJ_VENDOR = 25882
+#: The units the emulated reader reports in: an Impinj reader's over LLRP.
+IMPINJ = READER_UNITS["impinj"]
 
 
 @dataclass(frozen=True)
@@ -258,18 +260,19 @@ def _access_report(report: TagReport):
 
 def reports_of(reads: RFIDReads, channels_hz: Sequence[float] = FCC_CHANNELS_HZ,
                epoch_us: int = 0) -> list[TagReport]:  # fmt: skip
-    """``reads`` (SI units, every frequency in ``channels_hz``) as the reader reports them:
-    phase and RSSI rounded to its steps, timestamps to microseconds after ``epoch_us``.
+    """``reads`` (SI units, every frequency in ``channels_hz``) as the reader reports them
+    (:data:`IMPINJ` units, the driver's): phase and RSSI rounded to its steps, timestamps
+    to microseconds after ``epoch_us``.
 
     Raises:
         ValueError: a read's frequency is not a channel of the table.
     """
-    table = np.asarray(channels_hz)
-    index = np.argmin(np.abs(reads.frequency_hz[:, None] - table[None]), axis=1)
-    if len(reads) and np.max(np.abs(table[index] - reads.frequency_hz)) > 1.0:
-        raise ValueError("reads.frequency_hz: not all in the reader's channel table")
-    phase = np.round(np.mod(reads.phase_rad, 2 * np.pi) / (2 * np.pi) * 4096).astype(int) % 4096
-    return [TagReport(str(reads.epc[i]), int(reads.antenna_port[i]) + 1, int(index[i]) + 1,
-                      int(phase[i]), round(float(reads.rssi_dbm[i]) * 100),
-                      epoch_us + round(float(reads.timestamp_s[i]) * 1e6))
+    u = IMPINJ
+    index = channel_indices(reads.frequency_hz, channels_hz)
+    steps = round(u.phase_period_rad / u.phase_rad)
+    phase = np.round(np.mod(reads.phase_rad, u.phase_period_rad) / u.phase_rad).astype(int)
+    return [TagReport(str(reads.epc[i]), int(reads.antenna_port[i]) + u.first_antenna,
+                      int(index[i]), int(phase[i]) % steps,
+                      round(float(reads.rssi_dbm[i]) / u.rssi_db),
+                      epoch_us + round(float(reads.timestamp_s[i]) / u.timestamp_s))
             for i in range(len(reads))]  # fmt: skip
