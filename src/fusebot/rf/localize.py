@@ -98,7 +98,6 @@ class _Problem:
     lower_m: np.ndarray
     top_m: np.ndarray
     bounds: tuple[np.ndarray, np.ndarray]
-    table: object
 
 
 def localize_tag(
@@ -226,7 +225,7 @@ def _problem(antenna_m, frequency_hz, phase_rad, volume: SearchVolume, epc: str,
         bounds = (np.append(lo, g_low), np.append(hi, g_high))
     excess = None if overburden is None else excess_fn(overburden, a)
     args = (a, f, np.exp(1j * m * th), channel, n_groups, table, excess, m)
-    return _Problem(args, m * 4 * np.pi * f / C_M_S, lo, top, bounds, table)
+    return _Problem(args, m * 4 * np.pi * f / C_M_S, lo, top, bounds)
 
 
 def _tag_fit(problem: _Problem, best, rival: bool, volume: SearchVolume, epc: str,
