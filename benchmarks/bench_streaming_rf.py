@@ -24,7 +24,7 @@ import numpy as np
 
 import fusebot.sim  # noqa: F401  (GL backend)
 from fusebot.bench.provenance import provenance
-from fusebot.bench.rfid import _row, accuracy, bench_scenario
+from fusebot.bench.rfid import accuracy, bench_scenario, tag_row
 from fusebot.rf import LocalizerConfig, SearchVolume, localize_tags
 from fusebot.rf.streaming import StreamingLocalizer
 from fusebot.search import run_scan
@@ -63,7 +63,7 @@ def main() -> None:
             for name, loc in (("batch", batch), ("streaming", stream.localization)):
                 for i in robot.channel.tagged_objects():
                     obj, truth = world.objects[i], tag_pose_m(world, i)[0]
-                    rows[name].append(_row(obj, truth, False, loc.estimates.get(obj.tag.epc),
+                    rows[name].append(tag_row(obj, truth, False, loc.estimates.get(obj.tag.epc),
                                            {"localizer": "overburden"}))  # fmt: skip
         print(f"world {index + 1}/{args.worlds}: {len(updates)} updates so far", flush=True)
     summary = {

@@ -161,7 +161,7 @@ def localization_rows(
         cpu_s = (time.process_time() - t0) / max(len(loc.estimates), 1)
         for obj, truth, occluded, face in tags:
             more = {**label, "localizer": name, "cpu_s": cpu_s, "mount_face": face}
-            rows.append(_row(obj, truth, occluded, loc.estimates.get(obj.tag.epc), more))
+            rows.append(tag_row(obj, truth, occluded, loc.estimates.get(obj.tag.epc), more))
     return rows
 
 
@@ -183,7 +183,9 @@ def mount_face(world: World, index: int) -> str:
     return "top" if up > np.sqrt(0.5) else "bottom" if up < -np.sqrt(0.5) else "side"
 
 
-def _row(obj, truth: np.ndarray, occluded: bool, est, label: dict) -> dict:
+def tag_row(obj, truth: np.ndarray, occluded: bool, est, label: dict) -> dict:
+    """One tag's row: object ``obj``, its (3,) ``truth`` position, whether it was
+    ``occluded``, its estimate ``est`` (None: not read) and ``label``'s fields."""
     row = {**label, "epc": obj.tag.epc, "item": obj.kind.name,
            "material": obj.kind.rf_material.value, "occluded": bool(occluded),
            "truth_m": truth.tolist(), "n_reads": 0, "quality": "not_read",
