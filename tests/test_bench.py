@@ -107,12 +107,15 @@ def test_local_pool_and_ray_give_identical_records(uninterrupted, tmp_path):
 def test_bench_cli_rejects_bad_arguments(capsys):
     assert main(["bench", "--suite", "table9"]) == 2
     assert "suite: unknown 'table9'" in capsys.readouterr().err
-    assert main(["bench", "--suite", "table1", "--policies", "fusebot,alphago"]) == 2
-    assert "policies: unknown 'alphago'" in capsys.readouterr().err
-    assert main(["bench", "--suite", "table1", "--policies", "fusebot,,xray"]) == 2
-    assert "policies: an empty name" in capsys.readouterr().err
-    assert main(["bench", "--suite", "table1", "--policies", "xray,xray"]) == 2
-    assert "'xray' given twice" in capsys.readouterr().err
+    for policies, message in [("fusebot,alphago", "--policies: unknown 'alphago'"),
+                              ("fusebot,,xray", "--policies: an empty name"),
+                              ("xray,xray", "'xray' given twice")]:  # fmt: skip
+        with pytest.raises(SystemExit) as stop:  # refused while parsing, in 0.1 s
+            main(["bench", "--suite", "table1", "--policies", policies])
+        assert stop.value.code == 2 and message in capsys.readouterr().err
+    with pytest.raises(SystemExit) as stop:
+        main(["demo", "--policy", "fusbot"])
+    assert stop.value.code == 2 and "--policy: unknown 'fusbot'" in capsys.readouterr().err
     assert main(["bench", "--suite", "faults", "--groups", "none,meteor"]) == 2
     assert "groups: unknown 'meteor'; choose from none, rf-drop-30" in capsys.readouterr().err
     assert main(["report", "/nonexistent/bench"]) == 2

@@ -18,6 +18,7 @@ from fusebot.policy import (
     XRayPolicy,
 )
 from fusebot.sim.robot import SimRobot
+from fusebot.validation import parse_names
 
 #: Policy factories by name; each gets the episode's robot once its world is built (X-Ray
 #: reads the target's dimensions from the task; the oracle and the negative-RF ceiling,
@@ -50,30 +51,6 @@ POLICIES: dict[str, Callable[[SimRobot], Policy]] = {
 #: map of its own, as a system that knows one target at a time must (the baseline of
 #: searching for all of them at once); on one target they are the policy itself.
 IN_TURN = ("fusebot-in-turn", "expected-payoff-in-turn")
-
-
-def parse_names(text: str, field: str, known) -> list[str]:
-    """Comma-separated names out of ``known``, checked (:func:`check_names`)."""
-    return check_names([n.strip() for n in text.split(",")], field, known, text)
-
-
-def check_names(names, field: str, known, text: str | None = None) -> list[str]:
-    """``names`` (a sequence of str), each out of ``known``, as a list; ValueError names
-    ``field`` and the unknown, empty or repeated one (``text``: what the user typed, for
-    the message; default the names joined by commas)."""
-    names = list(names)
-    text = ",".join(names) if text is None else text
-    if not any(names):
-        raise ValueError(f"{field}: give at least one name")
-    if not all(names):
-        raise ValueError(f"{field}: an empty name in {text!r}")
-    repeated = sorted({n for n in names if names.count(n) > 1})
-    if repeated:
-        raise ValueError(f"{field}: {repeated[0]!r} given twice")
-    for n in names:
-        if n not in known:
-            raise ValueError(f"{field}: unknown {n!r}; choose from {', '.join(known)}")
-    return names
 
 
 def parse_policies(text: str) -> list[str]:

@@ -24,7 +24,6 @@ from pathlib import Path
 
 import numpy as np
 
-from fusebot.bench.policies import check_names
 from fusebot.bench.provenance import provenance
 from fusebot.geometry import SCAN_HEIGHT_M, pose_look_down, square_scan_poses
 from fusebot.rf import EFFECTIVE_INDEX, LocalizerConfig, Quality, SearchVolume, localize_tags
@@ -36,6 +35,7 @@ from fusebot.sim.rf_channel import ChannelConfig, RFChannel, tag_face_normal, ta
 from fusebot.sim.robot import SimRobot
 from fusebot.sim.scenario import Scenario
 from fusebot.sim.world import World
+from fusebot.validation import check_names
 
 #: The settings every pile set is scanned in: name -> (what it is, reader model name,
 #: changes to the world's ChannelConfig, changes to the reader). The first is the default

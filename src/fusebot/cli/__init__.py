@@ -20,6 +20,7 @@ from fusebot.cli.arguments import (
     finite_float,
     non_negative_int,
     one_line,
+    names_in,
     one_of,
     output_file,
     output_folder,
@@ -86,14 +87,16 @@ def _parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_record)
 
     s = sub.add_parser("bench", help="policies against each other on a suite of seeded worlds")
-    s.add_argument("--suite", default=None, help=one_of(SUITE_NAMES))
+    s.add_argument("--suite", default=None, help=f"{one_of(SUITE_NAMES)} (this or --scenarios)")
     s.add_argument("--scenarios", nargs="+", default=None, metavar="FILE.toml",
                    help="your own scenario files instead of a suite: one group per file, "
                         "--episodes seeds from each file's")  # fmt: skip
     s.add_argument("--episodes", type=positive_int, default=10, help="scenarios per group")
     s.add_argument("--seed", type=non_negative_int, default=0,
                    help="the suite's seed: one seed, one set of worlds")
-    s.add_argument("--policies", default=None, help="comma-separated; default: the suite's")
+    s.add_argument("--policies", type=names_in(POLICY_NAMES, "policies"), default=None,
+                   help=f"comma-separated, out of {one_of(POLICY_NAMES)} "
+                        "(default: the suite's)")  # fmt: skip
     s.add_argument("--groups", default=None, help="comma-separated: run only these groups")
     s.add_argument("--workers", type=positive_int, default=1, help="episodes run in parallel")
     s.add_argument("--backend", choices=("local", "ray"), default="local",

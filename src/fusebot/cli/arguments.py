@@ -70,6 +70,23 @@ def one_of(names: tuple[str, ...]) -> str:
     return f"{', '.join(names[:-1])} or {names[-1]}"
 
 
+def names_in(known: tuple[str, ...], field: str, *, one: bool = False):
+    """An argparse type: comma-separated names out of ``known`` (``one``: a single name),
+    refused while parsing, before the command imports the simulator."""
+    from fusebot.validation import parse_names
+
+    def parse(text: str) -> str:
+        try:
+            names = parse_names(text, field, known)
+        except ValueError as err:
+            raise argparse.ArgumentTypeError(str(err).removeprefix(f"{field}: ")) from None
+        if one and len(names) > 1:
+            raise argparse.ArgumentTypeError(f"one name, got {text!r}")
+        return text
+
+    return parse
+
+
 def finite_float(text: str) -> float:
     try:
         value = float(text)
@@ -158,7 +175,8 @@ def episode_arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("--targets", type=target_list, default=None, metavar="KIND,KIND",
                    help="search for an order of these targets instead of the scenario's "
                         "(up to 3; KIND:tagged for a tagged one)")  # fmt: skip
-    s.add_argument("--policy", default="fusebot", help=one_of(POLICY_NAMES))
+    s.add_argument("--policy", type=names_in(POLICY_NAMES, "policy", one=True),
+                   default="fusebot", help=one_of(POLICY_NAMES))
     s.add_argument("--rig", choices=("sim", "loopback"), default="sim",
                    help="sim: the searcher calls the world; loopback: the world behind the "
                         "real drivers (its camera through the RealSense SDK, its RF through "

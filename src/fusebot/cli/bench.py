@@ -17,7 +17,7 @@ def cmd_rfid_bench(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
     from rich.table import Table
 
-    from fusebot.bench.policies import parse_names
+    from fusebot.validation import parse_names
     from fusebot.bench.rfid import SETTINGS, run_rfid_bench
 
     settings = tuple(parse_names(args.settings, "settings", SETTINGS)) if args.settings else None
@@ -72,7 +72,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     from rich.progress import MofNCompleteColumn, Progress, TimeRemainingColumn
 
-    from fusebot.bench.policies import parse_names, parse_policies
+    from fusebot.bench.policies import parse_policies
+    from fusebot.validation import parse_names
     from fusebot.bench.provenance import provenance
     from fusebot.bench.records import append_record, read_episodes
     from fusebot.bench.runner import Job, run_jobs
