@@ -17,8 +17,8 @@ def cmd_rfid_bench(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
     from rich.table import Table
 
-    from fusebot.validation import parse_names
     from fusebot.bench.rfid import SETTINGS, run_rfid_bench
+    from fusebot.validation import parse_names
 
     settings = tuple(parse_names(args.settings, "settings", SETTINGS)) if args.settings else None
     console = make_console()
@@ -73,12 +73,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from rich.progress import MofNCompleteColumn, Progress, TimeRemainingColumn
 
     from fusebot.bench.policies import parse_policies
-    from fusebot.validation import parse_names
     from fusebot.bench.provenance import provenance
     from fusebot.bench.records import append_record, read_episodes
     from fusebot.bench.runner import Job, run_jobs
     from fusebot.bench.suites import get_suite, scenario_files_suite
     from fusebot.bench.summary import summarize
+    from fusebot.validation import parse_names
 
     if (args.suite is None) == (args.scenarios is None):
         raise ValueError("bench: give --suite or --scenarios, one of them")
