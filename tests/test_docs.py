@@ -1,5 +1,7 @@
-"""The guide's links and the paths it names lead somewhere."""
+"""The guide's links, anchors and the paths it names lead somewhere; its code runs."""
 
+import contextlib
+import io
 import re
 from pathlib import Path
 
@@ -9,6 +11,7 @@ ROOT = Path(__file__).parents[1]
 PAGES = [ROOT / "README.md", ROOT / "CHANGELOG.md", *sorted((ROOT / "docs").glob("*.md")),
          *sorted((ROOT / "docs" / "results").glob("**/README.md"))]  # fmt: skip
 LINK = re.compile(r"\]\(([^)#\s]+)(?:#[^)]*)?\)")
+ANCHOR = re.compile(r"\]\(([^)#\s]*)#([^)\s]+)\)")
 NAMED_PATH = re.compile(r"`((?:docs|benchmarks|examples|tests|src)/[^`\s|*]+)`")
 
 
@@ -34,3 +37,43 @@ def test_a_users_page_names_no_issue_and_no_commit(page):
     """The guide is for users: issue numbers and commit hashes belong to the results
     folders' records (their SEED.md and provenance), not to what a user reads."""
     assert HISTORY_MARK.findall(page.read_text()) == []
+
+
+def _slug(heading: str) -> str:
+    """A heading's anchor as GitHub makes it: lower case, punctuation but - and _ dropped,
+    spaces as -."""
+    text = re.sub(r"[^\w\- ]", "", heading.strip().lower())
+    return text.replace(" ", "-")
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_every_anchor_of_a_page_names_a_heading(page):
+    missing = []
+    for target, anchor in ANCHOR.findall(page.read_text()):
+        linked = (page.parent / target) if target else page
+        if linked.suffix != ".md":
+            continue
+        headings = re.findall(r"^#+ (.+)$", linked.read_text(), re.MULTILINE)
+        if anchor not in {_slug(h) for h in headings}:
+            missing.append(f"{target}#{anchor}")
+    assert missing == []
+
+
+def test_the_policies_page_runs_its_own_policy_beside_ours():
+    """docs/policies.md's code, as a user would paste it: its policy and the benchmark's
+    episode on a real simulated world."""
+    text = (ROOT / "docs" / "policies.md").read_text()
+    code = "\n".join(re.findall(r"```python\n(.*?)```", text, re.DOTALL))
+    from fusebot.bench.policies import POLICIES
+
+    printed, registered = io.StringIO(), dict(POLICIES)
+    try:
+        with contextlib.redirect_stdout(printed):
+            exec(compile(code, "docs/policies.md", "exec"), {"__name__": "policies_page"})
+    finally:  # the page registers its policy; the other tests see the benchmark's own
+        POLICIES.clear()
+        POLICIES.update(registered)
+    lines = printed.getvalue().split("\n")
+    assert [line.split()[0] for line in lines if line] == ["tallest-first", "largest"]
+    assert all(line.split()[1] in ("True", "False") and int(line.split()[2]) >= 1
+               for line in lines if line)  # fmt: skip
