@@ -163,8 +163,9 @@ def test_the_rfid_bench_times_each_scan_and_measures_the_one_without_the_rf_loop
     assert 5 < without < with_loop - 5  # the loop around the edges is seconds of motion
     errors = [r["error_m"] for r in rows[False] if r["error_m"] is not None]
     assert errors and max(errors) < 0.1  # measured 3.5 and 5.4 cm (a third tag never read)
-    assert main(["rfid-bench", "--settings", "fcc,nowhere", "--out", "/tmp/x"]) == 2
-    assert "settings: unknown 'nowhere'" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as stop:  # refused while parsing
+        main(["rfid-bench", "--settings", "fcc,nowhere", "--out", "/tmp/x"])
+    assert stop.value.code == 2 and "--settings: unknown 'nowhere'" in capsys.readouterr().err
 
 
 def test_rf_stats_count_the_errors_within_the_reported_std():
@@ -328,10 +329,16 @@ def test_a_policy_that_solves_every_world_is_drawn(tmp_path):
 
 def test_the_command_line_lists_every_suite_and_policy_and_shows_defaults(capsys, monkeypatch):
     from fusebot.bench.policies import POLICIES
-    from fusebot.cli import POLICY_NAMES, SUITE_NAMES
+    from fusebot.bench.rfid import SETTINGS
+    from fusebot.cli import POLICY_NAMES, RFID_SETTING_NAMES, SUITE_NAMES
 
     monkeypatch.setenv("COLUMNS", "400")  # no line breaks inside hyphenated names
     assert tuple(SUITES) == SUITE_NAMES and set(POLICY_NAMES) == set(POLICIES)
+    assert tuple(SETTINGS) == RFID_SETTING_NAMES
+    with pytest.raises(SystemExit):
+        main(["rfid-bench", "--help"])
+    text = capsys.readouterr().out
+    assert all(name in text for name in RFID_SETTING_NAMES)
     with pytest.raises(SystemExit):
         main(["bench", "--help"])
     text = capsys.readouterr().out

@@ -14,6 +14,7 @@ from fusebot.cli.arguments import (
     POLICY_NAMES,
     READER_NAMES,
     READER_UNIT_NAMES,
+    RFID_SETTING_NAMES,
     SUITE_NAMES,
     Parser,
     episode_arguments,
@@ -32,7 +33,8 @@ from fusebot.cli.bench import cmd_bench, cmd_report, cmd_rfid_bench
 from fusebot.cli.rf import cmd_rf_localize
 from fusebot.cli.world import cmd_demo, cmd_map, cmd_record, cmd_scenarios, cmd_scene, cmd_validate
 
-__all__ = ["POLICY_NAMES", "READER_NAMES", "READER_UNIT_NAMES", "SUITE_NAMES", "main"]
+__all__ = ["POLICY_NAMES", "READER_NAMES", "READER_UNIT_NAMES", "RFID_SETTING_NAMES",
+           "SUITE_NAMES", "main"]
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -115,8 +117,9 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--tags", type=positive_int, default=50, help="tags to localize at least")
     s.add_argument("--seed", type=non_negative_int, default=0, help="the piles' seed")
     s.add_argument("--out", type=output_folder, default="out/rfid-bench", help="output folder")
-    s.add_argument("--settings", default=None,
-                   help="comma-separated settings to measure, the first counted (default: all)")
+    s.add_argument("--settings", type=names_in(RFID_SETTING_NAMES, "settings"), default=None,
+                   help=f"comma-separated settings to measure, the first counted, out of "
+                        f"{one_of(RFID_SETTING_NAMES)} (default: all)")  # fmt: skip
     s.set_defaults(func=cmd_rfid_bench)
 
     rf = sub.add_parser("rf", help="RFID tools for real data").add_subparsers(

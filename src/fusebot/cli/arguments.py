@@ -61,6 +61,12 @@ POLICY_NAMES = ("fusebot", "expected-payoff", "fusebot-no-rf", "expected-payoff-
                 "fusebot-paper-rf", "fusebot-rf-ceiling", "xray", "xray-learned", "xray-gq",
                 "naive", "largest", "random", "oracle", "fusebot-in-turn",
                 "expected-payoff-in-turn")  # fmt: skip
+#: The RF bench's settings (fusebot.bench.rfid.SETTINGS), for ``rfid-bench --settings``.
+RFID_SETTING_NAMES = ("fcc", "idealized", "etsi", "fcc-pi", "fcc-relock", "fcc-noise-0.1",
+                      "index-by-material", "index-1.5", "constant-reflection",
+                      "reflected-delay", "tag-orientation", "tag-coupling", "item-multipath",
+                      "fcc-line", "fcc-line-far", "fcc-line-short", "fcc-line-multipath",
+                      "etsi-line", "fcc-square-only")  # fmt: skip
 #: Reader unit conventions ``fusebot rf localize --units`` accepts (fusebot.adapters).
 READER_UNIT_NAMES = ("impinj", "impinj-etsi", "thingmagic", "si")
 
