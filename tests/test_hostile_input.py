@@ -141,6 +141,21 @@ def test_sizes_beyond_the_limits_are_refused_at_once_within_6_gb(argv, tmp_path)
     assert not (tmp_path / "out").exists()
 
 
+def test_a_reader_that_closes_the_pipe_ends_the_command_quietly():
+    """``fusebot validate FILE | head``: the reader leaves before the output is written;
+    the command stops, no error and no traceback (it had printed "error: Broken pipe")."""
+    import subprocess
+    import sys
+
+    example = Path(__file__).parents[1] / "examples" / "config.toml"
+    command = [sys.executable, "-m", "fusebot.cli", "validate", str(example)]
+    with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          text=True) as run:  # fmt: skip
+        run.stdout.close()  # nothing of it will be read
+        stderr = run.stderr.read()
+    assert run.returncode in (0, 141) and stderr == ""
+
+
 def test_a_voxel_grid_is_sized_before_it_is_made():
     from fusebot.geometry import VoxelGrid
     from fusebot.geometry.voxels import MAX_VOXELS

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 
 from fusebot.cli.arguments import (
@@ -180,6 +181,9 @@ def main(argv: list[str] | None = None) -> int:
         print("fusebot: error: out of memory (a smaller problem, or more memory)",
               file=sys.stderr)  # fmt: skip
         return 2
+    except BrokenPipeError:  # `fusebot ... | head`: the reader left, nothing is wrong
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no flush error at exit
+        return 141  # what a shell reports for a pipe closed under a writer (128 + SIGPIPE)
     except OSError as err:
         where = err.filename or ""
         print(f"fusebot: error: {one_line(f'{err.strerror or err}: {where}')}", file=sys.stderr)
