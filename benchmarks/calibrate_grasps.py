@@ -1,13 +1,13 @@
-"""Calibrate grasp success against predicted quality, ``fusebot.policy.GraspSuccess``.
+"""How well the recorded grasp chance predicts what held: the reliability table of
+``fusebot bench`` runs.
 
     .venv/bin/python benchmarks/calibrate_grasps.py EPISODES.jsonl [...] [--bins 10]
 
-Reads every grasp of the given benchmark episode files (``fusebot bench`` writes them:
-each action's predicted ``grasp_quality`` and whether the gripper was ``holding``
-something after it), bins the predicted quality and prints, per bin, the grasps, their
-mean prediction, the share that held something and the isotonic (non-decreasing) fit of
-those shares, then the knots to put in ``GraspSuccess``. Use runs of development seeds
-only.
+Reads every grasp of the given benchmark episode files (each action's recorded
+``grasp_quality``, the chance it would hold, and whether the gripper was ``holding``
+something after it) and prints, per bin of recorded chance, the grasps, their mean
+chance and the share that held. ``train_grasp_success.py --calibrate`` fits the
+calibration on such runs (development seeds only); this script checks it on others.
 """
 
 from __future__ import annotations
@@ -16,11 +16,10 @@ import argparse
 import json
 
 import numpy as np
-from scipy.optimize import isotonic_regression
 
 
 def grasps(paths: list[str]) -> tuple[np.ndarray, np.ndarray]:
-    """(predicted quality, held) of every grasp in the episode files."""
+    """(recorded chance, held) of every grasp in the episode files, each (N,)."""
     quality, held = [], []
     for path in paths:
         with open(path) as f:
@@ -32,6 +31,19 @@ def grasps(paths: list[str]) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(quality, float), np.asarray(held, float)
 
 
+def reliability(p: np.ndarray, y: np.ndarray, bins: int = 10) -> list[str]:
+    """Lines of the reliability table of chances ``p`` (N,) against outcomes ``y`` (N,):
+    per bin of chance, the grasps, their mean chance and the measured rate."""
+    lines = []
+    edges = np.linspace(0, 1, bins + 1)
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        sel = (p >= lo) & ((p < hi) | (hi == 1.0))
+        if sel.any():
+            lines.append(f"  [{lo:.1f}, {hi:.1f}): {sel.sum():4d} grasps, predicted "
+                         f"{p[sel].mean():.2f}, measured {y[sel].mean():.2f}")
+    return lines
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("episodes", nargs="+", help="episodes.jsonl files of benchmark runs")
@@ -40,21 +52,8 @@ def main() -> None:
     quality, held = grasps(args.episodes)
     if quality.size == 0:
         raise SystemExit("episodes: no grasps in the given files")
-    edges = np.linspace(0.0, 1.0, args.bins + 1)
-    index = np.clip(np.digitize(quality, edges) - 1, 0, args.bins - 1)
-    count = np.bincount(index, minlength=args.bins)
-    rate = np.bincount(index, weights=held, minlength=args.bins) / np.maximum(count, 1)
-    mean = np.bincount(index, weights=quality, minlength=args.bins) / np.maximum(count, 1)
-    kept = count > 0
-    fit = isotonic_regression(rate[kept], weights=count[kept]).x
-    centers = (edges[:-1] + edges[1:])[kept] / 2
-    print(f"{quality.size} grasps")
-    print(f"{'quality':>11s} {'grasps':>7s} {'mean':>6s} {'held':>6s} {'isotonic':>9s}")
-    for lo, n, m, r, f in zip(edges[:-1][kept], count[kept], mean[kept], rate[kept], fit,
-                              strict=True):  # fmt: skip
-        print(f"{lo:4.2f}-{lo + 1 / args.bins:4.2f} {n:7d} {m:6.2f} {r:6.2f} {f:9.2f}")
-    print("quality =", tuple(round(float(c), 3) for c in centers))
-    print("success =", tuple(round(float(f), 2) for f in fit))
+    print(f"{quality.size} grasps, {held.mean():.2f} held")
+    print("\n".join(reliability(quality, held, args.bins)))
 
 
 if __name__ == "__main__":

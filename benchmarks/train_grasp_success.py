@@ -38,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 from calibrate_grasps import grasps as executed_grasps
+from calibrate_grasps import reliability
 from scipy.optimize import isotonic_regression, minimize
 from scipy.special import expit, log_expit
 
@@ -156,19 +157,6 @@ def calibrate(model_path: Path, episodes: list[str]) -> None:
                               zip(fitted.quality, fitted.success, strict=True)))  # fmt: skip
     dataclasses.replace(model, calibration=fitted).save(model_path)
     print(f"wrote {model_path}")
-
-
-def reliability(p: np.ndarray, y: np.ndarray, bins: int = 10) -> list[str]:
-    """Lines of the reliability table: per bin of predicted chance, grasps, mean
-    prediction and measured rate."""
-    lines = []
-    edges = np.linspace(0, 1, bins + 1)
-    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
-        sel = (p >= lo) & ((p < hi) | (hi == 1.0))
-        if sel.any():
-            lines.append(f"  [{lo:.1f}, {hi:.1f}): {sel.sum():4d} grasps, predicted "
-                         f"{p[sel].mean():.2f}, measured {y[sel].mean():.2f}")
-    return lines
 
 
 def main() -> None:
