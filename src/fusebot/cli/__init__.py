@@ -100,7 +100,9 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--policies", type=names_in(POLICY_NAMES, "policies"), default=None,
                    help=f"comma-separated, out of {one_of(POLICY_NAMES)} "
                         "(default: the suite's)")  # fmt: skip
-    s.add_argument("--groups", default=None, help="comma-separated: run only these groups")
+    s.add_argument("--groups", default=None,
+                   help="comma-separated: run only these of the suite's groups (each suite's "
+                        "are in docs/benchmark.md; default: all)")  # fmt: skip
     s.add_argument("--workers", type=positive_int, default=1, help="episodes run in parallel")
     s.add_argument("--backend", choices=("local", "ray"), default="local",
                    help="where episodes run: worker processes here, or a Ray cluster")
