@@ -122,13 +122,16 @@ def test_bench_cli_rejects_bad_arguments(capsys):
     assert "folder: no episodes.jsonl in /nonexistent/bench" in capsys.readouterr().err
 
 
-def test_bench_cli_writes_summary_and_report(tmp_path, monkeypatch):
+def test_bench_cli_writes_summary_and_report(tmp_path, monkeypatch, capsys):
     from fusebot.bench import suites
 
     tiny = suites.Suite("tiny", 1, ("g",), ("fusebot", "xray"),
                         lambda group, rng, name: _jobs(1)[0].scenario)  # fmt: skip
     monkeypatch.setitem(suites.SUITES, "tiny", tiny)
     assert main(["bench", "--suite", "tiny", "--episodes", "1", "--out", str(tmp_path)]) == 0
+    printed = [line.split()[:2] for line in capsys.readouterr().out.splitlines()
+               if "success" in line]  # fmt: skip
+    assert sorted(printed) == [["g", "fusebot"], ["g", "xray"]]  # one group, not again as "all"
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert set(summary["tiny"]["g"]) == {"fusebot", "xray"}
     report = (tmp_path / "report.md").read_text()

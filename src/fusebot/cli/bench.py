@@ -118,7 +118,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
                                        "wall_s": time.perf_counter() - t0,
                                        "episodes_run": todo})  # fmt: skip
     report = _write_summary_and_report(out, *read_episodes(episodes))
-    for group, by_policy in summarize(records).get(suite.name, {}).items():
+    groups = summarize(records).get(suite.name, {})
+    for group, by_policy in groups.items():
+        if group == "all" and len(groups) == 2:  # one group: "all" is the same rows again
+            continue
         for policy, st in by_policy.items():
             actions = "/".join("-" if st[f"actions_p{q}"] is None else f"{st[f'actions_p{q}']:.1f}"
                                for q in (10, 50, 90))  # fmt: skip
