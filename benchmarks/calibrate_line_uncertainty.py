@@ -25,7 +25,7 @@ import fusebot.sim  # noqa: F401  (GL backend)
 from fusebot.bench.rfid import LINE_SCANS, bench_scenario, read_along_line, setting
 from fusebot.rf import LocalizerConfig, SearchVolume, localize_tags
 from fusebot.rf.phase_model import C_M_S
-from fusebot.rf.uncertainty import MIN_APERTURE_M
+from fusebot.rf.uncertainty import curvature_gain_m
 from fusebot.search import run_scan
 from fusebot.search.scan import scan_overburden
 from fusebot.sim.rf_channel import RFChannel, tag_pose_m
@@ -57,13 +57,12 @@ def line_rows(seed: int, worlds: int, first: int, names: list[str]) -> list[dict
                     if est is None or est.line is None:
                         continue
                     line, mine = est.line, reads.select(reads.epc == epc)
-                    aperture = max(float(np.ptp((mine.antenna_m - line.origin_m)
-                                                @ line.direction)), MIN_APERTURE_M)  # fmt: skip
+                    aperture = float(np.ptp((mine.antenna_m - line.origin_m) @ line.direction))
                     wavelength = C_M_S / float(np.mean(mine.frequency_hz))
                     truth = line.of(tag_pose_m(world, index)[0])
                     rows.append({"setting": name, "d": abs(truth[1] - line.radius_m),
                                  "s": float(line.std_m[1]),
-                                 "g": 2 * wavelength * line.radius_m**2 / (np.pi * aperture**2)})
+                                 "g": curvature_gain_m(wavelength, line.radius_m, aperture)})
         print(f"pile set {world_index}: {len(rows)} tags so far", flush=True)
     return rows
 

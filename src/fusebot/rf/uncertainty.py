@@ -48,10 +48,16 @@ def line_coordinates(antenna_m: np.ndarray, position_m: np.ndarray, cov: np.ndar
     around = unseen[np.abs(unseen @ jac.T).max(axis=1) < 0.3] if len(unseen) else unseen
     keep = np.eye(3) - around.T @ around
     aperture = float(np.ptp((antenna_m - origin) @ direction))
-    curvature_std = (2 * wavelength_m * phase_error_rad / np.pi
-                     * radius**2 / max(aperture, MIN_APERTURE_M) ** 2)  # fmt: skip
+    curvature_std = phase_error_rad * curvature_gain_m(wavelength_m, radius, aperture)
     covariance = jac @ keep @ cov @ keep @ jac.T + np.diag([0.0, curvature_std**2])
     return LineCoordinates(origin, direction, along, radius, covariance)
+
+
+def curvature_gain_m(wavelength_m: float, radius_m: float, aperture_m: float) -> float:
+    """Meters the distance ``radius_m`` from a straight-line scan moves per radian of
+    curvature error at the ends of its ``aperture_m`` (at least :data:`MIN_APERTURE_M`),
+    at ``wavelength_m``: 2 lambda r^2 / (pi L^2), from phase ~ r + s^2 / 2r along the line."""
+    return 2 * wavelength_m * radius_m**2 / (np.pi * max(aperture_m, MIN_APERTURE_M) ** 2)
 
 
 def position_covariance(fit, r, args, cfg: LocalizerConfig, span_m: float,
