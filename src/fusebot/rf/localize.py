@@ -189,7 +189,9 @@ def refit_tag(antenna_m, frequency_hz, phase_rad, volume: SearchVolume, start: T
     cfg = config or LocalizerConfig()
     problem = _problem(antenna_m, frequency_hz, phase_rad, volume, epc, cfg, overburden,
                        offset_group)  # fmt: skip
-    if isinstance(problem, TagEstimate) or start.x is None:
+    if isinstance(problem, TagEstimate):
+        return TagFit(problem)
+    if start.x is None:
         return fit_tag(antenna_m, frequency_hz, phase_rad, volume, epc, cfg, overburden,
                        offset_group)  # fmt: skip
     best = refine(problem.args, start.x, *problem.bounds, cfg)
