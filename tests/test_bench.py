@@ -260,6 +260,10 @@ def test_a_paired_suite_compares_each_group_with_its_first_world_for_world(tmp_p
     report = write_report(summary, tmp_path, []).read_text()
     assert "| `num-tags` | 6-9 | fusebot ÷ itself at 0 | 100% | 5.67 | 0.80" in report
     assert (tmp_path / "num-tags_paired.png").is_file()
+    lines = report.splitlines()
+    for k, line in enumerate(lines[:-1]):  # every table runs unbroken from head to blank line
+        if line.startswith("|"):
+            assert lines[k + 1].startswith("|") or not lines[k + 1], (line, lines[k + 1])
 
 
 def test_table1_is_reported_by_pile_size_over_the_papers_whole_range(tmp_path):

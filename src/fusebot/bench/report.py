@@ -139,10 +139,11 @@ def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str]
         png = FIGURES.get(suite, f"{suite}.png")
         plot_groups(summary[suite], suite, out / png)
         title = f"Fig. 6 — suite `{suite}`" if suite in FIGURES else f"Suite `{suite}`"
-        lines += [f"## {title}", "", f"![{suite}]({png})", "", ACTIONS_HEAD]
+        lines += [f"## {title}", "", f"![{suite}]({png})", ""]
         if plot_paired(summary[suite], suite, out / f"{suite}_paired.png"):
             lines += [f"![{suite}, each group against its first, world for world]"
                       f"({suite}_paired.png)", ""]  # fmt: skip
+        lines.append(ACTIONS_HEAD)
         several = _several_groups(summary[suite])  # a suite of one group: its "all" rows only
         for group in (g for g in summary[suite] if g == "all" or g in several):
             by_policy = summary[suite][group]
