@@ -7,7 +7,7 @@ Reads each folder's ``summary.json`` (as ``fusebot report DIR`` writes it) and p
 Markdown table per suite: for every group and every policy both folders ran, the success
 rate, the median actions of the solved worlds, the mean actions with a failure counted as
 the action limit, and the actions over X-Ray's (the perfect network, paired on the worlds
-both solved) and over RF off (FuseBot's and expected-payoff's own ablation), old -> new.
+both solved) and, for each RF row, over the same policy with RF off, old -> new.
 The two releases ran different seeds, so their worlds differ: read a change against the
 confidence intervals of each folder's own report, not as a paired difference.
 """
@@ -19,8 +19,11 @@ import json
 import sys
 from pathlib import Path
 
-#: Each policy's own ablation: the same policy with its RF half off.
-RF_OFF = {"fusebot": "fusebot-no-rf", "expected-payoff": "expected-payoff-no-rf"}
+from fusebot.bench.report import RF_PAIRS
+from fusebot.bench.summary import several_groups
+
+#: Each RF row's comparison: the same policy with its RF half off, as the report pairs them.
+RF_OFF = dict(RF_PAIRS)
 
 
 def load_summary(folder: Path) -> dict:
@@ -54,9 +57,8 @@ def suite_table(suite: str, old: dict, new: dict) -> list[str]:
     lines = [f"### {suite}", "",
              "| group | policy | solved | actions p50 | mean, failure = 15 | ÷ X-Ray (both) "
              "| ÷ RF off (both) |", "|---|---|---|---|---|---|---|"]  # fmt: skip
-    groups = [g for g in new[suite] if g in old[suite]]
-    if len(groups) == 2:  # one group and "all", the same rows
-        groups.remove("all")
+    groups = [g for g in new[suite] if g in old[suite]
+              and (g != "all" or several_groups(new[suite]))]  # fmt: skip
     for group in groups:
         for policy in sorted(new[suite][group]):
             before = old[suite][group].get(policy)

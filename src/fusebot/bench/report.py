@@ -3,7 +3,6 @@ numbers beside ours."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable
 from pathlib import Path
 
 from fusebot.bench.policy_labels import PAPER_TABLE1, POLICY_LABELS, in_label_order, table1_label
@@ -11,7 +10,7 @@ from fusebot.bench.records import WALL_PARTS
 from fusebot.bench.report_figures import plot_groups, plot_paired, plot_table1
 from fusebot.bench.report_orders import ORDERS_SUITE, orders_section, ratio_text
 from fusebot.bench.suites import SUITES, UNBURIABLE_TARGETS
-from fusebot.bench.summary import FAILURE_ACTIONS, PERCENTILES, percentiles
+from fusebot.bench.summary import FAILURE_ACTIONS, PERCENTILES, percentiles, several_groups
 from fusebot.search.timed_robot import MOTION_PARTS
 
 #: The paper's Tables II and III (10th, median, 90th percentile).
@@ -144,7 +143,7 @@ def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str]
             lines += [f"![{suite}, each group against its first, world for world]"
                       f"({suite}_paired.png)", ""]  # fmt: skip
         lines.append(ACTIONS_HEAD)
-        several = _several_groups(summary[suite])  # a suite of one group: its "all" rows only
+        several = several_groups(summary[suite])  # one group: reported as a whole, "all"
         for group in (g for g in summary[suite] if g == "all" or g in several):
             by_policy = summary[suite][group]
             for policy in in_label_order(by_policy):
@@ -243,14 +242,7 @@ def _suite_groups(summary: dict) -> list[tuple[str, str]]:
     """(suite, group) rows of the per-suite tables: each group of a suite of several (a
     fault, a world variant), else the suite as a whole ("all")."""
     return [(suite, g) for suite, groups in summary.items()
-            for g in (_several_groups(groups) or ["all"])]  # fmt: skip
-
-
-def _several_groups(groups: Iterable[str]) -> list[str]:
-    """A suite's own groups (not "all") when it has more than one, else none: a suite of one
-    group is reported as a whole."""
-    own = [g for g in groups if g != "all"]
-    return own if len(own) > 1 else []
+            for g in (several_groups(groups) or ["all"])]  # fmt: skip
 
 
 def _wall_time_section(summary: dict, runs: list[dict]) -> list[str]:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter, defaultdict
+from collections.abc import Iterable
 
 import numpy as np
 from scipy.stats import binomtest
@@ -93,6 +94,13 @@ def summarize(records: list[dict]) -> dict:
     for suite, groups in out.items():
         _pair_with_first_group(suite, groups, cells)
     return dict(out)
+
+
+def several_groups(groups: Iterable[str]) -> list[str]:
+    """A suite's own groups (not "all") when it has more than one, else none: in a suite of
+    one group, that group and "all" (as :func:`summarize` makes it) hold the same rows."""
+    own = [g for g in groups if g != "all"]
+    return own if len(own) > 1 else []
 
 
 def by_pile_size(records: list[dict], suite: str = "table1") -> dict:

@@ -77,7 +77,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from fusebot.bench.records import append_record, read_episodes
     from fusebot.bench.runner import Job, run_jobs
     from fusebot.bench.suites import get_suite, scenario_files_suite
-    from fusebot.bench.summary import summarize
+    from fusebot.bench.summary import several_groups, summarize
     from fusebot.validation import parse_names
 
     if (args.suite is None) == (args.scenarios is None):
@@ -120,7 +120,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     report = _write_summary_and_report(out, *read_episodes(episodes))
     groups = summarize(records).get(suite.name, {})
     for group, by_policy in groups.items():
-        if group == "all" and len(groups) == 2:  # one group: "all" is the same rows again
+        if group == "all" and not several_groups(groups):  # the one group's rows again
             continue
         for policy, st in by_policy.items():
             actions = "/".join("-" if st[f"actions_p{q}"] is None else f"{st[f'actions_p{q}']:.1f}"
