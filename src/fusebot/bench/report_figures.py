@@ -88,7 +88,7 @@ def plot_paired(by_group: dict, suite: str, path: Path) -> bool:
                         color=COLORS.get(policy, "tab:red"),
                         label=POLICY_LABELS.get(policy, policy) if i == 0 else None)  # fmt: skip
     ax.axhline(1.0, color="k", lw=0.8)
-    ax.set_xticks(range(len(groups)), groups)
+    _group_ticks(ax, groups)
     ax.set_ylabel(f"actions ÷ the same worlds at {SUITES[suite].groups[0]}")
     ax.set_title(f"{suite}, paired: each policy against itself in the first group "
                  "(both solved; 95 % bootstrap)", fontsize=9)  # fmt: skip
@@ -131,10 +131,18 @@ def plot_groups(by_group: dict, suite: str, path: Path) -> None:
             if value is not None:
                 x = i + (k - (len(policies) - 1) / 2) * width
                 ax.plot(x, value, "kx", ms=8, label="paper median" if (k, i) == (0, 0) else None)
-    ax.set_xticks(range(len(groups)), groups)
+    _group_ticks(ax, groups)
     ax.set_ylabel("grasp actions (successes)")
     ax.set_title(f"{suite}: median, 10th-90th percentile")
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1))  # beside the bars
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def _group_ticks(ax, groups: list[str]) -> None:
+    """One tick per group; more than four groups' names are slanted so they do not overlap."""
+    if len(groups) > 4:
+        ax.set_xticks(range(len(groups)), groups, fontsize=8, rotation=25, ha="right")
+    else:
+        ax.set_xticks(range(len(groups)), groups)
