@@ -6,4 +6,4 @@ sees only what a real robot sees and talks to a :class:`fusebot.robot.Robot`. Th
 against it with ground truth.
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
