@@ -48,7 +48,7 @@ def plot_table1(by_policy: dict, path: Path) -> None:
             left.plot(i, paper[3], "kx", ms=8)
             right.plot(i - 0.1, paper[1], "kx", ms=8)
     for ax in (left, right):
-        ax.set_xticks(range(len(policies)), policies, fontsize=8, rotation=25, ha="right")
+        _name_ticks(ax, policies, slant=True)
     left.set_ylim(0, 1)
     left.set_ylabel("success rate (95 % CI)")
     right.set_ylabel("grasp actions")
@@ -88,7 +88,7 @@ def plot_paired(by_group: dict, suite: str, path: Path) -> bool:
                         color=COLORS.get(policy, "tab:red"),
                         label=POLICY_LABELS.get(policy, policy) if i == 0 else None)  # fmt: skip
     ax.axhline(1.0, color="k", lw=0.8)
-    _group_ticks(ax, groups)
+    _name_ticks(ax, groups, slant=len(groups) > 4)
     ax.set_ylabel(f"actions ÷ the same worlds at {SUITES[suite].groups[0]}")
     ax.set_title(f"{suite}, paired: each policy against itself in the first group "
                  "(both solved; 95 % bootstrap)", fontsize=9)  # fmt: skip
@@ -131,7 +131,7 @@ def plot_groups(by_group: dict, suite: str, path: Path) -> None:
             if value is not None:
                 x = i + (k - (len(policies) - 1) / 2) * width
                 ax.plot(x, value, "kx", ms=8, label="paper median" if (k, i) == (0, 0) else None)
-    _group_ticks(ax, groups)
+    _name_ticks(ax, groups, slant=len(groups) > 4)
     ax.set_ylabel("grasp actions (successes)")
     ax.set_title(f"{suite}: median, 10th-90th percentile")
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1))  # beside the bars
@@ -140,9 +140,9 @@ def plot_groups(by_group: dict, suite: str, path: Path) -> None:
     plt.close(fig)
 
 
-def _group_ticks(ax, groups: list[str]) -> None:
-    """One tick per group; more than four groups' names are slanted so they do not overlap."""
-    if len(groups) > 4:
-        ax.set_xticks(range(len(groups)), groups, fontsize=8, rotation=25, ha="right")
+def _name_ticks(ax, names: list[str], slant: bool) -> None:
+    """One tick per name along x; slanted names (long ones, or many) do not overlap."""
+    if slant:
+        ax.set_xticks(range(len(names)), names, fontsize=8, rotation=25, ha="right")
     else:
-        ax.set_xticks(range(len(groups)), groups)
+        ax.set_xticks(range(len(names)), names)
