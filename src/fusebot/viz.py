@@ -215,3 +215,33 @@ def save_tag_figure(antenna_m: np.ndarray, estimates: Sequence, path: Path,
         ax.set_title(f"{name}: tags (2-std ellipses; green ok, orange ambiguous)", fontsize=9)
     axes[0].legend(loc="best", fontsize=8)
     return _save(fig, path, dpi=110)
+
+
+def save_hidden_items_figure(
+    colors: np.ndarray, heights_m: np.ndarray, extent_m: tuple[float, float, float, float],
+    hidden: Sequence[tuple[np.ndarray, float, str]], path: Path, title: str = "",
+) -> Path:
+    """A world's piles from straight above with every item its piles were built to hide
+    marked: ``colors`` (X, Y, 3) the color each cell shows, shaded by ``heights_m`` (X, Y);
+    ``extent_m`` (x_min, x_max, y_min, y_max); ``hidden``: per hidden item, its (2,) xy
+    (m), its visible fraction from the scan and its name (the target's starts with
+    "target", starred). Occluded items are ringed white, the others grey."""
+    top = max(float(heights_m.max()), 1e-3)
+    shade = np.where(heights_m > 0, 0.55 + 0.45 * np.clip(heights_m / top, 0, 1), 1.0)
+    image = np.clip(colors * shade[..., None], 0, 1).transpose(1, 0, 2)
+    fig, ax = plt.subplots(figsize=(7, 7 * (extent_m[3] - extent_m[2])
+                                    / (extent_m[1] - extent_m[0]) + 0.6))  # fmt: skip
+    ax.imshow(image, origin="lower", extent=extent_m, interpolation="nearest")
+    for xy, fraction, name in hidden:
+        occluded = fraction <= 0.02
+        ax.scatter(*xy, s=260, facecolors="none", linewidths=2,
+                   edgecolors="white" if occluded else "0.5")  # fmt: skip
+        if name.startswith("target"):
+            ax.scatter(*xy, marker="*", s=180, color="red", edgecolors="white", zorder=3)
+        ax.annotate(f"{name}\n{fraction:.0%} shows", xy, xytext=(9, 9), fontsize=7,
+                    textcoords="offset points", color="white")  # fmt: skip
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title or "hidden items (ringed white: occluded; star: the target)",
+                 fontsize=9)  # fmt: skip
+    return _save(fig, path, dpi=110)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from fusebot.bench.ceiling import TrueTagBodies
+from fusebot.bench.informed import InformedPolicy
 from fusebot.bench.oracle import OraclePolicy
 from fusebot.mapping import PaperKernels
 from fusebot.perception.xray_network import load_xray_network
@@ -21,8 +22,9 @@ from fusebot.sim.robot import SimRobot
 from fusebot.validation import parse_names
 
 #: Policy factories by name; each gets the episode's robot once its world is built (X-Ray
-#: reads the target's dimensions from the task; the oracle and the negative-RF ceiling,
-#: FuseBot given the tagged items' true bodies, read the world's truth).
+#: reads the target's dimensions from the task; the oracle, the negative-RF ceiling,
+#: FuseBot given the tagged items' true bodies, and the informed row, FuseBot given the
+#: targets' true voxels, read the world's truth).
 POLICIES: dict[str, Callable[[SimRobot], Policy]] = {
     "fusebot": lambda robot: FuseBotPolicy(),
     "xray": lambda robot: XRayPolicy(tuple(robot.target_description().dims_m)),
@@ -36,6 +38,7 @@ POLICIES: dict[str, Callable[[SimRobot], Policy]] = {
                                                     tag_bodies=PaperKernels()),
     "fusebot-rf-ceiling": lambda robot: FuseBotPolicy(
         name="fusebot-rf-ceiling", tag_bodies=TrueTagBodies(robot.generated.world)),
+    "fusebot-informed": lambda robot: InformedPolicy(robot.generated.world),
     "expected-payoff": lambda robot: ExpectedPayoffPolicy(),
     "expected-payoff-no-rf": lambda robot: ExpectedPayoffPolicy(name="expected-payoff-no-rf",
                                                                 uses_rf=False),

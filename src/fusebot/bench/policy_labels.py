@@ -11,6 +11,7 @@ POLICY_LABELS = {"fusebot": "FuseBot", "expected-payoff": "Expected payoff (beyo
                  "fusebot-no-rf": "FuseBot, RF off",
                  "fusebot-paper-rf": "FuseBot, paper's RF kernel",
                  "fusebot-rf-ceiling": "FuseBot, negative-RF ceiling",
+                 "fusebot-informed": "FuseBot, informed (the targets' true voxels)",
                  "expected-payoff-no-rf": "Expected payoff, RF off",
                  "xray": "X-Ray, perfect network",
                  "xray-learned": "X-Ray, learned network",

@@ -9,9 +9,16 @@ from fusebot.bench.policy_labels import PAPER_TABLE1, POLICY_LABELS, in_label_or
 from fusebot.bench.records import WALL_PARTS
 from fusebot.bench.report_figures import plot_groups, plot_paired, plot_table1
 from fusebot.bench.report_orders import ORDERS_SUITE, orders_section, ratio_text
-from fusebot.bench.suites import SUITES, UNBURIABLE_TARGETS
-from fusebot.bench.summary import FAILURE_ACTIONS, PERCENTILES, percentiles, several_groups
+from fusebot.bench.suites import SUITES
+from fusebot.bench.summary import (
+    FAILURE_ACTIONS,
+    NEAR_TARGET_M,
+    PERCENTILES,
+    percentiles,
+    several_groups,
+)
 from fusebot.search.timed_robot import MOTION_PARTS
+from fusebot.sim.catalog import UNBURIABLE_KINDS
 
 #: The paper's Tables II and III (10th, median, 90th percentile).
 PAPER_TABLE2_S = {"FuseBot (Untagged)": (40, 62, 132), "X-Ray": (50, 142, 237)}
@@ -57,16 +64,19 @@ def _row(label: str, s: dict, paper: tuple | None, time: bool = False) -> str:
         parts = s.get("motion_parts_p50_s")
         motion = " / ".join(_fmt(parts[k], 0) for k in MOTION_PARTS) if parts else "–"
         return f"| {label} | {ours} | {split} | {motion} | {s['n']} | {theirs} |"
+    near = s.get("first_grasp_near_share")
+    near = "–" if near is None else f"{near:.0%}"
     return (f"| {label} | {ours} | {rate} | {s['n']} | {_fmt(s['actions_penalized_mean'], 2)} | "
-            f"{_fmt(s['oracle_gap_mean'], 2)} | {_vs(s, 'oracle')} | {_vs(s, 'xray')} | "
+            f"{_fmt(s['oracle_gap_mean'], 2)} | {near} | {_vs(s, 'oracle')} | {_vs(s, 'xray')} | "
             f"{theirs} |")  # fmt: skip
 
 
 ACTIONS_HEAD = ("| System | 10th pctl | Median | 90th pctl | Success rate [95 % CI] | n | "
                 f"mean actions, a failure as {FAILURE_ACTIONS} | mean gap to oracle count | "
+                f"first grasp within {NEAR_TARGET_M * 100:.0f} cm of a target | "
                 "÷ executed oracle [95 % CI] (both solved); only this / only oracle, McNemar p | "
                 "÷ X-Ray, likewise | paper 10th / median / 90th |\n"
-                "|---|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
+                "|---|---|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
 TIME_HEAD = ("| System | 10th pctl (s) | Median (s) | 90th pctl (s) | median motion / "
              "planning (s) | median motion for the scan / looks / grasps and bin trips / "
              "views after grasps (s) | n | paper (s) |\n"
@@ -182,6 +192,10 @@ def _pile_size_section(pile_sizes: dict, oracle_counts: dict) -> list[str]:
 #: (RF on, the same policy with RF off) pairs the RF section compares, world for world.
 RF_PAIRS = (("fusebot", "fusebot-no-rf"), ("fusebot-paper-rf", "fusebot-no-rf"),
             ("fusebot-rf-ceiling", "fusebot-no-rf"), ("expected-payoff", "expected-payoff-no-rf"))
+#: The search room, and how much of it each map takes: (a row, the informed row) pairs.
+ROOM_PAIRS = tuple((p, "fusebot-informed") for p in
+                   ("fusebot-no-rf", "fusebot", "fusebot-paper-rf", "fusebot-rf-ceiling",
+                    "expected-payoff-no-rf", "expected-payoff"))  # fmt: skip
 
 
 def _rf_section(summary: dict) -> list[str]:
@@ -194,7 +208,7 @@ def _rf_section(summary: dict) -> list[str]:
     rows = []
     for suite, group in _suite_groups(summary):
         by_policy = summary[suite][group]
-        for rf, off in RF_PAIRS:
+        for rf, off in (*RF_PAIRS, *ROOM_PAIRS):
             if rf in by_policy and off in by_policy:
                 rows.append(_rf_row(suite, group, f"{rf} ÷ {off}", by_policy[rf],
                                     by_policy[rf]["paired"].get(off)))  # fmt: skip
@@ -211,8 +225,11 @@ def _rf_section(summary: dict) -> list[str]:
     lines = ["## What RF contributes", "",
              "Each RF row against the same policy with RF off, on the same worlds; the ceiling "
              "is FuseBot given the true bodies of the tagged items (what an RF-Visual map "
-             "could at best say). A paired suite searches one world per index in every group "
-             "(the tags only differ), so each group is also compared with its first.", "",
+             "could at best say). The **search room** is RF off ÷ informed, FuseBot given "
+             "the targets' true voxels (the fewest actions any map can lead it to): what a "
+             "better map can still save; each row ÷ informed says how much of it is left. A "
+             "paired suite searches one world per index in every group (the tags only "
+             "differ), so each group is also compared with its first.", "",
              *head, *rows, *across]  # fmt: skip
     return [*lines, ""]
 
@@ -226,7 +243,7 @@ def _rf_row(suite: str, group: str, label: str, stats: dict, pair: dict | None) 
 def _scenarios_section(summary: dict) -> list[str]:
     """What was drawn and built, per suite: scenarios, skipped ones, build attempts and time."""
     lines = ["## Scenarios", "", "Target kinds no suite draws (our piles, rigid or soft, do "
-             "not reliably hide them): " + ", ".join(UNBURIABLE_TARGETS) + ". Every drawn "
+             "not reliably hide them): " + ", ".join(UNBURIABLE_KINDS) + ". Every drawn "
              "scenario is built once; all policies search copies of that one world.", "",
              "| suite | group | scenarios built | drawn but not built | build attempts (mean) "
              "| build time, median (s) |", "|---|---|---|---|---|---|"]  # fmt: skip

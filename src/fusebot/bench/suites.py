@@ -11,24 +11,18 @@ from pathlib import Path
 
 import numpy as np
 
-from fusebot.sim.catalog import CATALOG
+from fusebot.sim.catalog import HIDEABLE_KINDS
 from fusebot.sim.scenario import Scenario, ScenarioError, TagPlacement, load_scenario
 
-#: Target kinds the suites do not draw: rigid piles cannot reliably hide them (in the
-#: table1 run before issue 13, 19 of 24 beanie and stuffed-animal draws could not be built;
-#: with the extra covers of issue 13, pencil cases (20 x 6 cm, round) and gloves still
-#: failed in 2 of 13 and 1 of 5 draws, 5 of 15 and 6 of 14 before). Soft piles do not
-#: hide beanies and stuffed animals either (4 and 1 of 8 builds, docs/world.md). Left out
-#: up front, so no drawn scenario is dropped after building.
-UNBURIABLE_TARGETS = ("beanie", "glove", "pencil_case", "stuffed_animal")
 #: What RF contributes, paired on every world of a suite: FuseBot and expected-payoff with
-#: RF on and off, FuseBot with the paper's RF kernel and with the negative-RF ceiling (the
-#: tagged items' true bodies), and X-Ray.
+#: RF on and off, FuseBot with the paper's RF kernel, with the negative-RF ceiling (the
+#: tagged items' true bodies) and informed (the targets' true voxels: the search room),
+#: and X-Ray.
 RF_ROWS = ("fusebot", "fusebot-no-rf", "fusebot-paper-rf", "fusebot-rf-ceiling",
-           "expected-payoff", "expected-payoff-no-rf", "xray")
-#: Target kinds the suites draw from.
-TARGET_KINDS = sorted(k.name for k in CATALOG.values()
-                      if k.can_be_target and k.name not in UNBURIABLE_TARGETS)  # fmt: skip
+           "fusebot-informed", "expected-payoff", "expected-payoff-no-rf", "xray")
+#: Target kinds the suites draw from: those our piles hide (left out up front, so no
+#: drawn scenario is dropped after building).
+TARGET_KINDS = list(HIDEABLE_KINDS)
 
 
 @dataclass(frozen=True)

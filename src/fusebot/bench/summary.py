@@ -25,6 +25,9 @@ PILE_SIZE_BINS = {"10-19": (10, 19), "20-29": (20, 29), "30-40": (30, 40)}
 #: Bootstrap resamples of the paired action ratio (fixed seed: the interval is
 #: reproducible from the records).
 BOOTSTRAP_RESAMPLES = 2000
+#: A first grasp this close to a target, in x-y, went straight to it (a world that gives
+#: its target away lets a policy that knows nothing of it do that often), meters.
+NEAR_TARGET_M = 0.15
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
@@ -48,6 +51,21 @@ def episode_time_s(result: dict) -> float:
     """Search and retrieval time (Table II): the robot's motion plus this machine's
     planning, seconds."""
     return result["motion_time_s"] + result["planning_time_s"]
+
+
+def first_grasp_near_target(result: dict) -> bool | None:
+    """Whether an episode's first grasp lay within :data:`NEAR_TARGET_M` (x-y) of where a
+    target was as the search began; None without a grasp or without that truth."""
+    truth = result.get("truth")
+    targets = truth.get("targets_xy_m") if isinstance(truth, dict) else None
+    if not targets or not result["actions"]:
+        return None
+    try:
+        first = np.asarray(result["actions"][0]["position_m"][:2], dtype=float)
+        gaps = np.linalg.norm(np.asarray(targets, dtype=float)[:, :2] - first, axis=1)
+    except (KeyError, IndexError, TypeError, ValueError):  # a record that does not say
+        return None
+    return bool(np.min(gaps) <= NEAR_TARGET_M)
 
 
 def mcnemar_exact_p(only_a: int, only_b: int) -> float:
@@ -180,6 +198,8 @@ def _policy_stats(rows: list[dict]) -> dict:
     stats["motion_parts_p50_s"] = {part: float(np.median([m.get(part, 0.0) for m in split]))
                                    for part in MOTION_PARTS} if split else None  # fmt: skip
     stats["oracle_gap_mean"] = float(np.mean(gaps)) if gaps else None
+    near = [n for res in results if (n := first_grasp_near_target(res)) is not None]
+    stats["first_grasp_near_share"] = float(np.mean(near)) if near else None
     retrieved = [bool(v) for res in results for v in (res.get("retrieved") or [res["success"]])]
     stats["targets"], stats["targets_retrieved"] = len(retrieved), sum(retrieved)
     step_s = [a["planning_time_s"] for a in steps if "planning_time_s" in a]

@@ -39,6 +39,7 @@ def cmd_scene(args: argparse.Namespace) -> int:
     import numpy as np
     from rich.table import Table
 
+    from fusebot.bench.leaks import hidden_items_picture
     from fusebot.geometry import square_scan_poses
     from fusebot.sim.camera import DepthNoise
     from fusebot.sim.generate import generate_world
@@ -56,15 +57,18 @@ def cmd_scene(args: argparse.Namespace) -> int:
     try:
         covers = covering_objects(world)
         table = Table(title=f"{scenario.name}  seed {scenario.seed}  (attempt {gen.attempt})")
-        for col in ("#", "item", "pile", "dims cm", "RF", "tag EPC", "z cm", "covers target"):
+        for col in ("#", "item", "pile", "dims cm", "RF", "tag EPC", "z cm", "covers target",
+                    "hidden (shows)"):
             table.add_column(col)
         pos = world.positions_m()
+        hidden = gen.hidden_fractions
         for o in world.objects:
             dims = "x".join(f"{d * 100:.0f}" for d in o.kind.dims_m)
             table.add_row(
                 str(o.index), o.name, str(o.pile), dims, o.kind.rf_material.value,
                 o.tag.epc if o.tag else "", f"{pos[o.index, 2] * 100:.1f}",
                 "yes" if o.index in covers else "",
+                f"yes ({hidden[o.index]:.0%})" if o.index in hidden else "",
             )  # fmt: skip
         console.print(table)
         console.print(
@@ -84,12 +88,14 @@ def cmd_scene(args: argparse.Namespace) -> int:
             save_contact_sheet(depth, out / "scan_depth.png", titles, cmap="viridis",
                                colorbar_label="depth (m); black: no return"),
             save_contact_sheet(seg, out / "scan_segmentation.png", titles),
+            hidden_items_picture(gen, out / "hidden_items.png"),
         ]  # fmt: skip
         summary = {
             "scenario": scenario.model_dump(mode="json"),
             "attempt": gen.attempt,
             "build_time_s": built_s,
             "target_visible_fraction": gen.target_visible_fraction,
+            "hidden_fractions": {world.objects[i].name: f for i, f in hidden.items()},
             "target_covered_by": sorted(covers),
             "oracle_actions": oracle_actions(world),
             "objects": [

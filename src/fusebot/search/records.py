@@ -50,7 +50,9 @@ class EpisodeResult:
     summing to ``motion_time_s``. Per target of the order:
     ``believed_retrieved``, whether the searcher struck it off (a grasp of it held and it
     left the view), and ``retrieved``, the truth the benchmark fills in (it is in the bin);
-    ``success`` is every target retrieved.
+    ``success`` is every target retrieved. ``truth`` is what the benchmark knows of the
+    world as the search began (``targets_xy_m``: each target's (x, y), meters), empty
+    elsewhere.
     """
 
     policy: str
@@ -70,6 +72,7 @@ class EpisodeResult:
     believed_retrieved: list[bool] = field(default_factory=list)
     retrieved: list[bool] = field(default_factory=list)
     actions: list[ActionRecord] = field(default_factory=list)
+    truth: dict = field(default_factory=dict)
 
     def to_json(self) -> dict:
         return asdict(self)

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 
 from fusebot.geometry import CameraIntrinsics, check_pose
-from fusebot.sim.model import GROUP_TARGET
+from fusebot.sim.model import GROUP_ALONE
 from fusebot.sim.world import World
 
 #: MuJoCo cameras look along their -z with y up; OpenCV cameras along +z with y down.
@@ -104,9 +104,9 @@ class WristCamera:
         self._cam = mujoco.mj_name2id(world.model, mujoco.mjtObj.mjOBJ_CAMERA, "wrist")
         self._renderer = mujoco.Renderer(world.model, intrinsics.height, intrinsics.width)
         self._all = mujoco.MjvOption()
-        self._target_only = mujoco.MjvOption()
-        self._target_only.geomgroup[:] = 0
-        self._target_only.geomgroup[GROUP_TARGET] = 1
+        self._alone = mujoco.MjvOption()
+        self._alone.geomgroup[:] = 0
+        self._alone.geomgroup[GROUP_ALONE] = 1
 
     def close(self) -> None:
         self._renderer.close()
@@ -148,13 +148,21 @@ class WristCamera:
         """(H, W) float32 depth in meters with :attr:`noise` applied; NaN for no return."""
         return self.noise.apply(self.true_depth(T_world_cam), self.intrinsics.fx, rng)
 
-    def segmentation(self, T_world_cam: np.ndarray, target_only: bool = False) -> np.ndarray:
+    def segmentation(self, T_world_cam: np.ndarray, alone: int | None = None) -> np.ndarray:
         """(H, W) int object index per pixel (-1: table, floor, gripper). Ground truth:
-        for the world and the benchmark only. ``target_only`` renders the target alone."""
+        for the world and the benchmark only. ``alone``: an object's index, rendered
+        alone (what of it the view would show with nothing in front of it)."""
+        model = self.world.model
+        geoms = self.world.object_of_geom == alone if alone is not None else None
+        groups = None if geoms is None else model.geom_group[geoms].copy()
         self._renderer.enable_segmentation_rendering()
         try:
-            seg = self._render(T_world_cam, self._target_only if target_only else self._all)
+            if geoms is not None:
+                model.geom_group[geoms] = GROUP_ALONE
+            seg = self._render(T_world_cam, self._all if geoms is None else self._alone)
         finally:
+            if geoms is not None:
+                model.geom_group[geoms] = groups
             self._renderer.disable_segmentation_rendering()
         geom = seg[..., 0]
         is_geom = (seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)) & (geom >= 0)

@@ -203,6 +203,13 @@ _KINDS = (
 
 #: name -> kind, for every item in the catalog.
 CATALOG: dict[str, ItemKind] = {k.name: k for k in _KINDS}
+#: Target kinds our piles, rigid or soft, do not reliably hide: too large or too round
+#: for 3.5 layers of items (beanies, gloves, pencil cases and stuffed animals failed to
+#: be hidden in up to a third of their builds, docs/world.md).
+UNBURIABLE_KINDS = ("beanie", "glove", "pencil_case", "stuffed_animal")
+#: The kinds an item hidden in a pile is drawn from: the target kinds our piles can hide.
+HIDEABLE_KINDS = tuple(sorted(k.name for k in _KINDS
+                              if k.can_be_target and k.name not in UNBURIABLE_KINDS))  # fmt: skip
 
 _SOFT_KINDS = (
     # Palm, two finger segments, thumb and cuff: it folds across the palm's edges.

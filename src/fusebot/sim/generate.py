@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from dataclasses import dataclass
 from functools import partial
@@ -13,7 +14,14 @@ from fusebot.sim.camera import DepthNoise, WristCamera
 from fusebot.sim.layout import plan_layout
 from fusebot.sim.scenario import Scenario, ScenarioError, Visibility
 from fusebot.sim.tags import attach_tags
-from fusebot.sim.truth import objects_above, target_view, visible_fraction, visible_target_xy
+from fusebot.sim.truth import (
+    alone_pixels,
+    objects_above,
+    shown_xy,
+    target_view,
+    visible_fractions,
+    visible_target_xy,
+)
 from fusebot.sim.world import SettleTolerance, World
 
 log = logging.getLogger(__name__)
@@ -25,10 +33,12 @@ OVERVIEW_HEIGHT_M = 0.75
 #: Items this far beyond the target's largest dimension do not shield it from the side
 #: views, so they may be taken to cover it, meters.
 SHIELD_M = 0.08
-#: Items at most laid over an occluded target that still shows once its pile is built.
+#: Items at most laid over a hidden item that still shows once its pile is built.
 MAX_EXTRA_COVERS = 6
-#: Rounds of extra covers over an order's targets (covering one may uncover another).
-COVER_ROUNDS = 2
+#: Rounds of extra covers over the hidden items (covering one may uncover another).
+COVER_ROUNDS = 3
+#: Simulated time an extra cover is given to come to rest, s.
+COVER_SETTLE_S = 2.0
 
 
 @dataclass
@@ -41,12 +51,15 @@ class GeneratedWorld:
         attempt: which attempt succeeded (0-based); part of what the seed determines.
         visible_fractions: per target of the order, its best visible fraction over the
             scan poses.
+        hidden_fractions: every item the piles were built to hide (its index: its best
+            visible fraction over the scan poses); the occluded targets are among them.
     """
 
     world: World
     camera: WristCamera
     attempt: int
     visible_fractions: tuple[float, ...]
+    hidden_fractions: dict[int, float]
 
     @property
     def target_visible_fraction(self) -> float:
@@ -58,7 +71,8 @@ class GeneratedWorld:
         left as it is, so it can be forked again for the next policy."""
         world = self.world.copy()
         camera = WristCamera(world, self.camera.intrinsics, noise or self.camera.noise)
-        return GeneratedWorld(world, camera, self.attempt, self.visible_fractions)
+        return GeneratedWorld(world, camera, self.attempt, self.visible_fractions,
+                              self.hidden_fractions)
 
     def retagged(self, scenario: Scenario) -> GeneratedWorld:
         """A fork of this world with ``scenario``'s tags instead of its own: the world
@@ -99,25 +113,21 @@ def generate_world(
         rng = np.random.default_rng(np.random.SeedSequence([scenario.seed, attempt]))
         world = World(plan_layout(scenario, rng), scenario.workspace, intrinsics)
         camera = WristCamera(world, intrinsics, noise)
+        hidden = [o.index for o in world.objects if o.hidden]
         settled = world.build_piles(rng, tol, partial(_aim_cover, camera))
-        fractions = [visible_fraction(camera, poses, t) if settled else 1.0
-                     for t in range(len(wanted))]  # fmt: skip
-        for _ in range(COVER_ROUNDS if len(wanted) > 1 else 1):
-            for t, want in enumerate(wanted):
-                if settled and want is Visibility.OCCLUDED:
-                    fractions[t] = _cover_more(world, camera, poses, tol, fractions[t], t)
-                    settled = bool(np.all(world.on_table()))
-            if settled and len(wanted) > 1:  # a later cover may have moved an earlier target
-                fractions = [visible_fraction(camera, poses, t) for t in range(len(wanted))]
+        settled = settled and _hide_more(world, camera, poses, tol, hidden, rng)
         if not settled:
             camera.close()
             unsettled += 1
             log.debug("attempt %d: piles did not settle inside the workspace", attempt)
             continue
+        fractions = visible_fractions(camera, poses, range(len(wanted)))
         views = [target_view(f) for f in fractions]
         if views == wanted:
             attach_tags(world, scenario)
-            return GeneratedWorld(world, camera, attempt, tuple(fractions))
+            hidden_fractions = visible_fractions(camera, poses, hidden)
+            return GeneratedWorld(world, camera, attempt, tuple(float(f) for f in fractions),
+                                  dict(zip(hidden, hidden_fractions.tolist(), strict=True)))
         camera.close()
         wrong_view += 1
         seen.append("/".join(f"{f:.2f}" for f in fractions))
@@ -139,55 +149,74 @@ def generate_world(
     )
 
 
-def _aim_cover(camera: WristCamera, target: int) -> np.ndarray | None:
-    """Where an item dropped to hide ``target`` should land, (2,) world xy: what of it
-    still shows, or once it is hidden what shows of another target of its pile (targets
-    sharing a pile share its covers); None when all of them are hidden."""
+def _aim_cover(camera: WristCamera, item: int) -> np.ndarray | None:
+    """Where an item dropped to hide the hidden item ``item`` should land, (2,) world xy:
+    what of it still shows, or once it is hidden what shows of another hidden item of its
+    pile (the hidden items of a pile share its covers); None when all of them are hidden."""
     objects = camera.world.objects
-    mates = [o.index for o in objects if o.is_target and o.pile == objects[target].pile]
-    for t in sorted(mates, key=lambda u: u != target):
-        aim = visible_target_xy(camera, index=t)
+    mates = [o.index for o in objects if o.hidden and o.pile == objects[item].pile]
+    for other in sorted(mates, key=lambda u: u != item):
+        aim = visible_target_xy(camera, index=other)
         if aim is not None:
             return aim
     return None
 
 
-def _cover_more(
+def _hide_more(
     world: World, camera: WristCamera, poses: list[np.ndarray], tol: SettleTolerance,
-    fraction: float, target: int = 0,
-) -> float:
-    """Lay more items over occluded ``target`` while it still shows, as a person finishing the
-    burial would: each time the largest item that shows from above a pile, does not
-    already lie on the target and lies too far from it to shield it from the side, taken
-    from the target's own pile while it has one and from the other piles after that
-    (what lies at hand: a small pile runs out of items to spare), dropped over what of it
-    shows (from above or from the scan ``poses``); at most :data:`MAX_EXTRA_COVERS` items,
-    each waited for until it lands, then the piles settle (with several targets: no item
-    lying on any of them is taken). Returns the target's visible
-    fraction from ``poses`` after it (``fraction``, given, before it). No target is laid
-    as a cover."""
-    pile = world.objects[target].pile
-    reach_m = float(np.max(world.objects[target].kind.dims_m)) + SHIELD_M
-    targets = {o.index for o in world.objects if o.is_target}
+    hidden: list[int], rng: np.random.Generator,
+) -> bool:
+    """Finish hiding: for up to :data:`COVER_ROUNDS` rounds, lay more items over each of
+    the ``hidden`` items that still shows from the scan ``poses`` (:func:`_cover_more`,
+    in random order; covering one may uncover another), then let the piles settle
+    (:meth:`World.settle_inside`). Returns whether every item lies inside the workspace."""
+    inside = True
+    for _ in range(COVER_ROUNDS):
+        fractions = visible_fractions(camera, poses, hidden)
+        showing = [h for h, f in zip(hidden, fractions, strict=True)
+                   if target_view(f) is not Visibility.OCCLUDED]  # fmt: skip
+        if not showing:
+            break
+        for item in rng.permutation(showing):
+            _cover_more(world, camera, poses, int(item), hidden, tol)
+        inside = world.settle_inside(rng, tol)
+    return inside
+
+
+def _cover_more(world: World, camera: WristCamera, poses: list[np.ndarray], item: int,
+                hidden: list[int], tol: SettleTolerance) -> None:  # fmt: skip
+    """Lay more items over the hidden ``item`` while it still shows, as a person finishing
+    the burial would: each time the largest item that shows from above a pile, lies on
+    no hidden item, is no hidden item itself and lies too far from ``item`` to shield it
+    from the side, taken from its own pile while it has one and from the other piles
+    after that (what lies at hand: a small pile runs out of items to spare), dropped over
+    what of it shows (from above or from the scan ``poses``); at most
+    :data:`MAX_EXTRA_COVERS` items, each let settle (for at most :data:`COVER_SETTLE_S`)
+    before what still shows is looked at again: a cover that slides off once it is at
+    rest has not hidden anything."""
+    pile = world.objects[item].pile
+    reach_m = float(np.max(world.objects[item].kind.dims_m)) + SHIELD_M
     above_piles = [pose_look_down(np.array([*c, OVERVIEW_HEIGHT_M]))
                    for c in world.layout.centers_m]  # fmt: skip
+    alone = alone_pixels(camera, poses, item)  # its pose barely moves as covers land
+    above = pose_look_down(np.array([*world.positions_m()[item, :2], OVERVIEW_HEIGHT_M]))
     for _ in range(MAX_EXTRA_COVERS):
-        if target_view(fraction) is Visibility.OCCLUDED:
+        views = [(T, camera.segmentation(T)) for T in [*poses, above]]
+        seen = max(np.count_nonzero(seg == item) for _, seg in views[:-1])
+        if not alone or target_view(seen / alone) is Visibility.OCCLUDED:
             break
-        aim = visible_target_xy(camera, poses=poses, index=target)
+        aim = shown_xy(camera, views, item)
         on_top = set().union(*(np.unique(camera.segmentation(T)).tolist() for T in above_piles))
         pos = world.positions_m()
-        far = np.linalg.norm(pos[:, :2] - pos[target, :2], axis=1) > reach_m
+        far = np.linalg.norm(pos[:, :2] - pos[item, :2], axis=1) > reach_m
         on_table = world.on_table()
-        covering = set().union(*(objects_above(world, t) for t in targets))
-        free = [i for i in on_top - covering - targets - {-1}
+        covering = set().union(*(objects_above(world, h) for h in hidden))
+        free = [i for i in on_top - covering - set(hidden) - {-1}
                 if on_table[i] and far[i]]  # fmt: skip
         if aim is None or not free:
             break
         world.drop_over(max(free, key=lambda i: (world.objects[i].pile == pile,
                                                  world.objects[i].kind.footprint_area_m2)),
                         aim)  # fmt: skip
-        fraction = visible_fraction(camera, poses, target)
-        log.debug("extra cover: target %d visible fraction %.3f", target, fraction)
-    world.settle(tol)
-    return visible_fraction(camera, poses, target)
+        world.settle(dataclasses.replace(tol, max_time_s=min(tol.max_time_s, COVER_SETTLE_S)))
+        log.debug("extra cover over hidden item %d", item)

@@ -11,7 +11,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from fusebot.sim.catalog import CATALOG, TARGET_COLORS, ItemKind, distractor_rgba, item_kind
+from fusebot.sim.catalog import (
+    CATALOG,
+    HIDEABLE_KINDS,
+    TARGET_COLORS,
+    ItemKind,
+    distractor_rgba,
+    item_kind,
+)
 from fusebot.sim.scenario import (
     PILE_GAP_M,
     Scenario,
@@ -46,9 +53,11 @@ class ObjectSpec:
         drop_xy_m: (2,) where on the table it is dropped, world frame.
         drop_rank: drop order; lower ranks are dropped first and end up lower in the pile.
         drop_quat: (4,) orientation it is dropped with, MuJoCo (w, x, y, z).
-        cover_of: the target (its index) it is dropped to hide: aimed at whatever of it
-            still shows; None for any other item.
+        cover_of: the hidden item (its index) it is dropped to hide: aimed at whatever of
+            it still shows; None for any other item.
         order_index: its place in the order, for a target; None for a distractor.
+        hidden: whether the pile was built to hide it (:func:`plan_layout`), whatever it
+            turned out to be: an occluded target is one of these.
     """
 
     index: int
@@ -61,6 +70,7 @@ class ObjectSpec:
     drop_quat: tuple[float, float, float, float]
     cover_of: int | None = None
     order_index: int | None = None
+    hidden: bool = False
 
     @property
     def is_target(self) -> bool:
@@ -85,12 +95,29 @@ class PileLayout:
 
 #: Spread of the drop points around a pile's center, in pile radii (a heap, not a disc).
 HEAP_SPREAD = 0.45
-#: Shares of the target pile's items dropped before an occluded target (the heap it lies
-#: on) and then around it; the remaining items are dropped to cover it.
-BASE_FRACTION = 0.4
+#: A pile hides one of its items for every this many it holds, and at least one.
+ITEMS_PER_HIDDEN = 8
+#: How far a pile's hidden items lie from its center, in pile radii: one hidden item, or
+#: several spread evenly around the center (apart, each with a ring of its own).
+HIDDEN_OFFSET = {"one": 0.0, "several": 0.5}
+#: Shares of the items that hide one hidden item dropped before it (the heap it lies on)
+#: and then around it; the remaining items are dropped to cover it.
+BASE_FRACTION = 0.2
 RING_FRACTION = 0.25
-#: Items always left to cover the target, however small its pile.
-MIN_COVER = 3
+#: Items always left to cover a hidden item, however small its share of its pile.
+MIN_COVER = 4
+
+
+def hidden_counts(sizes: Sequence[int], at_least: int = 1) -> list[int]:
+    """How many items each pile of ``sizes`` items hides: one per
+    :data:`ITEMS_PER_HIDDEN` items, rounded, at least one; where that makes fewer than
+    ``at_least`` in all (an order's hidden targets), one more in the largest piles in
+    turn. Depends on the sizes alone, never on what a pile holds."""
+    counts = [max(1, int(np.floor(n / ITEMS_PER_HIDDEN + 0.5))) for n in sizes]
+    by_size = sorted(range(len(sizes)), key=lambda p: -sizes[p])
+    for k in range(max(0, at_least - sum(counts))):
+        counts[by_size[k % len(sizes)]] += 1
+    return counts
 
 
 def _pile_centers(scenario: Scenario, radii: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -140,108 +167,115 @@ def random_epc(rng: np.random.Generator) -> str:
 
 
 def plan_layout(scenario: Scenario, rng: np.random.Generator) -> PileLayout:
-    """Choose the items and where to drop them so the settled pile honours each target's
-    visibility (checked later, after physics); no item carries a tag yet. The order's
-    targets come first (indices ``0 .. K-1``), target ``k`` in the ``k``-th pile from
-    the first target's."""
-    names = sorted(CATALOG)
-    soft = scenario.soft_items
+    """Choose the items and where to drop them; no item carries a tag yet.
+
+    Every pile is planned alike, whatever it will hold: its size is one of the
+    scenario's :meth:`~fusebot.sim.scenario.Scenario.pile_sizes`, dealt to the piles at
+    random; it hides :func:`hidden_counts` of its items, of the kinds a target may be
+    (:data:`HIDEABLE_KINDS`), each laid on a heap of the pile's items, ringed and
+    covered (:func:`_bury`); its other items are dropped as a heap in random order. Only
+    then are the order's targets drawn among the items: an occluded target uniformly among
+    every pile's hidden items, a partly visible or visible one among the others, and
+    each takes its kind and its color. Everything else is drawn the same whichever items
+    the targets turn out to be (the targets have a stream of their own, and the drop
+    order breaks ties by the plan, not by the index), so a world whose targets end as
+    their scenario asks (checked after physics) gives no sign of which hidden item is
+    a target: each is as likely as any other that ended hidden. The order's targets
+    come first (indices ``0 .. K-1``)."""
     order = scenario.order()
-    n_targets = len(order)
-    kinds = [item_kind(t.kind, soft) for t in order] + [
-        item_kind(names[i], soft) for i in rng.integers(len(names), size=scenario.distractors)
-    ]
-    target_pile = int(rng.integers(scenario.piles))
-    # Distractors dealt to piles in the sizes the scenario prescribes (target's pile first).
-    sizes = scenario.pile_sizes()
-    piles = np.empty(len(kinds), dtype=int)
-    for k in range(n_targets):
-        piles[k] = (target_pile + k) % scenario.piles
-        sizes[k % scenario.piles] -= 1  # the targets themselves
-    pile_of = [(target_pile + k) % scenario.piles for k, n in enumerate(sizes) for _ in range(n)]
-    piles[n_targets + rng.permutation(scenario.distractors)] = pile_of
-
-    radii = np.array(
-        [pile_radius_m(sum(k.footprint_area_m2 for k, p in zip(kinds, piles, strict=True)
-                           if p == i)) for i in range(scenario.piles)]
-    )  # fmt: skip
+    soft = scenario.soft_items
+    sizes = np.array(scenario.pile_sizes())[rng.permutation(scenario.piles)]
+    occluded = sum(t.visibility is Visibility.OCCLUDED for t in order)
+    counts = hidden_counts(sizes.tolist(), occluded)
+    pile = np.repeat(np.arange(scenario.piles), sizes)  # plan order: pile by pile,
+    hidden = np.concatenate([np.arange(n) < h for n, h in zip(sizes, counts, strict=True)])
+    n = len(pile)  # each pile's hidden items first
+    names = sorted(CATALOG)
+    drawn = [HIDEABLE_KINDS[rng.integers(len(HIDEABLE_KINDS))] if h else
+             names[rng.integers(len(names))] for h in hidden]  # fmt: skip
+    slots = _target_slots(order, hidden, np.random.default_rng(rng.integers(2**63)))
+    for spec, slot in zip(order, slots, strict=True):
+        drawn[slot] = spec.kind
+    kinds = [item_kind(name, soft) for name in drawn]
+    footprints = np.array([k.footprint_area_m2 for k in kinds])
+    radii = np.array([pile_radius_m(footprints[pile == p].sum()) for p in range(scenario.piles)])
     centers = _pile_centers(scenario, radii, rng)
+    # Where in its pile each item lands (offset from the pile center, in radii) and when
+    # it is dropped (rank; lower drops first and ends up lower): a heap, concentrated
+    # toward the pile center, but for the hidden items and what hides them.
+    offsets = np.clip(rng.normal(scale=HEAP_SPREAD, size=(n, 2)), -0.9, 0.9)
+    ranks = rng.uniform(1.0, 2.0, size=n)
+    cover_of = np.full(n, -1)
+    for p in range(scenario.piles):
+        members = np.flatnonzero(pile == p)
+        buried, others = members[hidden[members]], rng.permutation(members[~hidden[members]])
+        turn = rng.uniform(0.0, 2 * np.pi) + 2 * np.pi * np.arange(len(buried)) / len(buried)
+        reach = HIDDEN_OFFSET["one" if len(buried) == 1 else "several"]
+        for j, item in enumerate(buried):
+            offsets[item] = reach * np.array([np.cos(turn[j]), np.sin(turn[j])])
+            covers = _bury(kinds, item, others[j :: len(buried)].tolist(), radii[p], offsets,
+                           ranks, rng)  # fmt: skip
+            cover_of[covers] = item
+    drop_rank = np.empty(n)
+    drop_rank[np.lexsort((np.arange(n), ranks))] = np.arange(n)  # ties broken by the plan
+    quats = [_resting_quat(kind, rng) for kind in kinds]
+    colors = [distractor_rgba(rng, len(order)) for _ in range(n)]
 
-    # Where in its pile each object lands (offset from the pile center, in radii) and when it
-    # is dropped (rank; lower drops first and ends up lower).
-    target_dir = rng.normal(size=2)
-    target_dir /= np.linalg.norm(target_dir)
-    offsets = np.zeros((len(kinds), 2))
-    ranks = np.zeros(len(kinds))  # every target's is set by its visibility below
-    ranks[n_targets - 1 :] = rng.uniform(1.0, 2.0, size=len(kinds) - n_targets + 1)  # as for one
-    # A heap: drop points concentrate toward the pile center.
-    offsets[n_targets:] = np.clip(rng.normal(scale=HEAP_SPREAD,
-                                             size=(len(kinds) - n_targets, 2)), -0.9, 0.9)
-    cover: dict[int, int] = {}
-    for t, spec in enumerate(order):
-        # Targets sharing a pile lie apart, spread around its center.
-        turn = 2 * np.pi * (t // scenario.piles) / -(-n_targets // scenario.piles)
-        direction = np.array([[np.cos(turn), -np.sin(turn)], [np.sin(turn), np.cos(turn)]])
-        vis = spec.visibility
-        offsets[t] = direction @ target_dir * {Visibility.OCCLUDED: 0.3, Visibility.PARTIAL: 0.6,
-                                               Visibility.VISIBLE: 0.3}[vis]  # fmt: skip
-        ranks[t] = {Visibility.OCCLUDED: 0.0, Visibility.PARTIAL: 1.6,
-                    Visibility.VISIBLE: 3.0}[vis]  # fmt: skip
-    for t, spec in enumerate(order):
-        if spec.visibility is Visibility.OCCLUDED:
-            mates = [u for u in range(n_targets) if piles[u] == piles[t]]
-            share = _bury_target(kinds, piles, t, n_targets, radii[piles[t]], offsets, ranks,
-                                 rng, mates.index(t), len(mates))  # fmt: skip
-            cover.update(dict.fromkeys(share, t))
-
+    plan = [*slots, *(i for i in range(n) if i not in slots)]  # index -> plan slot
+    index_of = {slot: i for i, slot in enumerate(plan)}
     objects = []
-    for i, kind in enumerate(kinds):
-        xy = centers[piles[i]] + offsets[i] * radii[piles[i]]
-        rgba = TARGET_COLORS[i][1] if i < n_targets else distractor_rgba(rng, n_targets)
+    for i, slot in enumerate(plan):
+        xy = centers[pile[slot]] + offsets[slot] * radii[pile[slot]]
+        target = i < len(order)
         objects.append(
             ObjectSpec(
-                index=i, kind=kind, rgba=rgba, pile=int(piles[i]), tag=None,
-                drop_xy_m=(float(xy[0]), float(xy[1])), drop_rank=float(ranks[i]),
-                drop_quat=_resting_quat(kind, rng), cover_of=cover.get(i),
-                order_index=i if i < n_targets else None,
+                index=i, kind=kinds[slot], rgba=TARGET_COLORS[i][1] if target else colors[slot],
+                pile=int(pile[slot]), tag=None, drop_xy_m=(float(xy[0]), float(xy[1])),
+                drop_rank=float(drop_rank[slot]), drop_quat=quats[slot],
+                cover_of=index_of[cover_of[slot]] if cover_of[slot] >= 0 else None,
+                order_index=i if target else None, hidden=bool(hidden[slot]),
             )
         )  # fmt: skip
     return PileLayout(centers, radii, tuple(objects))
 
 
-def _bury_target(
+def _target_slots(order: Sequence, hidden: np.ndarray, rng: np.random.Generator) -> list[int]:
+    """The plan slots the order's targets take, in order: an occluded target's drawn
+    uniformly among the hidden items not yet taken, any other's among the rest."""
+    free = {True: list(np.flatnonzero(hidden)), False: list(np.flatnonzero(~hidden))}
+    slots = []
+    for spec in order:
+        pool = free[spec.visibility is Visibility.OCCLUDED]
+        slots.append(int(pool.pop(int(rng.integers(len(pool))))))
+    return slots
+
+
+def _bury(
     kinds: list[ItemKind],
-    piles: np.ndarray,
-    target: int,
-    n_targets: int,
+    item: int,
+    others: list[int],
     radius_m: float,
     offsets: np.ndarray,
     ranks: np.ndarray,
     rng: np.random.Generator,
-    share: int = 0,
-    shares: int = 1,
 ) -> list[int]:
-    """Plan drops that hide ``target`` as a person would: some items first (the heap the
-    target is laid on), a ring of items around it, then the largest items first, each aimed
-    at what of the target still shows until it is hidden and on the heap after that. So the
-    target ends up just hidden, not at the bottom under every item of its pile. Of the
-    pile's distractors it takes every ``shares``-th from ``share`` on (targets sharing a
-    pile share its items). Edits ``offsets`` (in pile radii) and ``ranks`` in place;
-    returns the covering items."""
-    same = [int(i) for i in rng.permutation(len(kinds))
-            if i >= n_targets and piles[i] == piles[target]][share::shares]  # fmt: skip
-    n_ring = int(np.ceil(RING_FRACTION * len(same)))
-    n_base = max(0, min(int(BASE_FRACTION * len(same)), len(same) - n_ring - MIN_COVER))
-    base, ring, cover = same[:n_base], same[n_base : n_base + n_ring], same[n_base + n_ring :]
-    cover.sort(key=lambda i: -kinds[i].footprint_area_m2)
+    """Plan drops that hide ``item`` as a person would, with the pile's items ``others``:
+    some first (the heap it is laid on), a ring of them around it, then the largest first,
+    each aimed at what of it still shows until it is hidden and on the heap after that.
+    So it ends up just hidden, not at the bottom under every item of its pile. Edits
+    ``offsets`` (in pile radii) and ``ranks`` in place; returns the covering items."""
+    n_ring = int(np.ceil(RING_FRACTION * len(others)))
+    n_base = max(0, min(int(BASE_FRACTION * len(others)), len(others) - n_ring - MIN_COVER))
+    base, ring = others[:n_base], others[n_base : n_base + n_ring]
+    cover = sorted(others[n_base + n_ring :], key=lambda i: -kinds[i].footprint_area_m2)
     for k, i in enumerate(base):
-        ranks[i] = 0.01 * k / len(base)  # the heap the target is laid on
-    ranks[target] = 0.02
-    reach = np.max(kinds[target].dims_m[:2]) / 2
+        ranks[i] = 0.01 * k / len(base)  # the heap the item is laid on
+    ranks[item] = 0.02
+    reach = np.max(kinds[item].dims_m[:2]) / 2
     for k, i in enumerate(ring):
         ang = 2 * np.pi * k / len(ring) + rng.uniform(-0.3, 0.3)
         dist = reach + np.min(kinds[i].dims_m[:2]) / 2 + 0.005
-        offsets[i] = offsets[target] + dist / radius_m * np.array([np.cos(ang), np.sin(ang)])
+        offsets[i] = offsets[item] + dist / radius_m * np.array([np.cos(ang), np.sin(ang)])
         ranks[i] = 0.1 + 0.01 * k
     for k, i in enumerate(cover):
         ranks[i] = 0.5 + 0.01 * k  # dropped over what still shows; see World.build_piles

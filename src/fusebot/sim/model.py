@@ -14,8 +14,9 @@ import numpy as np
 from fusebot.geometry import CameraIntrinsics, Workspace
 from fusebot.sim.layout import ObjectSpec
 
-#: Geom groups, used to render subsets (e.g. the target alone).
-GROUP_TABLE, GROUP_DISTRACTOR, GROUP_TARGET, GROUP_GRIPPER = 0, 1, 2, 3
+#: Geom groups, used to render subsets; an object is moved to ``GROUP_ALONE`` while it is
+#: rendered alone (:meth:`fusebot.sim.camera.WristCamera.segmentation`).
+GROUP_TABLE, GROUP_DISTRACTOR, GROUP_TARGET, GROUP_GRIPPER, GROUP_ALONE = 0, 1, 2, 3, 4
 #: Simulation step, seconds.
 TIMESTEP_S = 0.002
 #: Where the gripper waits when not grasping: above the camera, outside its view.

@@ -23,11 +23,6 @@ from fusebot.validation import first_error
 #: A pile of n objects is spawned in a disc of area sum(footprints) / PILE_LAYERS: about
 #: how many layers deep the settled pile ends up.
 PILE_LAYERS = 3.5
-#: Share of the distractors in the target's pile: a person hiding an item under a pile
-#: makes that pile a big one, and rigid items bury a target only in numbers.
-TARGET_PILE_SHARE = 0.5
-#: An order's pile without a target takes distractors as if it held this share of one.
-EMPTY_PILE_WEIGHT = 0.25
 #: Clearance between neighbouring piles and between a pile and the workspace edge, meters.
 PILE_GAP_M = 0.04
 
@@ -82,11 +77,13 @@ class Scenario(BaseModel):
     Sizes in meters. ``distractors`` counts every non-target item; ``tagged_distractors``
     of them carry an RFID tag. The target is ``target`` (tagged if ``target_tagged``,
     shown as ``target_visibility`` asks); an order of several is ``targets`` instead, a
-    list of :class:`TargetSpec` (at most :data:`MAX_TARGETS`): target ``k`` lies in pile
-    ``k`` counted from the first target's (so 1 pile holds them all), and the tag
-    placements are relative to the first. ``soft_items`` (the default) builds gloves, socks, beanies
-    and stuffed animals as articulated soft bodies, as they are; ``False`` builds them as
-    rigid shapes (a world variant; the same items as the soft world draws for a seed).
+    list of :class:`TargetSpec` (at most :data:`MAX_TARGETS`), the tag placements
+    relative to the first. Which pile holds a target is not a setting: the world hides
+    items in every pile alike and draws the targets among them
+    (:mod:`fusebot.sim.layout`). ``soft_items`` (the default) builds gloves, socks,
+    beanies and stuffed animals as articulated soft bodies, as they are; ``False`` builds
+    them as rigid shapes (a world variant; the same items as the soft world draws for a
+    seed).
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True, use_enum_values=False,
@@ -148,27 +145,11 @@ class Scenario(BaseModel):
                            visibility=self.target_visibility)]  # fmt: skip
 
     def pile_sizes(self) -> list[int]:
-        """Objects per pile, the first target's pile first. One target: its pile holds at
-        least :data:`TARGET_PILE_SHARE` of the distractors, the rest are dealt evenly to
-        the others. An order: target ``k`` lies in pile ``k`` (modulo the piles), and the
-        distractors are dealt in proportion to the targets a pile holds plus
-        :data:`EMPTY_PILE_WEIGHT` (a pile hides its targets only in numbers)."""
-        targets = [len(range(k, len(self.order()), self.piles)) for k in range(self.piles)]
-        if self.piles == 1:
-            return [self.distractors + targets[0]]
-        if len(self.order()) > 1:
-            weights = np.array(targets) + EMPTY_PILE_WEIGHT
-            shares = np.floor(self.distractors * weights / weights.sum()).astype(int)
-            shares[: self.distractors - shares.sum()] += 1  # the rounding's remainder
-            return [int(n + t) for n, t in zip(shares, targets, strict=True)]
-        own = max(
-            -(-self.distractors // self.piles), int(np.ceil(TARGET_PILE_SHARE * self.distractors))
-        )
-        rest = self.distractors - own
-        others = [
-            rest // (self.piles - 1) + (k < rest % (self.piles - 1)) for k in range(self.piles - 1)
-        ]
-        return [n + t for n, t in zip([own, *others], targets, strict=True)]
+        """Items per pile, the order's targets included, largest first: every item dealt
+        to the piles in turn, whatever they hold (the layout shuffles which pile takes
+        which size), so no pile's size says where a target lies."""
+        items = self.distractors + len(self.order())
+        return [items // self.piles + (k < items % self.piles) for k in range(self.piles)]
 
     @property
     def workspace(self) -> Workspace:

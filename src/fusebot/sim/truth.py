@@ -18,8 +18,8 @@ from fusebot.sim.world import World
 
 #: Spacing of the vertical rays that probe what lies over an object, meters.
 COLUMN_STEP_M = 0.006
-#: :func:`visible_fraction` at or below which the target counts as fully occluded, and at
-#: or above which as visible.
+#: :func:`visible_fraction` at or below which an item counts as fully occluded, and at or
+#: above which as visible.
 OCCLUDED_MAX_FRACTION = 0.02
 VISIBLE_MIN_FRACTION = 0.5
 
@@ -103,38 +103,55 @@ def order_oracle_actions(world: World) -> int:
 
 
 def visible_fraction(camera: WristCamera, poses: Sequence[np.ndarray], index: int = 0) -> float:
-    """How much of target ``index`` the scan shows: the most of its pixels any pose sees,
-    over the most pixels it fills in any pose when the order's targets are rendered alone
-    (0 if it is outside every view). A per-pose ratio would call a target that grazes one
-    image's edge visible.
-    """
-    if not camera.world.objects[index].is_target:
-        raise ValueError(f"index: object {index} is not a target; only targets render alone")
-    seen = max(int(np.count_nonzero(camera.segmentation(T) == index)) for T in poses)
-    alone = max(
-        int(np.count_nonzero(camera.segmentation(T, target_only=True) == index)) for T in poses
-    )
-    return seen / alone if alone else 0.0
+    """How much of object ``index`` (the target, by default) the scan shows: the most of
+    its pixels any pose sees, over the most pixels it fills in any pose when it is
+    rendered alone (0 if it is outside every view). A per-pose ratio would call an item
+    that grazes one image's edge visible."""
+    return float(visible_fractions(camera, poses, [index])[0])
+
+
+def visible_fractions(camera: WristCamera, poses: Sequence[np.ndarray],
+                      indices: Sequence[int]) -> np.ndarray:  # fmt: skip
+    """(len(indices),) :func:`visible_fraction` of each object of ``indices``, from one
+    view of the whole scene per pose (an object no pose sees is not rendered alone)."""
+    seen = np.zeros(len(indices), dtype=int)
+    for T in poses:
+        counts = np.bincount(camera.segmentation(T).ravel() + 1,
+                             minlength=len(camera.world.objects) + 1)  # fmt: skip
+        seen = np.maximum(seen, counts[np.asarray(indices, dtype=int) + 1])
+    return np.array([seen[k] / alone if seen[k] and (alone := alone_pixels(camera, poses, i))
+                     else 0.0 for k, i in enumerate(indices)])  # fmt: skip
+
+
+def alone_pixels(camera: WristCamera, poses: Sequence[np.ndarray], index: int) -> int:
+    """The most pixels object ``index`` fills in any of ``poses`` rendered alone."""
+    return max(int(np.count_nonzero(camera.segmentation(T, alone=index) == index))
+               for T in poses)  # fmt: skip
 
 
 def visible_target_xy(
     camera: WristCamera, height_m: float = 0.6, poses: Sequence[np.ndarray] = (),
     index: int = 0,
 ) -> np.ndarray | None:
-    """(2,) world xy centroid of target ``index``'s pixels seen from straight above it at
-    ``height_m`` or from any of ``poses`` (4, 4), whichever shows the most of it; None if
-    none shows."""
+    """(2,) world xy centroid of object ``index``'s pixels (the target, by default) seen
+    from straight above it at ``height_m`` or from any of ``poses`` (4, 4), whichever
+    shows the most of it; None if none shows."""
     world = camera.world
     above = pose_look_down(np.array([*world.positions_m()[index, :2], height_m]))
-    best, best_pose = None, None
-    for T in [above, *poses]:
-        shows = camera.segmentation(T) == index
-        if shows.any() and (best is None or shows.sum() > best.sum()):
-            best, best_pose = shows, T
-    if best is None:
+    return shown_xy(camera, [(T, camera.segmentation(T)) for T in [above, *poses]], index)
+
+
+def shown_xy(camera: WristCamera, views: Sequence[tuple[np.ndarray, np.ndarray]],
+             index: int) -> np.ndarray | None:  # fmt: skip
+    """(2,) world xy centroid of object ``index``'s pixels in the view of ``views`` (pose,
+    its :meth:`~WristCamera.segmentation`) that shows the most of it; None if none does."""
+    shown = [np.count_nonzero(seg == index) for _, seg in views]
+    best = int(np.argmax(shown))
+    if not shown[best]:
         return None
-    depth = np.where(best, camera.true_depth(best_pose), np.nan)
-    return points_from_depth(depth, camera.intrinsics, best_pose)[:, :2].mean(axis=0)
+    T, seg = views[best]
+    depth = np.where(seg == index, camera.true_depth(T), np.nan)
+    return points_from_depth(depth, camera.intrinsics, T)[:, :2].mean(axis=0)
 
 
 def target_view(fraction: float) -> Visibility:

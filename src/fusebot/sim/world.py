@@ -265,8 +265,8 @@ class World:
         tol: SettleTolerance,
         aim_cover: Callable[[int], np.ndarray | None] | None = None,
     ) -> bool:
-        """Drop every object in rank order over its pile, re-drop any that leave the
-        workspace (up to 3 rounds), then settle.
+        """Drop every object in rank order over its pile, then settle, re-dropping any
+        that leave the workspace (:meth:`settle_inside`).
 
         Args:
             aim_cover: where an item covering target ``t`` should land, ``aim_cover(t)``
@@ -282,6 +282,11 @@ class World:
             covers = obj.cover_of is not None and aim_cover is not None
             aim = aim_cover(obj.cover_of) if covers else None
             self.drop_over(i, np.asarray(obj.drop_xy_m) if aim is None else aim)
+        return self.settle_inside(rng, tol)
+
+    def settle_inside(self, rng: np.random.Generator, tol: SettleTolerance) -> bool:
+        """Settle, re-dropping onto its pile any object that left the workspace (up to 3
+        rounds); return whether the piles came to rest with every object inside it."""
         settled = self.settle(tol)
         for _ in range(3):
             fallen = np.flatnonzero(self.dropped & ~self.removed & ~self.on_table())
