@@ -191,9 +191,9 @@ def _cover_more(world: World, camera: WristCamera, poses: list[np.ndarray], item
     from the side, taken from its own pile while it has one and from the other piles
     after that (what lies at hand: a small pile runs out of items to spare), dropped over
     what of it shows (from above or from the scan ``poses``); at most
-    :data:`MAX_EXTRA_COVERS` items, each let settle (for at most :data:`COVER_SETTLE_S`)
-    before what still shows is looked at again: a cover that slides off once it is at
-    rest has not hidden anything."""
+    :data:`MAX_EXTRA_COVERS` items, each waited for until it is at rest (for at most
+    :data:`COVER_SETTLE_S`) before what still shows is looked at again: a cover that
+    slides off on its way to rest has not hidden anything."""
     pile = world.objects[item].pile
     reach_m = float(np.max(world.objects[item].kind.dims_m)) + SHIELD_M
     above_piles = [pose_look_down(np.array([*c, OVERVIEW_HEIGHT_M]))
@@ -215,8 +215,8 @@ def _cover_more(world: World, camera: WristCamera, poses: list[np.ndarray], item
                 if on_table[i] and far[i]]  # fmt: skip
         if aim is None or not free:
             break
-        world.drop_over(max(free, key=lambda i: (world.objects[i].pile == pile,
-                                                 world.objects[i].kind.footprint_area_m2)),
-                        aim)  # fmt: skip
-        world.settle(dataclasses.replace(tol, max_time_s=min(tol.max_time_s, COVER_SETTLE_S)))
+        cover = max(free, key=lambda i: (world.objects[i].pile == pile,
+                                         world.objects[i].kind.footprint_area_m2))  # fmt: skip
+        world.drop_over(cover, aim)
+        world.wait_at_rest(cover, dataclasses.replace(tol, max_time_s=COVER_SETTLE_S))
         log.debug("extra cover over hidden item %d", item)

@@ -113,17 +113,21 @@ class World:
         """(N, 3) object positions (body frame origins) in the world."""
         return self.data.xpos[self.body_ids].copy()
 
-    def object_speeds(self) -> tuple[np.ndarray, np.ndarray]:
-        """(N,) linear and (N,) angular speeds of the objects, m/s and rad/s; a soft item's
-        angular speed is the fastest of its body's and its joints' (relative) rotations."""
+    def object_speeds(self, index: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(N,) linear and (N,) angular speeds of the objects, m/s and rad/s (of object
+        ``index`` alone, as floats, if given); a soft item's angular speed is the fastest
+        of its body's and its joints' (relative) rotations."""
         qvel = self.data.qvel
-        lin = np.array([np.linalg.norm(qvel[a : a + 3]) for a in self._dof_adr])
-        ang = np.array([
-            max(np.linalg.norm(qvel[a + 3 : a + 6]),
-                np.max(np.linalg.norm(qvel[bend].reshape(-1, 3), axis=1), initial=0.0))
-            for a, bend in zip(self._dof_adr, self._bend_dofs, strict=True)
-        ])  # fmt: skip
-        return lin, ang
+
+        def speeds(a: int, bend: np.ndarray) -> tuple[float, float]:
+            ang = max(np.linalg.norm(qvel[a + 3 : a + 6]),
+                      np.max(np.linalg.norm(qvel[bend].reshape(-1, 3), axis=1), initial=0.0))
+            return float(np.linalg.norm(qvel[a : a + 3])), float(ang)  # fmt: skip
+
+        if index is not None:
+            return speeds(self._dof_adr[index], self._bend_dofs[index])
+        pairs = [speeds(a, bend) for a, bend in zip(self._dof_adr, self._bend_dofs, strict=True)]
+        return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
 
     def on_table(self) -> np.ndarray:
         """(N,) which objects still lie inside the workspace footprint on the table."""
@@ -245,6 +249,17 @@ class World:
         quat = np.asarray(self.objects[index].drop_quat)
         self.drop(index, np.array([*xy_m, self.drop_height_m(index, xy_m, quat)]), quat)
         self._wait_landed(index)
+
+    def wait_at_rest(self, index: int, tol: SettleTolerance) -> bool:
+        """Step until object ``index`` alone is at rest (``tol``'s speeds; the rest of the
+        world may still move) or ``tol.max_time_s`` has passed; return whether it is."""
+        chunk = 25
+        for _ in range(0, int(tol.max_time_s / self.model.opt.timestep), chunk):
+            self.step(chunk)
+            lin, ang = self.object_speeds(index)
+            if lin < tol.linear_m_s and ang < tol.angular_rad_s:
+                return True
+        return False
 
     def _wait_landed(self, index: int, speed_m_s: float = 0.05, max_time_s: float = 0.6) -> None:
         """Step until object ``index`` has landed (slower than ``speed_m_s``, after a first
