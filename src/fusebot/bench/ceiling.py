@@ -11,14 +11,13 @@ saving it reaches.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
-import mujoco
 import numpy as np
-from scipy.spatial import ConvexHull
 
 from fusebot.geometry import VoxelGrid
 from fusebot.mapping import TagKernel
+from fusebot.sim.truth import inside_geom
 from fusebot.sim.world import World
 
 #: Sample points per voxel edge: a voxel's fill is the share of its 3 x 3 x 3 points
@@ -32,7 +31,6 @@ class TrueTagBodies:
 
     world: World
     name: str = "truth"
-    _hulls: dict[int, np.ndarray] = field(default_factory=dict, repr=False)
 
     def filled(self, grid: VoxelGrid, state: np.ndarray, tags: Sequence[TagKernel]) -> np.ndarray:
         on_table = self.world.on_table()
@@ -52,37 +50,6 @@ class TrueTagBodies:
                 centers = grid.centers_m(box)
                 points = centers[..., None, :] + sub * grid.voxel_size_m  # (x, y, z, 27, 3)
                 local = (points - d.geom_xpos[geom]) @ d.geom_xmat[geom].reshape(3, 3)
-                share = self._inside(geom, local).mean(axis=-1)
+                share = inside_geom(world, geom, local).mean(axis=-1)
                 F[box] = np.maximum(F[box], share)
         return F
-
-    def _inside(self, geom: int, p: np.ndarray) -> np.ndarray:
-        """Whether points ``p`` (..., 3) in geom ``geom``'s frame lie inside it."""
-        m = self.world.model
-        size = m.geom_size[geom]
-        kind = m.geom_type[geom]
-        x, y, z = p[..., 0], p[..., 1], p[..., 2]
-        if kind == mujoco.mjtGeom.mjGEOM_BOX:
-            return np.all(np.abs(p) <= size, axis=-1)
-        if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
-            return np.linalg.norm(p, axis=-1) <= size[0]
-        if kind == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
-            return np.sum((p / size) ** 2, axis=-1) <= 1.0
-        if kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
-            return (x**2 + y**2 <= size[0] ** 2) & (np.abs(z) <= size[1])
-        if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
-            along = np.clip(z, -size[1], size[1])
-            return x**2 + y**2 + (z - along) ** 2 <= size[0] ** 2
-        if kind == mujoco.mjtGeom.mjGEOM_MESH:
-            planes = self._hull(geom)
-            return np.all(p @ planes[:, :3].T + planes[:, 3] <= 0.0, axis=-1)
-        raise ValueError(f"geom {geom}: type {kind} has no inside test")
-
-    def _hull(self, geom: int) -> np.ndarray:
-        """(F, 4) face planes (normal, offset) of geom ``geom``'s mesh, in its frame."""
-        if geom not in self._hulls:
-            m = self.world.model
-            mesh = m.geom_dataid[geom]
-            start, n = m.mesh_vertadr[mesh], m.mesh_vertnum[mesh]
-            self._hulls[geom] = ConvexHull(m.mesh_vert[start : start + n]).equations
-        return self._hulls[geom]

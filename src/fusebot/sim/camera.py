@@ -102,7 +102,14 @@ class WristCamera:
         self.intrinsics = intrinsics
         self.noise = noise or DepthNoise()
         self._cam = mujoco.mj_name2id(world.model, mujoco.mjtObj.mjOBJ_CAMERA, "wrist")
-        self._renderer = mujoco.Renderer(world.model, intrinsics.height, intrinsics.width)
+        try:
+            self._renderer = mujoco.Renderer(world.model, intrinsics.height, intrinsics.width)
+        except mujoco.FatalError as err:  # mujoco was imported before fusebot.sim chose
+            raise RuntimeError(
+                f"the camera cannot render ({err}): MuJoCo picked its GL backend before "
+                "fusebot.sim could choose one; import fusebot.sim before mujoco, or set "
+                "MUJOCO_GL=egl (headless) before starting Python"
+            ) from None
         self._all = mujoco.MjvOption()
         self._alone = mujoco.MjvOption()
         self._alone.geomgroup[:] = 0

@@ -6,9 +6,11 @@ Only :mod:`fusebot.sim` and :mod:`fusebot.bench` may use this; the searcher neve
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import cache
 
 import mujoco
 import numpy as np
+from scipy.spatial import ConvexHull
 
 from fusebot.geometry import points_from_depth, pose_look_down
 from fusebot.sim.camera import WristCamera
@@ -161,3 +163,35 @@ def target_view(fraction: float) -> Visibility:
     if fraction >= VISIBLE_MIN_FRACTION:
         return Visibility.VISIBLE
     return Visibility.PARTIAL
+
+
+def inside_geom(world: World, geom: int, points: np.ndarray) -> np.ndarray:
+    """(...) bool: whether ``points`` (..., 3), in geom ``geom``'s own frame (meters), lie
+    inside it (boxes, spheres, ellipsoids, cylinders, capsules and convex meshes)."""
+    m = world.model
+    size = m.geom_size[geom]
+    kind = m.geom_type[geom]
+    x, y, z = points[..., 0], points[..., 1], points[..., 2]
+    if kind == mujoco.mjtGeom.mjGEOM_BOX:
+        return np.all(np.abs(points) <= size, axis=-1)
+    if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+        return np.linalg.norm(points, axis=-1) <= size[0]
+    if kind == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
+        return np.sum((points / size) ** 2, axis=-1) <= 1.0
+    if kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
+        return (x**2 + y**2 <= size[0] ** 2) & (np.abs(z) <= size[1])
+    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        along = np.clip(z, -size[1], size[1])
+        return x**2 + y**2 + (z - along) ** 2 <= size[0] ** 2
+    if kind == mujoco.mjtGeom.mjGEOM_MESH:
+        mesh = int(m.geom_dataid[geom])
+        start, n = int(m.mesh_vertadr[mesh]), int(m.mesh_vertnum[mesh])
+        planes = _hull_planes(m.mesh_vert[start : start + n].tobytes())
+        return np.all(points @ planes[:, :3].T + planes[:, 3] <= 0.0, axis=-1)
+    raise ValueError(f"geom {geom}: type {kind} has no inside test")
+
+
+@cache
+def _hull_planes(vertices: bytes) -> np.ndarray:
+    """(F, 4) face planes (normal, offset) of the convex hull of float32 ``vertices``."""
+    return ConvexHull(np.frombuffer(vertices, dtype=np.float32).reshape(-1, 3)).equations

@@ -1,0 +1,64 @@
+"""The installed commands from a plain shell on a headless machine: no ``MUJOCO_GL``, no
+display, none of what ``make`` exports, whatever module imports MuJoCo first."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import write_small_scenario
+
+#: What ``make`` exports or a desktop session sets, which a plain headless shell has not.
+NOT_IN_A_PLAIN_SHELL = ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY", "WAYLAND_DISPLAY")
+FUSEBOT = Path(sys.executable).with_name("fusebot")
+
+
+def plain_env() -> dict[str, str]:
+    return {k: v for k, v in os.environ.items() if k not in NOT_IN_A_PLAIN_SHELL}
+
+
+def run(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([str(FUSEBOT), *args], env=plain_env(), cwd=cwd, capture_output=True,
+                          text=True, check=False, timeout=600)  # fmt: skip
+
+
+#: Modules that import MuJoCo, or the first of ours a user or a command may import.
+FIRST_IMPORTS = ("fusebot.bench.ceiling", "fusebot.bench.runner", "fusebot.bench.episode",
+                 "fusebot.sim.world", "fusebot.sim.camera", "fusebot.sim.truth",
+                 "fusebot.envs", "fusebot.cli.world")  # fmt: skip
+
+
+@pytest.mark.parametrize("module", FIRST_IMPORTS)
+def test_the_gl_backend_is_chosen_before_mujoco_loads_whatever_is_imported_first(module):
+    probe = (
+        "import os, sys\n"
+        "class Seen:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name == 'mujoco' and not hasattr(Seen, 'gl'):\n"
+        "            Seen.gl = os.environ.get('MUJOCO_GL')\n"
+        "sys.meta_path.insert(0, Seen())\n"
+        f"import {module}\n"
+        "print(getattr(Seen, 'gl', 'never'))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], env=plain_env(), capture_output=True,
+                         text=True, check=True).stdout.split()[-1]  # fmt: skip
+    assert out in ("egl", "osmesa", "never"), f"{module} loaded mujoco with MUJOCO_GL={out}"
+
+
+def test_every_command_renders_from_a_plain_headless_shell(tmp_path):
+    scenario = str(write_small_scenario(tmp_path / "small.toml"))
+    runs = {
+        "demo": run("demo", "--scenario", scenario, "--out", "demo", cwd=tmp_path),
+        "bench": run("bench", "--scenarios", scenario, "--episodes", "1", "--policies",
+                     "fusebot", "--workers", "1", "--out", "bench", cwd=tmp_path),
+        "map": run("map", "--scenario", scenario, "--out", "map", cwd=tmp_path),
+        "record": run("record", "--scenario", scenario, "--out", "bag", cwd=tmp_path),
+    }  # fmt: skip
+    for name, proc in runs.items():
+        assert proc.returncode == 0, f"{name}: {proc.stderr[-2000:]}"
+        assert "Traceback" not in proc.stderr, name
+    assert (tmp_path / "demo" / "episode.json").is_file()
+    assert (tmp_path / "bench" / "report.md").is_file()
+    assert any((tmp_path / "map").glob("*.png"))
+    assert (tmp_path / "bag" / "metadata.yaml").is_file()
