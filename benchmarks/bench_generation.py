@@ -53,11 +53,11 @@ def build(scenario, leaks: bool = False, picture: Path | None = None) -> dict:
     row |= {"built": True, "attempts": built.attempt + 1, "s": time.perf_counter() - t0}
     try:
         if leaks:
-            from fusebot.bench.leaks import world_leaks
+            from fusebot.bench.leak_reading import world_leaks
 
             row["leaks"] = world_leaks(built).to_json()
         if picture is not None:
-            from fusebot.bench.leaks import hidden_items_picture
+            from fusebot.bench.leak_reading import hidden_items_picture
 
             hidden_items_picture(built, picture)
     finally:

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from fusebot.bench.leaks import NEAR_M, WorldLeaks, leak_tests, world_leaks
+from fusebot.bench.leak_reading import world_leaks
+from fusebot.bench.leaks import NEAR_M, WorldLeaks, leak_tests
 from fusebot.sim import layout
 from fusebot.sim.catalog import HIDEABLE_KINDS, TARGET_COLORS
 from fusebot.sim.generate import generate_world

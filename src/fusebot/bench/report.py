@@ -8,6 +8,7 @@ from pathlib import Path
 from fusebot.bench.policy_labels import PAPER_TABLE1, POLICY_LABELS, in_label_order, table1_label
 from fusebot.bench.records import WALL_PARTS
 from fusebot.bench.report_figures import plot_groups, plot_paired, plot_table1
+from fusebot.bench.report_leaks import leaks_section
 from fusebot.bench.report_orders import ORDERS_SUITE, orders_section, ratio_text
 from fusebot.bench.suites import SUITES
 from fusebot.bench.summary import (
@@ -162,6 +163,7 @@ def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str]
         lines.append("")
     lines += orders_section(summary, list(records), out)
     lines += _rf_section(summary)
+    lines += leaks_section(list(records))
     lines += _wall_time_section(summary, merge_runs(runs))
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")

@@ -71,7 +71,9 @@ def run_world(jobs: list[Job], run_id: str | None = None) -> list[list[dict]]:
     ``generate_s``, the one build shared equally among the episodes of ``jobs``; the
     simulator's ``render_s``, ``physics_s`` and ``rf_s``; the searcher's own compute,
     ``searcher_s``; ``other_s``, the rest (world forks, ground truth, the renderer's start).
-    Besides, ``build_s`` is that whole build, every attempt included."""
+    Besides, ``build_s`` is that whole build, every attempt included, and each record's
+    ``generation`` holds the build's attempts and the leak checks' reading of the world
+    (:func:`~fusebot.bench.leaks.world_leaks`)."""
     import fusebot.sim  # noqa: F401  (GL backend, in the worker process)
     from fusebot.sim.generate import generate_world
 
@@ -82,7 +84,7 @@ def run_world(jobs: list[Job], run_id: str | None = None) -> list[list[dict]]:
         return [_failed(job, err, time.perf_counter() - t0, run_id) for job in jobs]
     build = {"generate_s": time.perf_counter() - t0,
              "episodes": sum(len(job.policies) for job in jobs),
-             "generation": {"attempts": built.attempt + 1}}  # fmt: skip
+             "generation": {"attempts": built.attempt + 1, "leaks": _leaks(built)}}  # fmt: skip
     records = [_search(jobs[0], built, build, run_id)]
     try:
         for job in jobs[1:]:
@@ -98,6 +100,17 @@ def run_world(jobs: list[Job], run_id: str | None = None) -> list[list[dict]]:
     finally:
         built.camera.close()
     return records
+
+
+def _leaks(built) -> dict | None:
+    """The leak checks' reading of a built world (:func:`~fusebot.bench.leaks.world_leaks`),
+    where its first target is occluded (else None)."""
+    from fusebot.bench.leak_reading import world_leaks
+    from fusebot.sim.truth import OCCLUDED_MAX_FRACTION
+
+    if built.target_visible_fraction > OCCLUDED_MAX_FRACTION:
+        return None
+    return world_leaks(built).to_json()
 
 
 def _head(job: Job, policy: str, run_id: str | None) -> dict:

@@ -39,7 +39,7 @@ def cmd_scene(args: argparse.Namespace) -> int:
     import numpy as np
     from rich.table import Table
 
-    from fusebot.bench.leaks import hidden_items_picture
+    from fusebot.bench.leak_reading import hidden_items_picture
     from fusebot.geometry import square_scan_poses
     from fusebot.sim.camera import DepthNoise
     from fusebot.sim.generate import generate_world
