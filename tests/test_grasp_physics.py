@@ -8,6 +8,7 @@ from conftest import build_handmade
 
 from fusebot.bench.grasp_causes import EmptyCause, empty_cause
 from fusebot.robot import GraspCommand, GraspFeedback
+from fusebot.sim.catalog import CATALOG
 from fusebot.sim.gripper import GraspOutcome, GraspResult, GraspTrace, execute_grasp
 from fusebot.sim.world import SettleTolerance
 
@@ -101,3 +102,26 @@ def _trace(**changes) -> GraspOutcome:
 def test_the_causes_are_told_apart_in_their_order(changes, cause):
     command = GraspCommand((0.0, 0.0, 0.03), 0.0, 0.085)  # tips 3 cm up; the top at 5 cm
     assert empty_cause(_trace(**changes), command) is cause
+
+
+def test_no_grasp_that_reads_empty_carries_anything_to_the_bin():
+    """Fingers closed on themselves hold nothing between them: an item that rose hooked on
+    a finger's outside falls back, so the gripper's reading and the world agree (a searcher
+    strikes a target off only when the grasp held). Before, the fifth grasp here carried
+    item 3 off with the fingers closed to 2.7 mm."""
+    rng = np.random.default_rng(2)
+    kinds = sorted(k for k in CATALOG if CATALOG[k].dims_m.max() < 0.13)
+    world = build_handmade([(str(kinds[i]), tuple(float(v) for v in rng.uniform(-0.05, 0.05, 2)))
+                            for i in rng.integers(len(kinds), size=8)])  # fmt: skip
+    outcomes = []
+    for _ in range(10):  # at what is on top, off its middle, of widths that may miss it
+        on_table = np.flatnonzero(~world.removed)
+        index = int(on_table[np.argmax(world.aabbs_m()[on_table, 1, 2])])
+        box = world.aabbs_m()[index]
+        x, y = box.mean(axis=0)[:2] + rng.normal(scale=0.015, size=2)
+        command = GraspCommand((float(x), float(y), float(box[1, 2] - 0.015)),
+                               float(rng.uniform(0, np.pi)), float(rng.uniform(0.01, 0.085)))
+        outcomes.append(execute_grasp(world, command, TOL))
+    assert all(o.feedback.holding or not o.lifted for o in outcomes)
+    assert any(o.lifted for o in outcomes)  # the grasps did take items off
+    assert any(o.result is GraspResult.DROPPED and not o.feedback.holding for o in outcomes)

@@ -122,6 +122,8 @@ def _ramp(
 
 def execute_grasp(world: World, command: GraspCommand, tol: SettleTolerance) -> GraspOutcome:
     """Approach, close, lift; objects held at the top go to the bin; the pile resettles.
+    Nothing is held when the fingers closed on themselves (the gripper then reads empty):
+    an item that rose hooked on a finger's outside falls back as the gripper leaves.
 
     Args:
         world: the world, gripper parked.
@@ -159,9 +161,12 @@ def execute_grasp(world: World, command: GraspCommand, tol: SettleTolerance) -> 
 
     rose = (top - before) > LIFTED_RISE_M
     now_up = (world.positions_m()[:, 2] - before) > LIFTED_RISE_M
-    held = sorted(i for i in _pad_contacts(world) if now_up[i] and not world.removed[i])
     gap = max(float(_finger_gap_m(world)), 0.0)
     feedback = GraspFeedback(finger_width_m=gap, holding=gap > EMPTY_WIDTH_M)
+    # Fingers closed on themselves hold nothing between them: what rose rides on a
+    # finger's outside and falls off as the arm swings to the bin, back onto the pile.
+    held = sorted(i for i in _pad_contacts(world) if now_up[i] and not world.removed[i]
+                  and feedback.holding)  # fmt: skip
     if len(held) > 1:
         result = GraspResult.SEVERAL
     elif held:
