@@ -91,6 +91,7 @@ def _trace(**changes) -> GraspOutcome:
 @pytest.mark.parametrize(("changes", "cause"), [
     ({"aimed": -1}, EmptyCause.BARE),
     ({"rose": (3,)}, EmptyCause.SLIPPED),
+    ({"rose": (3,), "let_go": (3,)}, EmptyCause.LET_GO),  # up at the top, the fingers empty
     ({"squeezed": (3,), "closed_gap_m": 0.04, "on_aimed": (5,)}, EmptyCause.PINNED),
     ({"squeezed": (3,), "closed_gap_m": 0.04}, EmptyCause.WEDGED),
     ({"squeezed": (3,)}, EmptyCause.SQUEEZED_OUT),  # closed past it: touched, not held
@@ -124,4 +125,7 @@ def test_no_grasp_that_reads_empty_carries_anything_to_the_bin():
         outcomes.append(execute_grasp(world, command, TOL))
     assert all(o.feedback.holding or not o.lifted for o in outcomes)
     assert any(o.lifted for o in outcomes)  # the grasps did take items off
-    assert any(o.result is GraspResult.DROPPED and not o.feedback.holding for o in outcomes)
+    let_go = [o for o in outcomes if o.trace.let_go]
+    assert let_go and all(o.result is GraspResult.DROPPED for o in let_go)
+    assert all(empty_cause(o, GraspCommand((0, 0, 0), 0, 0.085)) is EmptyCause.LET_GO
+               for o in let_go)  # fmt: skip

@@ -28,6 +28,7 @@ class EmptyCause(StrEnum):
     PINNED = "pinned: others lie on it"
     WEDGED = "held, but wedged: nothing lies on it"
     SLIPPED = "slipped during the lift"
+    LET_GO = "rose pinched or hooked in fingers that read empty, and fell back"
 
 
 def empty_cause(outcome: GraspOutcome, command: GraspCommand) -> EmptyCause | None:
@@ -37,6 +38,8 @@ def empty_cause(outcome: GraspOutcome, command: GraspCommand) -> EmptyCause | No
     t = outcome.trace
     if t.aimed < 0:
         return EmptyCause.BARE
+    if t.let_go:
+        return EmptyCause.LET_GO
     if t.rose:
         return EmptyCause.SLIPPED
     if t.stall_m > STALL_M:  # the fingers never reached the grasp height

@@ -50,6 +50,8 @@ class GraspTrace:
         squeezed: objects touching a pad once the fingers closed.
         closed_gap_m: the finger gap once closed, m.
         rose: objects that rose more than :data:`LIFTED_RISE_M` at some time in the lift.
+        let_go: objects still up against a pad at the top of the lift though the fingers
+            read empty (pinched by their edges, or hooked on a finger): they fall back.
     """
 
     aimed: int
@@ -60,6 +62,7 @@ class GraspTrace:
     squeezed: tuple[int, ...]
     closed_gap_m: float
     rose: tuple[int, ...]
+    let_go: tuple[int, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -122,8 +125,9 @@ def _ramp(
 
 def execute_grasp(world: World, command: GraspCommand, tol: SettleTolerance) -> GraspOutcome:
     """Approach, close, lift; objects held at the top go to the bin; the pile resettles.
-    Nothing is held when the fingers closed on themselves (the gripper then reads empty):
-    an item that rose hooked on a finger's outside falls back as the gripper leaves.
+    Nothing is held when the gripper reads empty (its fingers closed to
+    :data:`EMPTY_WIDTH_M`): an item still up then rode pinched by its edges or hooked on a
+    finger, and falls back as the gripper leaves (:attr:`GraspTrace.let_go`).
 
     Args:
         world: the world, gripper parked.
@@ -163,10 +167,10 @@ def execute_grasp(world: World, command: GraspCommand, tol: SettleTolerance) -> 
     now_up = (world.positions_m()[:, 2] - before) > LIFTED_RISE_M
     gap = max(float(_finger_gap_m(world)), 0.0)
     feedback = GraspFeedback(finger_width_m=gap, holding=gap > EMPTY_WIDTH_M)
-    # Fingers closed on themselves hold nothing between them: what rose rides on a
-    # finger's outside and falls off as the arm swings to the bin, back onto the pile.
-    held = sorted(i for i in _pad_contacts(world) if now_up[i] and not world.removed[i]
-                  and feedback.holding)  # fmt: skip
+    # Fingers that read empty hold nothing between them: what is still up rides pinched
+    # by its edges or hooked on a finger, and falls off as the arm swings to the bin.
+    up = sorted(i for i in _pad_contacts(world) if now_up[i] and not world.removed[i])
+    held = up if feedback.holding else []
     if len(held) > 1:
         result = GraspResult.SEVERAL
     elif held:
@@ -177,7 +181,8 @@ def execute_grasp(world: World, command: GraspCommand, tol: SettleTolerance) -> 
         result = GraspResult.NOTHING
     trace = GraspTrace(aimed, top_m, on_aimed, stall_m, tuple(sorted(landed)),
                        tuple(sorted(squeezed)), closed_gap_m,
-                       tuple(int(i) for i in np.flatnonzero(rose & ~world.removed)))
+                       tuple(int(i) for i in np.flatnonzero(rose & ~world.removed)),
+                       () if feedback.holding else tuple(up))
     for i in held:
         world.move_to_bin(i)
     world.park_gripper()
