@@ -359,3 +359,21 @@ def test_a_real_view_stands_no_phantoms_over_lower_surfaces():
                           for x, y in hm.xy_m(rows, cols)])  # fmt: skip
     too_high = hm.height_m[rows, cols] - truth > 0.02
     assert len(rows) > 1000 and too_high.mean() < 0.09
+
+
+def test_the_map_says_when_no_target_fits_in_what_it_leaves_unexplained():
+    """room: the most of the target kernel's weight the unexplained unseen space holds at
+    one place; a pocket too small for the target, or one a tagged item fills, leaves none."""
+    from fusebot.mapping import NO_ROOM
+
+    grid = VoxelGrid((0.0, 0.0, 0.0), 0.025, (12, 12, 6))
+    target = TargetDescription((0.06, 0.04, 0.03))
+    visual = np.zeros(grid.shape, np.float32)
+    visual[2:8, 2:8, 0:4] = 1.0  # a pile's unseen inside: room for the target
+    assert occupancy_distribution(grid, visual, None, target).room > 0.9
+    filled = np.zeros_like(visual)
+    filled[2:8, 2:8, 0:4] = 1.0  # a tagged item's body fills all of it
+    assert occupancy_distribution(grid, visual, filled, target).room < NO_ROOM
+    pocket = np.zeros_like(visual)
+    pocket[5, 5, 0] = 1.0  # one unseen voxel: the target does not fit
+    assert occupancy_distribution(grid, pocket, None, target).room < NO_ROOM

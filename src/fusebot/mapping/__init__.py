@@ -11,6 +11,7 @@ from fusebot.mapping.kernels import (
     target_kernel,
 )
 from fusebot.mapping.occupancy import (
+    NO_ROOM,
     CandidateArea,
     OccupancyMap,
     candidate_areas,
@@ -22,6 +23,7 @@ from fusebot.mapping.visual import VisualMap
 
 __all__ = [
     "AMBIGUOUS_WEIGHT",
+    "NO_ROOM",
     "CandidateArea",
     "OccupancyMap",
     "PaperKernels",

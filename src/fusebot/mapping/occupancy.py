@@ -29,6 +29,10 @@ class OccupancyMap:
             visual uncertainty alone gives (no tagged item's body taken out), which
             :func:`candidate_areas` clusters so that a pile RF partly explains stays a
             place to look; None where it is ``probability`` itself.
+        room: the most of the target kernel's weight that the unseen space the tagged
+            items leave unexplained holds at any one place, in [0, 1] (an order's: its
+            roomiest target's); below :data:`NO_ROOM` the target fits nowhere the map
+            leaves unexplained.
     """
 
     grid: VoxelGrid
@@ -37,6 +41,7 @@ class OccupancyMap:
     fused: np.ndarray
     probability: np.ndarray
     unexplained: np.ndarray | None = None
+    room: float = 1.0
 
 
 def occupancy_distribution(
@@ -81,6 +86,13 @@ def occupancy_distribution(
         raise ValueError("visual: contains NaN or inf")
     k = target_kernel(grid.voxel_size_m, np.asarray(target.dims_m))
     unexplained = None
+    F = np.zeros_like(C) if filled is None else np.asarray(filled, dtype=np.float32)
+    if F.shape != C.shape or not np.all((F >= 0) & (F <= 1)):
+        raise ValueError(f"filled: expected shape {C.shape} with values in [0, 1]")
+    R = -C * F  # the untagged target's: where the tagged items may be, it is not
+    unexplained_space = C + R  # C (1 - F)
+    spread_unexplained = signal.fftconvolve(unexplained_space, k, mode="same")
+    room = float(np.clip(spread_unexplained.max(), 0.0, 1.0))  # k sums to 1
     if target_tag_m is not None:
         R = -rf_kernel(grid, np.asarray(target_tag_m), np.asarray(target.dims_m),
                        target_tag_covariance_m2)  # fmt: skip
@@ -90,17 +102,13 @@ def occupancy_distribution(
         spread = unseen if unseen.max() > 1e-6 * max(float(spread.max()), 1e-30) else spread
         probability = _normalized(spread)
     else:
-        F = np.zeros_like(C) if filled is None else np.asarray(filled, dtype=np.float32)
-        if F.shape != C.shape or not np.all((F >= 0) & (F <= 1)):
-            raise ValueError(f"filled: expected shape {C.shape} with values in [0, 1]")
-        R = -C * F
-        fused = C + R
-        probability = _normalized(signal.fftconvolve(fused, k, mode="same") * (C > 0))
+        fused = unexplained_space
+        probability = _normalized(spread_unexplained * (C > 0))
         if F.any():
             unexplained = _normalized(signal.fftconvolve(C, k, mode="same") * (C > 0))
             probability = pile_shares_kept(probability, unexplained)
     return OccupancyMap(grid, C, R.astype(np.float32), fused.astype(np.float32), probability,
-                        unexplained)  # fmt: skip
+                        unexplained, room)  # fmt: skip
 
 
 def order_distribution(maps: Sequence[OccupancyMap]) -> OccupancyMap:
@@ -125,9 +133,12 @@ def order_distribution(maps: Sequence[OccupancyMap]) -> OccupancyMap:
                             for m in maps])  # fmt: skip
     return OccupancyMap(maps[0].grid, maps[0].visual, mean([m.rf for m in maps]),
                         mean([m.fused for m in maps]), mean([m.probability for m in maps]),
-                        unexplained)  # fmt: skip
+                        unexplained, max(m.room for m in maps))  # fmt: skip
 
 
+#: :attr:`OccupancyMap.room` below which no target can be left where the map looks: not
+#: half of its box fits in the unseen space the tagged items leave unexplained.
+NO_ROOM = 0.5
 #: A pile holding less than this of the fused distribution is one its tagged items explain
 #: wholly (FFT round-off aside): it loses its share.
 EXPLAINED_PILE = 1e-6

@@ -13,7 +13,10 @@ without a single RF read; a policy with a ``tag_bodies`` model
 (:class:`~fusebot.mapping.TagBodyModel`) gets its tagged items' bodies from it, any other
 the default :class:`~fusebot.mapping.TagBodyKernels`. Ends when a grasp of the target
 holds something and the target no longer shows (the gripper may have lifted an item lying
-on it), after ``max_actions`` grasps, or after ``max_consecutive_failures`` empty grasps.
+on it), after ``max_actions`` grasps, after ``max_consecutive_failures`` empty grasps, or
+when the map leaves no room for any target still on the list (:data:`NO_ROOM_LEFT`). A
+target grasp that reads empty and leaves the target out of view sent it somewhere: the
+wrist looks over the whole workspace, and a target seen there is looked at first.
 
 An order of several targets (each told apart by its color) is searched at once: one map,
 whose distribution is the mean of the remaining targets' (an item that covers two is worth
@@ -32,12 +35,21 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fusebot.geometry import SCAN_HEIGHT_M, pose_look_down
+from fusebot.mapping import NO_ROOM
 from fusebot.policy import Choice, FuseBotPolicy, Policy, SearchMaps, WorkAreaView, best_grasp_in
 from fusebot.rf import LocalizerConfig, Overburden, TagDatabase
 from fusebot.robot import RFIDReads, Robot
 from fusebot.search.records import ActionRecord, EpisodeResult
 from fusebot.search.rf_tracking import TagTracker
-from fusebot.search.scan import RFVisualMapping, Scan, grid_volume, map_scan, remap, run_scan
+from fusebot.search.scan import (
+    RFVisualMapping,
+    Scan,
+    grid_volume,
+    map_scan,
+    overview_pose,
+    remap,
+    run_scan,
+)
 from fusebot.search.timed_robot import EpisodeAborted, TimedRobot
 from fusebot.search.views import (
     Perception,
@@ -199,6 +211,12 @@ def run_episode(
             if aimed is not None and feedback.holding and aimed not in seen:
                 result.believed_retrieved[aimed] = True  # holding it, its color gone from view
                 del detectors[aimed]
+            elif aimed is not None and aimed not in seen:  # it fell or was pushed: where to?
+                robot.move_camera(overview_pose(robot.workspace))
+                wide = robot.capture()
+                mapping.visual.integrate([wide])
+                spotted = target_in_frames([wide], robot.workspace, cfg.heightmap_cell_m,
+                                           detectors)  # fmt: skip
             shown = largest({k: m for k, m in seen.items() if k in detectors})
             if detectors:
                 mapping = remap(mapping, database, left(), after,
@@ -218,6 +236,9 @@ def run_episode(
             if not detectors:
                 result.believed_success = True  # every target held and gone from view
                 break
+            if mapping.occupancy.room < NO_ROOM and showing is None and spotted is None:
+                result.failure_reason = NO_ROOM_LEFT
+                break
             if failures >= cfg.max_consecutive_failures:
                 result.failure_reason = f"{failures} consecutive grasps took nothing"
                 break
@@ -234,6 +255,9 @@ def run_episode(
     return result
 
 
+#: Why a search stops that its map says cannot find what is left (:data:`NO_ROOM`).
+NO_ROOM_LEFT = ("no target left to find: the unseen space the map leaves unexplained holds "
+                "no target still on the list")
 #: :attr:`Choice.fallback` when a pinned target has no graspable mask touching it.
 PINNED_UNTOUCHED = "pinned target, no graspable mask touches it: grasp it anyway"
 

@@ -66,8 +66,7 @@ def run_scan(robot: Robot, height_m: float = SCAN_HEIGHT_M, rf_loop: bool = True
     does not use RF skips it.
     """
     ws = robot.workspace
-    poses = [pose_look_down(ws.center_m + [0.0, 0.0, OVERVIEW_HEIGHT_M])]
-    poses += square_scan_poses(ws, height_m=height_m)
+    poses = [overview_pose(ws), *square_scan_poses(ws, height_m=height_m)]
     robot.read_rfid()  # discard reads from before the scan
     frames = []
     for T in poses:
@@ -79,6 +78,12 @@ def run_scan(robot: Robot, height_m: float = SCAN_HEIGHT_M, rf_loop: bool = True
             robot.move_camera(T)
     robot.move_camera(poses[1])
     return Scan(tuple(frames), robot.read_rfid())
+
+
+def overview_pose(workspace: Workspace) -> np.ndarray:
+    """(4, 4) ``T_world_cam`` of the view from :data:`OVERVIEW_HEIGHT_M` above the
+    workspace's center, looking down."""
+    return pose_look_down(workspace.center_m + [0.0, 0.0, OVERVIEW_HEIGHT_M])
 
 
 def workspace_grid(workspace: Workspace, voxel_size_m: float = 0.025) -> VoxelGrid:
