@@ -120,3 +120,24 @@ def test_on_built_worlds_neither_leak_policy_beats_the_rule(seed):
     assert t["pile"]["p"] > 0.01
     assert t["deepest"]["p"] > 0.01 and t["largest"]["p"] > 0.01
     assert NEAR_M == 0.15
+
+
+def test_the_report_reads_each_world_once_and_shows_the_checks():
+    from fusebot.bench.report_leaks import leaks_section, world_readings
+
+    def record(group: str, index: int, target_pile: int) -> dict:
+        reading = _row(target_pile).to_json()
+        return {"suite": "num-tags", "seed": 1, "index": index, "group": group,
+                "generation": {"attempts": 1, "leaks": reading}}  # fmt: skip
+
+    records = [record(g, k, k % 3) for g in ("0", "6-9") for k in range(6)]  # paired groups
+    records.append({"suite": "num-tags", "seed": 1, "index": 9, "group": "0",
+                    "generation": {"attempts": 1, "leaks": {"piles": "three"}}})  # foreign
+    assert len(world_readings(records)["num-tags"]) == 6
+    lines = leaks_section(records)
+    assert lines[0] == "## Does the world give its target away?"
+    assert any(line.startswith("| `num-tags` | 6 | 3.00 |") for line in lines)
+    assert leaks_section([{"suite": "x", "seed": 0, "index": 0}]) == []
+    odd = _row(0).to_json() | {"pile_rank": "largest"}
+    lines = leaks_section([{"suite": "x", "seed": 0, "index": 0, "generation": {"leaks": odd}}])
+    assert "could not be read" in lines[-2]

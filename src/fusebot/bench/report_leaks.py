@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import json
+
 from fusebot.bench.leaks import NEAR_M, WorldLeaks, leak_tests
 
 
@@ -19,7 +21,8 @@ def world_readings(records: list[dict]) -> dict[str, list[WorldLeaks]]:
             row = WorldLeaks(**reading)
         except TypeError:  # a record that does not say it the way the checks read it
             continue
-        seen.setdefault(r["suite"], {})[r["seed"], r["index"], r.get("group")] = row
+        # A world read twice reads the same (a paired suite's groups search one world).
+        seen.setdefault(r["suite"], {})[r["seed"], r["index"], json.dumps(reading)] = row
     return {suite: list(rows.values()) for suite, rows in sorted(seen.items())}
 
 
@@ -42,7 +45,11 @@ def leaks_section(records: list[dict]) -> list[str]:
              "column: found / predicted, p | largest pile: found / predicted, p |",
              "|---|---|---|---|---|---|"]  # fmt: skip
     for suite, rows in readings.items():
-        t = leak_tests(rows)
+        try:
+            t = leak_tests(rows)
+        except (TypeError, ValueError, IndexError, KeyError):  # readings of another shape
+            lines.append(f"| `{suite}` | {len(rows)} | the readings could not be read | | | |")
+            continue
         pile = t["pile"]
         pile_text = "–" if pile["p"] is None else f"{pile['chi2']:.2f}, {pile['p']:.2f}"
         lines.append(f"| `{suite}` | {t['worlds']} | {t['candidates_mean']:.2f} | {pile_text} | "
