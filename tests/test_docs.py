@@ -77,3 +77,30 @@ def test_the_policies_page_runs_its_own_policy_beside_ours():
     assert [line.split()[0] for line in lines if line] == ["tallest-first", "largest"]
     assert all(line.split()[1] in ("True", "False") and int(line.split()[2]) >= 1
                for line in lines if line)  # fmt: skip
+
+
+#: The pages that quote results: each ratio, interval and success rate names its record.
+QUOTING = [ROOT / "README.md", ROOT / "docs" / "paper.md", ROOT / "docs" / "benchmark.md"]
+
+
+@pytest.mark.parametrize("page", QUOTING, ids=lambda p: str(p.relative_to(ROOT)))
+def test_every_number_a_page_quotes_is_its_records(page):
+    """Every ratio with its interval and every success rate with its interval carries a
+    marker naming its results folder and what in it (``tests/quoted_numbers.py``), and
+    says what that folder's records say."""
+    from quoted_numbers import problems
+
+    assert problems(page) == []
+
+
+def test_the_quoted_numbers_check_catches_a_wrong_number_and_an_unmarked_one(tmp_path):
+    from quoted_numbers import problems
+
+    page = tmp_path / "page.md"
+    page.write_text("FuseBot took 0.81× [0.72, 0.91]<!-- release-0.2.0: table1 fusebot ÷ "
+                    "xray-learned --> the learned network's actions, 0.74 [0.64, 0.85] the "
+                    "other's; 99 % [95, 100]<!-- release-0.2.0: table1 fusebot success -->.\n")
+    found = problems(page)
+    assert len(found) == 2
+    assert "the page says 0.81 / 0.72 / 0.91, the records 0.92 / 0.82 / 1.04" in found[1]
+    assert "'0.74 [0.64, 0.85]' names no record" in found[0]

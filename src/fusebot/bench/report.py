@@ -69,15 +69,16 @@ def _row(label: str, s: dict, paper: tuple | None, time: bool = False) -> str:
     near = "–" if near is None else f"{near:.0%}"
     return (f"| {label} | {ours} | {rate} | {s['n']} | {_fmt(s['actions_penalized_mean'], 2)} | "
             f"{_fmt(s['oracle_gap_mean'], 2)} | {near} | {_vs(s, 'oracle')} | {_vs(s, 'xray')} | "
-            f"{theirs} |")  # fmt: skip
+            f"{_vs(s, 'xray-learned')} | {theirs} |")  # fmt: skip
 
 
 ACTIONS_HEAD = ("| System | 10th pctl | Median | 90th pctl | Success rate [95 % CI] | n | "
                 f"mean actions, a failure as {FAILURE_ACTIONS} | mean gap to oracle count | "
                 f"first grasp within {NEAR_TARGET_M * 100:.0f} cm of a target | "
                 "÷ executed oracle [95 % CI] (both solved); only this / only oracle, McNemar p | "
-                "÷ X-Ray, likewise | paper 10th / median / 90th |\n"
-                "|---|---|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
+                "÷ X-Ray with a perfect network (`xray`), likewise | ÷ X-Ray with its learned "
+                "network (`xray-learned`), likewise | paper 10th / median / 90th |\n"
+                "|---|---|---|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
 TIME_HEAD = ("| System | 10th pctl (s) | Median (s) | 90th pctl (s) | median motion / "
              "planning (s) | median motion for the scan / looks / grasps and bin trips / "
              "views after grasps (s) | n | paper (s) |\n"
