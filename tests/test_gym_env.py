@@ -42,7 +42,8 @@ def test_reset_is_reproducible_and_the_observation_holds_the_scan():
 
 def test_grasps_cost_and_the_benchmarks_limits_end_the_episode():
     """Empty grasps at a bare corner cost 1/15 each and five in a row terminate; a grasp on
-    the target (placed by truth here) earns 1 and terminates with success."""
+    the target (placed by truth here, at the first of four yaws that holds it: it may lie
+    tilted on its pile) earns 1 and terminates with success."""
     env = MechanicalSearchEnv(SMALL, max_reads=512)
     env.reset(seed=2)
     ws = SMALL.workspace
@@ -54,8 +55,12 @@ def test_grasps_cost_and_the_benchmarks_limits_end_the_episode():
         assert terminated is (k == limit - 1)
     _, info = env.reset(seed=2)
     assert info["n_actions"] == 0 and not info["success"]
-    x, y, z = env.unwrapped._robot.generated.world.positions_m()[0]  # the target's center
-    _, reward, terminated, _, info = env.step(np.array([x, y, z - 0.01, 0.0, 0.085], np.float32))
+    for yaw in np.linspace(0.0, np.pi, 4, endpoint=False):  # the first yaw that holds it
+        x, y, z = env.unwrapped._robot.generated.world.positions_m()[0]  # the target's center
+        _, reward, terminated, _, info = env.step(np.array([x, y, z - 0.01, yaw, 0.085],
+                                                           np.float32))  # fmt: skip
+        if info["holding"]:
+            break
     assert info["success"] and terminated and reward == pytest.approx(1 - 1 / 15)
     env.close()
 

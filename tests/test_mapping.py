@@ -229,7 +229,7 @@ def test_candidate_areas_choose_the_highest_mean():
     assert areas[0].mean_probability > areas[1].mean_probability
 
 
-def test_tagged_bodies_move_probability_within_their_pile_not_to_other_piles():
+def test_a_pile_its_tagged_items_explain_gives_its_probability_away_unless_shares_are_kept():
     grid = VoxelGrid.covering((0, 0, 0), (0.6, 0.3, 0.15), 0.01)
     C = np.zeros(grid.shape, np.float32)
     C[5:25, 5:25, 0:10] = 1  # two equal piles' hollows, 20 x 20 x 10 cm each
@@ -237,17 +237,22 @@ def test_tagged_bodies_move_probability_within_their_pile_not_to_other_piles():
     F = np.zeros_like(C)
     F[35:45, 5:25, 0:10] = 0.8  # tagged items' bodies fill most of the second's left half
     target = TargetDescription((0.06, 0.06, 0.04))
-    occ = occupancy_distribution(grid, C, F, target)
+    occ = occupancy_distribution(grid, C, F, target)  # the paper's map
     P = occ.probability
-    assert P[:30].sum() == pytest.approx(0.5, abs=1e-3)  # each pile keeps its visual share
-    assert P[30:].sum() == pytest.approx(0.5, abs=1e-3)
+    # The second pile's unexplained volume is 0.6 of the first's: 1 / 1.6 of it goes there.
+    assert P[:30].sum() == pytest.approx(1 / 1.6, abs=0.02)
     assert P[45:].sum() > 3 * P[30:45].sum()  # within the pile, off the tagged bodies
-    areas = candidate_areas(occ)
-    assert sorted(a.center_m[0] < 0.3 for a in areas) == [False, True]  # both piles stay
+    kept = occupancy_distribution(grid, C, F, target, keep_pile_shares=True)
+    assert kept.probability[:30].sum() == pytest.approx(0.5, abs=1e-3)  # its visual share
+    assert kept.probability[30:].sum() == pytest.approx(0.5, abs=1e-3)
+    assert kept.probability[45:].sum() > 3 * kept.probability[30:45].sum()
+    for occ in (occ, kept):  # both piles stay places to look
+        assert sorted(a.center_m[0] < 0.3 for a in candidate_areas(occ)) == [False, True]
     F[35:55, 5:25, 0:10] = 1.0  # a pile of tagged items only: nowhere left for the target
-    occ = occupancy_distribution(grid, C, F, target)
-    assert occ.probability[30:].sum() == pytest.approx(0.0, abs=1e-6)
-    assert [a.center_m[0] < 0.3 for a in candidate_areas(occ)] == [True]
+    for keep in (False, True):
+        occ = occupancy_distribution(grid, C, F, target, keep_pile_shares=keep)
+        assert occ.probability[30:].sum() == pytest.approx(0.0, abs=1e-6)
+        assert [a.center_m[0] < 0.3 for a in candidate_areas(occ)] == [True]
     plain = occupancy_distribution(grid, C, None, target)
     assert plain.unexplained is None and len(candidate_areas(plain)) == 2
 

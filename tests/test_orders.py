@@ -100,7 +100,7 @@ def test_the_world_shows_each_target_in_its_own_color(two_visible_world):
         detectors = {k: ColorDetector().for_target(t) for k, t in enumerate(order)}
         for k in detectors:
             xy = visible_target_xy(robot.generated.camera, index=k)
-            robot.move_camera(pose_look_down(np.array([*xy, 0.45])))
+            robot.move_camera(pose_look_down(np.array([*xy, 0.6])))  # beyond the 0.3 m min
             hm = workspace_heightmap(robot.capture(), robot.workspace, 0.004)
             _, mask = spot(hm, {k: detectors[k]})
             rows, cols = np.nonzero(mask)

@@ -19,7 +19,7 @@ from fusebot.policy import (
 from fusebot.rf import TagDatabase
 from fusebot.robot import GraspFeedback, RFIDReads, RGBDFrame
 from fusebot.search import run_scan
-from fusebot.search.episode import EpisodeConfig, run_episode
+from fusebot.search.episode import NO_ROOM_LEFT, EpisodeConfig, run_episode
 from fusebot.search.records import EpisodeResult
 from fusebot.task import TargetDescription
 
@@ -134,12 +134,19 @@ class BlockRobot:
         return 1.0
 
 
-def _run(holds):
+def _run(holds, target_m: float = 0.03):
     robot = BlockRobot(holds)
     result = EpisodeResult("fusebot", "block", 0)
-    run_episode(robot, TargetDescription((0.05, 0.05, 0.05)), TagDatabase(), FuseBotPolicy(),
+    run_episode(robot, TargetDescription((target_m,) * 3), TagDatabase(), FuseBotPolicy(),
                 result, np.random.default_rng(0), EpisodeConfig())  # fmt: skip
     return robot, result
+
+
+def test_the_search_does_not_dig_where_its_map_leaves_no_room_for_the_target():
+    """A 10 cm cube cannot lie under a 6 x 6 x 4 cm block, the only space the camera has
+    not seen: the search stops before its first grasp and says why."""
+    robot, result = _run(holds=True, target_m=0.10)
+    assert robot.grasps == 0 and result.failure_reason == NO_ROOM_LEFT
 
 
 def test_five_consecutive_empty_grasps_end_the_episode():
@@ -168,7 +175,7 @@ def test_an_actions_step_time_is_the_searchers_not_the_robots():
 
     robot = SlowGrasps(holds=False)
     result = EpisodeResult("fusebot", "block", 0)
-    run_episode(robot, TargetDescription((0.05, 0.05, 0.05)), TagDatabase(), FuseBotPolicy(),
+    run_episode(robot, TargetDescription((0.03, 0.03, 0.03)), TagDatabase(), FuseBotPolicy(),
                 result, np.random.default_rng(0), EpisodeConfig())  # fmt: skip
     steps = [a.planning_time_s for a in result.actions]
     assert len(steps) == 5 and min(steps) > 0

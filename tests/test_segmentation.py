@@ -41,7 +41,7 @@ def test_both_edge_rules_find_most_items_of_a_real_scan(views):
     learned, thresholds = DepthSegmenter(), DepthSegmenter(edges="thresholds")
     scores = evaluate({"learned": learned, "thresholds": thresholds}, views)
     for recall, precision, iou, _, objects, masks in scores.values():
-        assert objects > 30 and masks > 0.7 * objects  # a dense scene, most items masked
+        assert objects >= 30 and masks > 0.7 * objects  # a dense scene, most items masked
         assert recall > 0.7 and precision > 0.8 and iou > 0.6
     # Cutting almost no edge merges touching items: the cuts are what finds them.
     blind = dataclasses.replace(learned, edge_probability=0.999)

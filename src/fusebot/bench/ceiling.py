@@ -31,6 +31,7 @@ class TrueTagBodies:
 
     world: World
     name: str = "truth"
+    keep_pile_shares: bool = False
 
     def filled(self, grid: VoxelGrid, state: np.ndarray, tags: Sequence[TagKernel]) -> np.ndarray:
         on_table = self.world.on_table()

@@ -7,7 +7,7 @@ from collections.abc import Callable
 from fusebot.bench.ceiling import TrueTagBodies
 from fusebot.bench.informed import InformedPolicy
 from fusebot.bench.oracle import OraclePolicy
-from fusebot.mapping import PaperKernels
+from fusebot.mapping import PaperKernels, TagBodyKernels
 from fusebot.perception.xray_network import load_xray_network
 from fusebot.policy import (
     ExpectedPayoffPolicy,
@@ -36,6 +36,8 @@ POLICIES: dict[str, Callable[[SimRobot], Policy]] = {
     "fusebot-no-rf": lambda robot: FuseBotPolicy(name="fusebot-no-rf", uses_rf=False),
     "fusebot-paper-rf": lambda robot: FuseBotPolicy(name="fusebot-paper-rf",
                                                     tag_bodies=PaperKernels()),
+    "fusebot-pile-shares": lambda robot: FuseBotPolicy(
+        name="fusebot-pile-shares", tag_bodies=TagBodyKernels(keep_pile_shares=True)),
     "fusebot-rf-ceiling": lambda robot: FuseBotPolicy(
         name="fusebot-rf-ceiling", tag_bodies=TrueTagBodies(robot.generated.world)),
     "fusebot-informed": lambda robot: InformedPolicy(robot.generated.world),

@@ -10,6 +10,7 @@ POLICY_LABELS = {"fusebot": "FuseBot", "expected-payoff": "Expected payoff (beyo
                  "expected-payoff-in-turn": "Expected payoff, one target after another",
                  "fusebot-no-rf": "FuseBot, RF off",
                  "fusebot-paper-rf": "FuseBot, paper's RF kernel",
+                 "fusebot-pile-shares": "FuseBot, RF kept within each pile",
                  "fusebot-rf-ceiling": "FuseBot, negative-RF ceiling",
                  "fusebot-informed": "FuseBot, informed (the targets' true voxels)",
                  "expected-payoff-no-rf": "Expected payoff, RF off",

@@ -194,11 +194,12 @@ def _pile_size_section(pile_sizes: dict, oracle_counts: dict) -> list[str]:
 
 #: (RF on, the same policy with RF off) pairs the RF section compares, world for world.
 RF_PAIRS = (("fusebot", "fusebot-no-rf"), ("fusebot-paper-rf", "fusebot-no-rf"),
-            ("fusebot-rf-ceiling", "fusebot-no-rf"), ("expected-payoff", "expected-payoff-no-rf"))
+            ("fusebot-pile-shares", "fusebot-no-rf"), ("fusebot-rf-ceiling", "fusebot-no-rf"),
+            ("expected-payoff", "expected-payoff-no-rf"))
 #: The search room, and how much of it each map takes: (a row, the informed row) pairs.
 ROOM_PAIRS = tuple((p, "fusebot-informed") for p in
-                   ("fusebot-no-rf", "fusebot", "fusebot-paper-rf", "fusebot-rf-ceiling",
-                    "expected-payoff-no-rf", "expected-payoff"))  # fmt: skip
+                   ("fusebot-no-rf", "fusebot", "fusebot-paper-rf", "fusebot-pile-shares",
+                    "fusebot-rf-ceiling", "expected-payoff-no-rf", "expected-payoff"))  # fmt: skip
 
 
 def _rf_section(summary: dict) -> list[str]:

@@ -51,6 +51,7 @@ def occupancy_distribution(
     target: TargetDescription,
     target_tag_m: np.ndarray | None = None,
     target_tag_covariance_m2: np.ndarray | None = None,
+    keep_pile_shares: bool = False,
 ) -> OccupancyMap:
     """Fuse the visual uncertainty with the RF kernels and the target's size.
 
@@ -58,14 +59,13 @@ def occupancy_distribution(
     ``F`` the chance that another, tagged item fills a voxel
     (:class:`~fusebot.mapping.tag_bodies.TagBodyModel`; with the paper's kernels this is
     the paper's ``(C + R)+``), zero in observed voxels (the target cannot be where the
-    camera saw free space or another surface). Each pile then keeps the share the visual
-    uncertainty alone gives it (:func:`pile_shares_kept`): RF moves the probability within
-    a pile, off its tagged items' bodies and onto what they leave unexplained, but not from
-    one pile to another, unless its tagged items explain all of a pile. An addition to the
-    paper: taken out of a pile's unseen volume, a tagged item's body had sent the search to
-    other piles whose unseen volume is just as full of (untagged) items, and tags beside
-    the target cost actions even when their true bodies were known (tag-distance, touching:
-    1.65x RF off; docs/search.md). Tagged target localized at ``target_tag_m``:
+    camera saw free space or another surface): a pile whose unseen volume the tagged items
+    explain gives its probability to what they leave unexplained, in it and in the other
+    piles, as the paper's map does. With ``keep_pile_shares`` each pile keeps the share the
+    visual uncertainty alone gives it (:func:`pile_shares_kept`): RF then moves probability
+    only within a pile, unless its tagged items explain all of it (a world that always
+    hides its target in its biggest pile rewards that; docs/search.md). Tagged target
+    localized at ``target_tag_m``:
     a positive RF kernel there (paper Sec. IV, "Generalizing"), widened by the estimate's
     covariance and zero in observed voxels too, unless that leaves nothing (the estimate
     lies wholly in observed space: the paper's kernel alone).
@@ -78,6 +78,7 @@ def occupancy_distribution(
         target: the target's description.
         target_tag_m: (3,) the target's localized tag, if it is tagged and was heard.
         target_tag_covariance_m2: (3, 3) covariance of ``target_tag_m``, if known.
+        keep_pile_shares: RF moves probability only within a pile (see above).
     """
     C = np.asarray(visual, dtype=np.float32)
     if C.shape != grid.shape:
@@ -106,7 +107,8 @@ def occupancy_distribution(
         probability = _normalized(spread_unexplained * (C > 0))
         if F.any():
             unexplained = _normalized(signal.fftconvolve(C, k, mode="same") * (C > 0))
-            probability = pile_shares_kept(probability, unexplained)
+            if keep_pile_shares:
+                probability = pile_shares_kept(probability, unexplained)
     return OccupancyMap(grid, C, R.astype(np.float32), fused.astype(np.float32), probability,
                         unexplained, room)  # fmt: skip
 

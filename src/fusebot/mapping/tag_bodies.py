@@ -43,9 +43,14 @@ class TagBodyModel(Protocol):
 
     Attributes:
         name: how records name it.
+        keep_pile_shares: whether the map keeps each pile's share of the distribution as
+            the visual uncertainty alone gives it, so RF moves probability only within a
+            pile (:func:`~fusebot.mapping.occupancy.pile_shares_kept`); False lets a pile
+            its tagged items explain lose its share to the others, as the paper's map does.
     """
 
     name: str
+    keep_pile_shares: bool
 
     def filled(self, grid: VoxelGrid, state: np.ndarray, tags: Sequence[TagKernel]) -> np.ndarray:
         """(X, Y, Z) float32 in [0, 1] over ``grid``, given the visual map's ``state``
@@ -60,6 +65,7 @@ class PaperKernels:
     chance: ``min(1, -R)``. Kept as an option and an ablation row."""
 
     name: str = "paper"
+    keep_pile_shares: bool = False
 
     def filled(self, grid: VoxelGrid, state: np.ndarray, tags: Sequence[TagKernel]) -> np.ndarray:
         return np.clip(-rf_certainty(grid, list(tags)), 0.0, 1.0).astype(np.float32)
@@ -85,6 +91,7 @@ class TagBodyKernels:
     name: str = "body"
     volume_share: float = ITEM_VOLUME_SHARE
     fill_seen: bool = True
+    keep_pile_shares: bool = False
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.volume_share) and 0 < self.volume_share <= 1):

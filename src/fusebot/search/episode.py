@@ -155,6 +155,9 @@ def run_episode(
         failed: list[np.ndarray] = []  # xy of grasps that took nothing
         showing: tuple[WorkAreaView, int] | None = None  # a look-again view showing a target
         while result.n_actions < max_actions:
+            if mapping.occupancy.room < NO_ROOM and showing is None and spotted is None:
+                result.failure_reason = NO_ROOM_LEFT  # nowhere left to dig for what is left
+                break
             t_plan, robot_plan = time.perf_counter(), robot.robot_time_s
             robot.part = "looks"
             choice = view = in_view = None
@@ -235,9 +238,6 @@ def run_episode(
                 failed.append(np.asarray(choice.command.position_m[:2]))
             if not detectors:
                 result.believed_success = True  # every target held and gone from view
-                break
-            if mapping.occupancy.room < NO_ROOM and showing is None and spotted is None:
-                result.failure_reason = NO_ROOM_LEFT
                 break
             if failures >= cfg.max_consecutive_failures:
                 result.failure_reason = f"{failures} consecutive grasps took nothing"

@@ -200,7 +200,8 @@ def _distribution(
             at, cov = target_tag.position_m, target_tag.covariance_m2
         if used_here not in filled:
             filled[used_here] = bodies.filled(grid, visual.state, tags)
-        maps.append(occupancy_distribution(grid, C, filled[used_here], target, at, cov))
+        maps.append(occupancy_distribution(grid, C, filled[used_here], target, at, cov,
+                                           bodies.keep_pile_shares))  # fmt: skip
         used = tuple(dict.fromkeys([*used, *used_here]))
     return order_distribution(maps), used
 
