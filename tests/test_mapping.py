@@ -246,8 +246,8 @@ def test_a_pile_its_tagged_items_explain_gives_its_probability_away_unless_share
     assert kept.probability[:30].sum() == pytest.approx(0.5, abs=1e-3)  # its visual share
     assert kept.probability[30:].sum() == pytest.approx(0.5, abs=1e-3)
     assert kept.probability[45:].sum() > 3 * kept.probability[30:45].sum()
-    for occ in (occ, kept):  # both piles stay places to look
-        assert sorted(a.center_m[0] < 0.3 for a in candidate_areas(occ)) == [False, True]
+    for fused in (occ, kept):  # both piles stay places to look
+        assert sorted(a.center_m[0] < 0.3 for a in candidate_areas(fused)) == [False, True]
     F[35:55, 5:25, 0:10] = 1.0  # a pile of tagged items only: nowhere left for the target
     for keep in (False, True):
         occ = occupancy_distribution(grid, C, F, target, keep_pile_shares=keep)
