@@ -338,3 +338,13 @@ def test_episode_counts_below_one_get_one_bound_and_a_volume_reads_as_numbers(ca
     with pytest.raises(ValueError) as err:
         SearchVolume((1.0, 1.0, 1.0), (0.0, 0.0, 0.0))
     assert "np.float64" not in str(err.value) and "(0.0, 0.0, 0.0)" in str(err.value)
+
+
+def test_an_existing_bag_folder_is_refused_in_a_sentence_that_ends(tmp_path, capsys):
+    """``record --out EXISTING``: the refusal ended "... writes a new directory: ", a colon
+    before nothing (an OSError without a file name)."""
+    (tmp_path / "bag").mkdir()
+    assert main(["record", "--out", str(tmp_path / "bag")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert one_line(err) and "exists" in err and not err.endswith(":"), err
+

@@ -186,9 +186,10 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # `fusebot ... | head`: the reader left, nothing is wrong
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no flush error at exit
         return 141  # what a shell reports for a pipe closed under a writer (128 + SIGPIPE)
-    except OSError as err:
-        where = err.filename or ""
-        print(f"fusebot: error: {one_line(f'{err.strerror or err}: {where}')}", file=sys.stderr)
+    except OSError as err:  # the file it names, when it names one
+        what = err.strerror or str(err)
+        what += f": {err.filename}" if err.filename else ""
+        print(f"fusebot: error: {one_line(what)}", file=sys.stderr)
         return 2
     finally:
         if on_main_thread:
