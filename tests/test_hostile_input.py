@@ -348,3 +348,25 @@ def test_an_existing_bag_folder_is_refused_in_a_sentence_that_ends(tmp_path, cap
     err = capsys.readouterr().err.strip()
     assert one_line(err) and "exists" in err and not err.endswith(":"), err
 
+
+
+@pytest.mark.parametrize(("argv", "field"), [
+    (["validate", "{path}"], "scenario"),
+    (["demo", "--scenario", "{path}", "--out", "{out}"], "scenario"),
+    (["demo", "--config", "{path}", "--out", "{out}"], "config"),
+    (["bench", "--scenarios", "{path}", "--out", "{out}"], "scenario"),
+    (["rf", "localize", "--reads", "{path}", "--poses", "{path}"], "reads"),
+])  # fmt: skip
+def test_a_folder_or_a_binary_file_given_as_an_input_file_is_named_as_such(
+        argv, field, tmp_path, capsys):  # fmt: skip
+    """A folder was "no such file"; a binary file gave "'utf-8' codec can't decode byte
+    0x89 in position 0" without the file's name."""
+    folder, binary = tmp_path / "a_folder.toml", tmp_path / "picture.toml"
+    folder.mkdir()
+    binary.write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR")
+    for path, says in ((folder, "is a folder, not a file"), (binary, "is not a text file")):
+        args = [a.format(path=path, out=tmp_path / "out") for a in argv]
+        assert main(args) == 2, path
+        err = capsys.readouterr().err.strip()
+        assert one_line(err) and f"{field}: " in err and str(path) in err and says in err, err
+    assert not (tmp_path / "out").exists()

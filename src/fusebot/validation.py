@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import tomllib
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # the command line checks names without importing pydantic
@@ -41,3 +43,28 @@ def check_names(names, field: str, known, text: str | None = None) -> list[str]:
         if n not in known:
             raise ValueError(f"{field}: unknown {n!r}; choose from {', '.join(known)}")
     return names
+
+
+def read_text(path: str | Path, field: str, error: type[ValueError] = ValueError) -> str:
+    """The UTF-8 text of the file at ``path`` (newlines as they are); ``error`` naming
+    ``field`` and the path for a missing file, a folder, or bytes that are not text."""
+    path = Path(path)
+    if path.is_dir():
+        raise error(f"{field}: {str(path)!r} is a folder, not a file")
+    if not path.is_file():
+        raise error(f"{field}: no such file {str(path)!r}")
+    data = path.read_bytes()
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise error(f"{field}: {str(path)!r} is not a text file (byte 0x{data[err.start]:02x} "
+                    f"at {err.start} is not UTF-8)") from None
+
+
+def read_toml(path: str | Path, field: str, error: type[ValueError] = ValueError) -> dict:
+    """The TOML file at ``path``, parsed (:func:`read_text`; ``error`` for one that is not
+    valid TOML, naming it)."""
+    try:
+        return tomllib.loads(read_text(path, field, error))
+    except tomllib.TOMLDecodeError as err:
+        raise error(f"{path}: not valid TOML ({err})") from None

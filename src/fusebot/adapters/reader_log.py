@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import io
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,6 +34,7 @@ from scipy.spatial.transform import Rotation
 
 from fusebot.geometry import PoseLog
 from fusebot.robot import RFIDReads
+from fusebot.validation import read_text
 
 #: The FCC channel table (ChannelIndex 1 ... 50), Hz.
 FCC_CHANNELS_HZ = tuple(902.75e6 + 0.5e6 * i for i in range(50))
@@ -76,7 +78,7 @@ READER_UNITS: dict[str, ReaderUnits] = {
 
 def read_pose_log(path: str | Path) -> PoseLog:
     """The pose log at ``path`` (module doc)."""
-    rows, names = _rows(path, ("timestamp_s", "x_m", "y_m", "z_m"))
+    rows, names = _rows(path, "poses", ("timestamp_s", "x_m", "y_m", "z_m"))
     quat = ("qx", "qy", "qz", "qw")
     has_rotation = all(q in names for q in quat)
     time, position, quats = [], [], []
@@ -109,7 +111,7 @@ MAX_ANTENNA_ID = 65535
 def read_reader_log(path: str | Path, units: ReaderUnits) -> RFIDReads:
     """The reads at ``path`` (module doc) in SI units; ``antenna_m`` is NaN (the pose log
     fills it in, :func:`load_reads`)."""
-    rows, names = _rows(path, ("timestamp", "epc", "antenna", "phase", "rssi"))
+    rows, names = _rows(path, "reads", ("timestamp", "epc", "antenna", "phase", "rssi"))
     by_channel = "channel" in names
     if not by_channel and "frequency" not in names:
         raise ValueError(f"{path}: needs a 'channel' or a 'frequency' column")
@@ -232,19 +234,19 @@ def write_pose_log(time_s: np.ndarray, position_m: np.ndarray, path: str | Path)
             out.writerow([f"{t:.6f}", *(f"{v:.6f}" for v in p)])
 
 
-def _rows(path: str | Path, required: tuple[str, ...]) -> tuple[list[tuple[int, dict]], list]:
+def _rows(path: str | Path, field: str, required: tuple[str, ...],
+          ) -> tuple[list[tuple[int, dict]], list]:  # fmt: skip
     """((line number, row) for every data row, the header's column names) of a CSV file
-    that must have the ``required`` columns."""
-    with open(path, newline="") as fh:
-        reader = csv.DictReader(fh)
-        names = [n.strip() for n in reader.fieldnames or []]
-        reader.fieldnames = names
-        missing = [c for c in required if c not in names]
-        if missing:
-            has = ", ".join(names).replace("\r", "\\r").replace("\n", "\\n")
-            raise ValueError(f"{path}: missing column(s) {', '.join(missing)} "
-                             f"(has {has or 'no header'})")  # fmt: skip
-        rows = [(reader.line_num, row) for row in reader]
+    (the ``field`` of the input, for its errors) that must have the ``required`` columns."""
+    reader = csv.DictReader(io.StringIO(read_text(path, field), newline=""))
+    names = [n.strip() for n in reader.fieldnames or []]
+    reader.fieldnames = names
+    missing = [c for c in required if c not in names]
+    if missing:
+        has = ", ".join(names).replace("\r", "\\r").replace("\n", "\\n")
+        raise ValueError(f"{path}: missing column(s) {', '.join(missing)} "
+                         f"(has {has or 'no header'})")  # fmt: skip
+    rows = [(reader.line_num, row) for row in reader]
     for line, row in rows:
         if None in row.values() or None in row:  # fewer or more cells than the header
             raise ValueError(f"{path} line {line}: {len(row) - (None in row)} columns where "

@@ -27,7 +27,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import tomllib
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,7 +45,7 @@ from fusebot.sim.reader import DEFAULT_READER, READERS, ReaderModel
 from fusebot.sim.rf_channel import ChannelConfig
 from fusebot.sim.robot import SimRobot
 from fusebot.sim.scenario import Scenario
-from fusebot.validation import first_error
+from fusebot.validation import first_error, read_toml
 
 
 class ConfigError(ValueError):
@@ -123,14 +122,7 @@ def load_config(path: str | Path) -> RunConfig:
         ConfigError: a missing or malformed file, an unknown section or field, a wrong type,
             NaN or inf; one line naming it.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"config: no such file {str(path)!r}")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"{path}: not valid TOML ({err})") from None
-    return config_from_dict(data, str(path))
+    return config_from_dict(read_toml(path, "config", ConfigError), str(path))
 
 
 #: The top-level keys a run configuration may have.
@@ -141,8 +133,8 @@ def is_config_file(path: str | Path) -> bool:
     """Whether the file at ``path`` reads as a run configuration (a TOML file with one of
     :data:`CONFIG_KEYS` at its top), not a scenario; False for anything else."""
     try:
-        return bool(CONFIG_KEYS & set(tomllib.loads(Path(path).read_text())))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return bool(CONFIG_KEYS & set(read_toml(path, "config")))
+    except (OSError, ValueError):
         return False
 
 

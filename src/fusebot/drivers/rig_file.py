@@ -24,7 +24,6 @@ Bad input is a ``ValueError`` of one line naming the field.
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -33,7 +32,7 @@ from scipy.spatial.transform import Rotation
 
 from fusebot.drivers.parts import RigCalibration
 from fusebot.geometry import Workspace
-from fusebot.validation import first_error
+from fusebot.validation import first_error, read_toml
 
 Vector = tuple[float, float, float]
 
@@ -89,13 +88,8 @@ def load_rig(path: str | Path) -> tuple[Workspace, RigCalibration]:
     Raises:
         ValueError: no such file, not TOML, or a field missing or wrong (named).
     """
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"rig: no such file {str(path)!r}")
     try:
-        rig = _RigFile.model_validate(tomllib.loads(path.read_text()))
-    except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"{path}: not valid TOML ({err})") from None
+        rig = _RigFile.model_validate(read_toml(path, "rig"))
     except ValidationError as err:
         raise ValueError(f"{path}: {first_error(err)}") from None
     w = rig.workspace

@@ -18,7 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from fusebot.geometry import Workspace
 from fusebot.sim.catalog import CATALOG
-from fusebot.validation import first_error
+from fusebot.validation import first_error, read_toml
 
 #: A pile of n objects is spawned in a disc of area sum(footprints) / PILE_LAYERS: about
 #: how many layers deep the settled pile ends up.
@@ -183,19 +183,13 @@ def load_scenario(name_or_path: str | Path, seed: int | None = None,
     and ``targets`` (a list of :class:`TargetSpec` fields) its target or targets."""
     path = Path(name_or_path)
     if path.suffix == ".toml" or path.exists():
-        if not path.is_file():
-            raise ScenarioError(f"scenario: no such file {str(path)!r}")
-        text, source = path.read_text(), str(path)
+        data, source = read_toml(path, "scenario", ScenarioError), str(path)
     elif str(name_or_path) in bundled_scenario_names():
         res = resources.files("fusebot.sim") / "scenarios" / f"{name_or_path}.toml"
-        text, source = res.read_text(), str(name_or_path)
+        data, source = tomllib.loads(res.read_text()), str(name_or_path)
     else:
         names = ", ".join(bundled_scenario_names())
         raise ScenarioError(f"scenario: {str(name_or_path)!r} is neither a file nor one of {names}")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(f"{source}: not valid TOML ({err})") from None
     if seed is not None:
         data["seed"] = seed
     if targets is not None:
