@@ -77,3 +77,15 @@ def test_the_policies_page_runs_its_own_policy_beside_ours():
     assert [line.split()[0] for line in lines if line] == ["tallest-first", "largest"]
     assert all(line.split()[1] in ("True", "False") and int(line.split()[2]) >= 1
                for line in lines if line)  # fmt: skip
+
+
+def test_the_world_page_lists_every_kind_of_the_catalog():
+    """docs/world.md's catalog table is the catalog's own (``python -m fusebot.sim.catalog``
+    prints it): every kind, its size, mass, RF material and role, none missing or stale."""
+    from fusebot.sim.catalog import CATALOG, catalog_table
+
+    page = (ROOT / "docs" / "world.md").read_text()
+    table = catalog_table()
+    assert table in page, "docs/world.md: paste `python -m fusebot.sim.catalog`'s table"
+    listed = re.findall(r"^\| `(\w+)` \|", table, re.MULTILINE)
+    assert listed == list(CATALOG)

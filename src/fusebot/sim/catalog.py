@@ -309,3 +309,23 @@ def distractor_rgba(rng: np.random.Generator, n_targets: int = 1,
         hue = bands[k][0] + u - (np.cumsum(widths)[k] - widths[k])
     r, g, b = colorsys.hsv_to_rgb(hue / 360.0, rng.uniform(0.25, 0.85), rng.uniform(0.35, 0.9))
     return (r, g, b, 1.0)
+
+
+def catalog_table() -> str:
+    """Every kind of :data:`CATALOG` as the Markdown table ``docs/world.md`` shows: its
+    bounding box (cm, largest face down), mass (g), RF material, whether it may be the
+    target (and whether the suites draw it), and whether it has a soft model."""
+    rows = ["| kind | size (cm, largest side first) | mass (g) | RF | target | soft model |",
+            "|---|---|---|---|---|---|"]  # fmt: skip
+    for kind in CATALOG.values():
+        size = " x ".join(f"{d * 100:.1f}".removesuffix(".0") for d in sorted(kind.dims_m)[::-1])
+        target = ("yes" + ", never drawn by the suites" * (kind.name in UNBURIABLE_KINDS)
+                  if kind.can_be_target else "no")  # fmt: skip
+        soft = "yes" if kind.name in SOFT_CATALOG else "no"
+        rows.append(f"| `{kind.name}` | {size} | {kind.mass_kg * 1000:.0f} | "
+                    f"{kind.rf_material.value} | {target} | {soft} |")
+    return "\n".join(rows)
+
+
+if __name__ == "__main__":  # python -m fusebot.sim.catalog: the table docs/world.md shows
+    print(catalog_table())  # noqa: T201  (this module run as a script prints the table)
