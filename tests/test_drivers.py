@@ -292,3 +292,20 @@ def test_live_reads_are_kept_as_a_reader_log_that_reads_back_the_same(rig, tmp_p
     assert list(back.epc) == list(live.epc)
     for field in ("frequency_hz", "phase_rad", "rssi_dbm", "timestamp_s", "antenna_port"):
         np.testing.assert_allclose(getattr(back, field), getattr(live, field), err_msg=field)
+
+
+def test_an_interrupt_does_not_wait_for_the_readers_goodbye(caplog):
+    """Ctrl-C in a loopback demo once took 11 s: an interrupt cut a report short on the
+    wire (it lands inside ``emulator.emit``'s send, the main thread's), the reader's
+    polite stop then never heard its answer and waited its whole timeout. Stopping because
+    of an exception, the reader closes at once, and sllurp logs no traceback for it."""
+    with caplog.at_level(logging.WARNING), LLRPEmulator() as emulator:
+        host, port = emulator.address
+        reader = LLRPReader(ReaderSettings(host, port, timeout_s=4.0))
+        with pytest.raises(KeyboardInterrupt), reader:
+            emulator.send_raw(b"\x04\x3d\x00\x00\x01\x00")  # a report's header, cut short
+            t0 = time.monotonic()
+            raise KeyboardInterrupt
+    assert time.monotonic() - t0 < 1.0
+    assert not reader.inventorying
+    assert [r.getMessage() for r in caplog.records if r.name.startswith("sllurp")] == []

@@ -41,6 +41,17 @@ def _not_a_split_header(record: logging.LogRecord) -> bool:
     return not record.getMessage().startswith("Too few bytes")
 
 
+#: sllurp's socket threads (their idents) of the connections :meth:`LLRPReader.stop`
+#: closed without waiting for the reader's goodbye.
+_HUNG_UP: set[int] = set()
+
+
+def _not_our_hang_up(record: logging.LogRecord) -> bool:
+    """sllurp logs "Disconnected from server", with a traceback, when a connection it is
+    reading is closed under it; after our own hang-up that is no lost reader: it goes."""
+    return not (record.thread in _HUNG_UP and "Disconnected from server" in record.getMessage())
+
+
 @dataclass(frozen=True)
 class ReaderSettings:
     """How to reach and configure the reader.
@@ -140,8 +151,9 @@ class LLRPReader:
 
         s = self.settings
         sllurp_log = logging.getLogger("sllurp.llrp")
-        if _not_a_split_header not in sllurp_log.filters:
-            sllurp_log.addFilter(_not_a_split_header)
+        for quiet in (_not_a_split_header, _not_our_hang_up):
+            if quiet not in sllurp_log.filters:
+                sllurp_log.addFilter(quiet)
         self._client = _client_class()(s.host, s.port, LLRPReaderConfig(s.sllurp_config()),
                                        timeout=s.timeout_s)  # fmt: skip
         self._client.add_tag_report_callback(self._on_reports)
@@ -158,20 +170,26 @@ class LLRPReader:
                              f"{s.timeout_s:g} s")  # fmt: skip
         return self
 
-    def stop(self) -> None:
-        """Stop the inventory and disconnect (waits up to ``settings.timeout_s`` for the
-        reader to confirm; the connection is closed either way)."""
+    def stop(self, polite: bool = True) -> None:
+        """Stop the inventory and disconnect: ``polite``, waiting up to
+        ``settings.timeout_s`` for the reader to confirm; else at once (an interrupt: a
+        report it cut short on the wire would leave the answer unheard for the whole
+        timeout). The connection is closed either way."""
         if self._client is not None:
-            self._client.disconnect(timeout=self.settings.timeout_s)
+            if polite:
+                self._client.disconnect(timeout=self.settings.timeout_s)
+            elif self._client._socket_thread is not None:
+                _HUNG_UP.add(self._client._socket_thread.ident)
             self._client.hard_disconnect()  # what the polite stop did not close, if anything
             self._client.join(self.settings.timeout_s)
             self._client = None
+            self._inventorying.clear()
 
     def __enter__(self) -> LLRPReader:
         return self.start()
 
-    def __exit__(self, *exc: object) -> None:
-        self.stop()
+    def __exit__(self, exc_type: type[BaseException] | None, *exc: object) -> None:
+        self.stop(polite=exc_type is None)
 
     @property
     def inventorying(self) -> bool:
