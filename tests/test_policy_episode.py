@@ -281,6 +281,33 @@ def test_cli_demo_and_map_write_their_files(tmp_path):
     assert bt.stat().st_size > 100 and _rerun_rows(tmp_path / "map" / "map.rrd")["/world/tags"]
 
 
+def test_the_demo_says_what_each_grasp_lifted_and_leaves_no_earlier_run_beside_its_own(
+        tmp_path, capsys):  # fmt: skip
+    """Every grasp slips (a fault), so each comes up empty and the second in a row ends
+    the episode: the step lines said nothing of an empty grasp, and a reused --out kept
+    the pictures of an earlier, longer run beside the new episode.json."""
+    import json
+
+    from fusebot.cli import main
+
+    scenario = write_small_scenario(tmp_path / "small.toml")
+    config = tmp_path / "slip.toml"
+    config.write_text("[faults]\ngrasp_slip = 1.0\n[episode]\nmax_consecutive_failures = 2\n")
+    out = tmp_path / "demo"
+    out.mkdir()
+    for k in range(1, 7):  # an earlier run of six steps
+        (out / f"step_{k:02d}.png").write_bytes(b"an earlier run's")
+    (out / "notes.txt").write_text("mine")  # not the command's: kept
+    capsys.readouterr()
+    assert main(["demo", "--scenario", str(scenario), "--config", str(config),
+                 "--out", str(out)]) == 0  # fmt: skip
+    lines = capsys.readouterr().out.splitlines()
+    record = json.loads((out / "episode.json").read_text())
+    assert record["n_actions"] == 2 and not any(a["holding"] for a in record["actions"])
+    steps = [k for k, line in enumerate(lines) if line.startswith("step ")]
+    assert [lines[k + 1].strip() for k in steps] == ["came up empty"] * 2, lines
+
+
 def _rerun_rows(path) -> dict[str, int]:
     """Rows logged per entity path in a Rerun recording."""
     from rerun.chunk import RrdReader

@@ -130,6 +130,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     def remember_truth(robot):
         world = robot.generated.world  # every target's true position, for the pictures
         truth["xy"] = world.positions_m()[[o.index for o in world.objects if o.is_target], :2]
+        truth["robot"] = robot  # what each grasp lifted
 
     recorder = _recorder(args.rrd)
 
@@ -141,9 +142,12 @@ def cmd_demo(args: argparse.Namespace) -> int:
         if recorder is not None:
             _record_mapping(recorder, mapping)
 
+    def after_grasp():
+        console.print(f"        {_lifted(truth['robot'])}")
+
     with contextlib.ExitStack() as stack:
         def searched(robot):
-            robot = _rigged(args.rig, stack, robot)
+            robot = _saying_grasps(_rigged(args.rig, stack, robot), after_grasp)
             return robot if recorder is None else _recording_robot(robot, recorder)
 
         with console.status(f"{scenario.name} seed {scenario.seed}: build, scan, map, search"):
@@ -254,6 +258,29 @@ def _verdict(result) -> str:
     if wanted == 1:
         return f"failed: {result.failure_reason}"
     return f"retrieved {found} of {wanted} targets; failed: {result.failure_reason}"
+
+
+def _lifted(robot) -> str:
+    """What the world's ``robot`` (a :class:`~fusebot.sim.robot.SimRobot`) lifted with its
+    last grasp, in words: its items' kinds (a target's said so), or that it came up empty."""
+    world = robot.generated.world
+    lifted = [world.objects[i] for i in robot.outcomes[-1].lifted]
+    if not lifted:
+        return "came up empty"
+    return "lifted " + ", ".join(o.kind.name + " (a target)" * o.is_target for o in lifted)
+
+
+def _saying_grasps(robot, said):
+    """``robot`` (a :class:`~fusebot.robot.Robot`), calling ``said()`` after each grasp."""
+    from fusebot.robot import RobotWrapper
+
+    class Saying(RobotWrapper):
+        def grasp(self, command):
+            feedback = super().grasp(command)
+            said()
+            return feedback
+
+    return Saying(robot)
 
 
 def _rigged(rig: str, stack: contextlib.ExitStack, robot):
