@@ -306,6 +306,9 @@ def test_the_demo_says_what_each_grasp_lifted_and_leaves_no_earlier_run_beside_i
     assert record["n_actions"] == 2 and not any(a["holding"] for a in record["actions"])
     steps = [k for k, line in enumerate(lines) if line.startswith("step ")]
     assert [lines[k + 1].strip() for k in steps] == ["came up empty"] * 2, lines
+    assert sorted(p.name for p in out.iterdir()) == ["episode.json", "notes.txt",
+                                                     "step_01.png", "step_02.png"]
+    assert b"earlier" not in (out / "step_02.png").read_bytes()
 
 
 def _rerun_rows(path) -> dict[str, int]:

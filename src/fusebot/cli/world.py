@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import re
 from pathlib import Path
 
 from fusebot.cli.arguments import check_voxel, make_console, run_config
@@ -125,6 +126,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     config = run_config(args, scenario.workspace)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    _clear_earlier_demo(out)
     truth: dict = {}
 
     def remember_truth(robot):
@@ -138,7 +140,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
         kind = "the target" if choice.mask == -1 else f"mask {choice.mask}"
         console.print(f"step {index + 1}: grasp {kind}, score {choice.score:.4f}, "
                       f"quality {choice.grasp_quality:.2f}")  # fmt: skip
-        save_step_figure(index, view, choice, out / f"step_{index + 1:02d}.png", truth.get("xy"))
+        save_step_figure(index, view, choice, out / STEP_PICTURE.format(index + 1),
+                         truth.get("xy"))  # fmt: skip
         if recorder is not None:
             _record_mapping(recorder, mapping)
 
@@ -258,6 +261,20 @@ def _verdict(result) -> str:
     if wanted == 1:
         return f"failed: {result.failure_reason}"
     return f"retrieved {found} of {wanted} targets; failed: {result.failure_reason}"
+
+
+#: The demo's picture of step k (from 1), and the names it may have given one: in an
+#: --out folder used before, those and its episode.json are an earlier run's.
+STEP_PICTURE = "step_{:02d}.png"
+STEP_PICTURES = re.compile(r"step_\d{2,}\.png")
+
+
+def _clear_earlier_demo(out: Path) -> None:
+    """Remove what an earlier demo wrote into ``out`` (its episode.json and step pictures,
+    nothing else), so the folder holds one run's."""
+    for path in out.iterdir():
+        if path.is_file() and (path.name == "episode.json" or STEP_PICTURES.fullmatch(path.name)):
+            path.unlink()
 
 
 def _lifted(robot) -> str:
