@@ -156,6 +156,56 @@ def test_a_reader_that_closes_the_pipe_ends_the_command_quietly():
     assert run.returncode in (0, 141) and stderr == ""
 
 
+DATA = Path(__file__).parent / "data"
+
+
+@pytest.mark.parametrize("argv", [
+    ["scenarios"],
+    ["rf", "localize", "--reads", str(DATA / "reader_log_reads.csv"), "--poses",
+     str(DATA / "reader_log_poses.csv"), "--out", "{tmp}/tags.json"],
+])  # fmt: skip
+def test_every_command_whose_reader_leaves_stops_printing_not_writing(argv, tmp_path):
+    """``| head`` on a command whose table comes before its files: the output stops, the
+    files are written, the command ends with 141 and nothing on standard error (Rich's
+    console had ended it with 1, before ``rf localize`` wrote its --out)."""
+    import subprocess
+    import sys
+
+    command = [sys.executable, "-m", "fusebot.cli", *(a.format(tmp=tmp_path) for a in argv)]
+    with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          text=True) as run:  # fmt: skip
+        run.stdout.close()  # nothing of it will be read
+        stderr = run.stderr.read()
+    assert run.returncode == 141 and stderr == "", stderr
+    if "--out" in argv:
+        assert json.loads((tmp_path / "tags.json").read_text())["tags"]
+
+
+def test_a_demo_whose_reader_leaves_after_its_first_line_finishes_its_episode(tmp_path):
+    """``fusebot demo | head -1`` ended the episode with exit 1, nothing on standard error,
+    one picture and no episode.json: Rich's console exits on a closed pipe, before the
+    command's own handler (141) could run. Now the printing stops, not the episode."""
+    import subprocess
+    import sys
+
+    scenario = tmp_path / "small.toml"  # the target hidden: four grasps
+    scenario.write_text('workspace_size_m = [0.6, 0.6]\npiles = 1\ndistractors = 10\n'
+                        'tagged_distractors = 2\ntarget = "toy_block"\nseed = 2\n')
+    out = tmp_path / "demo"
+    command = [sys.executable, "-m", "fusebot.cli", "demo", "--scenario", str(scenario),
+               "--out", str(out)]  # fmt: skip
+    with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          text=True) as run:  # fmt: skip
+        first = run.stdout.readline()
+        run.stdout.close()  # as head -1 does
+        stderr = run.stderr.read()
+    assert first.startswith("step 1: ")
+    assert run.returncode == 141 and stderr == "", stderr
+    record = json.loads((out / "episode.json").read_text())
+    assert record["n_actions"] >= 2  # the episode went on past the first line
+    assert len(list(out.glob("step_*.png"))) == record["n_actions"]
+
+
 def test_a_voxel_grid_is_sized_before_it_is_made():
     from fusebot.geometry import VoxelGrid
     from fusebot.geometry.voxels import MAX_VOXELS

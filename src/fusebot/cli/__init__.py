@@ -16,6 +16,7 @@ from fusebot.cli.arguments import (
     READER_NAMES,
     READER_UNIT_NAMES,
     RFID_SETTING_NAMES,
+    STDOUT_CLOSED,
     SUITE_NAMES,
     Parser,
     episode_arguments,
@@ -168,8 +169,10 @@ def main(argv: list[str] | None = None) -> int:
                         format="%(levelname)s %(name)s: %(message)s")  # fmt: skip
     on_main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _raise_terminated) if on_main_thread else None
+    STDOUT_CLOSED.clear()
     try:
-        return args.func(args)
+        code = args.func(args)
+        return 141 if code == 0 and STDOUT_CLOSED.is_set() else code  # its files written
     except KeyboardInterrupt:
         print("fusebot: interrupted (Ctrl-C); what had finished is kept", file=sys.stderr)
         return 130
@@ -183,7 +186,8 @@ def main(argv: list[str] | None = None) -> int:
         print("fusebot: error: out of memory (a smaller problem, or more memory)",
               file=sys.stderr)  # fmt: skip
         return 2
-    except BrokenPipeError:  # `fusebot ... | head`: the reader left, nothing is wrong
+    except BrokenPipeError:  # `fusebot ... | head`: the reader left, nothing is wrong (a
+        # print's; the consoles go quiet instead and the command ends its work, above)
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no flush error at exit
         return 141  # what a shell reports for a pipe closed under a writer (128 + SIGPIPE)
     except OSError as err:  # the file it names, when it names one

@@ -7,6 +7,8 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import sys
+import threading
 from functools import partial
 from pathlib import Path
 
@@ -33,13 +35,26 @@ class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action)
 
 
+#: Set once standard output's reader has left (``| head``): the consoles go quiet, the
+#: command writes its files as it would have, and :func:`fusebot.cli.main` ends with 141.
+STDOUT_CLOSED = threading.Event()
+
+
 def make_console():
-    """A Rich console. Piped or written to a file, it is as wide as its tables need: Rich
-    would cut them to 80 columns (EPCs and item names cut short)."""
+    """A Rich console that goes quiet when the reader of standard output leaves (Rich's
+    own exits with 1 there, before the command has written its files). Piped or written
+    to a file, it is as wide as its tables need: Rich would cut them to 80 columns (EPCs
+    and item names cut short)."""
     from rich.console import Console
 
-    console = Console()
-    return console if console.is_terminal else Console(width=1000)
+    class QuietOnceClosed(Console):
+        def on_broken_pipe(self) -> None:
+            self.quiet = True
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            STDOUT_CLOSED.set()
+
+    console = QuietOnceClosed()
+    return console if console.is_terminal else QuietOnceClosed(width=1000)
 
 
 def one_line(text: str) -> str:

@@ -109,7 +109,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     append_record(out / "runs.jsonl", run)  # before the first episode: what ran, from what
     columns = (*Progress.get_default_columns()[:2], MofNCompleteColumn(), TimeRemainingColumn())
-    with Progress(*columns) as progress:
+    with Progress(*columns, console=make_console()) as progress:
         task = progress.add_task(f"{suite.name} episodes", total=todo)
         records = run_jobs(jobs, episodes, args.workers, args.backend,
                            on_done=lambda r: progress.advance(task, len(r)),
