@@ -244,6 +244,21 @@ def test_a_scenario_that_could_not_be_built_is_counted_as_skipped(tmp_path):
     assert "| `tiny` | all | 1 | 1 |" in write_report(summary, tmp_path, []).read_text()
 
 
+def test_an_interrupted_run_says_how_many_episodes_it_finished(tmp_path):
+    """A run stopped before its end (Ctrl-C, a kill) writes no closing line; its row said
+    "unfinished | -" though three of its episodes were in the records."""
+    start = {"run_id": "cut", "command": "fusebot bench --suite s", "commit": "c" * 40,
+             "machine": "m", "started": "2026-12-22T10:00:00+00:00", "episodes_to_run": 8}
+    whole = start | {"run_id": "whole", "episodes_to_run": 2}
+    runs = [whole, {"run_id": "whole", "finished": True, "wall_s": 120.0, "episodes_run": 2},
+            start]  # fmt: skip
+    records = [_record("a", k, True, 2) | {"run_id": "cut" if k < 3 else "whole"}
+               for k in range(5)]  # fmt: skip
+    report = write_report(summarize(records), tmp_path, runs, records=records).read_text()
+    assert "| 2026-12-22T10:00:00+00:00 | 2.0 min | 2 |" in report
+    assert "| 2026-12-22T10:00:00+00:00 | unfinished | 3 of 8 |" in report
+
+
 def test_a_paired_suite_compares_each_group_with_its_first_world_for_world(tmp_path):
     def tagged(group, index, success, actions):
         return _record("fusebot", index, success, actions) | {"suite": "num-tags",

@@ -3,6 +3,8 @@ numbers beside ours."""
 
 from __future__ import annotations
 
+from collections import Counter
+from collections.abc import Iterable
 from pathlib import Path
 
 from fusebot.bench.policy_labels import PAPER_TABLE1, POLICY_LABELS, in_label_order, table1_label
@@ -103,7 +105,7 @@ def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str]
              "how many scenarios each solved that the other did not, and McNemar's exact "
              "two-sided p on those.", ""]  # fmt: skip
     if runs:
-        lines += _runs_section(merge_runs(runs))
+        lines += _runs_section(merge_runs(runs), records)
     if rejected:
         shown = "; ".join(rejected[:10])
         more = f"; and {len(rejected) - 10} more" if len(rejected) > 10 else ""
@@ -305,17 +307,23 @@ def merge_runs(lines: list[dict]) -> list[dict]:
     return merged
 
 
-def _runs_section(runs: list[dict]) -> list[str]:
-    """The report's table of runs with their provenance, and a warning for dirty trees."""
+def _runs_section(runs: list[dict], records: Iterable[dict]) -> list[str]:
+    """The report's table of runs with their provenance, and a warning for dirty trees. A
+    run that ended before its closing line (interrupted, killed) is said so, with the
+    episodes of it the records hold (by ``run_id``) out of those it set out to run."""
     lines = ["## Runs", "", "| command | commit | machine | versions | started | wall time | "
              "episodes run |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+    done = Counter(r.get("run_id") for r in records)
     for r in runs:
         commit = (r.get("commit") or "unknown")[:10]
         commit += " (**dirty**)" if r.get("dirty") else ""
         versions = ", ".join(f"{k} {v}" for k, v in r.get("versions", {}).items())
-        wall = f"{r['wall_s'] / 60:.1f} min" if "wall_s" in r else "unfinished"
+        if "wall_s" in r:
+            wall, ran = f"{r['wall_s'] / 60:.1f} min", r.get("episodes_run", "–")
+        else:
+            wall, ran = "unfinished", f"{done[r.get('run_id')]} of {r.get('episodes_to_run', '?')}"
         lines.append(f"| `{r['command']}` | {commit} | {r['machine']} | {versions or '–'} | "
-                     f"{r['started']} | {wall} | {r.get('episodes_run', '–')} |")
+                     f"{r['started']} | {wall} | {ran} |")
     if any(r.get("dirty") for r in runs):
         lines += ["", "**Some runs came from a tree with uncommitted changes**: their code is "
                   "not exactly the commit named."]  # fmt: skip
