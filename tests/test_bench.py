@@ -244,6 +244,27 @@ def test_a_scenario_that_could_not_be_built_is_counted_as_skipped(tmp_path):
     assert "| `tiny` | all | 1 | 1 |" in write_report(summary, tmp_path, []).read_text()
 
 
+def test_the_bench_progress_says_how_long_is_left_from_its_first_episode():
+    """Rich's time left needs two updates within 30 s, so at a minute an episode the bar
+    never said how long was left."""
+    import io
+
+    from rich.console import Console
+
+    from fusebot.cli.bench import episode_progress
+
+    now = [0.0]
+    console = Console(file=io.StringIO(), get_time=lambda: now[0])
+    progress = episode_progress(console)
+    task = progress.add_task("table1 episodes", total=4)
+    left = progress.columns[-1]
+    assert str(left.render(progress.tasks[0])) == "-:--:--"  # nothing to go by yet
+    now[0] = 60.0
+    progress.advance(task, 1)
+    now[0] = 90.0  # one episode done in 90 s: three left at that pace
+    assert str(left.render(progress.tasks[0])) == "0:04:30"
+
+
 def test_an_interrupted_run_says_how_many_episodes_it_finished(tmp_path):
     """A run stopped before its end (Ctrl-C, a kill) writes no closing line; its row said
     "unfinished | -" though three of its episodes were in the records."""

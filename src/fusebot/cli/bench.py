@@ -70,8 +70,6 @@ def cmd_bench(args: argparse.Namespace) -> int:
     import time
     from datetime import datetime
 
-    from rich.progress import MofNCompleteColumn, Progress, TimeRemainingColumn
-
     from fusebot.bench.policies import parse_policies
     from fusebot.bench.provenance import provenance
     from fusebot.bench.records import append_record, read_episodes
@@ -108,8 +106,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         "episodes_to_run": todo}  # fmt: skip
     out.mkdir(parents=True, exist_ok=True)
     append_record(out / "runs.jsonl", run)  # before the first episode: what ran, from what
-    columns = (*Progress.get_default_columns()[:2], MofNCompleteColumn(), TimeRemainingColumn())
-    with Progress(*columns, console=make_console()) as progress:
+    with episode_progress(make_console()) as progress:
         task = progress.add_task(f"{suite.name} episodes", total=todo)
         records = run_jobs(jobs, episodes, args.workers, args.backend,
                            on_done=lambda r: progress.advance(task, len(r)),
@@ -129,6 +126,25 @@ def cmd_bench(args: argparse.Namespace) -> int:
                   f"p10/p50/p90 {actions}")  # fmt: skip
     print(f"wrote {episodes}, {out / 'summary.json'} and {report}")
     return 0
+
+
+def episode_progress(console):
+    """The bench's progress bar on ``console`` (a Rich console): the episodes done of
+    those to run, and the time left at the pace so far (Rich's own estimate needs two
+    updates within 30 s, so at a minute an episode it never said)."""
+    from rich.progress import MofNCompleteColumn, Progress, ProgressColumn
+    from rich.text import Text
+
+    class TimeLeft(ProgressColumn):
+        def render(self, task) -> Text:
+            if not task.completed or not task.elapsed or task.remaining is None:
+                return Text("-:--:--", style="progress.remaining")
+            minutes, seconds = divmod(round(task.elapsed / task.completed * task.remaining), 60)
+            hours, minutes = divmod(minutes, 60)
+            return Text(f"{hours}:{minutes:02d}:{seconds:02d}", style="progress.remaining")
+
+    return Progress(*Progress.get_default_columns()[:2], MofNCompleteColumn(), TimeLeft(),
+                    console=console)  # fmt: skip
 
 
 def cmd_report(args: argparse.Namespace) -> int:
