@@ -3,12 +3,19 @@ searcher, written into every record; a user's own scenario files as a suite."""
 
 import dataclasses
 import json
+import re
 from pathlib import Path
 
 import pytest
 from conftest import write_small_scenario
 
-from fusebot.bench.config import ConfigError, RunConfig, config_from_dict, load_config
+from fusebot.bench.config import (
+    ConfigError,
+    RunConfig,
+    config_from_dict,
+    load_config,
+    section_settings,
+)
 from fusebot.bench.records import read_records
 from fusebot.bench.runner import Job, run_job
 from fusebot.cli import main
@@ -41,10 +48,10 @@ def test_the_example_config_sets_the_world_and_the_searcher_apart():
     ({"episode": {"localizer": {"phase_period_rad": 1.0}}}, "phase_period_rad: pi or 2 pi"),
     ({"motion": 3}, "motion: expected a table"),
     ({"episode": {"localizer": {"model_error_std_m": [0.01, -0.01]}}},
-     "model_error_std_m: need"),
+     "model_error_std_m: each must be in [0, 0.1] m"),
 ])  # fmt: skip
 def test_a_bad_setting_is_one_line_naming_it(data, message):
-    with pytest.raises(ConfigError, match=message.replace("(", r"\(")):
+    with pytest.raises(ConfigError, match=re.escape(message)):
         config_from_dict(data, "my.toml")
 
 
@@ -103,3 +110,98 @@ def test_bench_runs_a_users_scenario_files_paired_across_policies(tmp_path):
     assert (out / "report.md").is_file()
     assert set(tmp_path.parent.iterdir()) == before  # nothing written beside tmp_path
     assert main(["bench", "--scenarios", *files, "--suite", "table1"]) == 2  # one of them
+
+
+#: Every section of a run configuration, and the dataclass its fields fill.
+SECTION_CLASSES = {"reader_model": "ReaderModel", "channel": "ChannelConfig",
+                   "depth_noise": "DepthNoise", "motion": "MotionModel", "faults": "Faults",
+                   "episode": "EpisodeConfig", "episode.localizer": "LocalizerConfig",
+                   "perception.segmenter": "DepthSegmenter", "perception.grasps": "AnalyticGrasps",
+                   "perception.detector": "ColorDetector"}  # fmt: skip
+
+
+def test_every_section_is_listed_with_its_settings():
+    assert {k: type(v).__name__ for k, v in section_settings().items()} == SECTION_CLASSES
+
+
+def _numeric_fields(cls) -> list[str]:
+    """The fields of ``cls`` that hold numbers (a number, a tuple of them, or None)."""
+    import typing
+
+    hints = typing.get_type_hints(cls)
+    numeric = []
+    for f in dataclasses.fields(cls):
+        kinds = {a for t in (hints[f.name], *typing.get_args(hints[f.name]))
+                 for a in (t, *typing.get_args(t))}  # fmt: skip
+        if kinds & {int, float} and hints[f.name] is not bool:
+            numeric.append(f.name)
+    return numeric
+
+
+@pytest.mark.parametrize("section", SECTION_CLASSES)
+def test_every_numeric_setting_has_a_range(section):
+    """A number a user may set has a range, with its unit, checked where it is read: a
+    setting added without one fails here."""
+    from fusebot.validation import RANGE
+
+    cls = type(section_settings()[section])
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unbounded = [name for name in _numeric_fields(cls) if RANGE not in fields[name].metadata
+                 and name != "phase_period_rad"]  # pi or 2 pi, checked on its own  # fmt: skip
+    assert unbounded == []
+
+
+def _outside(bound, default, integer: bool) -> list:
+    """Values just outside ``bound`` (a Range) either side it has, as the field's type."""
+    values = []
+    if bound.low is not None:
+        values.append(bound.low if bound.low_open else bound.low - max(1.0, abs(bound.low)))
+    if bound.high is not None:
+        values.append(bound.high if bound.high_open else bound.high + max(1.0, abs(bound.high)))
+    values = [int(v) for v in values] if integer else values
+    if isinstance(default, tuple):
+        return [(v, *default[1:]) for v in values]
+    return values
+
+
+@pytest.mark.parametrize("section", SECTION_CLASSES)
+def test_a_setting_outside_its_range_is_refused_naming_it_its_unit_and_limit(section):
+    from fusebot.validation import RANGE
+
+    settings = section_settings()[section]
+    for f in dataclasses.fields(settings):
+        if RANGE not in f.metadata:
+            continue
+        bound, default = f.metadata[RANGE], getattr(settings, f.name)
+        integer = isinstance(default, int) and not isinstance(default, bool)
+        for value in _outside(bound, default, integer):
+            data: dict = {}
+            inner = data
+            for part in section.split("."):
+                inner = inner.setdefault(part, {})
+            inner[f.name] = list(value) if isinstance(value, tuple) else value
+            with pytest.raises(ConfigError) as refused:
+                config_from_dict(data, "c.toml")
+            message = str(refused.value)
+            assert f"c.toml: {section}: {f.name}: " in message and bound.text() in message, (
+                message)  # fmt: skip
+
+
+@pytest.mark.parametrize(("setting", "says"), [
+    ("[depth_noise]\nrandom_dropout = 2.0", "depth_noise: random_dropout: must be in [0, 1]"),
+    ("[perception.grasps]\nn_angles = 0", "perception.grasps: n_angles: must be in [1, 180]"),
+    ("[motion]\ntool_speed_m_s = 1e-9", "motion: tool_speed_m_s: must be in [0.01, 2] m/s"),
+])  # fmt: skip
+def test_the_settings_that_validated_and_then_gave_nonsense_are_refused(setting, says, tmp_path,
+                                                                         capsys):  # fmt: skip
+    """A dropout of 2.0 validated, then searched nothing ("nothing graspable at any look
+    point in 0 actions"); 0 grasp angles gave 11 grasps of quality 0; a tool speed of 1e-9
+    m/s ran 9 s into "out of memory". Refused where they are read, validate included."""
+    path = tmp_path / "c.toml"
+    path.write_text(setting + "\n")
+    for argv in (["validate", str(path)],
+                 ["demo", "--config", str(path), "--out", str(tmp_path / "demo")]):  # fmt: skip
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and says in err, err
+    assert not (tmp_path / "demo").exists()

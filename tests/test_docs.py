@@ -89,3 +89,12 @@ def test_the_world_page_lists_every_kind_of_the_catalog():
     assert table in page, "docs/world.md: paste `python -m fusebot.sim.catalog`'s table"
     listed = re.findall(r"^\| `(\w+)` \|", table, re.MULTILINE)
     assert listed == list(CATALOG)
+
+
+def test_the_adapters_page_gives_every_settings_range():
+    """docs/adapters.md's table of settings is the configuration's own
+    (``python -m fusebot.bench.config`` prints it): each number, its default and range."""
+    from fusebot.bench.config import ranges_table
+
+    assert ranges_table() in (ROOT / "docs" / "adapters.md").read_text(), (
+        "docs/adapters.md: paste `python -m fusebot.bench.config`'s table")  # fmt: skip

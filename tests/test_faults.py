@@ -91,7 +91,7 @@ def test_a_driver_error_is_a_robot_error():
 
 @pytest.mark.parametrize("field", ["rf_drop", "depth_holes", "grasp_slip", "timeouts"])
 def test_a_share_outside_0_1_is_refused(field):
-    with pytest.raises(ValueError, match=f"faults.{field}"):
+    with pytest.raises(ValueError, match=rf"{field}: must be in \[0, 1\] \(a (share|chance)\)"):
         Faults(**{field: 1.5})
 
 

@@ -340,6 +340,7 @@ def test_a_report_over_any_records_is_written_or_refused_in_one_line(tmp_path_fa
 
 
 @pytest.mark.parametrize(("config", "field"), [
+    ("[episode.localizer]\ncoarse_step_m = 0.005", "[episode.localizer] coarse_step_m: "),
     ("[episode]\nmax_actions = 0", "episode: max_actions"),
     ("[episode]\nmax_actions = true", "episode.max_actions"),
     ("[episode]\nheightmap_cell_m = -0.004", "episode: heightmap_cell_m"),
@@ -420,3 +421,45 @@ def test_a_folder_or_a_binary_file_given_as_an_input_file_is_named_as_such(
         err = capsys.readouterr().err.strip()
         assert one_line(err) and f"{field}: " in err and str(path) in err and says in err, err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_search_volume_too_large_to_search_is_refused_naming_its_size_and_the_limit(capsys):
+    """``rf localize --volume -100 -100 -100 100 100 100`` ran into "out of memory (a
+    smaller problem, or more memory)", naming nothing: its hologram would have had
+    1.25e11 cells."""
+    argv = ["rf", "localize", "--reads", str(DATA / "reader_log_reads.csv"), "--poses",
+            str(DATA / "reader_log_poses.csv"), "--volume", "-100", "-100", "-100", "100", "100",
+            "100"]  # fmt: skip
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert one_line(err) and err.startswith("fusebot: error: --volume: "), err
+    assert "1.25e+11 cells" in err and "at most 1e+06" in err and "coarse_step_m" in err, err
+
+
+def test_memory_no_check_foresaw_is_named_with_the_command_that_asked_for_it(capsys, monkeypatch):
+    """What no check can foresee still names what asked for it: the command line, with
+    its files and settings, not a bare "out of memory"."""
+    import fusebot.cli
+
+    def exhausted(args):
+        raise MemoryError
+
+    monkeypatch.setattr(fusebot.cli, "cmd_validate", exhausted)
+    assert main(["validate", "mine.toml"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert one_line(err) and "out of memory" in err and "`fusebot validate mine.toml`" in err
+
+
+@pytest.mark.parametrize(("argv", "says"), [
+    (["rfid-bench", "--tags", "100000"], "argument --tags: must be in [1, 10000]"),
+    (["rf", "localize", "--reads", "r.csv", "--poses", "p.csv", "--antenna-offset", "5", "0",
+      "0"], "argument --antenna-offset: must be in [-1, 1] m"),
+    (["bench", "--suite", "table1", "--workers", "100000"], "--workers: at most"),
+])  # fmt: skip
+def test_number_arguments_beyond_their_range_are_refused_with_it(argv, says, capsys, tmp_path):
+    """Taken before: 100,000 tags to localize (days), an antenna 5 m from the tool, 100,000
+    worker processes (ten of them started for table1's ten worlds)."""
+    with pytest.raises(SystemExit) as stop:
+        raise SystemExit(main([*argv, "--out", str(tmp_path / "out")]))
+    err = capsys.readouterr().err.strip()
+    assert stop.value.code == 2 and one_line(err) and says in err, err

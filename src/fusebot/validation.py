@@ -1,8 +1,13 @@
-"""Messages for input that fails validation: one line naming the field."""
+"""Input that fails validation, in one line naming the field: pydantic's errors, names
+out of a list, input files, and every setting's range (:func:`ranged`,
+:func:`check_ranges`)."""
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -68,3 +73,65 @@ def read_toml(path: str | Path, field: str, error: type[ValueError] = ValueError
         return tomllib.loads(read_text(path, field, error))
     except tomllib.TOMLDecodeError as err:
         raise error(f"{path}: not valid TOML ({err})") from None
+
+
+@dataclass(frozen=True)
+class Range:
+    """Where a setting's values may lie: from ``low`` to ``high`` (None: no bound that
+    side; ``*_open``: the bound itself refused), in ``unit``; ``why``, a few words for a
+    bound that is not the quantity's own (the hardware's, what the search needs)."""
+
+    low: float | None = None
+    high: float | None = None
+    unit: str = ""
+    low_open: bool = False
+    high_open: bool = False
+    why: str = ""
+
+    def holds(self, value: float) -> bool:
+        above = self.low is None or (value > self.low if self.low_open else value >= self.low)
+        below = self.high is None or (value < self.high if self.high_open else value <= self.high)
+        return math.isfinite(value) and above and below
+
+    def text(self) -> str:
+        """The range as a message says it: "in [0.01, 2] m/s (why)", "> 0 m", ">= 1"."""
+        unit = f" {self.unit}" if self.unit else ""
+        if self.low is not None and self.high is not None:
+            span = (f"in {'(' if self.low_open else '['}{self.low:g}, {self.high:g}"
+                    f"{')' if self.high_open else ']'}{unit}")  # fmt: skip
+        elif self.low is not None:
+            span = f"{'>' if self.low_open else '>='} {self.low:g}{unit}"
+        else:
+            span = f"{'<' if self.high_open else '<='} {self.high:g}{unit}"
+        return span + (f" ({self.why})" if self.why else "")
+
+
+#: The key of a dataclass field's metadata that holds its :class:`Range`.
+RANGE = "range"
+#: :func:`ranged`'s default for a field without one (it must be given).
+REQUIRED = dataclasses.MISSING
+
+
+def ranged(default, low: float | None = None, high: float | None = None, *, unit: str = "",
+           low_open: bool = False, high_open: bool = False, why: str = ""):  # fmt: skip
+    """A dataclass field of ``default`` (:data:`REQUIRED`: none) whose values (each value,
+    for a tuple; None is let through for an optional setting) must lie in the
+    :class:`Range` the other arguments give; :func:`check_ranges` checks them."""
+    bound = Range(low, high, unit, low_open, high_open, why)
+    return dataclasses.field(default=default, metadata={RANGE: bound})
+
+
+def check_ranges(settings) -> None:
+    """Refuse a field of the dataclass instance ``settings`` outside its :func:`ranged`
+    range: ValueError "name: must be in [low, high] unit (why), got value" (a NaN, an
+    infinity or a boolean is never in range)."""
+    for f in dataclasses.fields(settings):
+        bound = f.metadata.get(RANGE)
+        value = getattr(settings, f.name)
+        if bound is None or value is None:
+            continue
+        values = value if isinstance(value, tuple) else (value,)
+        if not all(isinstance(v, int | float) and not isinstance(v, bool) and bound.holds(v)
+                   for v in values):  # fmt: skip
+            each = "each " if isinstance(value, tuple) else ""
+            raise ValueError(f"{f.name}: {each}must be {bound.text()}, got {value}")

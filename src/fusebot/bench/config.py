@@ -45,7 +45,7 @@ from fusebot.sim.reader import DEFAULT_READER, READERS, ReaderModel
 from fusebot.sim.rf_channel import ChannelConfig
 from fusebot.sim.robot import SimRobot
 from fusebot.sim.scenario import Scenario
-from fusebot.validation import first_error, read_toml
+from fusebot.validation import RANGE, first_error, read_toml
 
 
 class ConfigError(ValueError):
@@ -113,6 +113,37 @@ class RunConfig:
 SECTIONS = {"channel": ChannelConfig, "depth_noise": DepthNoise, "motion": MotionModel,
             "faults": Faults}
 PERCEPTION = {"segmenter": DepthSegmenter, "grasps": AnalyticGrasps, "detector": ColorDetector}
+
+
+def section_settings(config: RunConfig | None = None) -> dict[str, object]:
+    """Every section a configuration file may have, by its name there ("episode.localizer"),
+    with its settings in ``config`` (default: the benchmark's; the reader's model is the
+    preset of its ``reader``)."""
+    c = config or RunConfig()
+    return {"reader_model": c.reader_preset(), **{name: getattr(c, name) for name in SECTIONS},
+            "episode": c.episode, "episode.localizer": c.episode.localizer,
+            **{f"perception.{name}": getattr(c, name) for name in PERCEPTION}}  # fmt: skip
+
+
+def ranges_table() -> str:
+    """Every number a configuration file may set, its default and its range (checked where
+    it is read: :func:`fusebot.validation.check_ranges`), as the Markdown table
+    ``docs/adapters.md`` shows."""
+    rows = ["| setting | default | range |", "|---|---|---|"]
+    for section, settings in section_settings().items():
+        for f in dataclasses.fields(settings):
+            bound = f.metadata.get(RANGE)
+            if bound is not None:
+                rows.append(f"| `[{section}] {f.name}` | {_shown(getattr(settings, f.name))} | "
+                            f"{bound.text()} |")  # fmt: skip
+    return "\n".join(rows)
+
+
+def _shown(value) -> str:
+    """A setting's value as the table shows it: numbers to 4 significant digits."""
+    if isinstance(value, tuple):
+        return "(" + ", ".join(_shown(v) for v in value[:3]) + (", ..." * (len(value) > 3)) + ")"
+    return "none" if value is None else f"{value:.4g}"
 
 
 def load_config(path: str | Path) -> RunConfig:
@@ -205,3 +236,7 @@ def _validated(cls, values: dict, where: str):
         return cls(**{name: getattr(checked, name) for name in fields})
     except (ValueError, TypeError) as err:
         raise ConfigError(f"{where}: {err}") from None
+
+
+if __name__ == "__main__":  # python -m fusebot.bench.config: the table docs/adapters.md shows
+    print(ranges_table())  # noqa: T201  (this module run as a script prints the table)

@@ -12,6 +12,7 @@ import os
 import sys
 
 from fusebot.cli.arguments import (
+    MAX_TAGS,
     POLICY_NAMES,
     READER_NAMES,
     READER_UNIT_NAMES,
@@ -23,6 +24,7 @@ from fusebot.cli.arguments import (
     finite_float,
     names_in,
     non_negative_int,
+    number_in,
     one_line,
     one_of,
     output_file,
@@ -118,7 +120,8 @@ def _parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_report)
 
     s = sub.add_parser("rfid-bench", help="RFID localization accuracy in random piles")
-    s.add_argument("--tags", type=positive_int, default=50, help="tags to localize at least")
+    s.add_argument("--tags", type=number_in(1, MAX_TAGS, integer=True), default=50,
+                   help="tags to localize at least")  # fmt: skip
     s.add_argument("--seed", type=non_negative_int, default=0, help="the piles' seed")
     s.add_argument("--out", type=output_folder, default="out/rfid-bench", help="output folder")
     s.add_argument("--settings", type=names_in(RFID_SETTING_NAMES, "settings"), default=None,
@@ -136,7 +139,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--free-space", action="store_true", help="no table under the tags")
     s.add_argument("--clock-offset", type=finite_float, default=0.0,
                    help="seconds added to the reader's timestamps")  # fmt: skip
-    s.add_argument("--antenna-offset", type=finite_float, nargs=3, default=None,
+    s.add_argument("--antenna-offset", type=number_in(-1.0, 1.0, "m"), nargs=3, default=None,
                    metavar=("X", "Y", "Z"), help="antenna in the tool frame, m (tool poses)")
     s.add_argument("--volume", type=finite_float, nargs=6, default=None,
                    metavar=("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
@@ -182,9 +185,11 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as err:  # ScenarioError and bad arguments found by the library
         print(f"fusebot: error: {one_line(str(err))}", file=sys.stderr)
         return 2
-    except MemoryError:  # a size no check foresaw: still one line
-        print("fusebot: error: out of memory (a smaller problem, or more memory)",
-              file=sys.stderr)  # fmt: skip
+    except MemoryError:  # a size no check foresaw: one line, naming what asked for it
+        given = " ".join(sys.argv[1:] if argv is None else argv)
+        print(f"fusebot: error: out of memory in `fusebot {one_line(given)}`: its scenario, "
+              "--config settings or sizes ask for more than this machine has (each setting's "
+              "limit: docs/reliability.md)", file=sys.stderr)  # fmt: skip
         return 2
     except BrokenPipeError:  # `fusebot ... | head`: the reader left, nothing is wrong (a
         # print's; the consoles go quiet instead and the command ends its work, above)

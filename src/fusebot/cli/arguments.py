@@ -65,6 +65,11 @@ def one_line(text: str) -> str:
 #: The most episodes per group ``fusebot bench`` takes: its jobs are drawn before it starts,
 #: and 10,000 episodes of a policy are about two days of this machine.
 MAX_EPISODES = 10_000
+#: The most tags ``fusebot rfid-bench --tags`` localizes (about 1,000 pile sets).
+MAX_TAGS = 10_000
+#: Local worker processes ``fusebot bench --workers`` starts per core of the machine at
+#: most (each holds a world; more only queue).
+WORKERS_PER_CORE = 4
 #: The world's reader models (fusebot.sim.reader.READERS, the default first), for
 #: ``--reader``; kept here so that parsing imports no simulator.
 READER_NAMES = ("fcc", "etsi", "idealized")
@@ -173,6 +178,20 @@ positive_int = partial(_int_at_least, 1)
 non_negative_int = partial(_int_at_least, 0)
 
 
+def number_in(low: float, high: float, unit: str = "", integer: bool = False):
+    """An argparse type: a finite number (an integer, with ``integer``) in [low, high]."""
+
+    def parse(text: str) -> float:
+        value = _int_at_least(low, text) if integer else finite_float(text)
+        if not low <= value <= high:
+            unit_text = f" {unit}" if unit else ""
+            raise argparse.ArgumentTypeError(f"must be in [{low:g}, {high:g}]{unit_text}, "
+                                             f"got {text}")  # fmt: skip
+        return value
+
+    return parse
+
+
 def target_list(text: str) -> list[dict]:
     """``KIND[:tagged],KIND...`` as the scenario's ``targets`` (an argparse type; the kinds
     are checked with the scenario)."""
@@ -212,24 +231,32 @@ def settings_arguments(s: argparse.ArgumentParser) -> None:
 
 def run_config(args: argparse.Namespace, *workspaces):
     """The run's settings: ``--config``'s file (default: the benchmark's), its reader
-    replaced by ``--reader`` when given; its voxel size checked on every one of the
-    ``workspaces`` the run will map, before any world is built."""
+    replaced by ``--reader`` when given; the sizes they give the search checked on every
+    one of the ``workspaces`` the run will map, before any world is built
+    (:func:`check_search_sizes`)."""
     import dataclasses
 
     from fusebot.bench.config import RunConfig, load_config
 
     config = load_config(args.config) if args.config else RunConfig()
     for workspace in workspaces:
-        check_voxel(workspace, config.episode.voxel_size_m, "[episode] voxel_size_m")
+        check_search_sizes(workspace, config.episode.voxel_size_m, "[episode] voxel_size_m",
+                           config.episode.localizer)  # fmt: skip
     return config if args.reader is None else dataclasses.replace(config, reader=args.reader)
 
 
-def check_voxel(workspace, voxel_size_m: float, name: str) -> None:
-    """Refuse a voxel size whose grid over ``workspace`` would be too large, naming the
-    argument or field ``name``, before anything is built."""
+def check_search_sizes(workspace, voxel_size_m: float, voxel_name: str, localizer) -> None:
+    """Refuse a search whose grids over ``workspace`` would be too large, before anything is
+    built: the voxel map's at ``voxel_size_m`` (the argument or field ``voxel_name``) and
+    the hologram search of ``localizer`` (a :class:`~fusebot.rf.LocalizerConfig`) over
+    the same box."""
+    from fusebot.rf import SearchVolume
+    from fusebot.rf.localize import check_volume
     from fusebot.search.scan import workspace_grid
 
     try:
         workspace_grid(workspace, voxel_size_m)
     except ValueError as err:
-        raise ValueError(f"{name}: {err}") from None
+        raise ValueError(f"{voxel_name}: {err}") from None
+    check_volume(SearchVolume.above(workspace), localizer,
+                 "[episode.localizer] coarse_step_m: the workspace")  # fmt: skip

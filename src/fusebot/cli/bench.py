@@ -10,7 +10,13 @@ import sys
 from datetime import UTC
 from pathlib import Path
 
-from fusebot.cli.arguments import MAX_EPISODES, make_console, one_line, run_config
+from fusebot.cli.arguments import (
+    MAX_EPISODES,
+    WORKERS_PER_CORE,
+    make_console,
+    one_line,
+    run_config,
+)
 
 
 def cmd_rfid_bench(args: argparse.Namespace) -> int:
@@ -88,6 +94,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.episodes > MAX_EPISODES:
         raise ValueError(f"--episodes: at most {MAX_EPISODES} per group, got {args.episodes} "
                          "(a run resumes: add episodes later with a larger count)")  # fmt: skip
+    most = WORKERS_PER_CORE * (os.cpu_count() or 1)
+    if args.backend == "local" and args.workers > most:
+        raise ValueError(f"--workers: at most {most} here ({WORKERS_PER_CORE} per core; each "
+                         f"holds a world, more only queue), got {args.workers}; a Ray cluster "
+                         "takes more (--backend ray)")  # fmt: skip
     drawn = [(g, k, sc) for g, k, sc in suite.scenarios(args.episodes, args.seed) if g in groups]
     workspaces = {tuple(sc.workspace_size_m): sc.workspace for *_, sc in drawn}
     config = run_config(args, *workspaces.values())

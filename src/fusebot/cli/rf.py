@@ -14,18 +14,24 @@ def cmd_rf_localize(args: argparse.Namespace) -> int:
 
     from fusebot.adapters import READER_UNITS, load_reads
     from fusebot.rf import LocalizerConfig, SearchVolume, localize_tags
+    from fusebot.rf.localize import check_volume
 
     units = READER_UNITS[args.units]
+    config = LocalizerConfig(table_z_m=None if args.free_space else 0.0,
+                             phase_period_rad=units.phase_period_rad)  # fmt: skip
+    if args.volume is not None:  # checked before the logs are read
+        try:
+            volume = SearchVolume(tuple(args.volume[:3]), tuple(args.volume[3:]))
+            check_volume(volume, config)
+        except ValueError as err:  # the volume's own words, named as the argument
+            raise ValueError(f"--volume: {str(err).removeprefix('volume: ')}") from None
     reads, dropped = load_reads(args.reads, args.poses, units, args.clock_offset,
                                 args.antenna_offset)  # fmt: skip
-    if args.volume is not None:
-        volume = SearchVolume(tuple(args.volume[:3]), tuple(args.volume[3:]))
-    else:  # under the antenna's path, 0.3 m around it, from the table up
+    if args.volume is None:  # under the antenna's path, 0.3 m around it, from the table up
         lo, hi = reads.antenna_m.min(axis=0), reads.antenna_m.max(axis=0)
         volume = SearchVolume((lo[0] - 0.3, lo[1] - 0.3, 0.0),
                               (hi[0] + 0.3, hi[1] + 0.3, max(lo[2] - 0.05, 0.01)))  # fmt: skip
-    config = LocalizerConfig(table_z_m=None if args.free_space else 0.0,
-                             phase_period_rad=units.phase_period_rad)  # fmt: skip
+        check_volume(volume, config, "volume (0.3 m around the antenna's path in the pose log)")
     loc = localize_tags(reads, volume, config=config)
     rows = [_estimate_json(est) for est in loc.estimates.values()]
     console = make_console()

@@ -9,7 +9,7 @@ import json
 import re
 from pathlib import Path
 
-from fusebot.cli.arguments import check_voxel, make_console, run_config
+from fusebot.cli.arguments import check_search_sizes, make_console, run_config
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
@@ -183,14 +183,15 @@ def cmd_map(args: argparse.Namespace) -> int:
             from fusebot.adapters.rosbag import BagRobot
 
             robot = BagRobot(args.bag)
-            check_voxel(robot.workspace, args.voxel, "--voxel")
+            check_search_sizes(robot.workspace, args.voxel, "--voxel", config.episode.localizer)
             target, database, truth = robot.target, robot.database, None
             source = f"the bag {args.bag}"
         else:
             from fusebot.sim.scenario import load_scenario
 
             scenario = load_scenario(args.scenario, seed=args.seed)
-            check_voxel(scenario.workspace, args.voxel, "--voxel")  # before the build
+            check_search_sizes(scenario.workspace, args.voxel, "--voxel",
+                               config.episode.localizer)  # before the build  # fmt: skip
             with console.status(f"building {scenario.name} (seed {scenario.seed})"):
                 robot = stack.enter_context(config.sim_robot(scenario))
             target, database = robot.target_description(), robot.tag_database()

@@ -22,6 +22,7 @@ from scipy import ndimage
 from fusebot.perception.grasp_success import grasp_features, load_grasp_success
 from fusebot.perception.heightmap import HeightMap
 from fusebot.robot import MAX_OPENING_M
+from fusebot.validation import check_ranges, ranged
 
 
 @dataclass(frozen=True)
@@ -61,15 +62,19 @@ class AnalyticGrasps:
     (:mod:`~fusebot.perception.grasp_success`; weights at ``success_weights``, default
     the shipped ones), else the geometric quality itself."""
 
-    n_angles: int = 12
-    openings_m: tuple[float, ...] = (0.055, MAX_OPENING_M)
-    depth_m: float = 0.015
-    finger_radius_m: float = 0.008
-    smooth_m: float = 0.006
+    n_angles: int = ranged(12, 1, 180, why="closing directions over 180 deg")
+    openings_m: tuple[float, ...] = ranged((0.055, MAX_OPENING_M), 0.0, MAX_OPENING_M, unit="m",
+                                           low_open=True, why="the 2F-85's stroke")  # fmt: skip
+    depth_m: float = ranged(0.015, 0.0, 0.1, unit="m")
+    finger_radius_m: float = ranged(0.008, 0.0, 0.05, unit="m", low_open=True)
+    smooth_m: float = ranged(0.006, 0.0, 0.05, unit="m")
     learned_success: bool = True
     success_weights: str | None = None
 
     def __post_init__(self) -> None:
+        check_ranges(self)
+        if not self.openings_m:
+            raise ValueError("openings_m: need at least one opening")
         if self.learned_success and self.success_weights is not None:
             load_grasp_success(self.success_weights)  # a bad file is refused now
 

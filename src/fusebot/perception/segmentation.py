@@ -22,6 +22,7 @@ from scipy import ndimage
 
 from fusebot.perception.edge_model import edge_features, load_edge_model
 from fusebot.perception.heightmap import HeightMap
+from fusebot.validation import check_ranges, ranged
 
 #: The edge rules :class:`DepthSegmenter` knows.
 EDGE_RULES = ("learned", "thresholds")
@@ -53,20 +54,20 @@ class DepthSegmenter:
     with the color edge, the crease (issue 5's 0.0035, with ``jump_m`` 0.008) split more
     items than it separated, and a 12 mm jump did better than 8."""
 
-    table_m: float = 0.008
+    table_m: float = ranged(0.008, 0.0, 0.1, unit="m")
     edges: str = "learned"
-    edge_probability: float = 0.2
+    edge_probability: float = ranged(0.2, 0.0, 1.0, low_open=True, high_open=True,
+                                     why="a chance")  # fmt: skip
     edge_weights: str | None = None
-    jump_m: float = 0.012
-    crease: float | None = None
-    color_jump: float = 0.06
-    min_area_m2: float = 0.0008
+    jump_m: float = ranged(0.012, 0.0, 0.2, unit="m", low_open=True)
+    crease: float | None = ranged(None, 0.0, 1.0, unit="per cell^2")
+    color_jump: float = ranged(0.06, 0.0, 1.0, why="a step of chromaticity")
+    min_area_m2: float = ranged(0.0008, 0.0, 0.1, unit="m^2")
 
     def __post_init__(self) -> None:
         if self.edges not in EDGE_RULES:
             raise ValueError(f"edges: {self.edges!r} is not one of {', '.join(EDGE_RULES)}")
-        if not 0.0 < self.edge_probability < 1.0:
-            raise ValueError(f"edge_probability: in (0, 1), got {self.edge_probability}")
+        check_ranges(self)
         if self.edges == "learned" and self.edge_weights is not None:
             load_edge_model(self.edge_weights)  # a bad file is refused now, not mid-search
 

@@ -14,6 +14,7 @@ from scipy import ndimage
 
 from fusebot.perception.heightmap import HeightMap
 from fusebot.task import TargetDescription
+from fusebot.validation import check_ranges, ranged
 
 #: Hue of each color a target may be named by, degrees (HSV).
 COLOR_HUES_DEG = {"red": 0.0, "green": 120.0, "blue": 225.0}
@@ -25,14 +26,17 @@ class ColorDetector:
     bands either side of the wrap), saturation and value above their minimums, blobs of at
     least ``min_area_m2``."""
 
-    hue_deg: float = 12.0
-    min_saturation: float = 0.55
-    min_value: float = 0.25
+    hue_deg: float = ranged(12.0, 0.0, 180.0, unit="deg", low_open=True)
+    min_saturation: float = ranged(0.55, 0.0, 1.0)
+    min_value: float = ranged(0.25, 0.0, 1.0)
     #: 2 cm^2 (13 cells of 4 mm): a target mostly buried still shows; at 6 cm^2 (a quarter of
     #: the smallest target's face) a partly visible one on development worlds went unseen
     #: for several grasps, and FuseBot dug around it.
-    min_area_m2: float = 0.0002
-    hue_center_deg: float = 0.0
+    min_area_m2: float = ranged(0.0002, 0.0, 0.1, unit="m^2")
+    hue_center_deg: float = ranged(0.0, 0.0, 360.0, unit="deg", high_open=True)
+
+    def __post_init__(self) -> None:
+        check_ranges(self)
 
     def for_target(self, target: TargetDescription) -> ColorDetector:
         """This detector turned to ``target``'s color (:meth:`for_color`)."""

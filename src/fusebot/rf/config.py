@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fusebot.rf.phase_model import Table
+from fusebot.validation import check_ranges, ranged
 
 
 @dataclass(frozen=True)
@@ -60,34 +61,34 @@ class LocalizerConfig:
             world (seed 3, pile sets 100-102, five line settings, 125 tags: 0.304 rad).
     """
 
-    coarse_step_m: float = 0.04
-    coarse_max_reads: int = 256
-    n_peaks: int = 3
-    soft_l1_scale: float = 0.3
-    table_z_m: float | None = 0.0
-    table_permittivity: tuple[float, float] | None = (2.0, 5.0)
-    table_reflection: float = -0.3
-    table_reflection_tolerance: float = 0.1
-    lower_restarts_m: tuple[float, ...] = (0.04, 0.08)
-    tolerance: float = 1e-4
-    excess_scale_std: float = 0.75
-    excess_tilt_std_m: float = 0.004
-    model_error_std_m: tuple[float, float] = (0.0074, 0.0081)
-    line_phase_error_rad: float = 0.30
+    coarse_step_m: float = ranged(0.04, 0.005, 0.08, unit="m", why="at most a quarter "
+                                  "wavelength at UHF")  # fmt: skip
+    coarse_max_reads: int = ranged(256, 8, 100_000)
+    n_peaks: int = ranged(3, 1, 100)
+    soft_l1_scale: float = ranged(0.3, 0.0, 10.0, low_open=True)
+    table_z_m: float | None = ranged(0.0, -1.0, 1.0, unit="m")
+    table_permittivity: tuple[float, float] | None = ranged((2.0, 5.0), 1.0, 100.0,
+                                                            low_open=True)  # fmt: skip
+    table_reflection: float = ranged(-0.3, -1.0, 1.0, why="an amplitude coefficient")
+    table_reflection_tolerance: float = ranged(0.1, 0.0, 1.0)
+    lower_restarts_m: tuple[float, ...] = ranged((0.04, 0.08), 0.0, 0.5, unit="m")
+    tolerance: float = ranged(1e-4, 0.0, 0.1, low_open=True)
+    excess_scale_std: float = ranged(0.75, 0.0, 10.0)
+    excess_tilt_std_m: float = ranged(0.004, 0.0, 0.1, unit="m")
+    model_error_std_m: tuple[float, float] = ranged((0.0074, 0.0081), 0.0, 0.1, unit="m")
+    line_phase_error_rad: float = ranged(0.30, 0.0, np.pi, unit="rad")
     phase_period_rad: float = 2 * np.pi
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.line_phase_error_rad) and self.line_phase_error_rad >= 0):
-            raise ValueError(f"line_phase_error_rad: must be >= 0, got {self.line_phase_error_rad}")
+        check_ranges(self)
         if not any(np.isclose(self.phase_period_rad, p) for p in (np.pi, 2 * np.pi)):
             raise ValueError(f"phase_period_rad: pi or 2 pi, got {self.phase_period_rad}")
         eps = self.table_permittivity
-        if eps is not None and not (len(eps) == 2 and 1.0 < eps[0] < eps[1] < np.inf):
-            raise ValueError(f"table_permittivity: need 1 < low < high, got {eps}")
-        err = np.asarray(self.model_error_std_m, dtype=float)
-        if err.shape != (2,) or not np.all(np.isfinite(err)) or np.any(err < 0):
-            raise ValueError("model_error_std_m: need (horizontal, vertical), two finite "
-                             f"numbers >= 0, got {self.model_error_std_m}")  # fmt: skip
+        if eps is not None and not (len(eps) == 2 and eps[0] < eps[1]):
+            raise ValueError(f"table_permittivity: need (low, high), low < high, got {eps}")
+        if len(self.model_error_std_m) != 2:
+            raise ValueError("model_error_std_m: need (horizontal, vertical), got "
+                             f"{self.model_error_std_m}")  # fmt: skip
 
     @property
     def harmonic(self) -> int:

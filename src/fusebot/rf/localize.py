@@ -132,6 +132,26 @@ def localize_tag(
                    offset_group).estimate  # fmt: skip
 
 
+#: The most cells the coarse hologram search may have over a search volume (a 4 x 4 x 4 m
+#: box at the default 4 cm step): each tag costs cells x reads of it.
+MAX_HOLOGRAM_CELLS = 1_000_000
+
+
+def check_volume(volume: SearchVolume, config: LocalizerConfig, name: str = "volume") -> None:
+    """Refuse a search ``volume`` whose hologram grid at ``config.coarse_step_m`` would
+    exceed :data:`MAX_HOLOGRAM_CELLS`, naming the argument or field ``name``, the box's
+    size and the count."""
+    size = np.asarray(volume.upper_m, float) - np.asarray(volume.lower_m, float)
+    step = config.coarse_step_m
+    cells = float(np.prod(np.floor(size / step + 1e-9) + 1.0))
+    if cells > MAX_HOLOGRAM_CELLS:
+        box = " x ".join(f"{v:.3g}" for v in size)
+        raise ValueError(f"{name}: {box} m at coarse_step_m {step:g} m is {cells:.3g} cells of "
+                         f"the hologram search; at most {MAX_HOLOGRAM_CELLS:.3g} "
+                         "(fusebot.rf.localize.MAX_HOLOGRAM_CELLS): a smaller volume or a "
+                         "coarser step")  # fmt: skip
+
+
 def fit_tag(antenna_m, frequency_hz, phase_rad, volume: SearchVolume, epc: str = "",
             config: LocalizerConfig | None = None, overburden: ExcessModel | None = None,
             offset_group: np.ndarray | None = None) -> TagFit:  # fmt: skip
@@ -143,6 +163,7 @@ def fit_tag(antenna_m, frequency_hz, phase_rad, volume: SearchVolume, epc: str =
         return TagFit(problem)
     a, f, phasor, channel, n_groups, table, excess, m = problem.args
     lo, top = problem.lower_m, problem.top_m
+    check_volume(volume, cfg)
     axes = [np.arange(lo[i], top[i] + 1e-9, cfg.coarse_step_m) for i in range(3)]
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
     sub = np.linspace(0, len(a) - 1, min(len(a), cfg.coarse_max_reads)).astype(int)
@@ -318,7 +339,9 @@ def localize_tags(
     reader offsets were removed, :func:`remove_offsets`; per stay on a channel with
     ``per_visit``: see :func:`offset_groups`). A tag whose reads cannot be
     fitted (malformed, say NaN phases, or a numerical failure) comes back failed with the
-    reason; the others are localized as usual."""
+    reason; the others are localized as usual. A volume too large to search is refused
+    (:func:`check_volume`)."""
+    check_volume(volume, config or LocalizerConfig())
     estimates = {}
     for epc in sorted(set(reads.epc.tolist())):
         mine = reads.select(reads.epc == epc)

@@ -51,6 +51,7 @@ from fusebot.search.views import (
     workspace_heightmap,
 )
 from fusebot.task import TargetDescription, as_order
+from fusebot.validation import check_ranges, ranged
 
 
 @dataclass(frozen=True)
@@ -63,30 +64,21 @@ class EpisodeConfig:
     in the scan and when moved tags are localized again.
     """
 
-    max_actions: int = 15
-    max_consecutive_failures: int = 5
-    voxel_size_m: float = 0.025
-    view_height_m: float = SCAN_HEIGHT_M
-    heightmap_cell_m: float = 0.004
-    local_update_half_m: float = 0.05
-    touch_m: float = 0.01
-    min_target_grasp_quality: float = 0.3
-    max_looks: int = 3
-    failed_grasp_radius_m: float = 0.02
+    max_actions: int = ranged(15, 1, 1000, why="grasps per target")
+    max_consecutive_failures: int = ranged(5, 1, 1000, why="grasps")
+    voxel_size_m: float = ranged(0.025, 0.002, 0.1, unit="m")
+    view_height_m: float = ranged(SCAN_HEIGHT_M, 0.3, 3.0, unit="m", why="a D415's depth range")
+    heightmap_cell_m: float = ranged(0.004, 0.001, 0.05, unit="m", why="a view's pixels are "
+                                     "about 1 mm on the table")  # fmt: skip
+    local_update_half_m: float = ranged(0.05, 0.005, 0.5, unit="m")
+    touch_m: float = ranged(0.01, 0.0, 0.1, unit="m")
+    min_target_grasp_quality: float = ranged(0.3, 0.0, 1.0, why="a chance")
+    max_looks: int = ranged(3, 0, 100, why="views per grasp")
+    failed_grasp_radius_m: float = ranged(0.02, 0.0, 0.5, unit="m")
     localizer: LocalizerConfig = field(default_factory=LocalizerConfig)
 
     def __post_init__(self) -> None:
-        for low, names in ((1, ("max_actions", "max_consecutive_failures")),
-                           (0, ("touch_m", "max_looks", "failed_grasp_radius_m"))):
-            for name in names:
-                if getattr(self, name) < low:
-                    raise ValueError(f"{name}: must be >= {low}, got {getattr(self, name)}")
-        for name in ("voxel_size_m", "view_height_m", "heightmap_cell_m", "local_update_half_m"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
-        if not 0 <= self.min_target_grasp_quality <= 1:
-            raise ValueError(f"min_target_grasp_quality: a chance in [0, 1], got "
-                             f"{self.min_target_grasp_quality}")  # fmt: skip
+        check_ranges(self)
 
 
 #: How any policy clears items off a target that shows but cannot be grasped.

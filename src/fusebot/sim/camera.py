@@ -10,6 +10,7 @@ import numpy as np
 from fusebot.geometry import CameraIntrinsics, check_pose
 from fusebot.sim.model import GROUP_ALONE
 from fusebot.sim.world import World
+from fusebot.validation import check_ranges, ranged
 
 #: MuJoCo cameras look along their -z with y up; OpenCV cameras along +z with y down.
 _CV_FROM_MJ = np.diag([1.0, -1.0, -1.0])
@@ -34,15 +35,21 @@ class DepthNoise:
     """
 
     enabled: bool = True
-    baseline_m: float = 0.055
-    subpixel_rms_px: float = 0.1
-    min_range_m: float = 0.3
-    max_range_m: float = 3.0
+    baseline_m: float = ranged(0.055, 0.0, 1.0, unit="m", low_open=True)
+    subpixel_rms_px: float = ranged(0.1, 0.0, 5.0, unit="px")
+    min_range_m: float = ranged(0.3, 0.0, 10.0, unit="m")
+    max_range_m: float = ranged(3.0, 0.0, 20.0, unit="m", low_open=True)
     shadow: bool = True
-    edge_dropout: float = 0.5
-    edge_jump_m: float = 0.01
-    random_dropout: float = 0.002
-    quantization_m: float = 0.001
+    edge_dropout: float = ranged(0.5, 0.0, 1.0, why="a chance")
+    edge_jump_m: float = ranged(0.01, 0.0, 1.0, unit="m", low_open=True)
+    random_dropout: float = ranged(0.002, 0.0, 1.0, why="a chance")
+    quantization_m: float = ranged(0.001, 0.0, 0.1, unit="m", low_open=True)
+
+    def __post_init__(self) -> None:
+        check_ranges(self)
+        if not self.min_range_m < self.max_range_m:
+            raise ValueError(f"min_range_m: must be below max_range_m ({self.max_range_m} m), "
+                             f"got {self.min_range_m}")  # fmt: skip
 
     def apply(self, depth_m: np.ndarray, fx: float, rng: np.random.Generator) -> np.ndarray:
         """Noisy copy of a perfect (H, W) depth image; NaN where there is no return."""

@@ -17,6 +17,7 @@ from fusebot.robot import RFIDReads, RobotError
 from fusebot.sim.catalog import RFMaterial
 from fusebot.sim.rf_channel import C_M_S
 from fusebot.sim.world import SettleTolerance, World
+from fusebot.validation import check_ranges, ranged
 
 #: How far a ghost tag answers from where its item is, m (along +x, then +y).
 GHOST_OFFSET_M = np.array([0.2, 0.1, 0.0])
@@ -46,23 +47,18 @@ class Faults:
             whose paths cross it and detunes a tag stuck on it.
     """
 
-    rf_drop: float = 0.0
-    silent_tags: int = 0
+    rf_drop: float = ranged(0.0, 0.0, 1.0, why="a share")
+    silent_tags: int = ranged(0, 0, why="a count of tags")
     ghost_tag: bool = False
-    depth_holes: float = 0.0
-    lost_frames: float = 0.0
-    grasp_slip: float = 0.0
-    drop_on_pile: float = 0.0
-    timeouts: float = 0.0
+    depth_holes: float = ranged(0.0, 0.0, 1.0, why="a share")
+    lost_frames: float = ranged(0.0, 0.0, 1.0, why="a chance")
+    grasp_slip: float = ranged(0.0, 0.0, 1.0, why="a chance")
+    drop_on_pile: float = ranged(0.0, 0.0, 1.0, why="a chance")
+    timeouts: float = ranged(0.0, 0.0, 1.0, why="a chance")
     metal_beside_target: bool = False
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if f.type in ("float", float) and not 0.0 <= value <= 1.0:
-                raise ValueError(f"faults.{f.name}: a share in [0, 1], got {value}")
-        if self.silent_tags < 0:
-            raise ValueError(f"faults.silent_tags: must be >= 0, got {self.silent_tags}")
+        check_ranges(self)
 
     @property
     def any(self) -> bool:

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fusebot.validation import check_ranges, ranged
+
 
 @dataclass(frozen=True)
 class MotionModel:
@@ -25,18 +27,19 @@ class MotionModel:
         approach_clearance_m: height above the grasp point a grasp starts and ends at.
     """
 
-    tool_speed_m_s: float = 0.25
-    move_overhead_s: float = 0.5
-    gripper_stroke_s: float = 0.6
-    bin_position_m: tuple[float, float, float] = (0.0, -0.75, 0.4)
-    approach_clearance_m: float = 0.15
+    tool_speed_m_s: float = ranged(0.25, 0.01, 2.0, unit="m/s", why="an arm's tool: a UR5e's "
+                                   "moves at up to 1 m/s; below 1 cm/s the scan alone takes "
+                                   "over ten minutes")  # fmt: skip
+    move_overhead_s: float = ranged(0.5, 0.0, 60.0, unit="s")
+    gripper_stroke_s: float = ranged(0.6, 0.0, 60.0, unit="s")
+    bin_position_m: tuple[float, float, float] = ranged((0.0, -0.75, 0.4), -5.0, 5.0, unit="m",
+                                                        why="beside the table")  # fmt: skip
+    approach_clearance_m: float = ranged(0.15, 0.0, 1.0, unit="m")
 
     def __post_init__(self) -> None:
-        if not self.tool_speed_m_s > 0:
-            raise ValueError(f"tool_speed_m_s: must be > 0, got {self.tool_speed_m_s}")
-        for name in ("move_overhead_s", "gripper_stroke_s", "approach_clearance_m"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
+        check_ranges(self)
+        if len(self.bin_position_m) != 3:
+            raise ValueError(f"bin_position_m: (x, y, z), got {self.bin_position_m}")
 
     def move_s(self, start_m: np.ndarray, end_m: np.ndarray) -> float:
         """Time for one straight tool move between two (3,) points, seconds."""

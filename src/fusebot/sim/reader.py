@@ -30,6 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fusebot.validation import REQUIRED, check_ranges, ranged
+
 
 @dataclass(frozen=True)
 class ReaderModel:
@@ -57,33 +59,28 @@ class ReaderModel:
     """
 
     name: str
-    frequencies_hz: tuple[float, ...]
-    dwell_s: float | None
-    reads_per_s: float
-    read_rate: float
-    sample_spacing_m: float = 0.02
-    noise_floor_dbm: float = -70.0
-    phase_noise_floor_rad: float = 0.01
-    phase_quantization_rad: float = 0.0
+    frequencies_hz: tuple[float, ...] = ranged(REQUIRED, 3e8, 3e9, unit="Hz", why="UHF")
+    dwell_s: float | None = ranged(REQUIRED, 0.001, 10.0, unit="s", why="FCC allows 0.4 s")
+    reads_per_s: float = ranged(REQUIRED, 0.0, 2000.0, unit="/s", low_open=True,
+                                why="decoded replies; a commercial reader's most is about "
+                                "1000")  # fmt: skip
+    read_rate: float = ranged(REQUIRED, 0.0, 1.0, low_open=True, why="a chance")
+    sample_spacing_m: float = ranged(0.02, 0.001, 0.08, unit="m", why="finer makes millions "
+                                     "of samples a scan; coarser than a quarter wavelength "
+                                     "aliases the phase")  # fmt: skip
+    noise_floor_dbm: float = ranged(-70.0, -120.0, 0.0, unit="dBm")
+    phase_noise_floor_rad: float = ranged(0.01, 0.0, np.pi, unit="rad")
+    phase_quantization_rad: float = ranged(0.0, 0.0, np.pi, unit="rad")
     phase_period_rad: float = 2 * np.pi
     per_hop_offsets: bool = False
-    rssi_step_db: float = 0.5
-    antenna_position_error_m: float = 0.0
-    antenna_rotation_error_rad: float = 0.0
+    rssi_step_db: float = ranged(0.5, 0.0, 10.0, unit="dB")
+    antenna_position_error_m: float = ranged(0.0, 0.0, 0.1, unit="m")
+    antenna_rotation_error_rad: float = ranged(0.0, 0.0, 0.5, unit="rad")
 
     def __post_init__(self) -> None:
-        numbers = {k: v for k, v in vars(self).items() if isinstance(v, float)}
-        for key, value in numbers.items():
-            if not np.isfinite(value):
-                raise ValueError(f"reader.{key}: must be finite, got {value}")
-        if not self.frequencies_hz or min(self.frequencies_hz) <= 0:
-            raise ValueError("reader.frequencies_hz: need at least one positive frequency")
-        if self.dwell_s is not None and not (np.isfinite(self.dwell_s) and self.dwell_s > 0):
-            raise ValueError(f"reader.dwell_s: must be positive or None, got {self.dwell_s}")
-        if not self.reads_per_s > 0 or not self.sample_spacing_m > 0:
-            raise ValueError("reader.reads_per_s, reader.sample_spacing_m: must be positive")
-        if not 0 < self.read_rate <= 1:
-            raise ValueError(f"reader.read_rate: must be in (0, 1], got {self.read_rate}")
+        check_ranges(self)
+        if not self.frequencies_hz:
+            raise ValueError("frequencies_hz: need at least one frequency")
         if not np.isclose(self.phase_period_rad, np.pi) and not np.isclose(
             self.phase_period_rad, 2 * np.pi
         ):

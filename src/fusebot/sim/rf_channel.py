@@ -38,6 +38,7 @@ from fusebot.sim.catalog import RFMaterial
 from fusebot.sim.model import GROUP_DISTRACTOR, GROUP_TARGET
 from fusebot.sim.reader import DEFAULT_READER, READERS, ReaderModel, ReadSlots
 from fusebot.sim.world import World
+from fusebot.validation import check_ranges, ranged
 
 C_M_S = 299_792_458.0
 #: The antenna path is ray cast for occluding items once per cell of this size, meters.
@@ -97,29 +98,33 @@ class ChannelConfig:
         max_range_m: no read beyond this distance.
     """
 
-    tx_power_dbm: float = 20.0
-    antenna_gain_dbi: float = 6.0
-    tag_gain_dbi: float = 2.0
-    cable_loss_db: float = 2.0
-    modulation_loss_db: float = 8.0
-    tag_sensitivity_dbm: float = -20.0
-    chip_phase_slope_std_rad: float = 0.5
-    table_permittivity: float | None = 3.0
-    table_reflection: float = -0.3
-    ricean_k_db_at_0m: float = 30.0
-    ricean_k_db_per_m: float = -2.4
-    n_scatterers: int = 12
-    occluder_index: float | None = 1.15
-    occluder_loss_db_per_cm: float = 0.5
+    tx_power_dbm: float = ranged(20.0, -10.0, 36.0, unit="dBm", why="conducted; 36 dBm EIRP "
+                                 "is the most any region allows")  # fmt: skip
+    antenna_gain_dbi: float = ranged(6.0, -10.0, 20.0, unit="dBi")
+    tag_gain_dbi: float = ranged(2.0, -10.0, 10.0, unit="dBi")
+    cable_loss_db: float = ranged(2.0, 0.0, 20.0, unit="dB")
+    modulation_loss_db: float = ranged(8.0, 0.0, 30.0, unit="dB")
+    tag_sensitivity_dbm: float = ranged(-20.0, -40.0, 0.0, unit="dBm")
+    chip_phase_slope_std_rad: float = ranged(0.5, 0.0, 10.0, unit="rad")
+    table_permittivity: float | None = ranged(3.0, 1.0, 100.0, why="relative: 1 is air, water "
+                                              "about 80")  # fmt: skip
+    table_reflection: float = ranged(-0.3, -1.0, 1.0, why="an amplitude coefficient")
+    ricean_k_db_at_0m: float = ranged(30.0, -30.0, 300.0, unit="dB", why="a large K: no "
+                                      "diffuse multipath")  # fmt: skip
+    ricean_k_db_per_m: float = ranged(-2.4, -20.0, 20.0, unit="dB/m")
+    n_scatterers: int = ranged(12, 0, 1000)
+    occluder_index: float | None = ranged(1.15, 1.0, 4.0, why="a refractive index")
+    occluder_loss_db_per_cm: float = ranged(0.5, 0.0, 10.0, unit="dB/cm")
     polarization: str = "circular"
-    max_range_m: float = 6.0
+    max_range_m: float = ranged(6.0, 0.0, 100.0, unit="m", low_open=True)
     reflected_path_delay: bool = False
-    tag_orientation_phase_rad: float = 0.0
-    tag_coupling_m: float = 0.0
-    item_scatter_m: float = 0.0
-    metal_scatter_m: float = 0.0
+    tag_orientation_phase_rad: float = ranged(0.0, 0.0, 2 * np.pi, unit="rad")
+    tag_coupling_m: float = ranged(0.0, 0.0, 0.1, unit="m")
+    item_scatter_m: float = ranged(0.0, 0.0, 0.1, unit="m")
+    metal_scatter_m: float = ranged(0.0, 0.0, 0.1, unit="m")
 
     def __post_init__(self) -> None:
+        check_ranges(self)
         if self.polarization not in ("circular", "linear"):
             raise ValueError(f"polarization: 'circular' or 'linear', got {self.polarization!r}")
 
