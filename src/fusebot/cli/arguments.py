@@ -78,9 +78,9 @@ READER_NAMES = ("fcc", "etsi", "idealized")
 SUITE_NAMES = ("table1", "table1-tagged", "complexity", "num-tags", "tag-distance",
                "policy-ablation", "multi-target", "faults", "soft-items")  # fmt: skip
 POLICY_NAMES = ("fusebot", "expected-payoff", "fusebot-no-rf", "expected-payoff-no-rf",
-                "fusebot-paper-rf", "fusebot-rf-ceiling", "xray", "xray-learned", "xray-gq",
-                "naive", "largest", "random", "oracle", "fusebot-in-turn",
-                "expected-payoff-in-turn")  # fmt: skip
+                "fusebot-paper-rf", "fusebot-rf-ceiling", "fusebot-informed", "xray",
+                "xray-learned", "xray-gq", "naive", "largest", "random", "oracle",
+                "fusebot-in-turn", "expected-payoff-in-turn")  # fmt: skip
 #: The RF bench's settings (fusebot.bench.rfid.SETTINGS), for ``rfid-bench --settings``.
 RFID_SETTING_NAMES = ("fcc", "idealized", "etsi", "fcc-pi", "fcc-relock", "fcc-noise-0.1",
                       "index-by-material", "index-1.5", "constant-reflection",
