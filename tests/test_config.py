@@ -205,3 +205,15 @@ def test_the_settings_that_validated_and_then_gave_nonsense_are_refused(setting,
         err = capsys.readouterr().err.strip()
         assert err.count("\n") == 0 and says in err, err
     assert not (tmp_path / "demo").exists()
+
+
+def test_validate_checks_a_configs_search_sizes_as_demo_does(tmp_path, capsys):
+    """2 mm voxels are in their range but make 3e7 voxels over the default workspace:
+    validate took the file, then demo --config refused it."""
+    path = tmp_path / "fine.toml"
+    path.write_text("[episode]\nvoxel_size_m = 0.002\n")
+    for argv in (["validate", str(path)],
+                 ["demo", "--config", str(path), "--out", str(tmp_path / "demo")]):  # fmt: skip
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and "[episode] voxel_size_m: " in err and "voxels" in err

@@ -12,6 +12,7 @@ import os
 import sys
 
 from fusebot.cli.arguments import (
+    DEFAULT_SCENARIO,
     MAX_TAGS,
     POLICY_NAMES,
     READER_NAMES,
@@ -56,7 +57,7 @@ def _parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_validate)
 
     s = sub.add_parser("scene", help="build a scenario and write pictures of the scan")
-    s.add_argument("--scenario", default="paper-2piles-20", help="bundled name or TOML file")
+    s.add_argument("--scenario", default=DEFAULT_SCENARIO, help="bundled name or TOML file")
     s.add_argument("--seed", type=non_negative_int, default=None,
                    help="override the seed (default: the scenario's own)")
     s.add_argument("--out", type=output_folder, default="out/scene", help="output folder")
@@ -71,7 +72,7 @@ def _parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_demo)
 
     s = sub.add_parser("map", help="scan a scenario and write its RF-Visual map (Fig. 3)")
-    s.add_argument("--scenario", default="paper-2piles-20", help="bundled name or TOML file")
+    s.add_argument("--scenario", default=DEFAULT_SCENARIO, help="bundled name or TOML file")
     s.add_argument("--seed", type=non_negative_int, default=None,
                    help="override the seed (default: the scenario's own)")
     s.add_argument("--voxel", type=positive_float, default=0.025, help="voxel size (m)")

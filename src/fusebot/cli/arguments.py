@@ -62,6 +62,8 @@ def one_line(text: str) -> str:
     return text.replace("\r", "\\r").replace("\n", "\\n")
 
 
+#: The scenario of ``demo``, ``record``, ``scene`` and ``map`` unless told otherwise.
+DEFAULT_SCENARIO = "paper-2piles-20"
 #: The most episodes per group ``fusebot bench`` takes: its jobs are drawn before it starts,
 #: and 10,000 episodes of a policy are about two days of this machine.
 MAX_EPISODES = 10_000
@@ -206,7 +208,7 @@ def target_list(text: str) -> list[dict]:
 
 def episode_arguments(s: argparse.ArgumentParser) -> None:
     """The arguments of one simulated episode: scenario, seed, targets, policy, reader."""
-    s.add_argument("--scenario", default="paper-2piles-20", help="bundled name or TOML file")
+    s.add_argument("--scenario", default=DEFAULT_SCENARIO, help="bundled name or TOML file")
     s.add_argument("--seed", type=non_negative_int, default=None,
                    help="override the seed (default: the scenario's own)")
     s.add_argument("--targets", type=target_list, default=None, metavar="KIND,KIND",
@@ -236,13 +238,21 @@ def run_config(args: argparse.Namespace, *workspaces):
     (:func:`check_search_sizes`)."""
     import dataclasses
 
+    config = checked_config(args.config, *workspaces)
+    return config if args.reader is None else dataclasses.replace(config, reader=args.reader)
+
+
+def checked_config(path: str | None, *workspaces):
+    """The run settings of the configuration file at ``path`` (None: the benchmark's), the
+    sizes they give the search checked on each of the ``workspaces``
+    (:func:`check_search_sizes`)."""
     from fusebot.bench.config import RunConfig, load_config
 
-    config = load_config(args.config) if args.config else RunConfig()
+    config = load_config(path) if path else RunConfig()
     for workspace in workspaces:
         check_search_sizes(workspace, config.episode.voxel_size_m, "[episode] voxel_size_m",
                            config.episode.localizer)  # fmt: skip
-    return config if args.reader is None else dataclasses.replace(config, reader=args.reader)
+    return config
 
 
 def check_search_sizes(workspace, voxel_size_m: float, voxel_name: str, localizer) -> None:

@@ -9,7 +9,13 @@ import json
 import re
 from pathlib import Path
 
-from fusebot.cli.arguments import check_search_sizes, make_console, run_config
+from fusebot.cli.arguments import (
+    DEFAULT_SCENARIO,
+    check_search_sizes,
+    checked_config,
+    make_console,
+    run_config,
+)
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
@@ -24,13 +30,19 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from fusebot.bench.config import is_config_file, load_config
+    """Check a scenario or a configuration as the commands do, sizes included: a scenario
+    with the benchmark's settings, a configuration on the default scenario's workspace
+    (what ``demo --config FILE`` searches)."""
+    from fusebot.bench.config import is_config_file
     from fusebot.sim.scenario import load_scenario
 
     if is_config_file(args.file):
-        print(json.dumps(load_config(args.file).to_json(), indent=2))
+        config = checked_config(args.file, load_scenario(DEFAULT_SCENARIO).workspace)
+        print(json.dumps(config.to_json(), indent=2))
     else:
-        print(json.dumps(load_scenario(args.file).model_dump(mode="json"), indent=2))
+        scenario = load_scenario(args.file)
+        checked_config(None, scenario.workspace)
+        print(json.dumps(scenario.model_dump(mode="json"), indent=2))
     return 0
 
 

@@ -4,9 +4,18 @@ from fusebot.geometry.camera import CameraIntrinsics, D415_640x480, points_from_
 from fusebot.geometry.frames import check_pose, pose_look_down
 from fusebot.geometry.pose_log import PoseLog
 from fusebot.geometry.voxels import VoxelGrid
-from fusebot.geometry.workspace import SCAN_HEIGHT_M, Workspace, sample_polyline, square_scan_poses
+from fusebot.geometry.workspace import (
+    OVERVIEW_HEIGHT_M,
+    SCAN_HEIGHT_M,
+    Workspace,
+    largest_scanned_m,
+    sample_polyline,
+    scan_view_poses,
+    square_scan_poses,
+)
 
 __all__ = [
+    "OVERVIEW_HEIGHT_M",
     "SCAN_HEIGHT_M",
     "D415_640x480",
     "CameraIntrinsics",
@@ -14,8 +23,10 @@ __all__ = [
     "VoxelGrid",
     "Workspace",
     "check_pose",
+    "largest_scanned_m",
     "points_from_depth",
     "pose_look_down",
     "sample_polyline",
+    "scan_view_poses",
     "square_scan_poses",
 ]

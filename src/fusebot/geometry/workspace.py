@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fusebot.geometry.camera import CameraIntrinsics
 from fusebot.geometry.frames import pose_look_down
 
 #: Height of the scan plane above the table, meters. Higher sees more of the workspace's
@@ -13,6 +14,12 @@ from fusebot.geometry.frames import pose_look_down
 #: 0.75 m 1 %) but localizes tags worse (median 1.42 cm at 0.6 m, 1.80 cm at 0.75 m): the
 #: scan stays at 0.6 m and starts with one overview from higher up (fusebot.search).
 SCAN_HEIGHT_M = 0.6
+#: Height of the scan's first, central view above the table, meters: it covers the middle
+#: of the workspace near its top, which the square's own views miss.
+OVERVIEW_HEIGHT_M = 0.75
+#: The square's inset from the workspace's edges, meters, and its waypoints per side.
+SCAN_INSET_M = 0.15
+SCAN_PER_SIDE = 3
 
 
 @dataclass(frozen=True)
@@ -63,8 +70,8 @@ class Workspace:
 def square_scan_poses(
     workspace: Workspace,
     height_m: float = SCAN_HEIGHT_M,
-    inset_m: float = 0.15,
-    per_side: int = 3,
+    inset_m: float = SCAN_INSET_M,
+    per_side: int = SCAN_PER_SIDE,
 ) -> list[np.ndarray]:
     """The paper's scan (Sec. IV-A): a square path in a plane parallel to the table.
 
@@ -84,6 +91,29 @@ def square_scan_poses(
     ts = np.linspace(0.0, 1.0, per_side)[:-1]
     path = [a + t * (b - a) for a, b in zip(corners[:-1], corners[1:], strict=True) for t in ts]
     return [pose_look_down(np.array([cx + x, cy + y, height_m])) for x, y in path]
+
+
+def scan_view_poses(workspace: Workspace, height_m: float = SCAN_HEIGHT_M) -> list[np.ndarray]:
+    """The scan's views, in order: one from :data:`OVERVIEW_HEIGHT_M` above the workspace's
+    center, then the square's (:func:`square_scan_poses` at ``height_m``); (4, 4)
+    ``T_world_cam`` poses looking down."""
+    overview = pose_look_down(workspace.center_m + [0.0, 0.0, OVERVIEW_HEIGHT_M])
+    return [overview, *square_scan_poses(workspace, height_m=height_m)]
+
+
+def largest_scanned_m(intrinsics: CameraIntrinsics, height_m: float = SCAN_HEIGHT_M,
+                      ) -> tuple[float, float]:  # fmt: skip
+    """(x, y) sizes, meters, of the largest workspace whose table the scan's views
+    (:func:`scan_view_poses`, a camera of ``intrinsics``) see whole: along each axis the
+    square's ``SCAN_PER_SIDE`` views, ``SCAN_INSET_M`` in from the edges, each as wide as
+    the camera sees at ``height_m``, leave no gap between them; the overview, higher, sees
+    more of the middle than a view of the square would. (0, 0) if the views miss the
+    edges whatever the size."""
+    half = (height_m * intrinsics.width / 2 / intrinsics.fx,
+            height_m * intrinsics.height / 2 / intrinsics.fy)  # the view's half-extent  # fmt: skip
+    if min(half) < SCAN_INSET_M:
+        return 0.0, 0.0
+    return tuple(2 * ((SCAN_PER_SIDE - 1) * h + SCAN_INSET_M) for h in half)
 
 
 def sample_polyline(points_m: np.ndarray, spacing_m: float) -> np.ndarray:

@@ -11,7 +11,7 @@ from fusebot.geometry import (
     SCAN_HEIGHT_M,
     VoxelGrid,
     Workspace,
-    pose_look_down,
+    scan_view_poses,
     square_scan_poses,
 )
 from fusebot.mapping import (
@@ -46,8 +46,6 @@ class Scan:
     reads: RFIDReads
 
 
-#: Height of the first, central view above the table, meters.
-OVERVIEW_HEIGHT_M = 0.75
 #: Inset from the workspace edges of the RF-only loop that ends the scan, meters.
 RF_LOOP_INSET_M = 0.0
 
@@ -55,8 +53,9 @@ RF_LOOP_INSET_M = 0.0
 def run_scan(robot: Robot, height_m: float = SCAN_HEIGHT_M, rf_loop: bool = True) -> Scan:
     """Look down from above the workspace center, then move the wrist around the square path,
     capturing an RGB-D frame at each stop; the reader runs all along (paper Sec. IV-A). The
-    first view, from :data:`OVERVIEW_HEIGHT_M`, covers the middle of the workspace near its
-    top, which the square's own views miss.
+    first view, from :data:`~fusebot.geometry.OVERVIEW_HEIGHT_M`, covers the middle of the
+    workspace near its top, which the square's own views miss
+    (:func:`~fusebot.geometry.scan_view_poses`).
 
     With ``rf_loop`` the wrist then goes once around the workspace's edges
     (:data:`RF_LOOP_INSET_M`) at the same height, reading RF only, before it returns to the
@@ -66,8 +65,7 @@ def run_scan(robot: Robot, height_m: float = SCAN_HEIGHT_M, rf_loop: bool = True
     does not use RF skips it.
     """
     ws = robot.workspace
-    poses = [pose_look_down(ws.center_m + [0.0, 0.0, OVERVIEW_HEIGHT_M])]
-    poses += square_scan_poses(ws, height_m=height_m)
+    poses = scan_view_poses(ws, height_m)
     robot.read_rfid()  # discard reads from before the scan
     frames = []
     for T in poses:

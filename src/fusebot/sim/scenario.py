@@ -16,7 +16,7 @@ from typing import Annotated
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from fusebot.geometry import Workspace
+from fusebot.geometry import SCAN_HEIGHT_M, D415_640x480, Workspace, largest_scanned_m
 from fusebot.sim.catalog import CATALOG
 from fusebot.validation import first_error, read_toml
 
@@ -51,6 +51,10 @@ _MEAN_FOOTPRINT_M2 = float(np.mean([k.footprint_area_m2 for k in CATALOG.values(
 #: The most targets one order may hold: each is told from the others by its color
 #: (:data:`fusebot.sim.catalog.TARGET_COLORS`).
 MAX_TARGETS = 3
+#: The largest workspace (x, y), meters, whose table the scan's views see whole with the
+#: world's camera (:func:`~fusebot.geometry.largest_scanned_m`): beyond it the views leave
+#: unseen gaps, where piles are searched blind.
+SCANNED_SIZE_M = largest_scanned_m(D415_640x480)
 
 
 class TargetSpec(BaseModel):
@@ -134,6 +138,13 @@ class Scenario(BaseModel):
                 f"workspace_size_m: {self.distractors} distractors in {self.piles} pile(s) need "
                 f"{sum(widths):.2f} x {max(widths):.2f} m, more than {sx:.2f} x {sy:.2f} m; "
                 "enlarge workspace_size_m or lower distractors"
+            )
+        (mx, my) = SCANNED_SIZE_M
+        if sx > mx + 1e-9 or sy > my + 1e-9:
+            raise ValueError(
+                f"workspace_size_m: the scan covers at most {mx:.2f} x {my:.2f} m (x by y: its "
+                f"views from {SCAN_HEIGHT_M} m leave gaps in a larger table), got {sx:.3g} x "
+                f"{sy:.3g} m"
             )
         return self
 
