@@ -392,3 +392,24 @@ def test_the_command_line_lists_every_suite_and_policy_and_shows_defaults(capsys
     text = capsys.readouterr().out
     assert "(default: paper-2piles-20)" in text and "(default: the scenario's own)" in text
     assert all(name in text for name in POLICY_NAMES)
+
+
+def test_a_labelled_row_is_its_own_row_in_table_one_paired_with_its_own_label(tmp_path):
+    """Rows of another setting (``bench --label mine``) stand apart in Table I, their ratios
+    to the oracle taken against the oracle of their own label."""
+    records = []
+    for index in range(4):
+        for policy, label, actions in (("fusebot", None, 4), ("oracle", None, 2),
+                                       ("fusebot", "mine", 3), ("oracle", "mine", 3)):  # fmt: skip
+            record = _record(policy, index, True, actions) | {"suite": "table1"}
+            records.append(record | ({"label": label} if label else {}))
+    summary = summarize(records)["table1"]["all"]
+    assert set(summary) == {"fusebot", "oracle", "fusebot#mine", "oracle#mine"}
+    assert all(stats["n"] == 4 for stats in summary.values())
+    report = write_report(summarize(records), tmp_path, []).read_text()
+    mine = next(line for line in report.splitlines()
+                if line.startswith("| FuseBot (Untagged) [mine] |"))  # fmt: skip
+    assert "| 1.00 [1.00, 1.00] (4);" in mine  # 3 actions over its own oracle's 3, not 2
+    assert any(line.startswith("| FuseBot (Untagged) | ") and "| 2.00 [2.00, 2.00] (4);" in line
+               for line in report.splitlines())  # fmt: skip
+    assert "| Oracle (executed) [mine] |" in report

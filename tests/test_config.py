@@ -217,3 +217,36 @@ def test_validate_checks_a_configs_search_sizes_as_demo_does(tmp_path, capsys):
         assert main(argv) == 2
         err = capsys.readouterr().err.strip()
         assert err.count("\n") == 0 and "[episode] voxel_size_m: " in err and "voxels" in err
+
+
+def test_a_bench_folder_holds_one_setting_per_row(tmp_path, capsys):
+    """A folder resumed with another --config gave its records new keys and the report
+    pooled them into one row (5 episodes over 3 worlds, no warning): it is refused in one
+    line naming the difference, unless --label asks for a row of its own, which every
+    table then shows apart."""
+    scenario = str(write_small_scenario(tmp_path / "block.toml", seed=4))
+    other = tmp_path / "other.toml"
+    other.write_text("[episode]\nmax_actions = 12\n")
+    out = tmp_path / "bench"
+    bench = ["bench", "--scenarios", scenario, "--policies", "fusebot", "--episodes", "1",
+             "--out", str(out)]  # fmt: skip
+    assert main(bench) == 0
+    runs = (out / "runs.jsonl").read_text()
+    capsys.readouterr()
+    assert main([*bench, "--config", str(other)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "episode.max_actions: 12 here, 15 in " in err, err
+    assert "--label" in err and (out / "runs.jsonl").read_text() == runs  # nothing ran
+    assert main([*bench, "--reader", "etsi"]) == 2  # any setting, the reader's too
+    assert "reader: etsi here, fcc in " in capsys.readouterr().err
+    assert main([*bench, "--config", str(other), "--label", "twelve"]) == 0
+    records = read_records(out / "episodes.jsonl")
+    assert [(r["policy"], r.get("label")) for r in records] == [("fusebot", None),
+                                                                ("fusebot", "twelve")]
+    summary = json.loads((out / "summary.json").read_text())["scenarios"]["block"]
+    assert {row: stats["n"] for row, stats in summary.items()} == {"fusebot": 1,
+                                                                   "fusebot#twelve": 1}
+    report = (out / "report.md").read_text()
+    assert "| FuseBot [twelve] — all |" in report and "| FuseBot — all |" in report
+    assert main([*bench, "--label", "twelve"]) == 2  # the row keeps its own settings
+    assert "episode.max_actions: 15 here, 12 in " in capsys.readouterr().err

@@ -26,6 +26,24 @@ RESULT_FIELDS = {"success": "bool", "n_actions": "int", "oracle_actions": "int?"
 ACTION_FIELDS = {"index": "int", "kind": "name", "holding": "bool", "planning_time_s": "number"}
 
 
+#: Between a policy and its run's label in a row's name (``fusebot#mine``, ``bench
+#: --label mine``): the label never holds it, no policy's name does.
+LABEL_MARK = "#"
+
+
+def row_name(record: dict) -> str:
+    """The row an episode record is reported in: its policy, with its run's ``label``
+    when it has one (the rows of another setting, ``bench --label``)."""
+    label = record.get("label")
+    return f"{record['policy']}{LABEL_MARK}{label}" if label else record["policy"]
+
+
+def split_row(row: str) -> tuple[str, str | None]:
+    """(the policy, the label or None) of a row's name (:func:`row_name`)."""
+    policy, _, label = row.partition(LABEL_MARK)
+    return policy, label or None
+
+
 def read_records(path: Path) -> list[dict]:
     """Every complete record of a JSONL file (a line cut short by a crash is ignored),
     read a line at a time."""
@@ -74,6 +92,8 @@ def _episode_problem(value: object) -> str | None:
     if missing:
         return f"no {missing[0]!r} (not an episode record)"
     problem = _mistyped(value, RECORD_FIELDS, "")
+    if problem is None and not _is(value.get("label"), "name?"):
+        problem = "label is not name or null"
     if problem is None and value["error"] is None:
         if value["result"] is None:
             return "an episode without a result"

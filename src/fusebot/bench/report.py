@@ -7,8 +7,14 @@ from collections import Counter
 from collections.abc import Iterable
 from pathlib import Path
 
-from fusebot.bench.policy_labels import PAPER_TABLE1, POLICY_LABELS, in_label_order, table1_label
-from fusebot.bench.records import WALL_PARTS
+from fusebot.bench.policy_labels import (
+    PAPER_TABLE1,
+    in_label_order,
+    peer,
+    policy_label,
+    table1_label,
+)
+from fusebot.bench.records import WALL_PARTS, split_row
 from fusebot.bench.report_figures import plot_groups, plot_paired, plot_table1
 from fusebot.bench.report_orders import ORDERS_SUITE, orders_section, ratio_text
 from fusebot.bench.suites import SUITES
@@ -38,10 +44,11 @@ def _fmt(v, digits: int = 1) -> str:
     return text.rstrip("0").rstrip(".") if "." in text else text
 
 
-def _vs(s: dict, other: str) -> str:
-    """``policy ÷ other`` actions on the scenarios both solved with its bootstrap interval,
-    and the scenarios each solved alone with McNemar's p; a dash without ``other``."""
-    return _pair_text(s["paired"].get(other))
+def _vs(row: str, s: dict, other: str) -> str:
+    """``row ÷ other`` actions on the scenarios both solved with its bootstrap interval,
+    and the scenarios each solved alone with McNemar's p (``other``'s row of ``row``'s
+    label where it ran: :func:`~fusebot.bench.policy_labels.peer`); a dash without."""
+    return _pair_text(s["paired"].get(peer(row, other, s["paired"])))
 
 
 def _pair_text(pair: dict | None) -> str:
@@ -52,7 +59,9 @@ def _pair_text(pair: dict | None) -> str:
             f"p {pair['mcnemar_p']:.2g}")
 
 
-def _row(label: str, s: dict, paper: tuple | None, time: bool = False) -> str:
+def _row(label: str, row: str, s: dict, paper: tuple | None, time: bool = False) -> str:
+    """Row ``row``'s statistics ``s`` as ``label`` in the actions table (or the time
+    table), beside the paper's ``paper`` numbers."""
     keys = [f"time_p{q}_s" if time else f"actions_p{q}" for q in PERCENTILES]
     ours = " | ".join(_fmt(s[k], 0 if time else 1) for k in keys)
     rate = f"{s['success_rate']:.0%} [{s['success_ci95'][0]:.0%}, {s['success_ci95'][1]:.0%}]"
@@ -69,7 +78,8 @@ def _row(label: str, s: dict, paper: tuple | None, time: bool = False) -> str:
     near = s.get("first_grasp_near_share")
     near = "–" if near is None else f"{near:.0%}"
     return (f"| {label} | {ours} | {rate} | {s['n']} | {_fmt(s['actions_penalized_mean'], 2)} | "
-            f"{_fmt(s['oracle_gap_mean'], 2)} | {near} | {_vs(s, 'oracle')} | {_vs(s, 'xray')} | "
+            f"{_fmt(s['oracle_gap_mean'], 2)} | {near} | {_vs(row, s, 'oracle')} | "
+            f"{_vs(row, s, 'xray')} | "
             f"{theirs} |")  # fmt: skip
 
 
@@ -118,11 +128,11 @@ def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str]
     if t1 or tagged:
         lines += ["## Table I — efficiency and success rate (suite `table1`, `table1-tagged`)",
                   "", ACTIONS_HEAD]  # fmt: skip
-        rows = [(table1_label(p), st) for p, st in t1.items() if p == "fusebot"]
-        if "fusebot" in tagged:
-            rows.append(("FuseBot (Tagged)", tagged["fusebot"]))
-        rows += [(table1_label(p), t1[p]) for p in in_label_order(t1) if p != "fusebot"]
-        lines += [_row(label, st, PAPER_TABLE1.get(label)) for label, st in rows]
+        rows = [(table1_label(p), p, t1[p]) for p in in_label_order(t1) if p == "fusebot"]
+        rows += [(table1_label(p).replace("Untagged", "Tagged"), p, tagged[p])
+                 for p in in_label_order(tagged) if split_row(p)[0] == "fusebot"]  # fmt: skip
+        rows += [(table1_label(p), p, t1[p]) for p in in_label_order(t1) if p != "fusebot"]
+        lines += [_row(label, p, st, PAPER_TABLE1.get(label)) for label, p, st in rows]
         if t1:
             plot_table1(t1, out / TABLE1_FIGURE)
             lines += ["", f"![Table I]({TABLE1_FIGURE})"]
@@ -133,14 +143,14 @@ def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str]
                   TIME_HEAD]  # fmt: skip
         for policy in in_label_order(t1):
             label = table1_label(policy)
-            lines.append(_row(label, t1[policy], PAPER_TABLE2_S.get(label), time=True))
+            lines.append(_row(label, policy, t1[policy], PAPER_TABLE2_S.get(label), time=True))
         lines.append("")
     lines += _pile_size_section(pile_sizes or {}, oracle_counts or {})
     ablation = summary.get("policy-ablation", {}).get("all", {})
     if ablation:
         lines += ["## Table III — extraction policy (suite `policy-ablation`)", "", ACTIONS_HEAD]
         for policy in in_label_order(ablation):
-            lines.append(_row(POLICY_LABELS.get(policy, policy), ablation[policy],
+            lines.append(_row(policy_label(policy), policy, ablation[policy],
                               PAPER_TABLE3.get(policy)))  # fmt: skip
         lines.append("")
     # table1-tagged: every policy in its own section; orders: a section of their own
@@ -159,7 +169,7 @@ def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str]
         for group in (g for g in summary[suite] if g == "all" or g in several):
             by_policy = summary[suite][group]
             for policy in in_label_order(by_policy):
-                lines.append(_row(f"{POLICY_LABELS.get(policy, policy)} — {group}",
+                lines.append(_row(f"{policy_label(policy)} — {group}", policy,
                                   by_policy[policy], None))  # fmt: skip
         lines.append("")
     lines += orders_section(summary, list(records), out)
@@ -178,7 +188,7 @@ def _pile_size_section(pile_sizes: dict, oracle_counts: dict) -> list[str]:
              "The paper's trials had 1-3 piles and 10-40 distractors; each row is over the "
              "worlds of that many distractors, paired within them.", "", ACTIONS_HEAD]  # fmt: skip
     for size, by_policy in pile_sizes.items():
-        lines += [_row(f"{table1_label(p)} — {size} distractors", by_policy[p], None)
+        lines += [_row(f"{table1_label(p)} — {size} distractors", p, by_policy[p], None)
                   for p in in_label_order(by_policy)]  # fmt: skip
     if oracle_counts:
         counts = [c for c, n in oracle_counts.items() for _ in range(n)]
@@ -211,9 +221,11 @@ def _rf_section(summary: dict) -> list[str]:
     for suite, group in _suite_groups(summary):
         by_policy = summary[suite][group]
         for rf, off in (*RF_PAIRS, *ROOM_PAIRS):
-            if rf in by_policy and off in by_policy:
-                rows.append(_rf_row(suite, group, f"{rf} ÷ {off}", by_policy[rf],
-                                    by_policy[rf]["paired"].get(off)))  # fmt: skip
+            for row in (r for r in in_label_order(by_policy) if split_row(r)[0] == rf):
+                other = peer(row, off, by_policy)
+                if other in by_policy:
+                    rows.append(_rf_row(suite, group, f"{row} ÷ {other}", by_policy[row],
+                                        by_policy[row]["paired"].get(other)))  # fmt: skip
     across = []
     for suite, groups in summary.items():
         for group, by_policy in groups.items():

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from fusebot.bench.policy_labels import PAPER_TABLE1, POLICY_LABELS, in_label_order, table1_label
+from fusebot.bench.policy_labels import PAPER_TABLE1, in_label_order, policy_label, table1_label
+from fusebot.bench.records import split_row
 from fusebot.bench.suites import SUITES
 
 #: Medians the paper's text gives for Fig. 6b and 6c (FuseBot; X-Ray over all scenarios).
@@ -20,6 +21,11 @@ COLORS = {"fusebot": "tab:green", "expected-payoff": "tab:red", "fusebot-no-rf":
           "random": "tab:gray", "oracle": "black"}  # fmt: skip
 
 
+def _color(row: str) -> str:
+    """A row's color: its policy's (a labelled row's too)."""
+    return COLORS.get(split_row(row)[0], "tab:red")
+
+
 def plot_table1(by_policy: dict, path: Path) -> None:
     """Table I at a glance: each policy's success rate with its Wilson interval (left) and
     its actions over successes, 10th-50th-90th percentile, beside the failure-penalized
@@ -32,7 +38,7 @@ def plot_table1(by_policy: dict, path: Path) -> None:
     policies = in_label_order(by_policy)
     fig, (left, right) = plt.subplots(1, 2, figsize=(9, 3.4))
     for i, policy in enumerate(policies):
-        s, color = by_policy[policy], COLORS.get(policy, "tab:red")
+        s, color = by_policy[policy], _color(policy)
         lo, hi = s["success_ci95"]
         rate = s["success_rate"]
         # Wilson's bound of 10 in 10 is 1 less a rounding: never a negative error bar
@@ -85,8 +91,8 @@ def plot_paired(by_group: dict, suite: str, path: Path) -> bool:
             x = i + (k - (len(policies) - 1) / 2) * width
             ax.errorbar(x, pair["actions_ratio"], yerr=[[pair["actions_ratio"] - lo],
                         [hi - pair["actions_ratio"]]], fmt="o", capsize=3,
-                        color=COLORS.get(policy, "tab:red"),
-                        label=POLICY_LABELS.get(policy, policy) if i == 0 else None)  # fmt: skip
+                        color=_color(policy),
+                        label=policy_label(policy) if i == 0 else None)  # fmt: skip
     ax.axhline(1.0, color="k", lw=0.8)
     _name_ticks(ax, groups, slant=len(groups) > 4)
     ax.set_ylabel(f"actions ÷ the same worlds at {SUITES[suite].groups[0]}")
@@ -123,8 +129,8 @@ def plot_groups(by_group: dict, suite: str, path: Path) -> None:
             med.append(s["actions_p50"])
             lo.append(s["actions_p50"] - s["actions_p10"])
             hi.append(s["actions_p90"] - s["actions_p50"])
-        ax.bar(xs, med, width, yerr=[lo, hi], capsize=3, color=COLORS.get(policy, "tab:red"),
-               label=POLICY_LABELS.get(policy, policy))  # fmt: skip
+        ax.bar(xs, med, width, yerr=[lo, hi], capsize=3, color=_color(policy),
+               label=policy_label(policy))  # fmt: skip
         theirs = paper.get(policy)
         for i, g in enumerate(groups):
             value = theirs.get(g) if isinstance(theirs, dict) else theirs

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from fusebot.bench.policy_labels import peer
+from fusebot.bench.records import row_name, split_row
 from fusebot.bench.summary import PERCENTILES
 from fusebot.sim.catalog import TARGET_COLORS
 
@@ -43,7 +45,11 @@ def orders_section(summary: dict, records: list[dict], out: Path) -> list[str]:
 
 
 def _order_row(group: str, policy: str, s: dict) -> str:
-    """One policy's row of :data:`ORDERS_HEAD`."""
+    """One row's of :data:`ORDERS_HEAD` (a policy, with its run's label if it has one),
+    against the rows of its baseline and the oracle of the same label where they ran."""
+    base = BASELINES.get(split_row(policy)[0])
+    baseline = s["paired"].get(peer(policy, base, s["paired"])) if base else None
+    oracle = s["paired"].get(peer(policy, "oracle", s["paired"]))
     lo, hi = s["success_ci95"]
     actions = " / ".join("–" if s[f"actions_p{q}"] is None else f"{s[f'actions_p{q}']:.1f}"
                          for q in PERCENTILES)  # fmt: skip
@@ -52,9 +58,8 @@ def _order_row(group: str, policy: str, s: dict) -> str:
     time = "–" if s["time_p50_s"] is None else f"{s['time_p50_s']:.0f} / {parts['scan']:.0f}"
     return (f"| {group} | {policy} | {s['targets_retrieved']} / {s['targets']} | "
             f"{s['success_rate']:.0%} [{lo:.0%}, {hi:.0%}] | {actions} | "
-            f"{ratio_text(s['paired'].get(BASELINES.get(policy, '')))} | "
-            f"{ratio_text(s['paired'].get('oracle'))} | "
-            f"{ratio_text(s['paired'].get(BASELINES.get(policy, '')), 'time')} | {time} | {step} | "
+            f"{ratio_text(baseline)} | {ratio_text(oracle)} | {ratio_text(baseline, 'time')} | "
+            f"{time} | {step} | "
             f"{s['n']} |")
 
 
@@ -73,10 +78,10 @@ def _plot_order(records: list[dict], path: Path) -> bool:
     several), hollow where the gripper held nothing, a star on each target grasp; the order is
     the first world of the largest K that every policy ran. False when there is none."""
     runs = [r for r in records if r["suite"] == ORDERS_SUITE and r["error"] is None]
-    policies = sorted({r["policy"] for r in runs})
+    policies = sorted({row_name(r) for r in runs})
     worlds: dict[tuple, dict[str, dict]] = {}
     for r in runs:
-        worlds.setdefault((r["group"], r["index"]), {})[r["policy"]] = r
+        worlds.setdefault((r["group"], r["index"]), {})[row_name(r)] = r
     full = [k for k, by in worlds.items() if len(by) == len(policies)]
     if not full:
         return False

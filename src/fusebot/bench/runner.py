@@ -20,7 +20,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fusebot.bench.config import RunConfig
-from fusebot.bench.records import WORLD_PARTS, append_record, drop_partial_line, read_episodes
+from fusebot.bench.records import (
+    LABEL_MARK,
+    WORLD_PARTS,
+    append_record,
+    drop_partial_line,
+    read_episodes,
+    row_name,
+)
 from fusebot.sim.scenario import Scenario, ScenarioError
 
 #: Fields of a record that describe this run and machine, not the episode; they differ
@@ -43,14 +50,57 @@ class Job:
     scenario: Scenario
     policies: tuple[str, ...]
     config: RunConfig = field(default_factory=RunConfig)
+    label: str | None = None
 
     def key(self, policy: str) -> str:
         """The record's key; other settings than the benchmark's make another episode
         (``.../policy@label``, :meth:`RunConfig.label`: the reader's name when only it
-        differs)."""
+        differs), and so does a run's own ``label`` (``...#label``: a row of its own)."""
         label = self.config.label()
-        tail = f"@{label}" if label else ""
+        tail = (f"@{label}" if label else "") + (f"{LABEL_MARK}{self.label}" if self.label else "")
         return f"{self.suite}/seed{self.seed}/{self.group}/{self.index}/{policy}{tail}"
+
+
+def check_one_setting_per_row(jobs: list[Job], records: list[dict], where: str) -> None:
+    """Refuse ``jobs`` that would add episodes of other settings to a row of ``records``
+    (those of the folder ``where``): a row is a suite's group, a policy and a run's label,
+    and its episodes are pooled in the report, so they must share their settings.
+
+    Raises:
+        ValueError: one line naming the first setting that differs, its value here and
+            in the folder, and how to run the new settings as a row of their own.
+    """
+    settled = {}
+    for r in records:
+        if isinstance(r.get("config"), dict):
+            settled.setdefault((r["suite"], r["group"], r["policy"], r.get("label")), r["config"])
+    for job in jobs:
+        here = _flat(job.config.to_json())
+        for policy in job.policies:
+            there = settled.get((job.suite, job.group, policy, job.label))
+            if there is None:
+                continue
+            flat = _flat(there)
+            differs = sorted(k for k in here.keys() & flat.keys() if here[k] != flat[k])
+            if differs:
+                k = differs[0]
+                row = row_name({"policy": policy, "label": job.label})
+                raise ValueError(
+                    f"settings: {where} holds {row} on {job.suite}/{job.group} run with other "
+                    f"settings ({k}: {here[k]} here, {flat[k]} in {where}); resume it with "
+                    "the same --config and --reader, or give --label NAME to run these as a "
+                    "row of their own")  # fmt: skip
+
+
+def _flat(tree: dict, prefix: str = "") -> dict[str, object]:
+    """``tree`` (a configuration's JSON) as {"episode.max_actions": value, ...}."""
+    flat = {}
+    for k, v in tree.items():
+        if isinstance(v, dict):
+            flat |= _flat(v, f"{prefix}{k}.")
+        else:
+            flat[f"{prefix}{k}"] = v
+    return flat
 
 
 def run_job(job: Job, run_id: str | None = None) -> list[dict]:
@@ -103,7 +153,7 @@ def run_world(jobs: list[Job], run_id: str | None = None) -> list[list[dict]]:
 def _head(job: Job, policy: str, run_id: str | None) -> dict:
     """What a record of ``policy`` on ``job`` says of its episode before it runs."""
     return {"key": job.key(policy), "run_id": run_id, "suite": job.suite, "seed": job.seed,
-            "group": job.group, "index": job.index, "policy": policy,
+            "group": job.group, "index": job.index, "policy": policy, "label": job.label,
             "reader": job.config.reader, "config": job.config.to_json(),
             "scenario": job.scenario.model_dump(mode="json")}  # fmt: skip
 

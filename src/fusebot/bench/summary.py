@@ -12,7 +12,7 @@ from collections.abc import Iterable
 import numpy as np
 from scipy.stats import binomtest
 
-from fusebot.bench.records import WALL_PARTS
+from fusebot.bench.records import WALL_PARTS, row_name
 from fusebot.search.episode import EpisodeConfig
 from fusebot.search.timed_robot import MOTION_PARTS
 
@@ -88,7 +88,8 @@ def paired_ratio(pairs: list[tuple[int, int]], resamples: int = BOOTSTRAP_RESAMP
 
 
 def summarize(records: list[dict]) -> dict:
-    """{suite: {group or "all": {policy: statistics}}} over the records that ran (records
+    """{suite: {group or "all": {row: statistics}}} over the records that ran, a row per
+    policy and run label (:func:`~fusebot.bench.records.row_name`; records
     whose scenario could not be built are counted as ``skipped`` in each group). In a
     paired suite (one world per index, each group's tags on it), each group's statistics
     also pair every policy with itself in the suite's first group (``"vs_first_group"``)."""
@@ -99,7 +100,7 @@ def summarize(records: list[dict]) -> dict:
             if r["error"] is not None:
                 skipped[r["suite"], group].add(_scenario_key(r))
             else:
-                cells[r["suite"], group][r["policy"]].append(r)
+                cells[r["suite"], group][row_name(r)].append(r)
     out: dict = defaultdict(dict)
     for (suite, group), by_policy in sorted(cells.items()):
         results = {p: {_scenario_key(r): r["result"] for r in rows}

@@ -32,6 +32,7 @@ from fusebot.cli.arguments import (
     output_folder,
     positive_float,
     positive_int,
+    row_label,
     settings_arguments,
 )
 from fusebot.cli.bench import cmd_bench, cmd_report, cmd_rfid_bench
@@ -111,6 +112,10 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--backend", choices=("local", "ray"), default="local",
                    help="where episodes run: worker processes here, or a Ray cluster")
     settings_arguments(s)
+    s.add_argument("--label", type=row_label, default=None, metavar="NAME",
+                   help="run these settings as rows of their own, NAME beside each policy "
+                        "in every table (a folder refuses other settings in a row it "
+                        "holds)")  # fmt: skip
     s.add_argument("--out", type=output_folder, default=None,
                    help="output folder (default out/bench/SUITE)")
     s.set_defaults(func=cmd_bench)

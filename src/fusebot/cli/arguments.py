@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 import sys
 import threading
 from functools import partial
@@ -192,6 +193,19 @@ def number_in(low: float, high: float, unit: str = "", integer: bool = False):
         return value
 
     return parse
+
+
+#: What ``bench --label`` takes: a name that stands in a record's key and a report's row.
+ROW_LABEL = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,39}")
+
+
+def row_label(text: str) -> str:
+    """A run's label for its rows (an argparse type): letters, digits, '.', '_', '-', at
+    most 40, starting with a letter or digit."""
+    if not ROW_LABEL.fullmatch(text):
+        raise argparse.ArgumentTypeError(f"a name of letters, digits, '.', '_' or '-' (at most "
+                                         f"40, the first a letter or digit), got {text!r}")
+    return text
 
 
 def target_list(text: str) -> list[dict]:

@@ -79,7 +79,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from fusebot.bench.policies import parse_policies
     from fusebot.bench.provenance import provenance
     from fusebot.bench.records import append_record, read_episodes
-    from fusebot.bench.runner import Job, run_jobs
+    from fusebot.bench.runner import Job, check_one_setting_per_row, run_jobs
     from fusebot.bench.suites import get_suite, scenario_files_suite
     from fusebot.bench.summary import several_groups, summarize
     from fusebot.validation import parse_names
@@ -103,9 +103,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
     workspaces = {tuple(sc.workspace_size_m): sc.workspace for *_, sc in drawn}
     config = run_config(args, *workspaces.values())
     jobs = [Job(suite.name, args.seed, group, k, scenario, tuple(policies),
-                suite.configure(group, config)) for group, k, scenario in drawn]  # fmt: skip
+                suite.configure(group, config), args.label)
+            for group, k, scenario in drawn]  # fmt: skip
     episodes = out / "episodes.jsonl"
     records, rejected = read_episodes(episodes)
+    check_one_setting_per_row(jobs, records, str(out))
     _say_rejected(episodes, rejected)
     already = {r["key"] for r in records}
     todo = sum(j.key(p) not in already for j in jobs for p in j.policies)
@@ -114,7 +116,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     run = provenance(config) | {
         "command": "fusebot " + " ".join(sys.argv[1:]), "started": started,
         "machine": f"{machine}, {args.workers} worker(s), {args.backend}",
-        "episodes_to_run": todo}  # fmt: skip
+        "label": args.label, "episodes_to_run": todo}  # fmt: skip
     out.mkdir(parents=True, exist_ok=True)
     append_record(out / "runs.jsonl", run)  # before the first episode: what ran, from what
     with episode_progress(make_console()) as progress:
