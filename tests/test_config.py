@@ -250,3 +250,12 @@ def test_a_bench_folder_holds_one_setting_per_row(tmp_path, capsys):
     assert "| FuseBot [twelve] — all |" in report and "| FuseBot — all |" in report
     assert main([*bench, "--label", "twelve"]) == 2  # the row keeps its own settings
     assert "episode.max_actions: 15 here, 12 in " in capsys.readouterr().err
+
+
+def test_the_command_line_tells_a_configuration_by_the_configurations_own_sections():
+    """validate tells a configuration from a scenario before it imports the library, by
+    a copy of the sections' names: it is the configuration's."""
+    import fusebot.bench.config
+    import fusebot.cli.arguments
+
+    assert fusebot.cli.arguments.CONFIG_KEYS == fusebot.bench.config.CONFIG_KEYS

@@ -395,7 +395,9 @@ def test_an_existing_bag_folder_is_refused_in_a_sentence_that_ends(tmp_path, cap
     """``record --out EXISTING``: the refusal ended "... writes a new directory: ", a colon
     before nothing (an OSError without a file name)."""
     (tmp_path / "bag").mkdir()
-    assert main(["record", "--out", str(tmp_path / "bag")]) == 2
+    with pytest.raises(SystemExit) as stop:  # refused as the arguments are read
+        raise SystemExit(main(["record", "--out", str(tmp_path / "bag")]))
+    assert stop.value.code == 2
     err = capsys.readouterr().err.strip()
     assert one_line(err) and "exists" in err and not err.endswith(":"), err
 
@@ -417,7 +419,9 @@ def test_a_folder_or_a_binary_file_given_as_an_input_file_is_named_as_such(
     binary.write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR")
     for path, says in ((folder, "is a folder, not a file"), (binary, "is not a text file")):
         args = [a.format(path=path, out=tmp_path / "out") for a in argv]
-        assert main(args) == 2, path
+        with pytest.raises(SystemExit) as stop:  # as the arguments are read, or later
+            raise SystemExit(main(args))
+        assert stop.value.code == 2, path
         err = capsys.readouterr().err.strip()
         assert one_line(err) and f"{field}: " in err and str(path) in err and says in err, err
     assert not (tmp_path / "out").exists()
@@ -452,8 +456,9 @@ def test_memory_no_check_foresaw_is_named_with_the_command_that_asked_for_it(cap
 
 @pytest.mark.parametrize(("argv", "says"), [
     (["rfid-bench", "--tags", "100000"], "argument --tags: must be in [1, 10000]"),
-    (["rf", "localize", "--reads", "r.csv", "--poses", "p.csv", "--antenna-offset", "5", "0",
-      "0"], "argument --antenna-offset: must be in [-1, 1] m"),
+    (["rf", "localize", "--reads", str(DATA / "reader_log_reads.csv"), "--poses",
+      str(DATA / "reader_log_poses.csv"), "--antenna-offset", "5", "0", "0"],
+     "argument --antenna-offset: must be in [-1, 1] m"),
     (["bench", "--suite", "table1", "--workers", "100000"], "--workers: at most"),
 ])  # fmt: skip
 def test_number_arguments_beyond_their_range_are_refused_with_it(argv, says, capsys, tmp_path):

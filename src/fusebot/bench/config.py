@@ -30,6 +30,7 @@ import json
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pydantic import ConfigDict, ValidationError, create_model
 
@@ -39,13 +40,15 @@ from fusebot.search.episode import EpisodeConfig
 from fusebot.search.views import Perception
 from fusebot.sim.camera import DepthNoise
 from fusebot.sim.faults import Faults
-from fusebot.sim.generate import GeneratedWorld
 from fusebot.sim.motion import MotionModel
 from fusebot.sim.reader import DEFAULT_READER, READERS, ReaderModel
 from fusebot.sim.rf_channel import ChannelConfig
-from fusebot.sim.robot import SimRobot
-from fusebot.sim.scenario import Scenario
 from fusebot.validation import RANGE, first_error, read_toml
+
+if TYPE_CHECKING:  # the world is built where a robot is made: a file is checked without it
+    from fusebot.sim.generate import GeneratedWorld
+    from fusebot.sim.robot import SimRobot
+    from fusebot.sim.scenario import Scenario
 
 
 class ConfigError(ValueError):
@@ -88,6 +91,8 @@ class RunConfig:
     def sim_robot(self, scenario: Scenario, built: GeneratedWorld | None = None) -> SimRobot:
         """The simulated robot in ``scenario``'s world (a fork of ``built`` when given)
         with this run's reader, channel, depth noise, motion and faults."""
+        from fusebot.sim.robot import SimRobot
+
         return SimRobot(scenario, self.depth_noise, self.motion, channel=self.channel,
                         built=built, reader=self.reader_preset(), faults=self.faults)
 
@@ -158,15 +163,6 @@ def load_config(path: str | Path) -> RunConfig:
 
 #: The top-level keys a run configuration may have.
 CONFIG_KEYS = frozenset({"reader", "reader_model", "episode", "perception", *SECTIONS})
-
-
-def is_config_file(path: str | Path) -> bool:
-    """Whether the file at ``path`` reads as a run configuration (a TOML file with one of
-    :data:`CONFIG_KEYS` at its top), not a scenario; False for anything else."""
-    try:
-        return bool(CONFIG_KEYS & set(read_toml(path, "config")))
-    except (OSError, ValueError):
-        return False
 
 
 def config_from_dict(data: dict, source: str = "config") -> RunConfig:

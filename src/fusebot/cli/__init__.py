@@ -23,7 +23,9 @@ from fusebot.cli.arguments import (
     Parser,
     episode_arguments,
     finite_float,
+    input_file,
     names_in,
+    new_folder,
     non_negative_int,
     number_in,
     one_line,
@@ -90,7 +92,7 @@ def _parser() -> argparse.ArgumentParser:
     s = sub.add_parser("record", help="run one search episode, recording its sensor streams "
                        "as a ROS 2 bag (MCAP)")  # fmt: skip
     episode_arguments(s)
-    s.add_argument("--out", type=output_folder, required=True, metavar="DIR",
+    s.add_argument("--out", type=new_folder, required=True, metavar="DIR",
                    help="the new bag directory")
     s.set_defaults(func=cmd_record)
 
@@ -138,8 +140,10 @@ def _parser() -> argparse.ArgumentParser:
     rf = sub.add_parser("rf", help="RFID tools for real data").add_subparsers(
         dest="rf_command", required=True)  # fmt: skip
     s = rf.add_parser("localize", help="localize the tags of a reader log with the arm's poses")
-    s.add_argument("--reads", required=True, help="reads CSV (see fusebot.adapters.reader_log)")
-    s.add_argument("--poses", required=True, help="antenna pose CSV, on the reader's clock")
+    s.add_argument("--reads", type=input_file, required=True,
+                   help="reads CSV (see fusebot.adapters.reader_log)")
+    s.add_argument("--poses", type=input_file, required=True,
+                   help="antenna pose CSV, on the reader's clock")
     s.add_argument("--units", choices=sorted(READER_UNIT_NAMES), default="impinj",
                    help="the reader's units (default impinj: LLRP)")  # fmt: skip
     s.add_argument("--free-space", action="store_true", help="no table under the tags")

@@ -92,6 +92,21 @@ RFID_SETTING_NAMES = ("fcc", "idealized", "etsi", "fcc-pi", "fcc-relock", "fcc-n
                       "etsi-line", "fcc-square-only")  # fmt: skip
 #: Reader unit conventions ``fusebot rf localize --units`` accepts (fusebot.adapters).
 READER_UNIT_NAMES = ("impinj", "impinj-etsi", "thingmagic", "si")
+#: The top-level keys of a run configuration (fusebot.bench.config.CONFIG_KEYS), so that
+#: ``validate`` tells a configuration from a scenario before it imports the library.
+CONFIG_KEYS = frozenset({"reader", "reader_model", "episode", "perception", "channel",
+                         "depth_noise", "motion", "faults"})  # fmt: skip
+
+
+def is_config_file(path: str) -> bool:
+    """Whether the file at ``path`` reads as a run configuration (a TOML file with one of
+    :data:`CONFIG_KEYS` at its top), not a scenario; False for anything else."""
+    from fusebot.validation import read_toml
+
+    try:
+        return bool(CONFIG_KEYS & set(read_toml(path, "config")))
+    except (OSError, ValueError):
+        return False
 
 
 def one_of(names: tuple[str, ...]) -> str:
@@ -140,6 +155,24 @@ def output_folder(text: str) -> str:
     if path.exists() and not path.is_dir():
         raise argparse.ArgumentTypeError(f"{text} is a file, not a folder")
     _check_writable_ancestor(path, path)
+    return text
+
+
+def new_folder(text: str) -> str:
+    """A folder the command makes (a ROS 2 bag): it must not exist yet."""
+    if Path(text).exists():
+        raise argparse.ArgumentTypeError(f"{text} exists; the bag is a new folder")
+    return output_folder(text)
+
+
+def input_file(text: str) -> str:
+    """A file the command reads: there, and not a folder (what it holds is checked when
+    it is read)."""
+    path = Path(text)
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a folder, not a file")
+    if not path.is_file():
+        raise argparse.ArgumentTypeError(f"no such file {text!r}")
     return text
 
 
@@ -241,7 +274,7 @@ def settings_arguments(s: argparse.ArgumentParser) -> None:
     """The run's settings: the world's reader and a configuration file."""
     s.add_argument("--reader", choices=READER_NAMES, default=None,
                    help="the world's RFID reader (default fcc: a hopping commercial reader)")
-    s.add_argument("--config", default=None, metavar="FILE.toml",
+    s.add_argument("--config", type=input_file, default=None, metavar="FILE.toml",
                    help="every other setting (fusebot.bench.config), e.g. the localizer's")
 
 
@@ -269,18 +302,20 @@ def checked_config(path: str | None, *workspaces):
     return config
 
 
-def check_search_sizes(workspace, voxel_size_m: float, voxel_name: str, localizer) -> None:
+def check_search_sizes(workspace, voxel_size_m: float, voxel_name: str, localizer=None) -> None:
     """Refuse a search whose grids over ``workspace`` would be too large, before anything is
-    built: the voxel map's at ``voxel_size_m`` (the argument or field ``voxel_name``) and
-    the hologram search of ``localizer`` (a :class:`~fusebot.rf.LocalizerConfig`) over
+    built: the voxel map's at ``voxel_size_m`` (the argument or field ``voxel_name``) and,
+    given ``localizer`` (a :class:`~fusebot.rf.LocalizerConfig`), its hologram search over
     the same box."""
-    from fusebot.rf import SearchVolume
-    from fusebot.rf.localize import check_volume
-    from fusebot.search.scan import workspace_grid
+    from fusebot.geometry import workspace_grid
 
     try:
         workspace_grid(workspace, voxel_size_m)
     except ValueError as err:
         raise ValueError(f"{voxel_name}: {err}") from None
-    check_volume(SearchVolume.above(workspace), localizer,
-                 "[episode.localizer] coarse_step_m: the workspace")  # fmt: skip
+    if localizer is not None:
+        from fusebot.rf import SearchVolume
+        from fusebot.rf.localize import check_volume
+
+        check_volume(SearchVolume.above(workspace), localizer,
+                     "[episode.localizer] coarse_step_m: the workspace")  # fmt: skip

@@ -76,19 +76,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
     import time
     from datetime import datetime
 
-    from fusebot.bench.policies import parse_policies
-    from fusebot.bench.provenance import provenance
-    from fusebot.bench.records import append_record, read_episodes
-    from fusebot.bench.runner import Job, check_one_setting_per_row, run_jobs
     from fusebot.bench.suites import get_suite, scenario_files_suite
-    from fusebot.bench.summary import several_groups, summarize
     from fusebot.validation import parse_names
 
     if (args.suite is None) == (args.scenarios is None):
         raise ValueError("bench: give --suite or --scenarios, one of them")
     suite = (get_suite(args.suite) if args.suite is not None
              else scenario_files_suite(args.scenarios))  # fmt: skip
-    policies = parse_policies(args.policies) if args.policies else list(suite.policies)
     groups = parse_names(args.groups, "groups", suite.groups) if args.groups else suite.groups
     out = Path(args.out or f"out/bench/{suite.name}")
     if args.episodes > MAX_EPISODES:
@@ -102,6 +96,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
     drawn = [(g, k, sc) for g, k, sc in suite.scenarios(args.episodes, args.seed) if g in groups]
     workspaces = {tuple(sc.workspace_size_m): sc.workspace for *_, sc in drawn}
     config = run_config(args, *workspaces.values())
+    from fusebot.bench.policies import parse_policies  # the inputs are good: the library
+    from fusebot.bench.provenance import provenance
+    from fusebot.bench.records import append_record, read_episodes
+    from fusebot.bench.runner import Job, check_one_setting_per_row, run_jobs
+    from fusebot.bench.summary import several_groups, summarize
+
+    policies = parse_policies(args.policies) if args.policies else list(suite.policies)
     jobs = [Job(suite.name, args.seed, group, k, scenario, tuple(policies),
                 suite.configure(group, config), args.label)
             for group, k, scenario in drawn]  # fmt: skip

@@ -13,6 +13,7 @@ from fusebot.cli.arguments import (
     DEFAULT_SCENARIO,
     check_search_sizes,
     checked_config,
+    is_config_file,
     make_console,
     run_config,
 )
@@ -33,7 +34,6 @@ def cmd_validate(args: argparse.Namespace) -> int:
     """Check a scenario or a configuration as the commands do, sizes included: a scenario
     with the benchmark's settings, a configuration on the default scenario's workspace
     (what ``demo --config FILE`` searches)."""
-    from fusebot.bench.config import is_config_file
     from fusebot.sim.scenario import load_scenario
 
     if is_config_file(args.file):
@@ -50,18 +50,20 @@ def cmd_scene(args: argparse.Namespace) -> int:
     import time
 
     import numpy as np
-    from rich.table import Table
+
+    from fusebot.sim.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario, seed=args.seed)
+    from rich.table import Table  # the scenario is good: the library
 
     from fusebot.bench.leaks import hidden_items_picture
     from fusebot.geometry import square_scan_poses
     from fusebot.sim.camera import DepthNoise
     from fusebot.sim.generate import generate_world
-    from fusebot.sim.scenario import load_scenario
     from fusebot.sim.truth import covering_objects, oracle_actions
     from fusebot.viz import label_image, save_contact_sheet
 
     console = make_console()
-    scenario = load_scenario(args.scenario, seed=args.seed)
     t0 = time.perf_counter()
     with console.status(f"building {scenario.name} (seed {scenario.seed}): drop, settle, verify"):
         gen = generate_world(scenario, noise=DepthNoise(enabled=not args.no_noise))
@@ -127,15 +129,16 @@ def cmd_scene(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from fusebot.bench.episode import run_sim_episode
-    from fusebot.bench.policies import parse_policies
     from fusebot.sim.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario, seed=args.seed, targets=args.targets)
+    config = run_config(args, scenario.workspace)
+    from fusebot.bench.episode import run_sim_episode  # the inputs are good: the library
+    from fusebot.bench.policies import parse_policies
     from fusebot.viz import save_step_figure
 
     console = make_console()
-    scenario = load_scenario(args.scenario, seed=args.seed, targets=args.targets)
     (policy,) = parse_policies(args.policy)
-    config = run_config(args, scenario.workspace)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     _clear_earlier_demo(out)
@@ -183,15 +186,22 @@ def cmd_map(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from fusebot.mapping import candidate_areas
+    from fusebot.sim.scenario import load_scenario
+
+    scenario = None if args.bag is not None else load_scenario(args.scenario, seed=args.seed)
+    if scenario is not None:  # the map's size first, then the settings' (before the build)
+        check_search_sizes(scenario.workspace, args.voxel, "--voxel")
+    config = run_config(args)
+    if scenario is not None:
+        check_search_sizes(scenario.workspace, args.voxel, "--voxel", config.episode.localizer)
+    from fusebot.mapping import candidate_areas  # the inputs are good: the library
     from fusebot.search import map_scan, run_scan
     from fusebot.viz import save_map_figure
 
     console = make_console()
-    config = run_config(args)
     recorder = _recorder(args.rrd)
     with contextlib.ExitStack() as stack:
-        if args.bag is not None:  # a recording, real or simulated: no ground truth
+        if scenario is None:  # a recording, real or simulated: no ground truth
             from fusebot.adapters.rosbag import BagRobot
 
             robot = BagRobot(args.bag)
@@ -199,11 +209,6 @@ def cmd_map(args: argparse.Namespace) -> int:
             target, database, truth = robot.target, robot.database, None
             source = f"the bag {args.bag}"
         else:
-            from fusebot.sim.scenario import load_scenario
-
-            scenario = load_scenario(args.scenario, seed=args.seed)
-            check_search_sizes(scenario.workspace, args.voxel, "--voxel",
-                               config.episode.localizer)  # before the build  # fmt: skip
             with console.status(f"building {scenario.name} (seed {scenario.seed})"):
                 robot = stack.enter_context(config.sim_robot(scenario))
             target, database = robot.target_description(), robot.tag_database()
@@ -242,17 +247,18 @@ def cmd_map(args: argparse.Namespace) -> int:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
-    from fusebot.adapters.rosbag import BagRecordingRobot, BagWriter
-    from fusebot.bench.episode import run_sim_episode
-    from fusebot.bench.policies import parse_policies
     from fusebot.sim.scenario import load_scenario
 
-    console = make_console()
     scenario = load_scenario(args.scenario, seed=args.seed, targets=args.targets)
     if len(scenario.order()) > 1:
         raise ValueError("targets: a bag records one target's search; give one target")
-    (policy,) = parse_policies(args.policy)
     config = run_config(args, scenario.workspace)
+    from fusebot.adapters.rosbag import BagRecordingRobot, BagWriter  # the inputs are good
+    from fusebot.bench.episode import run_sim_episode
+    from fusebot.bench.policies import parse_policies
+
+    console = make_console()
+    (policy,) = parse_policies(args.policy)
     with BagWriter(args.out) as writer, contextlib.ExitStack() as stack:
         def recording(robot):
             return BagRecordingRobot(_rigged(args.rig, stack, robot), writer,

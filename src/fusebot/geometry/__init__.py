@@ -12,6 +12,7 @@ from fusebot.geometry.workspace import (
     sample_polyline,
     scan_view_poses,
     square_scan_poses,
+    workspace_grid,
 )
 
 __all__ = [
@@ -29,4 +30,5 @@ __all__ = [
     "sample_polyline",
     "scan_view_poses",
     "square_scan_poses",
+    "workspace_grid",
 ]

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.spatial.transform import Rotation, Slerp
+
+if TYPE_CHECKING:  # imported where it interpolates: everything that loads geometry waits
+    from scipy.spatial.transform import Rotation  # for scipy.spatial otherwise (0.3 s)
 
 
 @dataclass(frozen=True)
@@ -33,6 +36,8 @@ class PoseLog:
         pos = np.column_stack([np.interp(tc, self.time_s, self.position_m[:, i])
                                for i in range(3)])  # fmt: skip
         if offset_m is not None:
+            from scipy.spatial.transform import Slerp
+
             if self.rotation is None:
                 raise ValueError("antenna offset: the pose log has no orientations (qx..qw)")
             pos = pos + Slerp(self.time_s, self.rotation)(tc).apply(np.asarray(offset_m, float))

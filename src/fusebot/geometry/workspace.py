@@ -8,6 +8,7 @@ import numpy as np
 
 from fusebot.geometry.camera import CameraIntrinsics
 from fusebot.geometry.frames import pose_look_down
+from fusebot.geometry.voxels import VoxelGrid
 
 #: Height of the scan plane above the table, meters. Higher sees more of the workspace's
 #: top (at 0.6 m the square's eight views miss a quarter of the volume above 20 cm, at
@@ -65,6 +66,16 @@ class Workspace:
             & (xy[:, 1] >= self.y_min_m + margin_m)
             & (xy[:, 1] <= self.y_max_m - margin_m)
         )
+
+
+def workspace_grid(workspace: Workspace, voxel_size_m: float = 0.025) -> VoxelGrid:
+    """Voxels over the workspace from the table (z = 0) to its height (sized before they
+    are made: :class:`~fusebot.geometry.voxels.VoxelGrid`)."""
+    return VoxelGrid.covering(
+        (workspace.x_min_m, workspace.y_min_m, 0.0),
+        (workspace.x_max_m, workspace.y_max_m, workspace.height_m),
+        voxel_size_m,
+    )
 
 
 def square_scan_poses(

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage, signal
+from scipy import ndimage
 
 from fusebot.geometry import VoxelGrid
 from fusebot.mapping.kernels import rf_kernel, target_kernel
@@ -79,13 +79,15 @@ def occupancy_distribution(
         raise ValueError(f"visual: expected shape {grid.shape}, got {C.shape}")
     if not np.all(np.isfinite(C)):
         raise ValueError("visual: contains NaN or inf")
+    from scipy.signal import fftconvolve  # here: it loads scipy.stats (0.5 s) with it
+
     k = target_kernel(grid.voxel_size_m, np.asarray(target.dims_m))
     unexplained = None
     if target_tag_m is not None:
         R = -rf_kernel(grid, np.asarray(target_tag_m), np.asarray(target.dims_m),
                        target_tag_covariance_m2)  # fmt: skip
         fused = R
-        spread = signal.fftconvolve(fused, k, mode="same")
+        spread = fftconvolve(fused, k, mode="same")
         unseen = spread * (C > 0)
         spread = unseen if unseen.max() > 1e-6 * max(float(spread.max()), 1e-30) else spread
         probability = _normalized(spread)
@@ -95,9 +97,9 @@ def occupancy_distribution(
             raise ValueError(f"filled: expected shape {C.shape} with values in [0, 1]")
         R = -C * F
         fused = C + R
-        probability = _normalized(signal.fftconvolve(fused, k, mode="same") * (C > 0))
+        probability = _normalized(fftconvolve(fused, k, mode="same") * (C > 0))
         if F.any():
-            unexplained = _normalized(signal.fftconvolve(C, k, mode="same") * (C > 0))
+            unexplained = _normalized(fftconvolve(C, k, mode="same") * (C > 0))
             probability = pile_shares_kept(probability, unexplained)
     return OccupancyMap(grid, C, R.astype(np.float32), fused.astype(np.float32), probability,
                         unexplained)  # fmt: skip

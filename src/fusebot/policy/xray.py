@@ -24,7 +24,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import fftconvolve
 
 from fusebot.perception import HeightMap
 from fusebot.perception.xray_network import XRayNetwork
@@ -59,6 +58,8 @@ def xray_distribution(surface: HeightMap, target_dims_m) -> np.ndarray:
     placement of the target fits under the heap): for each footprint of the target's box
     (each pair of its dimensions) and each of :data:`N_ROTATIONS` yaws, the cells covered by
     some placement that lies wholly under the heap, summed with equal weight."""
+    from scipy.signal import fftconvolve  # here: it loads scipy.stats (0.5 s) with it
+
     heap = heap_mask(surface).astype(float)
     a, b, c = sorted(float(d) for d in target_dims_m)
     total = np.zeros_like(heap)

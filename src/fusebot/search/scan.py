@@ -13,6 +13,7 @@ from fusebot.geometry import (
     Workspace,
     scan_view_poses,
     square_scan_poses,
+    workspace_grid,
 )
 from fusebot.mapping import (
     AMBIGUOUS_WEIGHT,
@@ -77,15 +78,6 @@ def run_scan(robot: Robot, height_m: float = SCAN_HEIGHT_M, rf_loop: bool = True
             robot.move_camera(T)
     robot.move_camera(poses[1])
     return Scan(tuple(frames), robot.read_rfid())
-
-
-def workspace_grid(workspace: Workspace, voxel_size_m: float = 0.025) -> VoxelGrid:
-    """Voxels over the workspace from the table (z = 0) to its height."""
-    return VoxelGrid.covering(
-        (workspace.x_min_m, workspace.y_min_m, 0.0),
-        (workspace.x_max_m, workspace.y_max_m, workspace.height_m),
-        voxel_size_m,
-    )
 
 
 def grid_volume(grid: VoxelGrid) -> SearchVolume:
