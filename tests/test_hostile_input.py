@@ -468,3 +468,31 @@ def test_number_arguments_beyond_their_range_are_refused_with_it(argv, says, cap
         raise SystemExit(main([*argv, "--out", str(tmp_path / "out")]))
     err = capsys.readouterr().err.strip()
     assert stop.value.code == 2 and one_line(err) and says in err, err
+
+
+#: What a refusal must not wait for: the heaviest of the library's imports (2-4 s in all).
+HEAVY = ("mujoco", "matplotlib", "numba", "scipy.stats", "scipy.optimize", "rosbags")
+
+
+@pytest.mark.parametrize("argv", [
+    ["demo", "--scenario", "{bad}", "--out", "{tmp}/demo"], ["validate", "{bad}"],
+    ["scene", "--scenario", "{tmp}/nowhere.toml"], ["map", "--voxel", "0.0005"],
+    ["bench", "--suite", "table9"], ["bench", "--scenarios", "{bad}"],
+    ["record", "--out", "{tmp}"], ["demo", "--config", "{tmp}"],
+    ["rf", "localize", "--reads", "{tmp}/r.csv", "--poses", "{tmp}/p.csv"],
+])  # fmt: skip
+def test_a_refusal_comes_before_the_heavy_imports(argv, tmp_path):
+    """Every refusal cost 2-4 s of imports (MuJoCo, matplotlib, scipy's statistics) before
+    it said a word: a bad scenario, file or size is refused before them."""
+    import subprocess
+    import sys
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text("piles = 7\n")
+    args = [a.format(bad=bad, tmp=tmp_path) for a in argv]
+    probe = ("import sys\nfrom fusebot.cli import main\n"
+             f"try:\n    code = main({args!r})\nexcept SystemExit as stop:\n    code = stop.code\n"
+             f"print(code, [m for m in {HEAVY!r} if m in sys.modules])\n")  # fmt: skip
+    run = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         timeout=60, cwd=tmp_path)  # fmt: skip
+    assert run.stdout.split(maxsplit=1) == ["2", "[]\n"], (run.stdout, run.stderr)
