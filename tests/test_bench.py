@@ -413,3 +413,18 @@ def test_a_labelled_row_is_its_own_row_in_table_one_paired_with_its_own_label(tm
     assert any(line.startswith("| FuseBot (Untagged) | ") and "| 2.00 [2.00, 2.00] (4);" in line
                for line in report.splitlines())  # fmt: skip
     assert "| Oracle (executed) [mine] |" in report
+
+
+def test_a_row_that_pools_several_settings_is_named_in_the_report(tmp_path):
+    """A folder whose rows pool episodes of several settings (resumed with another
+    --config before a folder refused that, or merged from machines) was reported as one
+    row without a word: the report names each such row and the first setting that
+    differs."""
+    records = [_record("oracle", k, True, 2) | {"config": {"episode": {"max_actions": m}}}
+               for k, m in ((0, 15), (1, 15), (2, 12))]  # fmt: skip
+    records += [_record("fusebot", k, True, 3) | {"config": {"episode": {"max_actions": 15}}}
+                for k in range(3)]  # fmt: skip
+    report = write_report(summarize(records), tmp_path, [], records=records).read_text()
+    assert "## Rows of several settings" in report
+    assert "`s` g oracle: episode.max_actions 15 and 12" in report
+    assert "g fusebot" not in report.split("## Rows of several settings")[1].split("##")[0]

@@ -44,6 +44,42 @@ def split_row(row: str) -> tuple[str, str | None]:
     return policy, label or None
 
 
+def first_difference(a: dict, b: dict) -> tuple[str, object, object] | None:
+    """(the setting, its value in ``a``, in ``b``) of the first setting, in name order, two
+    configurations (a record's ``config``: nested JSON) give different values; None when
+    every setting both hold agrees (one that only one holds, written by another version,
+    is not a difference)."""
+    flat_a, flat_b = _flat(a), _flat(b)
+    differs = sorted(k for k in flat_a.keys() & flat_b.keys() if flat_a[k] != flat_b[k])
+    return (differs[0], flat_a[differs[0]], flat_b[differs[0]]) if differs else None
+
+
+def _flat(tree: dict, prefix: str = "") -> dict[str, object]:
+    """``tree`` as {"episode.max_actions": value, ...}."""
+    flat = {}
+    for k, v in tree.items():
+        if isinstance(v, dict):
+            flat |= _flat(v, f"{prefix}{k}.")
+        else:
+            flat[f"{prefix}{k}"] = v
+    return flat
+
+
+def mixed_rows(records: list[dict]) -> list[tuple[str, str, str, tuple[str, object, object]]]:
+    """(suite, group, row, the first difference) of each row whose records ran with more
+    than one setting (:func:`first_difference` against the row's first record)."""
+    first: dict[tuple[str, str, str], dict] = {}
+    mixed = {}
+    for r in records:
+        if not isinstance(r.get("config"), dict):
+            continue
+        key = (r["suite"], r["group"], row_name(r))
+        seen = first.setdefault(key, r["config"])
+        if key not in mixed and (difference := first_difference(seen, r["config"])):
+            mixed[key] = difference
+    return [(*key, difference) for key, difference in mixed.items()]
+
+
 def read_records(path: Path) -> list[dict]:
     """Every complete record of a JSONL file (a line cut short by a crash is ignored),
     read a line at a time."""

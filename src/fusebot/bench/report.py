@@ -14,7 +14,7 @@ from fusebot.bench.policy_labels import (
     policy_label,
     table1_label,
 )
-from fusebot.bench.records import WALL_PARTS, split_row
+from fusebot.bench.records import WALL_PARTS, mixed_rows, split_row
 from fusebot.bench.report_figures import plot_groups, plot_paired, plot_table1
 from fusebot.bench.report_orders import ORDERS_SUITE, orders_section, ratio_text
 from fusebot.bench.suites import SUITES
@@ -122,6 +122,7 @@ def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str]
         lines += ["## Records not read", "",
                   f"**{len(rejected)} line(s) of episodes.jsonl are not in this report**: "
                   f"{shown}{more}.", ""]  # fmt: skip
+    lines += _mixed_rows_section(list(records))
     lines += _scenarios_section(summary)
     t1 = summary.get("table1", {}).get("all", {})
     tagged = summary.get("table1-tagged", {}).get("all", {})
@@ -252,6 +253,21 @@ def _rf_row(suite: str, group: str, label: str, stats: dict, pair: dict | None) 
     mean = stats.get("actions_mean")
     return (f"| `{suite}` | {group} | {label} | {stats['success_rate']:.0%} | "
             f"{_fmt(mean, 2)} | {_pair_text(pair)} |")
+
+
+def _mixed_rows_section(records: list[dict]) -> list[str]:
+    """A warning naming each row whose episodes ran with more than one setting (a folder
+    resumed with other settings before ``bench`` refused that, or merged from machines):
+    its statistics pool them."""
+    mixed = mixed_rows(records)
+    if not mixed:
+        return []
+    named = "; ".join(f"`{suite}` {group} {row}: {setting} {a} and {b}"
+                      for suite, group, row, (setting, a, b) in mixed)  # fmt: skip
+    return ["## Rows of several settings", "",
+            f"**{len(mixed)} row(s) pool episodes run with different settings**, each "
+            f"reported as one: {named}. Run other settings as rows of their own with "
+            "`fusebot bench --label NAME`.", ""]  # fmt: skip
 
 
 def _scenarios_section(summary: dict) -> list[str]:

@@ -25,6 +25,7 @@ from fusebot.bench.records import (
     WORLD_PARTS,
     append_record,
     drop_partial_line,
+    first_difference,
     read_episodes,
     row_name,
 )
@@ -75,32 +76,18 @@ def check_one_setting_per_row(jobs: list[Job], records: list[dict], where: str) 
         if isinstance(r.get("config"), dict):
             settled.setdefault((r["suite"], r["group"], r["policy"], r.get("label")), r["config"])
     for job in jobs:
-        here = _flat(job.config.to_json())
+        here = job.config.to_json()
         for policy in job.policies:
             there = settled.get((job.suite, job.group, policy, job.label))
-            if there is None:
-                continue
-            flat = _flat(there)
-            differs = sorted(k for k in here.keys() & flat.keys() if here[k] != flat[k])
-            if differs:
-                k = differs[0]
+            difference = None if there is None else first_difference(here, there)
+            if difference is not None:
+                setting, mine, theirs = difference
                 row = row_name({"policy": policy, "label": job.label})
                 raise ValueError(
                     f"settings: {where} holds {row} on {job.suite}/{job.group} run with other "
-                    f"settings ({k}: {here[k]} here, {flat[k]} in {where}); resume it with "
+                    f"settings ({setting}: {mine} here, {theirs} in {where}); resume it with "
                     "the same --config and --reader, or give --label NAME to run these as a "
                     "row of their own")  # fmt: skip
-
-
-def _flat(tree: dict, prefix: str = "") -> dict[str, object]:
-    """``tree`` (a configuration's JSON) as {"episode.max_actions": value, ...}."""
-    flat = {}
-    for k, v in tree.items():
-        if isinstance(v, dict):
-            flat |= _flat(v, f"{prefix}{k}.")
-        else:
-            flat[f"{prefix}{k}"] = v
-    return flat
 
 
 def run_job(job: Job, run_id: str | None = None) -> list[dict]:
