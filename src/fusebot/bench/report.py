@@ -16,6 +16,7 @@ from fusebot.bench.policy_labels import (
 )
 from fusebot.bench.records import WALL_PARTS, mixed_rows, split_row
 from fusebot.bench.report_figures import plot_groups, plot_paired, plot_table1
+from fusebot.bench.report_leaks import leaks_section
 from fusebot.bench.report_orders import ORDERS_SUITE, orders_section, ratio_text
 from fusebot.bench.suites import SUITES
 from fusebot.bench.summary import (
@@ -79,16 +80,16 @@ def _row(label: str, row: str, s: dict, paper: tuple | None, time: bool = False)
     near = "–" if near is None else f"{near:.0%}"
     return (f"| {label} | {ours} | {rate} | {s['n']} | {_fmt(s['actions_penalized_mean'], 2)} | "
             f"{_fmt(s['oracle_gap_mean'], 2)} | {near} | {_vs(row, s, 'oracle')} | "
-            f"{_vs(row, s, 'xray')} | "
-            f"{theirs} |")  # fmt: skip
+            f"{_vs(row, s, 'xray')} | {_vs(row, s, 'xray-learned')} | {theirs} |")  # fmt: skip
 
 
 ACTIONS_HEAD = ("| System | 10th pctl | Median | 90th pctl | Success rate [95 % CI] | n | "
                 f"mean actions, a failure as {FAILURE_ACTIONS} | mean gap to oracle count | "
                 f"first grasp within {NEAR_TARGET_M * 100:.0f} cm of a target | "
                 "÷ executed oracle [95 % CI] (both solved); only this / only oracle, McNemar p | "
-                "÷ X-Ray, likewise | paper 10th / median / 90th |\n"
-                "|---|---|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
+                "÷ X-Ray with a perfect network (`xray`), likewise | ÷ X-Ray with its learned "
+                "network (`xray-learned`), likewise | paper 10th / median / 90th |\n"
+                "|---|---|---|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
 TIME_HEAD = ("| System | 10th pctl (s) | Median (s) | 90th pctl (s) | median motion / "
              "planning (s) | median motion for the scan / looks / grasps and bin trips / "
              "views after grasps (s) | n | paper (s) |\n"
@@ -175,6 +176,7 @@ def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str]
         lines.append("")
     lines += orders_section(summary, list(records), out)
     lines += _rf_section(summary)
+    lines += leaks_section(list(records))
     lines += _wall_time_section(summary, merge_runs(runs))
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")

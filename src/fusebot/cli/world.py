@@ -56,7 +56,7 @@ def cmd_scene(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, seed=args.seed)
     from rich.table import Table  # the scenario is good: the library
 
-    from fusebot.bench.leaks import hidden_items_picture
+    from fusebot.bench.leak_reading import hidden_items_picture
     from fusebot.geometry import square_scan_poses
     from fusebot.sim.camera import DepthNoise
     from fusebot.sim.generate import generate_world

@@ -104,12 +104,17 @@ def square_scan_poses(
     return [pose_look_down(np.array([cx + x, cy + y, height_m])) for x, y in path]
 
 
+def overview_pose(workspace: Workspace) -> np.ndarray:
+    """(4, 4) ``T_world_cam`` of the view from :data:`OVERVIEW_HEIGHT_M` above the
+    workspace's center, looking down."""
+    return pose_look_down(workspace.center_m + [0.0, 0.0, OVERVIEW_HEIGHT_M])
+
+
 def scan_view_poses(workspace: Workspace, height_m: float = SCAN_HEIGHT_M) -> list[np.ndarray]:
-    """The scan's views, in order: one from :data:`OVERVIEW_HEIGHT_M` above the workspace's
-    center, then the square's (:func:`square_scan_poses` at ``height_m``); (4, 4)
-    ``T_world_cam`` poses looking down."""
-    overview = pose_look_down(workspace.center_m + [0.0, 0.0, OVERVIEW_HEIGHT_M])
-    return [overview, *square_scan_poses(workspace, height_m=height_m)]
+    """The scan's views, in order: the overview (:func:`overview_pose`), then the square's
+    (:func:`square_scan_poses` at ``height_m``); (4, 4) ``T_world_cam`` poses looking
+    down."""
+    return [overview_pose(workspace), *square_scan_poses(workspace, height_m=height_m)]
 
 
 def largest_scanned_m(intrinsics: CameraIntrinsics, height_m: float = SCAN_HEIGHT_M,
