@@ -244,6 +244,42 @@ def test_a_scenario_that_could_not_be_built_is_counted_as_skipped(tmp_path):
     assert "| `tiny` | all | 1 | 1 |" in write_report(summary, tmp_path, []).read_text()
 
 
+def test_the_bench_progress_says_how_long_is_left_from_its_first_episode():
+    """Rich's time left needs two updates within 30 s, so at a minute an episode the bar
+    never said how long was left."""
+    import io
+
+    from rich.console import Console
+
+    from fusebot.cli.bench import episode_progress
+
+    now = [0.0]
+    console = Console(file=io.StringIO(), get_time=lambda: now[0])
+    progress = episode_progress(console)
+    task = progress.add_task("table1 episodes", total=4)
+    left = progress.columns[-1]
+    assert str(left.render(progress.tasks[0])) == "-:--:--"  # nothing to go by yet
+    now[0] = 60.0
+    progress.advance(task, 1)
+    now[0] = 90.0  # one episode done in 90 s: three left at that pace
+    assert str(left.render(progress.tasks[0])) == "0:04:30"
+
+
+def test_an_interrupted_run_says_how_many_episodes_it_finished(tmp_path):
+    """A run stopped before its end (Ctrl-C, a kill) writes no closing line; its row said
+    "unfinished | -" though three of its episodes were in the records."""
+    start = {"run_id": "cut", "command": "fusebot bench --suite s", "commit": "c" * 40,
+             "machine": "m", "started": "2026-12-22T10:00:00+00:00", "episodes_to_run": 8}
+    whole = start | {"run_id": "whole", "episodes_to_run": 2}
+    runs = [whole, {"run_id": "whole", "finished": True, "wall_s": 120.0, "episodes_run": 2},
+            start]  # fmt: skip
+    records = [_record("a", k, True, 2) | {"run_id": "cut" if k < 3 else "whole"}
+               for k in range(5)]  # fmt: skip
+    report = write_report(summarize(records), tmp_path, runs, records=records).read_text()
+    assert "| 2026-12-22T10:00:00+00:00 | 2.0 min | 2 |" in report
+    assert "| 2026-12-22T10:00:00+00:00 | unfinished | 3 of 8 |" in report
+
+
 def test_a_paired_suite_compares_each_group_with_its_first_world_for_world(tmp_path):
     def tagged(group, index, success, actions):
         return _record("fusebot", index, success, actions) | {"suite": "num-tags",
@@ -356,3 +392,39 @@ def test_the_command_line_lists_every_suite_and_policy_and_shows_defaults(capsys
     text = capsys.readouterr().out
     assert "(default: paper-2piles-20)" in text and "(default: the scenario's own)" in text
     assert all(name in text for name in POLICY_NAMES)
+
+
+def test_a_labelled_row_is_its_own_row_in_table_one_paired_with_its_own_label(tmp_path):
+    """Rows of another setting (``bench --label mine``) stand apart in Table I, their ratios
+    to the oracle taken against the oracle of their own label."""
+    records = []
+    for index in range(4):
+        for policy, label, actions in (("fusebot", None, 4), ("oracle", None, 2),
+                                       ("fusebot", "mine", 3), ("oracle", "mine", 3)):  # fmt: skip
+            record = _record(policy, index, True, actions) | {"suite": "table1"}
+            records.append(record | ({"label": label} if label else {}))
+    summary = summarize(records)["table1"]["all"]
+    assert set(summary) == {"fusebot", "oracle", "fusebot#mine", "oracle#mine"}
+    assert all(stats["n"] == 4 for stats in summary.values())
+    report = write_report(summarize(records), tmp_path, []).read_text()
+    mine = next(line for line in report.splitlines()
+                if line.startswith("| FuseBot (Untagged) [mine] |"))  # fmt: skip
+    assert "| 1.00 [1.00, 1.00] (4);" in mine  # 3 actions over its own oracle's 3, not 2
+    assert any(line.startswith("| FuseBot (Untagged) | ") and "| 2.00 [2.00, 2.00] (4);" in line
+               for line in report.splitlines())  # fmt: skip
+    assert "| Oracle (executed) [mine] |" in report
+
+
+def test_a_row_that_pools_several_settings_is_named_in_the_report(tmp_path):
+    """A folder whose rows pool episodes of several settings (resumed with another
+    --config before a folder refused that, or merged from machines) was reported as one
+    row without a word: the report names each such row and the first setting that
+    differs."""
+    records = [_record("oracle", k, True, 2) | {"config": {"episode": {"max_actions": m}}}
+               for k, m in ((0, 15), (1, 15), (2, 12))]  # fmt: skip
+    records += [_record("fusebot", k, True, 3) | {"config": {"episode": {"max_actions": 15}}}
+                for k in range(3)]  # fmt: skip
+    report = write_report(summarize(records), tmp_path, [], records=records).read_text()
+    assert "## Rows of several settings" in report
+    assert "`s` g oracle: episode.max_actions 15 and 12" in report
+    assert "g fusebot" not in report.split("## Rows of several settings")[1].split("##")[0]

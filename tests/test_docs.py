@@ -79,6 +79,27 @@ def test_the_policies_page_runs_its_own_policy_beside_ours():
                for line in lines if line)  # fmt: skip
 
 
+def test_the_world_page_lists_every_kind_of_the_catalog():
+    """docs/world.md's catalog table is the catalog's own (``python -m fusebot.sim.catalog``
+    prints it): every kind, its size, mass, RF material and role, none missing or stale."""
+    from fusebot.sim.catalog import CATALOG, catalog_table
+
+    page = (ROOT / "docs" / "world.md").read_text()
+    table = catalog_table()
+    assert table in page, "docs/world.md: paste `python -m fusebot.sim.catalog`'s table"
+    listed = re.findall(r"^\| `(\w+)` \|", table, re.MULTILINE)
+    assert listed == list(CATALOG)
+
+
+def test_the_adapters_page_gives_every_settings_range():
+    """docs/adapters.md's table of settings is the configuration's own
+    (``python -m fusebot.bench.config`` prints it): each number, its default and range."""
+    from fusebot.bench.config import ranges_table
+
+    assert ranges_table() in (ROOT / "docs" / "adapters.md").read_text(), (
+        "docs/adapters.md: paste `python -m fusebot.bench.config`'s table")  # fmt: skip
+
+
 #: The pages that quote results: each ratio, interval and success rate names its record.
 QUOTING = [ROOT / "README.md", ROOT / "docs" / "paper.md", ROOT / "docs" / "benchmark.md"]
 

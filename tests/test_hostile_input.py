@@ -156,6 +156,56 @@ def test_a_reader_that_closes_the_pipe_ends_the_command_quietly():
     assert run.returncode in (0, 141) and stderr == ""
 
 
+DATA = Path(__file__).parent / "data"
+
+
+@pytest.mark.parametrize("argv", [
+    ["scenarios"],
+    ["rf", "localize", "--reads", str(DATA / "reader_log_reads.csv"), "--poses",
+     str(DATA / "reader_log_poses.csv"), "--out", "{tmp}/tags.json"],
+])  # fmt: skip
+def test_every_command_whose_reader_leaves_stops_printing_not_writing(argv, tmp_path):
+    """``| head`` on a command whose table comes before its files: the output stops, the
+    files are written, the command ends with 141 and nothing on standard error (Rich's
+    console had ended it with 1, before ``rf localize`` wrote its --out)."""
+    import subprocess
+    import sys
+
+    command = [sys.executable, "-m", "fusebot.cli", *(a.format(tmp=tmp_path) for a in argv)]
+    with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          text=True) as run:  # fmt: skip
+        run.stdout.close()  # nothing of it will be read
+        stderr = run.stderr.read()
+    assert run.returncode == 141 and stderr == "", stderr
+    if "--out" in argv:
+        assert json.loads((tmp_path / "tags.json").read_text())["tags"]
+
+
+def test_a_demo_whose_reader_leaves_after_its_first_line_finishes_its_episode(tmp_path):
+    """``fusebot demo | head -1`` ended the episode with exit 1, nothing on standard error,
+    one picture and no episode.json: Rich's console exits on a closed pipe, before the
+    command's own handler (141) could run. Now the printing stops, not the episode."""
+    import subprocess
+    import sys
+
+    scenario = tmp_path / "small.toml"  # the target hidden: four grasps
+    scenario.write_text('workspace_size_m = [0.6, 0.6]\npiles = 1\ndistractors = 10\n'
+                        'tagged_distractors = 2\ntarget = "toy_block"\nseed = 2\n')
+    out = tmp_path / "demo"
+    command = [sys.executable, "-m", "fusebot.cli", "demo", "--scenario", str(scenario),
+               "--out", str(out)]  # fmt: skip
+    with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          text=True) as run:  # fmt: skip
+        first = run.stdout.readline()
+        run.stdout.close()  # as head -1 does
+        stderr = run.stderr.read()
+    assert first.startswith("step 1: ")
+    assert run.returncode == 141 and stderr == "", stderr
+    record = json.loads((out / "episode.json").read_text())
+    assert record["n_actions"] >= 2  # the episode went on past the first line
+    assert len(list(out.glob("step_*.png"))) == record["n_actions"]
+
+
 def test_a_voxel_grid_is_sized_before_it_is_made():
     from fusebot.geometry import VoxelGrid
     from fusebot.geometry.voxels import MAX_VOXELS
@@ -290,6 +340,7 @@ def test_a_report_over_any_records_is_written_or_refused_in_one_line(tmp_path_fa
 
 
 @pytest.mark.parametrize(("config", "field"), [
+    ("[episode.localizer]\ncoarse_step_m = 0.005", "[episode.localizer] coarse_step_m: "),
     ("[episode]\nmax_actions = 0", "episode: max_actions"),
     ("[episode]\nmax_actions = true", "episode.max_actions"),
     ("[episode]\nheightmap_cell_m = -0.004", "episode: heightmap_cell_m"),
@@ -338,3 +389,110 @@ def test_episode_counts_below_one_get_one_bound_and_a_volume_reads_as_numbers(ca
     with pytest.raises(ValueError) as err:
         SearchVolume((1.0, 1.0, 1.0), (0.0, 0.0, 0.0))
     assert "np.float64" not in str(err.value) and "(0.0, 0.0, 0.0)" in str(err.value)
+
+
+def test_an_existing_bag_folder_is_refused_in_a_sentence_that_ends(tmp_path, capsys):
+    """``record --out EXISTING``: the refusal ended "... writes a new directory: ", a colon
+    before nothing (an OSError without a file name)."""
+    (tmp_path / "bag").mkdir()
+    with pytest.raises(SystemExit) as stop:  # refused as the arguments are read
+        raise SystemExit(main(["record", "--out", str(tmp_path / "bag")]))
+    assert stop.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert one_line(err) and "exists" in err and not err.endswith(":"), err
+
+
+
+@pytest.mark.parametrize(("argv", "field"), [
+    (["validate", "{path}"], "scenario"),
+    (["demo", "--scenario", "{path}", "--out", "{out}"], "scenario"),
+    (["demo", "--config", "{path}", "--out", "{out}"], "config"),
+    (["bench", "--scenarios", "{path}", "--out", "{out}"], "scenario"),
+    (["rf", "localize", "--reads", "{path}", "--poses", "{path}"], "reads"),
+])  # fmt: skip
+def test_a_folder_or_a_binary_file_given_as_an_input_file_is_named_as_such(
+        argv, field, tmp_path, capsys):  # fmt: skip
+    """A folder was "no such file"; a binary file gave "'utf-8' codec can't decode byte
+    0x89 in position 0" without the file's name."""
+    folder, binary = tmp_path / "a_folder.toml", tmp_path / "picture.toml"
+    folder.mkdir()
+    binary.write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR")
+    for path, says in ((folder, "is a folder, not a file"), (binary, "is not a text file")):
+        args = [a.format(path=path, out=tmp_path / "out") for a in argv]
+        with pytest.raises(SystemExit) as stop:  # as the arguments are read, or later
+            raise SystemExit(main(args))
+        assert stop.value.code == 2, path
+        err = capsys.readouterr().err.strip()
+        assert one_line(err) and f"{field}: " in err and str(path) in err and says in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_search_volume_too_large_to_search_is_refused_naming_its_size_and_the_limit(capsys):
+    """``rf localize --volume -100 -100 -100 100 100 100`` ran into "out of memory (a
+    smaller problem, or more memory)", naming nothing: its hologram would have had
+    1.25e11 cells."""
+    argv = ["rf", "localize", "--reads", str(DATA / "reader_log_reads.csv"), "--poses",
+            str(DATA / "reader_log_poses.csv"), "--volume", "-100", "-100", "-100", "100", "100",
+            "100"]  # fmt: skip
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert one_line(err) and err.startswith("fusebot: error: --volume: "), err
+    assert "1.25e+11 cells" in err and "at most 1e+06" in err and "coarse_step_m" in err, err
+
+
+def test_memory_no_check_foresaw_is_named_with_the_command_that_asked_for_it(capsys, monkeypatch):
+    """What no check can foresee still names what asked for it: the command line, with
+    its files and settings, not a bare "out of memory"."""
+    import fusebot.cli
+
+    def exhausted(args):
+        raise MemoryError
+
+    monkeypatch.setattr(fusebot.cli, "cmd_validate", exhausted)
+    assert main(["validate", "mine.toml"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert one_line(err) and "out of memory" in err and "`fusebot validate mine.toml`" in err
+
+
+@pytest.mark.parametrize(("argv", "says"), [
+    (["rfid-bench", "--tags", "100000"], "argument --tags: must be in [1, 10000]"),
+    (["rf", "localize", "--reads", str(DATA / "reader_log_reads.csv"), "--poses",
+      str(DATA / "reader_log_poses.csv"), "--antenna-offset", "5", "0", "0"],
+     "argument --antenna-offset: must be in [-1, 1] m"),
+    (["bench", "--suite", "table1", "--workers", "100000"], "--workers: at most"),
+])  # fmt: skip
+def test_number_arguments_beyond_their_range_are_refused_with_it(argv, says, capsys, tmp_path):
+    """Taken before: 100,000 tags to localize (days), an antenna 5 m from the tool, 100,000
+    worker processes (ten of them started for table1's ten worlds)."""
+    with pytest.raises(SystemExit) as stop:
+        raise SystemExit(main([*argv, "--out", str(tmp_path / "out")]))
+    err = capsys.readouterr().err.strip()
+    assert stop.value.code == 2 and one_line(err) and says in err, err
+
+
+#: What a refusal must not wait for: the heaviest of the library's imports (2-4 s in all).
+HEAVY = ("mujoco", "matplotlib", "numba", "scipy.stats", "scipy.optimize", "rosbags")
+
+
+@pytest.mark.parametrize("argv", [
+    ["demo", "--scenario", "{bad}", "--out", "{tmp}/demo"], ["validate", "{bad}"],
+    ["scene", "--scenario", "{tmp}/nowhere.toml"], ["map", "--voxel", "0.0005"],
+    ["bench", "--suite", "table9"], ["bench", "--scenarios", "{bad}"],
+    ["record", "--out", "{tmp}"], ["demo", "--config", "{tmp}"],
+    ["rf", "localize", "--reads", "{tmp}/r.csv", "--poses", "{tmp}/p.csv"],
+])  # fmt: skip
+def test_a_refusal_comes_before_the_heavy_imports(argv, tmp_path):
+    """Every refusal cost 2-4 s of imports (MuJoCo, matplotlib, scipy's statistics) before
+    it said a word: a bad scenario, file or size is refused before them."""
+    import subprocess
+    import sys
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text("piles = 7\n")
+    args = [a.format(bad=bad, tmp=tmp_path) for a in argv]
+    probe = ("import sys\nfrom fusebot.cli import main\n"
+             f"try:\n    code = main({args!r})\nexcept SystemExit as stop:\n    code = stop.code\n"
+             f"print(code, [m for m in {HEAVY!r} if m in sys.modules])\n")  # fmt: skip
+    run = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         timeout=60, cwd=tmp_path)  # fmt: skip
+    assert run.stdout.split(maxsplit=1) == ["2", "[]\n"], (run.stdout, run.stderr)

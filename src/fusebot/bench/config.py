@@ -27,10 +27,10 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import tomllib
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pydantic import ConfigDict, ValidationError, create_model
 
@@ -40,13 +40,15 @@ from fusebot.search.episode import EpisodeConfig
 from fusebot.search.views import Perception
 from fusebot.sim.camera import DepthNoise
 from fusebot.sim.faults import Faults
-from fusebot.sim.generate import GeneratedWorld
 from fusebot.sim.motion import MotionModel
 from fusebot.sim.reader import DEFAULT_READER, READERS, ReaderModel
 from fusebot.sim.rf_channel import ChannelConfig
-from fusebot.sim.robot import SimRobot
-from fusebot.sim.scenario import Scenario
-from fusebot.validation import first_error
+from fusebot.validation import RANGE, first_error, read_toml
+
+if TYPE_CHECKING:  # the world is built where a robot is made: a file is checked without it
+    from fusebot.sim.generate import GeneratedWorld
+    from fusebot.sim.robot import SimRobot
+    from fusebot.sim.scenario import Scenario
 
 
 class ConfigError(ValueError):
@@ -89,6 +91,8 @@ class RunConfig:
     def sim_robot(self, scenario: Scenario, built: GeneratedWorld | None = None) -> SimRobot:
         """The simulated robot in ``scenario``'s world (a fork of ``built`` when given)
         with this run's reader, channel, depth noise, motion and faults."""
+        from fusebot.sim.robot import SimRobot
+
         return SimRobot(scenario, self.depth_noise, self.motion, channel=self.channel,
                         built=built, reader=self.reader_preset(), faults=self.faults)
 
@@ -116,6 +120,37 @@ SECTIONS = {"channel": ChannelConfig, "depth_noise": DepthNoise, "motion": Motio
 PERCEPTION = {"segmenter": DepthSegmenter, "grasps": AnalyticGrasps, "detector": ColorDetector}
 
 
+def section_settings(config: RunConfig | None = None) -> dict[str, object]:
+    """Every section a configuration file may have, by its name there ("episode.localizer"),
+    with its settings in ``config`` (default: the benchmark's; the reader's model is the
+    preset of its ``reader``)."""
+    c = config or RunConfig()
+    return {"reader_model": c.reader_preset(), **{name: getattr(c, name) for name in SECTIONS},
+            "episode": c.episode, "episode.localizer": c.episode.localizer,
+            **{f"perception.{name}": getattr(c, name) for name in PERCEPTION}}  # fmt: skip
+
+
+def ranges_table() -> str:
+    """Every number a configuration file may set, its default and its range (checked where
+    it is read: :func:`fusebot.validation.check_ranges`), as the Markdown table
+    ``docs/adapters.md`` shows."""
+    rows = ["| setting | default | range |", "|---|---|---|"]
+    for section, settings in section_settings().items():
+        for f in dataclasses.fields(settings):
+            bound = f.metadata.get(RANGE)
+            if bound is not None:
+                rows.append(f"| `[{section}] {f.name}` | {_shown(getattr(settings, f.name))} | "
+                            f"{bound.text()} |")  # fmt: skip
+    return "\n".join(rows)
+
+
+def _shown(value) -> str:
+    """A setting's value as the table shows it: numbers to 4 significant digits."""
+    if isinstance(value, tuple):
+        return "(" + ", ".join(_shown(v) for v in value[:3]) + (", ..." * (len(value) > 3)) + ")"
+    return "none" if value is None else f"{value:.4g}"
+
+
 def load_config(path: str | Path) -> RunConfig:
     """The run settings of the TOML file at ``path``.
 
@@ -123,27 +158,11 @@ def load_config(path: str | Path) -> RunConfig:
         ConfigError: a missing or malformed file, an unknown section or field, a wrong type,
             NaN or inf; one line naming it.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"config: no such file {str(path)!r}")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"{path}: not valid TOML ({err})") from None
-    return config_from_dict(data, str(path))
+    return config_from_dict(read_toml(path, "config", ConfigError), str(path))
 
 
 #: The top-level keys a run configuration may have.
 CONFIG_KEYS = frozenset({"reader", "reader_model", "episode", "perception", *SECTIONS})
-
-
-def is_config_file(path: str | Path) -> bool:
-    """Whether the file at ``path`` reads as a run configuration (a TOML file with one of
-    :data:`CONFIG_KEYS` at its top), not a scenario; False for anything else."""
-    try:
-        return bool(CONFIG_KEYS & set(tomllib.loads(Path(path).read_text())))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
-        return False
 
 
 def config_from_dict(data: dict, source: str = "config") -> RunConfig:
@@ -213,3 +232,7 @@ def _validated(cls, values: dict, where: str):
         return cls(**{name: getattr(checked, name) for name in fields})
     except (ValueError, TypeError) as err:
         raise ConfigError(f"{where}: {err}") from None
+
+
+if __name__ == "__main__":  # python -m fusebot.bench.config: the table docs/adapters.md shows
+    print(ranges_table())  # noqa: T201  (this module run as a script prints the table)

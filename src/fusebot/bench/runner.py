@@ -20,7 +20,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fusebot.bench.config import RunConfig
-from fusebot.bench.records import WORLD_PARTS, append_record, drop_partial_line, read_episodes
+from fusebot.bench.records import (
+    LABEL_MARK,
+    WORLD_PARTS,
+    append_record,
+    drop_partial_line,
+    first_difference,
+    read_episodes,
+    row_name,
+)
 from fusebot.sim.scenario import Scenario, ScenarioError
 
 #: Fields of a record that describe this run and machine, not the episode; they differ
@@ -43,14 +51,43 @@ class Job:
     scenario: Scenario
     policies: tuple[str, ...]
     config: RunConfig = field(default_factory=RunConfig)
+    label: str | None = None
 
     def key(self, policy: str) -> str:
         """The record's key; other settings than the benchmark's make another episode
         (``.../policy@label``, :meth:`RunConfig.label`: the reader's name when only it
-        differs)."""
+        differs), and so does a run's own ``label`` (``...#label``: a row of its own)."""
         label = self.config.label()
-        tail = f"@{label}" if label else ""
+        tail = (f"@{label}" if label else "") + (f"{LABEL_MARK}{self.label}" if self.label else "")
         return f"{self.suite}/seed{self.seed}/{self.group}/{self.index}/{policy}{tail}"
+
+
+def check_one_setting_per_row(jobs: list[Job], records: list[dict], where: str) -> None:
+    """Refuse ``jobs`` that would add episodes of other settings to a row of ``records``
+    (those of the folder ``where``): a row is a suite's group, a policy and a run's label,
+    and its episodes are pooled in the report, so they must share their settings.
+
+    Raises:
+        ValueError: one line naming the first setting that differs, its value here and
+            in the folder, and how to run the new settings as a row of their own.
+    """
+    settled = {}
+    for r in records:
+        if isinstance(r.get("config"), dict):
+            settled.setdefault((r["suite"], r["group"], r["policy"], r.get("label")), r["config"])
+    for job in jobs:
+        here = job.config.to_json()
+        for policy in job.policies:
+            there = settled.get((job.suite, job.group, policy, job.label))
+            difference = None if there is None else first_difference(here, there)
+            if difference is not None:
+                setting, mine, theirs = difference
+                row = row_name({"policy": policy, "label": job.label})
+                raise ValueError(
+                    f"settings: {where} holds {row} on {job.suite}/{job.group} run with other "
+                    f"settings ({setting}: {mine} here, {theirs} in {where}); resume it with "
+                    "the same --config and --reader, or give --label NAME to run these as a "
+                    "row of their own")  # fmt: skip
 
 
 def run_job(job: Job, run_id: str | None = None) -> list[dict]:
@@ -116,7 +153,7 @@ def _leaks(built) -> dict | None:
 def _head(job: Job, policy: str, run_id: str | None) -> dict:
     """What a record of ``policy`` on ``job`` says of its episode before it runs."""
     return {"key": job.key(policy), "run_id": run_id, "suite": job.suite, "seed": job.seed,
-            "group": job.group, "index": job.index, "policy": policy,
+            "group": job.group, "index": job.index, "policy": policy, "label": job.label,
             "reader": job.config.reader, "config": job.config.to_json(),
             "scenario": job.scenario.model_dump(mode="json")}  # fmt: skip
 

@@ -12,22 +12,29 @@ import os
 import sys
 
 from fusebot.cli.arguments import (
+    DEFAULT_SCENARIO,
+    MAX_TAGS,
     POLICY_NAMES,
     READER_NAMES,
     READER_UNIT_NAMES,
     RFID_SETTING_NAMES,
+    STDOUT_CLOSED,
     SUITE_NAMES,
     Parser,
     episode_arguments,
     finite_float,
+    input_file,
     names_in,
+    new_folder,
     non_negative_int,
+    number_in,
     one_line,
     one_of,
     output_file,
     output_folder,
     positive_float,
     positive_int,
+    row_label,
     settings_arguments,
 )
 from fusebot.cli.bench import cmd_bench, cmd_report, cmd_rfid_bench
@@ -53,7 +60,7 @@ def _parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_validate)
 
     s = sub.add_parser("scene", help="build a scenario and write pictures of the scan")
-    s.add_argument("--scenario", default="paper-2piles-20", help="bundled name or TOML file")
+    s.add_argument("--scenario", default=DEFAULT_SCENARIO, help="bundled name or TOML file")
     s.add_argument("--seed", type=non_negative_int, default=None,
                    help="override the seed (default: the scenario's own)")
     s.add_argument("--out", type=output_folder, default="out/scene", help="output folder")
@@ -68,7 +75,7 @@ def _parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_demo)
 
     s = sub.add_parser("map", help="scan a scenario and write its RF-Visual map (Fig. 3)")
-    s.add_argument("--scenario", default="paper-2piles-20", help="bundled name or TOML file")
+    s.add_argument("--scenario", default=DEFAULT_SCENARIO, help="bundled name or TOML file")
     s.add_argument("--seed", type=non_negative_int, default=None,
                    help="override the seed (default: the scenario's own)")
     s.add_argument("--voxel", type=positive_float, default=0.025, help="voxel size (m)")
@@ -85,7 +92,7 @@ def _parser() -> argparse.ArgumentParser:
     s = sub.add_parser("record", help="run one search episode, recording its sensor streams "
                        "as a ROS 2 bag (MCAP)")  # fmt: skip
     episode_arguments(s)
-    s.add_argument("--out", type=output_folder, required=True, metavar="DIR",
+    s.add_argument("--out", type=new_folder, required=True, metavar="DIR",
                    help="the new bag directory")
     s.set_defaults(func=cmd_record)
 
@@ -107,6 +114,10 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--backend", choices=("local", "ray"), default="local",
                    help="where episodes run: worker processes here, or a Ray cluster")
     settings_arguments(s)
+    s.add_argument("--label", type=row_label, default=None, metavar="NAME",
+                   help="run these settings as rows of their own, NAME beside each policy "
+                        "in every table (a folder refuses other settings in a row it "
+                        "holds)")  # fmt: skip
     s.add_argument("--out", type=output_folder, default=None,
                    help="output folder (default out/bench/SUITE)")
     s.set_defaults(func=cmd_bench)
@@ -117,7 +128,8 @@ def _parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_report)
 
     s = sub.add_parser("rfid-bench", help="RFID localization accuracy in random piles")
-    s.add_argument("--tags", type=positive_int, default=50, help="tags to localize at least")
+    s.add_argument("--tags", type=number_in(1, MAX_TAGS, integer=True), default=50,
+                   help="tags to localize at least")  # fmt: skip
     s.add_argument("--seed", type=non_negative_int, default=0, help="the piles' seed")
     s.add_argument("--out", type=output_folder, default="out/rfid-bench", help="output folder")
     s.add_argument("--settings", type=names_in(RFID_SETTING_NAMES, "settings"), default=None,
@@ -128,14 +140,16 @@ def _parser() -> argparse.ArgumentParser:
     rf = sub.add_parser("rf", help="RFID tools for real data").add_subparsers(
         dest="rf_command", required=True)  # fmt: skip
     s = rf.add_parser("localize", help="localize the tags of a reader log with the arm's poses")
-    s.add_argument("--reads", required=True, help="reads CSV (see fusebot.adapters.reader_log)")
-    s.add_argument("--poses", required=True, help="antenna pose CSV, on the reader's clock")
+    s.add_argument("--reads", type=input_file, required=True,
+                   help="reads CSV (see fusebot.adapters.reader_log)")
+    s.add_argument("--poses", type=input_file, required=True,
+                   help="antenna pose CSV, on the reader's clock")
     s.add_argument("--units", choices=sorted(READER_UNIT_NAMES), default="impinj",
                    help="the reader's units (default impinj: LLRP)")  # fmt: skip
     s.add_argument("--free-space", action="store_true", help="no table under the tags")
     s.add_argument("--clock-offset", type=finite_float, default=0.0,
                    help="seconds added to the reader's timestamps")  # fmt: skip
-    s.add_argument("--antenna-offset", type=finite_float, nargs=3, default=None,
+    s.add_argument("--antenna-offset", type=number_in(-1.0, 1.0, "m"), nargs=3, default=None,
                    metavar=("X", "Y", "Z"), help="antenna in the tool frame, m (tool poses)")
     s.add_argument("--volume", type=finite_float, nargs=6, default=None,
                    metavar=("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
@@ -168,8 +182,10 @@ def main(argv: list[str] | None = None) -> int:
                         format="%(levelname)s %(name)s: %(message)s")  # fmt: skip
     on_main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _raise_terminated) if on_main_thread else None
+    STDOUT_CLOSED.clear()
     try:
-        return args.func(args)
+        code = args.func(args)
+        return 141 if code == 0 and STDOUT_CLOSED.is_set() else code  # its files written
     except KeyboardInterrupt:
         print("fusebot: interrupted (Ctrl-C); what had finished is kept", file=sys.stderr)
         return 130
@@ -179,16 +195,20 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as err:  # ScenarioError and bad arguments found by the library
         print(f"fusebot: error: {one_line(str(err))}", file=sys.stderr)
         return 2
-    except MemoryError:  # a size no check foresaw: still one line
-        print("fusebot: error: out of memory (a smaller problem, or more memory)",
-              file=sys.stderr)  # fmt: skip
+    except MemoryError:  # a size no check foresaw: one line, naming what asked for it
+        given = " ".join(sys.argv[1:] if argv is None else argv)
+        print(f"fusebot: error: out of memory in `fusebot {one_line(given)}`: its scenario, "
+              "--config settings or sizes ask for more than this machine has (each setting's "
+              "limit: docs/reliability.md)", file=sys.stderr)  # fmt: skip
         return 2
-    except BrokenPipeError:  # `fusebot ... | head`: the reader left, nothing is wrong
+    except BrokenPipeError:  # `fusebot ... | head`: the reader left, nothing is wrong (a
+        # print's; the consoles go quiet instead and the command ends its work, above)
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no flush error at exit
         return 141  # what a shell reports for a pipe closed under a writer (128 + SIGPIPE)
-    except OSError as err:
-        where = err.filename or ""
-        print(f"fusebot: error: {one_line(f'{err.strerror or err}: {where}')}", file=sys.stderr)
+    except OSError as err:  # the file it names, when it names one
+        what = err.strerror or str(err)
+        what += f": {err.filename}" if err.filename else ""
+        print(f"fusebot: error: {one_line(what)}", file=sys.stderr)
         return 2
     finally:
         if on_main_thread:

@@ -10,7 +10,13 @@ import sys
 from datetime import UTC
 from pathlib import Path
 
-from fusebot.cli.arguments import MAX_EPISODES, make_console, one_line, run_config
+from fusebot.cli.arguments import (
+    MAX_EPISODES,
+    WORKERS_PER_CORE,
+    make_console,
+    one_line,
+    run_config,
+)
 
 
 def cmd_rfid_bench(args: argparse.Namespace) -> int:
@@ -70,33 +76,39 @@ def cmd_bench(args: argparse.Namespace) -> int:
     import time
     from datetime import datetime
 
-    from rich.progress import MofNCompleteColumn, Progress, TimeRemainingColumn
-
-    from fusebot.bench.policies import parse_policies
-    from fusebot.bench.provenance import provenance
-    from fusebot.bench.records import append_record, read_episodes
-    from fusebot.bench.runner import Job, run_jobs
     from fusebot.bench.suites import get_suite, scenario_files_suite
-    from fusebot.bench.summary import several_groups, summarize
     from fusebot.validation import parse_names
 
     if (args.suite is None) == (args.scenarios is None):
         raise ValueError("bench: give --suite or --scenarios, one of them")
     suite = (get_suite(args.suite) if args.suite is not None
              else scenario_files_suite(args.scenarios))  # fmt: skip
-    policies = parse_policies(args.policies) if args.policies else list(suite.policies)
     groups = parse_names(args.groups, "groups", suite.groups) if args.groups else suite.groups
     out = Path(args.out or f"out/bench/{suite.name}")
     if args.episodes > MAX_EPISODES:
         raise ValueError(f"--episodes: at most {MAX_EPISODES} per group, got {args.episodes} "
                          "(a run resumes: add episodes later with a larger count)")  # fmt: skip
+    most = WORKERS_PER_CORE * (os.cpu_count() or 1)
+    if args.backend == "local" and args.workers > most:
+        raise ValueError(f"--workers: at most {most} here ({WORKERS_PER_CORE} per core; each "
+                         f"holds a world, more only queue), got {args.workers}; a Ray cluster "
+                         "takes more (--backend ray)")  # fmt: skip
     drawn = [(g, k, sc) for g, k, sc in suite.scenarios(args.episodes, args.seed) if g in groups]
     workspaces = {tuple(sc.workspace_size_m): sc.workspace for *_, sc in drawn}
     config = run_config(args, *workspaces.values())
+    from fusebot.bench.policies import parse_policies  # the inputs are good: the library
+    from fusebot.bench.provenance import provenance
+    from fusebot.bench.records import append_record, read_episodes
+    from fusebot.bench.runner import Job, check_one_setting_per_row, run_jobs
+    from fusebot.bench.summary import several_groups, summarize
+
+    policies = parse_policies(args.policies) if args.policies else list(suite.policies)
     jobs = [Job(suite.name, args.seed, group, k, scenario, tuple(policies),
-                suite.configure(group, config)) for group, k, scenario in drawn]  # fmt: skip
+                suite.configure(group, config), args.label)
+            for group, k, scenario in drawn]  # fmt: skip
     episodes = out / "episodes.jsonl"
     records, rejected = read_episodes(episodes)
+    check_one_setting_per_row(jobs, records, str(out))
     _say_rejected(episodes, rejected)
     already = {r["key"] for r in records}
     todo = sum(j.key(p) not in already for j in jobs for p in j.policies)
@@ -105,11 +117,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
     run = provenance(config) | {
         "command": "fusebot " + " ".join(sys.argv[1:]), "started": started,
         "machine": f"{machine}, {args.workers} worker(s), {args.backend}",
-        "episodes_to_run": todo}  # fmt: skip
+        "label": args.label, "episodes_to_run": todo}  # fmt: skip
     out.mkdir(parents=True, exist_ok=True)
     append_record(out / "runs.jsonl", run)  # before the first episode: what ran, from what
-    columns = (*Progress.get_default_columns()[:2], MofNCompleteColumn(), TimeRemainingColumn())
-    with Progress(*columns) as progress:
+    with episode_progress(make_console()) as progress:
         task = progress.add_task(f"{suite.name} episodes", total=todo)
         records = run_jobs(jobs, episodes, args.workers, args.backend,
                            on_done=lambda r: progress.advance(task, len(r)),
@@ -129,6 +140,25 @@ def cmd_bench(args: argparse.Namespace) -> int:
                   f"p10/p50/p90 {actions}")  # fmt: skip
     print(f"wrote {episodes}, {out / 'summary.json'} and {report}")
     return 0
+
+
+def episode_progress(console):
+    """The bench's progress bar on ``console`` (a Rich console): the episodes done of
+    those to run, and the time left at the pace so far (Rich's own estimate needs two
+    updates within 30 s, so at a minute an episode it never said)."""
+    from rich.progress import MofNCompleteColumn, Progress, ProgressColumn
+    from rich.text import Text
+
+    class TimeLeft(ProgressColumn):
+        def render(self, task) -> Text:
+            if not task.completed or not task.elapsed or task.remaining is None:
+                return Text("-:--:--", style="progress.remaining")
+            minutes, seconds = divmod(round(task.elapsed / task.completed * task.remaining), 60)
+            hours, minutes = divmod(minutes, 60)
+            return Text(f"{hours}:{minutes:02d}:{seconds:02d}", style="progress.remaining")
+
+    return Progress(*Progress.get_default_columns()[:2], MofNCompleteColumn(), TimeLeft(),
+                    console=console)  # fmt: skip
 
 
 def cmd_report(args: argparse.Namespace) -> int:

@@ -6,9 +6,17 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import re
 from pathlib import Path
 
-from fusebot.cli.arguments import check_voxel, make_console, run_config
+from fusebot.cli.arguments import (
+    DEFAULT_SCENARIO,
+    check_search_sizes,
+    checked_config,
+    is_config_file,
+    make_console,
+    run_config,
+)
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
@@ -23,13 +31,18 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from fusebot.bench.config import is_config_file, load_config
+    """Check a scenario or a configuration as the commands do, sizes included: a scenario
+    with the benchmark's settings, a configuration on the default scenario's workspace
+    (what ``demo --config FILE`` searches)."""
     from fusebot.sim.scenario import load_scenario
 
     if is_config_file(args.file):
-        print(json.dumps(load_config(args.file).to_json(), indent=2))
+        config = checked_config(args.file, load_scenario(DEFAULT_SCENARIO).workspace)
+        print(json.dumps(config.to_json(), indent=2))
     else:
-        print(json.dumps(load_scenario(args.file).model_dump(mode="json"), indent=2))
+        scenario = load_scenario(args.file)
+        checked_config(None, scenario.workspace)
+        print(json.dumps(scenario.model_dump(mode="json"), indent=2))
     return 0
 
 
@@ -37,18 +50,20 @@ def cmd_scene(args: argparse.Namespace) -> int:
     import time
 
     import numpy as np
-    from rich.table import Table
+
+    from fusebot.sim.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario, seed=args.seed)
+    from rich.table import Table  # the scenario is good: the library
 
     from fusebot.bench.leak_reading import hidden_items_picture
     from fusebot.geometry import square_scan_poses
     from fusebot.sim.camera import DepthNoise
     from fusebot.sim.generate import generate_world
-    from fusebot.sim.scenario import load_scenario
     from fusebot.sim.truth import covering_objects, oracle_actions
     from fusebot.viz import label_image, save_contact_sheet
 
     console = make_console()
-    scenario = load_scenario(args.scenario, seed=args.seed)
     t0 = time.perf_counter()
     with console.status(f"building {scenario.name} (seed {scenario.seed}): drop, settle, verify"):
         gen = generate_world(scenario, noise=DepthNoise(enabled=not args.no_noise))
@@ -114,22 +129,25 @@ def cmd_scene(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from fusebot.bench.episode import run_sim_episode
-    from fusebot.bench.policies import parse_policies
     from fusebot.sim.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario, seed=args.seed, targets=args.targets)
+    config = run_config(args, scenario.workspace)
+    from fusebot.bench.episode import run_sim_episode  # the inputs are good: the library
+    from fusebot.bench.policies import parse_policies
     from fusebot.viz import save_step_figure
 
     console = make_console()
-    scenario = load_scenario(args.scenario, seed=args.seed, targets=args.targets)
     (policy,) = parse_policies(args.policy)
-    config = run_config(args, scenario.workspace)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    _clear_earlier_demo(out)
     truth: dict = {}
 
     def remember_truth(robot):
         world = robot.generated.world  # every target's true position, for the pictures
         truth["xy"] = world.positions_m()[[o.index for o in world.objects if o.is_target], :2]
+        truth["robot"] = robot  # what each grasp lifted
 
     recorder = _recorder(args.rrd)
 
@@ -137,13 +155,17 @@ def cmd_demo(args: argparse.Namespace) -> int:
         kind = "the target" if choice.mask == -1 else f"mask {choice.mask}"
         console.print(f"step {index + 1}: grasp {kind}, score {choice.score:.4f}, "
                       f"quality {choice.grasp_quality:.2f}")  # fmt: skip
-        save_step_figure(index, view, choice, out / f"step_{index + 1:02d}.png", truth.get("xy"))
+        save_step_figure(index, view, choice, out / STEP_PICTURE.format(index + 1),
+                         truth.get("xy"))  # fmt: skip
         if recorder is not None:
             _record_mapping(recorder, mapping)
 
+    def after_grasp():
+        console.print(f"        {_lifted(truth['robot'])}")
+
     with contextlib.ExitStack() as stack:
         def searched(robot):
-            robot = _rigged(args.rig, stack, robot)
+            robot = _saying_grasps(_rigged(args.rig, stack, robot), after_grasp)
             return robot if recorder is None else _recording_robot(robot, recorder)
 
         with console.status(f"{scenario.name} seed {scenario.seed}: build, scan, map, search"):
@@ -164,26 +186,29 @@ def cmd_map(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from fusebot.mapping import candidate_areas
+    from fusebot.sim.scenario import load_scenario
+
+    scenario = None if args.bag is not None else load_scenario(args.scenario, seed=args.seed)
+    if scenario is not None:  # the map's size first, then the settings' (before the build)
+        check_search_sizes(scenario.workspace, args.voxel, "--voxel")
+    config = run_config(args)
+    if scenario is not None:
+        check_search_sizes(scenario.workspace, args.voxel, "--voxel", config.episode.localizer)
+    from fusebot.mapping import candidate_areas  # the inputs are good: the library
     from fusebot.search import map_scan, run_scan
     from fusebot.viz import save_map_figure
 
     console = make_console()
-    config = run_config(args)
     recorder = _recorder(args.rrd)
     with contextlib.ExitStack() as stack:
-        if args.bag is not None:  # a recording, real or simulated: no ground truth
+        if scenario is None:  # a recording, real or simulated: no ground truth
             from fusebot.adapters.rosbag import BagRobot
 
             robot = BagRobot(args.bag)
-            check_voxel(robot.workspace, args.voxel, "--voxel")
+            check_search_sizes(robot.workspace, args.voxel, "--voxel", config.episode.localizer)
             target, database, truth = robot.target, robot.database, None
             source = f"the bag {args.bag}"
         else:
-            from fusebot.sim.scenario import load_scenario
-
-            scenario = load_scenario(args.scenario, seed=args.seed)
-            check_voxel(scenario.workspace, args.voxel, "--voxel")  # before the build
             with console.status(f"building {scenario.name} (seed {scenario.seed})"):
                 robot = stack.enter_context(config.sim_robot(scenario))
             target, database = robot.target_description(), robot.tag_database()
@@ -222,17 +247,18 @@ def cmd_map(args: argparse.Namespace) -> int:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
-    from fusebot.adapters.rosbag import BagRecordingRobot, BagWriter
-    from fusebot.bench.episode import run_sim_episode
-    from fusebot.bench.policies import parse_policies
     from fusebot.sim.scenario import load_scenario
 
-    console = make_console()
     scenario = load_scenario(args.scenario, seed=args.seed, targets=args.targets)
     if len(scenario.order()) > 1:
         raise ValueError("targets: a bag records one target's search; give one target")
-    (policy,) = parse_policies(args.policy)
     config = run_config(args, scenario.workspace)
+    from fusebot.adapters.rosbag import BagRecordingRobot, BagWriter  # the inputs are good
+    from fusebot.bench.episode import run_sim_episode
+    from fusebot.bench.policies import parse_policies
+
+    console = make_console()
+    (policy,) = parse_policies(args.policy)
     with BagWriter(args.out) as writer, contextlib.ExitStack() as stack:
         def recording(robot):
             return BagRecordingRobot(_rigged(args.rig, stack, robot), writer,
@@ -254,6 +280,43 @@ def _verdict(result) -> str:
     if wanted == 1:
         return f"failed: {result.failure_reason}"
     return f"retrieved {found} of {wanted} targets; failed: {result.failure_reason}"
+
+
+#: The demo's picture of step k (from 1), and the names it may have given one: in an
+#: --out folder used before, those and its episode.json are an earlier run's.
+STEP_PICTURE = "step_{:02d}.png"
+STEP_PICTURES = re.compile(r"step_\d{2,}\.png")
+
+
+def _clear_earlier_demo(out: Path) -> None:
+    """Remove what an earlier demo wrote into ``out`` (its episode.json and step pictures,
+    nothing else), so the folder holds one run's."""
+    for path in out.iterdir():
+        if path.is_file() and (path.name == "episode.json" or STEP_PICTURES.fullmatch(path.name)):
+            path.unlink()
+
+
+def _lifted(robot) -> str:
+    """What the world's ``robot`` (a :class:`~fusebot.sim.robot.SimRobot`) lifted with its
+    last grasp, in words: its items' kinds (a target's said so), or that it came up empty."""
+    world = robot.generated.world
+    lifted = [world.objects[i] for i in robot.outcomes[-1].lifted]
+    if not lifted:
+        return "came up empty"
+    return "lifted " + ", ".join(o.kind.name + " (a target)" * o.is_target for o in lifted)
+
+
+def _saying_grasps(robot, said):
+    """``robot`` (a :class:`~fusebot.robot.Robot`), calling ``said()`` after each grasp."""
+    from fusebot.robot import RobotWrapper
+
+    class Saying(RobotWrapper):
+        def grasp(self, command):
+            feedback = super().grasp(command)
+            said()
+            return feedback
+
+    return Saying(robot)
 
 
 def _rigged(rig: str, stack: contextlib.ExitStack, robot):

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage, signal
+from scipy import ndimage
 
 from fusebot.geometry import VoxelGrid
 from fusebot.mapping.kernels import rf_kernel, target_kernel
@@ -85,6 +85,8 @@ def occupancy_distribution(
         raise ValueError(f"visual: expected shape {grid.shape}, got {C.shape}")
     if not np.all(np.isfinite(C)):
         raise ValueError("visual: contains NaN or inf")
+    from scipy.signal import fftconvolve  # here: it loads scipy.stats (0.5 s) with it
+
     k = target_kernel(grid.voxel_size_m, np.asarray(target.dims_m))
     unexplained = None
     F = np.zeros_like(C) if filled is None else np.asarray(filled, dtype=np.float32)
@@ -92,13 +94,13 @@ def occupancy_distribution(
         raise ValueError(f"filled: expected shape {C.shape} with values in [0, 1]")
     R = -C * F  # the untagged target's: where the tagged items may be, it is not
     unexplained_space = C + R  # C (1 - F)
-    spread_unexplained = signal.fftconvolve(unexplained_space, k, mode="same")
+    spread_unexplained = fftconvolve(unexplained_space, k, mode="same")
     room = float(np.clip(spread_unexplained.max(), 0.0, 1.0))  # k sums to 1
     if target_tag_m is not None:
         R = -rf_kernel(grid, np.asarray(target_tag_m), np.asarray(target.dims_m),
                        target_tag_covariance_m2)  # fmt: skip
         fused = R
-        spread = signal.fftconvolve(fused, k, mode="same")
+        spread = fftconvolve(fused, k, mode="same")
         unseen = spread * (C > 0)
         spread = unseen if unseen.max() > 1e-6 * max(float(spread.max()), 1e-30) else spread
         probability = _normalized(spread)
@@ -106,7 +108,7 @@ def occupancy_distribution(
         fused = unexplained_space
         probability = _normalized(spread_unexplained * (C > 0))
         if F.any():
-            unexplained = _normalized(signal.fftconvolve(C, k, mode="same") * (C > 0))
+            unexplained = _normalized(fftconvolve(C, k, mode="same") * (C > 0))
             if keep_pile_shares:
                 probability = pile_shares_kept(probability, unexplained)
     return OccupancyMap(grid, C, R.astype(np.float32), fused.astype(np.float32), probability,

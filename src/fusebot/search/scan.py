@@ -11,8 +11,9 @@ from fusebot.geometry import (
     SCAN_HEIGHT_M,
     VoxelGrid,
     Workspace,
-    pose_look_down,
+    scan_view_poses,
     square_scan_poses,
+    workspace_grid,
 )
 from fusebot.mapping import (
     AMBIGUOUS_WEIGHT,
@@ -46,8 +47,6 @@ class Scan:
     reads: RFIDReads
 
 
-#: Height of the first, central view above the table, meters.
-OVERVIEW_HEIGHT_M = 0.75
 #: Inset from the workspace edges of the RF-only loop that ends the scan, meters.
 RF_LOOP_INSET_M = 0.0
 
@@ -55,8 +54,9 @@ RF_LOOP_INSET_M = 0.0
 def run_scan(robot: Robot, height_m: float = SCAN_HEIGHT_M, rf_loop: bool = True) -> Scan:
     """Look down from above the workspace center, then move the wrist around the square path,
     capturing an RGB-D frame at each stop; the reader runs all along (paper Sec. IV-A). The
-    first view, from :data:`OVERVIEW_HEIGHT_M`, covers the middle of the workspace near its
-    top, which the square's own views miss.
+    first view, from :data:`~fusebot.geometry.OVERVIEW_HEIGHT_M`, covers the middle of the
+    workspace near its top, which the square's own views miss
+    (:func:`~fusebot.geometry.scan_view_poses`).
 
     With ``rf_loop`` the wrist then goes once around the workspace's edges
     (:data:`RF_LOOP_INSET_M`) at the same height, reading RF only, before it returns to the
@@ -66,7 +66,7 @@ def run_scan(robot: Robot, height_m: float = SCAN_HEIGHT_M, rf_loop: bool = True
     does not use RF skips it.
     """
     ws = robot.workspace
-    poses = [overview_pose(ws), *square_scan_poses(ws, height_m=height_m)]
+    poses = scan_view_poses(ws, height_m)
     robot.read_rfid()  # discard reads from before the scan
     frames = []
     for T in poses:
@@ -78,21 +78,6 @@ def run_scan(robot: Robot, height_m: float = SCAN_HEIGHT_M, rf_loop: bool = True
             robot.move_camera(T)
     robot.move_camera(poses[1])
     return Scan(tuple(frames), robot.read_rfid())
-
-
-def overview_pose(workspace: Workspace) -> np.ndarray:
-    """(4, 4) ``T_world_cam`` of the view from :data:`OVERVIEW_HEIGHT_M` above the
-    workspace's center, looking down."""
-    return pose_look_down(workspace.center_m + [0.0, 0.0, OVERVIEW_HEIGHT_M])
-
-
-def workspace_grid(workspace: Workspace, voxel_size_m: float = 0.025) -> VoxelGrid:
-    """Voxels over the workspace from the table (z = 0) to its height."""
-    return VoxelGrid.covering(
-        (workspace.x_min_m, workspace.y_min_m, 0.0),
-        (workspace.x_max_m, workspace.y_max_m, workspace.height_m),
-        voxel_size_m,
-    )
 
 
 def grid_volume(grid: VoxelGrid) -> SearchVolume:

@@ -16,9 +16,9 @@ from typing import Annotated
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from fusebot.geometry import Workspace
+from fusebot.geometry import SCAN_HEIGHT_M, D415_640x480, Workspace, largest_scanned_m
 from fusebot.sim.catalog import CATALOG
-from fusebot.validation import first_error
+from fusebot.validation import first_error, read_toml
 
 #: A pile of n objects is spawned in a disc of area sum(footprints) / PILE_LAYERS: about
 #: how many layers deep the settled pile ends up.
@@ -51,6 +51,10 @@ _MEAN_FOOTPRINT_M2 = float(np.mean([k.footprint_area_m2 for k in CATALOG.values(
 #: The most targets one order may hold: each is told from the others by its color
 #: (:data:`fusebot.sim.catalog.TARGET_COLORS`).
 MAX_TARGETS = 3
+#: The largest workspace (x, y), meters, whose table the scan's views see whole with the
+#: world's camera (:func:`~fusebot.geometry.largest_scanned_m`): beyond it the views leave
+#: unseen gaps, where piles are searched blind.
+SCANNED_SIZE_M = largest_scanned_m(D415_640x480)
 
 
 class TargetSpec(BaseModel):
@@ -135,6 +139,13 @@ class Scenario(BaseModel):
                 f"{sum(widths):.2f} x {max(widths):.2f} m, more than {sx:.2f} x {sy:.2f} m; "
                 "enlarge workspace_size_m or lower distractors"
             )
+        (mx, my) = SCANNED_SIZE_M
+        if sx > mx + 1e-9 or sy > my + 1e-9:
+            raise ValueError(
+                f"workspace_size_m: the scan covers at most {mx:.2f} x {my:.2f} m (x by y: its "
+                f"views from {SCAN_HEIGHT_M} m leave gaps in a larger table), got {sx:.3g} x "
+                f"{sy:.3g} m"
+            )
         return self
 
     def order(self) -> list[TargetSpec]:
@@ -183,19 +194,13 @@ def load_scenario(name_or_path: str | Path, seed: int | None = None,
     and ``targets`` (a list of :class:`TargetSpec` fields) its target or targets."""
     path = Path(name_or_path)
     if path.suffix == ".toml" or path.exists():
-        if not path.is_file():
-            raise ScenarioError(f"scenario: no such file {str(path)!r}")
-        text, source = path.read_text(), str(path)
+        data, source = read_toml(path, "scenario", ScenarioError), str(path)
     elif str(name_or_path) in bundled_scenario_names():
         res = resources.files("fusebot.sim") / "scenarios" / f"{name_or_path}.toml"
-        text, source = res.read_text(), str(name_or_path)
+        data, source = tomllib.loads(res.read_text()), str(name_or_path)
     else:
         names = ", ".join(bundled_scenario_names())
         raise ScenarioError(f"scenario: {str(name_or_path)!r} is neither a file nor one of {names}")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(f"{source}: not valid TOML ({err})") from None
     if seed is not None:
         data["seed"] = seed
     if targets is not None:
