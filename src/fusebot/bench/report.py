@@ -15,7 +15,7 @@ from fusebot.bench.policy_labels import (
     table1_label,
 )
 from fusebot.bench.records import WALL_PARTS, mixed_rows, split_row
-from fusebot.bench.report_figures import plot_groups, plot_paired, plot_table1
+from fusebot.bench.report_figures import plot_groups, plot_paired, plot_search_room, plot_table1
 from fusebot.bench.report_leaks import leaks_section
 from fusebot.bench.report_orders import ORDERS_SUITE, orders_section, ratio_text
 from fusebot.bench.suites import SUITES
@@ -33,6 +33,7 @@ from fusebot.sim.catalog import UNBURIABLE_KINDS
 PAPER_TABLE2_S = {"FuseBot (Untagged)": (40, 62, 132), "X-Ray": (50, 142, 237)}
 PAPER_TABLE3 = {"fusebot": (2, 2.5, 4), "naive": (2.1, 4, 6.9)}
 TABLE1_FIGURE = "table1.png"
+SEARCH_ROOM_FIGURE = "search_room.png"
 FIGURES = {"complexity": "fig6a_complexity.png", "num-tags": "fig6b_num_tags.png",
            "tag-distance": "fig6c_tag_distance.png"}  # fmt: skip
 
@@ -175,7 +176,7 @@ def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str]
                                   by_policy[policy], None))  # fmt: skip
         lines.append("")
     lines += orders_section(summary, list(records), out)
-    lines += _rf_section(summary)
+    lines += _rf_section(summary, out)
     lines += leaks_section(list(records))
     lines += _wall_time_section(summary, merge_runs(runs))
     path = out / "report.md"
@@ -214,10 +215,11 @@ ROOM_PAIRS = tuple((p, "fusebot-informed") for p in
                     "fusebot-rf-ceiling", "expected-payoff-no-rf", "expected-payoff"))  # fmt: skip
 
 
-def _rf_section(summary: dict) -> list[str]:
+def _rf_section(summary: dict, out: Path) -> list[str]:
     """What RF contributes: every RF row against its policy with RF off on the same worlds,
     and, in a paired suite, each group's policies against themselves in its first group
-    (num-tags: against no tag at all, on the same piles)."""
+    (num-tags: against no tag at all, on the same piles); the search room's picture
+    (``out/search_room.png``) where an informed row ran."""
     head = ("| suite | group | policy | success | mean actions (successes) | ÷ comparison "
             "[95 % CI] (both solved); only this / only comparison, McNemar p |",
             "|---|---|---|---|---|---|")  # fmt: skip
@@ -247,9 +249,14 @@ def _rf_section(summary: dict) -> list[str]:
              "the targets' true voxels (the fewest actions any map can lead it to): what a "
              "better map can still save; each row ÷ informed says how much of it is left. A "
              "paired suite searches one world per index in every group (the tags only "
-             "differ), so each group is also compared with its first.", "",
-             *head, *rows, *across]  # fmt: skip
-    return [*lines, ""]
+             "differ), so each group is also compared with its first.", ""]  # fmt: skip
+    cells = {(suite if group == "all" else f"{suite}/{group}"): summary[suite][group]
+             for suite, group in _suite_groups(summary)}  # fmt: skip
+    room = [row for row, _ in ROOM_PAIRS]
+    if plot_search_room(cells, room, ROOM_PAIRS[0][1], out / SEARCH_ROOM_FIGURE):
+        lines += [f"![the search room: each row ÷ informed, per suite]({SEARCH_ROOM_FIGURE})",
+                  ""]  # fmt: skip
+    return [*lines, *head, *rows, *across, ""]
 
 
 def _rf_row(suite: str, group: str, label: str, stats: dict, pair: dict | None) -> str:

@@ -15,6 +15,7 @@ PAPER_FIG6_MEDIANS = {
 }
 COLORS = {"fusebot": "tab:green", "expected-payoff": "tab:red", "fusebot-no-rf": "tab:olive",
           "fusebot-paper-rf": "tab:brown", "fusebot-rf-ceiling": "lime",
+          "fusebot-pile-shares": "darkgreen", "fusebot-informed": "gold",
           "expected-payoff-no-rf": "salmon",
           "xray": "tab:blue", "xray-learned": "navy", "xray-gq": "tab:cyan",
           "naive": "tab:orange", "largest": "tab:purple",
@@ -98,6 +99,48 @@ def plot_paired(by_group: dict, suite: str, path: Path) -> bool:
     ax.set_ylabel(f"actions ÷ the same worlds at {SUITES[suite].groups[0]}")
     ax.set_title(f"{suite}, paired: each policy against itself in the first group "
                  "(both solved; 95 % bootstrap)", fontsize=9)  # fmt: skip
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1))
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return True
+
+
+def plot_search_room(cells: dict[str, dict], rows: list[str], reference: str,
+                     path: Path) -> bool:  # fmt: skip
+    """Each of ``rows`` against ``reference`` (the informed row) on the worlds both solved,
+    per cell of ``cells`` ({"suite" or "suite/group": {policy: statistics}}): total actions
+    over the reference's with the bootstrap 95 % interval; RF off's is the search room.
+    Returns whether there was anything to draw."""
+    shown = [(name, row) for name in cells for row in rows
+             if cells[name].get(row, {}).get("paired", {}).get(reference, {}).get("actions_ratio")]
+    if not shown:
+        return False
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = [n for n in cells if any(n == m for m, _ in shown)]
+    drawn = [r for r in rows if any(r == q for _, q in shown)]
+    width = 0.8 / len(drawn)
+    fig, ax = plt.subplots(figsize=(8.4, 3.6))
+    for k, row in enumerate(drawn):
+        for i, name in enumerate(names):
+            pair = cells[name].get(row, {}).get("paired", {}).get(reference)
+            if not pair or pair["actions_ratio"] is None:
+                continue
+            lo, hi = pair["actions_ratio_ci95"]
+            ax.errorbar(i + (k - (len(drawn) - 1) / 2) * width, pair["actions_ratio"],
+                        yerr=[[pair["actions_ratio"] - lo], [hi - pair["actions_ratio"]]],
+                        fmt="o", capsize=3, color=_color(row),
+                        label=policy_label(row) if i == names.index(
+                            next(n for n, q in shown if q == row)) else None)  # fmt: skip
+    ax.axhline(1.0, color="k", lw=0.8)
+    _name_ticks(ax, names, slant=len(names) > 4)
+    ax.set_ylabel(f"actions ÷ {reference}")
+    ax.set_title("the search room: each row against the targets' true voxels\n(world for "
+                 "world, both solved; 95 % bootstrap)", fontsize=9)  # fmt: skip
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1))
     fig.tight_layout()
     fig.savefig(path, dpi=120)
