@@ -36,6 +36,7 @@ POLICIES: dict[str, Callable[[SimRobot], Policy]] = {
     "fusebot-no-rf": lambda robot: FuseBotPolicy(name="fusebot-no-rf", uses_rf=False),
     "fusebot-paper-rf": lambda robot: FuseBotPolicy(name="fusebot-paper-rf",
                                                     tag_bodies=PaperKernels()),
+    "fusebot-rf-loop": lambda robot: FuseBotPolicy(name="fusebot-rf-loop", rf_loop=True),
     "fusebot-pile-shares": lambda robot: FuseBotPolicy(
         name="fusebot-pile-shares", tag_bodies=TagBodyKernels(keep_pile_shares=True)),
     "fusebot-rf-ceiling": lambda robot: FuseBotPolicy(

@@ -13,6 +13,7 @@ POLICY_LABELS = {"fusebot": "FuseBot", "expected-payoff": "Expected payoff (beyo
                  "fusebot-no-rf": "FuseBot, RF off",
                  "fusebot-paper-rf": "FuseBot, paper's RF kernel",
                  "fusebot-pile-shares": "FuseBot, RF kept within each pile",
+                 "fusebot-rf-loop": "FuseBot, scan with an RF-only loop",
                  "fusebot-rf-ceiling": "FuseBot, negative-RF ceiling",
                  "fusebot-informed": "FuseBot, informed (the targets' true voxels)",
                  "expected-payoff-no-rf": "Expected payoff, RF off",

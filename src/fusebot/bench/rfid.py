@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from fusebot.bench.provenance import provenance
-from fusebot.geometry import SCAN_HEIGHT_M, pose_look_down, square_scan_poses
+from fusebot.geometry import SCAN_HEIGHT_M, SCAN_INSET_M, pose_look_down, square_scan_poses
 from fusebot.rf import EFFECTIVE_INDEX, LocalizerConfig, Quality, SearchVolume, localize_tags
 from fusebot.robot import RFIDReads
 from fusebot.search import run_scan
@@ -75,8 +75,10 @@ SETTINGS: dict[str, tuple[str, str, dict, dict]] = {
                            {"item_scatter_m": 0.003, "metal_scatter_m": 0.03,
                             "tag_orientation_phase_rad": 0.5}, {}),
     "etsi-line": ("the line read by the ETSI reader: 4 channels", "etsi", {}, {}),
-    "fcc-square-only": ("the default world read along the camera's square only, without the "
-                        "RF loop around the workspace's edges (a shorter scan)", "fcc", {}, {}),
+    "fcc-rf-loop": ("the default world, the scan ending with an RF-only loop around the "
+                    "workspace's edges (about 18 s more motion)", "fcc", {}, {}),
+    "fcc-edge-square": ("the default world, the camera's square 5 cm in from the edges, not "
+                        "15: a wider aperture on the camera's own path", "fcc", {}, {}),
 }  # fmt: skip
 
 
@@ -100,8 +102,10 @@ LINE_SCANS: dict[str, LinePass] = {
     "fcc-line-short": LinePass(length_m=0.3), "fcc-line-multipath": LinePass(),
     "etsi-line": LinePass(),
 }  # fmt: skip
-#: The settings whose scan leaves out the RF loop (``run_scan(rf_loop=False)``).
-NO_RF_LOOP_SETTINGS = frozenset({"fcc-square-only"})
+#: The settings whose scan ends with the RF-only loop (``run_scan(rf_loop=True)``), and
+#: those whose camera square lies another distance in from the edges, meters.
+RF_LOOP_SETTINGS = frozenset({"fcc-rf-loop"})
+SCAN_INSETS = {"fcc-edge-square": 0.05}
 #: The localizers compared on the same reads: name -> effective index of the overburden
 #: (None: free space, the pile ignored).
 LOCALIZERS: dict[str, float | None] = {"overburden": EFFECTIVE_INDEX, "free_space": None}
@@ -125,20 +129,20 @@ def setting(name: str) -> tuple[ChannelConfig, ReaderModel]:
 def localization_rows(
     robot: SimRobot, channel: ChannelConfig, seed: int, label: dict,
     localizers: dict[str, float | None], reader: ReaderModel | None = None,
-    line: LinePass | None = None, rf_loop: bool = True,
+    line: LinePass | None = None, rf_loop: bool = False, inset_m: float = SCAN_INSET_M,
 ) -> list[dict]:  # fmt: skip
     """Run the search's scan with a fresh channel (and ``reader``, default the robot's),
     localize with each of ``localizers`` (see :data:`LOCALIZERS`) and compare with the
     truth: one row per tag placed and localizer, with the scan's motion time
     (``scan_motion_s``). The localizer is told the reader's phase period and whether it
     relocks on every hop (data-sheet facts), nothing else about the world. With
-    ``line_scan`` the reads are those of :func:`read_along_line` instead; without
-    ``rf_loop`` the scan leaves out its RF loop."""
+    ``line_scan`` the reads are those of :func:`read_along_line` instead; with
+    ``rf_loop`` the scan ends with its RF-only loop; ``inset_m``: its square's inset."""
     robot.channel = RFChannel(robot.generated.world, channel, np.random.default_rng(seed),
                               reader or robot.channel.reader)  # fmt: skip
     config = LocalizerConfig(phase_period_rad=robot.channel.reader.phase_period_rad)
     t_motion = robot.motion_time_s
-    scan = run_scan(robot, rf_loop=rf_loop)
+    scan = run_scan(robot, rf_loop=rf_loop, inset_m=inset_m)
     label = {**label, "scan_motion_s": robot.motion_time_s - t_motion}
     if line is not None:
         scan = dataclasses.replace(scan, reads=read_along_line(robot, line))
@@ -297,8 +301,8 @@ def run_rfid_bench(
                 label = {"setting": name, "world_seed": scenario.seed}
                 channel, reader = setting(name)
                 new = localization_rows(robot, channel, scenario.seed, label, LOCALIZERS,
-                                        reader, LINE_SCANS.get(name),
-                                        name not in NO_RF_LOOP_SETTINGS)  # fmt: skip
+                                        reader, LINE_SCANS.get(name), name in RF_LOOP_SETTINGS,
+                                        SCAN_INSETS.get(name, SCAN_INSET_M))  # fmt: skip
                 rows[name].extend(new)
                 with rows_path.open("a") as fh:
                     fh.writelines(json.dumps(r) + "\n" for r in new)

@@ -15,12 +15,12 @@ from fusebot.sim.catalog import HIDEABLE_KINDS
 from fusebot.sim.scenario import Scenario, ScenarioError, TagPlacement, load_scenario
 
 #: What RF contributes, paired on every world of a suite: FuseBot and expected-payoff with
-#: RF on and off, FuseBot with the paper's RF kernel, with RF kept within each pile, with
-#: the negative-RF ceiling (the tagged items' true bodies) and informed (the targets' true
-#: voxels: the search room), and X-Ray.
+#: RF on and off, FuseBot with the paper's RF kernel, with RF kept within each pile, with a
+#: scan that ends with an RF-only loop, with the negative-RF ceiling (the tagged items'
+#: true bodies) and informed (the targets' true voxels: the search room), and X-Ray.
 RF_ROWS = ("fusebot", "fusebot-no-rf", "fusebot-paper-rf", "fusebot-pile-shares",
-           "fusebot-rf-ceiling", "fusebot-informed", "expected-payoff", "expected-payoff-no-rf",
-           "xray")
+           "fusebot-rf-loop", "fusebot-rf-ceiling", "fusebot-informed", "expected-payoff",
+           "expected-payoff-no-rf", "xray")
 #: Target kinds the suites draw from: those our piles hide (left out up front, so no
 #: drawn scenario is dropped after building).
 TARGET_KINDS = list(HIDEABLE_KINDS)

@@ -81,7 +81,7 @@ READER_NAMES = ("fcc", "etsi", "idealized")
 SUITE_NAMES = ("table1", "table1-tagged", "complexity", "num-tags", "tag-distance",
                "policy-ablation", "multi-target", "faults", "soft-items")  # fmt: skip
 POLICY_NAMES = ("fusebot", "expected-payoff", "fusebot-no-rf", "expected-payoff-no-rf",
-                "fusebot-paper-rf", "fusebot-pile-shares", "fusebot-rf-ceiling",
+                "fusebot-paper-rf", "fusebot-pile-shares", "fusebot-rf-loop", "fusebot-rf-ceiling",
                 "fusebot-informed", "xray", "xray-learned", "xray-gq", "naive", "largest",
                 "random", "oracle", "fusebot-in-turn", "expected-payoff-in-turn")  # fmt: skip
 #: The RF bench's settings (fusebot.bench.rfid.SETTINGS), for ``rfid-bench --settings``.
@@ -89,7 +89,7 @@ RFID_SETTING_NAMES = ("fcc", "idealized", "etsi", "fcc-pi", "fcc-relock", "fcc-n
                       "index-by-material", "index-1.5", "constant-reflection",
                       "reflected-delay", "tag-orientation", "tag-coupling", "item-multipath",
                       "fcc-line", "fcc-line-far", "fcc-line-short", "fcc-line-multipath",
-                      "etsi-line", "fcc-square-only")  # fmt: skip
+                      "etsi-line", "fcc-rf-loop", "fcc-edge-square")  # fmt: skip
 #: Reader unit conventions ``fusebot rf localize --units`` accepts (fusebot.adapters).
 READER_UNIT_NAMES = ("impinj", "impinj-etsi", "thingmagic", "si")
 #: The top-level keys of a run configuration (fusebot.bench.config.CONFIG_KEYS), so that

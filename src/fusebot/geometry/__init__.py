@@ -7,6 +7,7 @@ from fusebot.geometry.voxels import VoxelGrid
 from fusebot.geometry.workspace import (
     OVERVIEW_HEIGHT_M,
     SCAN_HEIGHT_M,
+    SCAN_INSET_M,
     Workspace,
     largest_scanned_m,
     overview_pose,
@@ -19,6 +20,7 @@ from fusebot.geometry.workspace import (
 __all__ = [
     "OVERVIEW_HEIGHT_M",
     "SCAN_HEIGHT_M",
+    "SCAN_INSET_M",
     "D415_640x480",
     "CameraIntrinsics",
     "PoseLog",

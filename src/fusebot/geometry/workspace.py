@@ -110,11 +110,13 @@ def overview_pose(workspace: Workspace) -> np.ndarray:
     return pose_look_down(workspace.center_m + [0.0, 0.0, OVERVIEW_HEIGHT_M])
 
 
-def scan_view_poses(workspace: Workspace, height_m: float = SCAN_HEIGHT_M) -> list[np.ndarray]:
+def scan_view_poses(workspace: Workspace, height_m: float = SCAN_HEIGHT_M,
+                    inset_m: float = SCAN_INSET_M) -> list[np.ndarray]:  # fmt: skip
     """The scan's views, in order: the overview (:func:`overview_pose`), then the square's
-    (:func:`square_scan_poses` at ``height_m``); (4, 4) ``T_world_cam`` poses looking
-    down."""
-    return [overview_pose(workspace), *square_scan_poses(workspace, height_m=height_m)]
+    (:func:`square_scan_poses` at ``height_m``, ``inset_m`` in from the edges); (4, 4)
+    ``T_world_cam`` poses looking down."""
+    return [overview_pose(workspace),
+            *square_scan_poses(workspace, height_m=height_m, inset_m=inset_m)]  # fmt: skip
 
 
 def largest_scanned_m(intrinsics: CameraIntrinsics, height_m: float = SCAN_HEIGHT_M,

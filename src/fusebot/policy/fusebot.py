@@ -51,13 +51,16 @@ def candidate_looks(occupancy: OccupancyMap) -> list[np.ndarray]:
 class FuseBotPolicy:
     """Alg. 1: among masks whose best grasp beats ``tau``, the highest score (Eq. 3); if no
     grasp beats ``tau``, the highest score regardless of grasp quality. ``tag_bodies``: what
-    the RF-Visual map takes the tagged items to fill."""
+    the RF-Visual map takes the tagged items to fill; ``rf_loop``: the scan ends with a
+    loop around the workspace's edges that reads RF only
+    (:func:`~fusebot.search.scan.run_scan`)."""
 
     gamma: float = 0.95
     tau: float = 0.8
     name: str = "fusebot"
     uses_rf: bool = True
     tag_bodies: TagBodyModel = field(default_factory=TagBodyKernels)
+    rf_loop: bool = False
 
     def looks(self, maps: SearchMaps, rng: np.random.Generator) -> list[np.ndarray]:
         return candidate_looks(maps.occupancy)

@@ -134,7 +134,7 @@ def run_episode(
 
     try:
         robot.part = "scan"
-        scan = run_scan(robot, rf_loop=policy.uses_rf)
+        scan = run_scan(robot, rf_loop=policy.uses_rf and getattr(policy, "rf_loop", False))
         if not policy.uses_rf:
             scan = Scan(scan.frames, RFIDReads.empty())
         mapping = map_scan(scan, robot.workspace, database, order, cfg.voxel_size_m,

@@ -9,6 +9,7 @@ import numpy as np
 
 from fusebot.geometry import (
     SCAN_HEIGHT_M,
+    SCAN_INSET_M,
     VoxelGrid,
     Workspace,
     scan_view_poses,
@@ -51,22 +52,23 @@ class Scan:
 RF_LOOP_INSET_M = 0.0
 
 
-def run_scan(robot: Robot, height_m: float = SCAN_HEIGHT_M, rf_loop: bool = True) -> Scan:
-    """Look down from above the workspace center, then move the wrist around the square path,
-    capturing an RGB-D frame at each stop; the reader runs all along (paper Sec. IV-A). The
-    first view, from :data:`~fusebot.geometry.OVERVIEW_HEIGHT_M`, covers the middle of the
-    workspace near its top, which the square's own views miss
-    (:func:`~fusebot.geometry.scan_view_poses`).
+def run_scan(robot: Robot, height_m: float = SCAN_HEIGHT_M, rf_loop: bool = False,
+             inset_m: float = SCAN_INSET_M) -> Scan:  # fmt: skip
+    """Look down from above the workspace center, then move the wrist around the square path
+    ``inset_m`` in from the workspace's edges, capturing an RGB-D frame at each stop; the
+    reader reads all along, while the camera scans (paper Sec. IV-A: the distances are
+    collected "simultaneously" with the depth views). The first view, from
+    :data:`~fusebot.geometry.OVERVIEW_HEIGHT_M`, covers the middle of the workspace near
+    its top, which the square's own views miss (:func:`~fusebot.geometry.scan_view_poses`).
 
     With ``rf_loop`` the wrist then goes once around the workspace's edges
     (:data:`RF_LOOP_INSET_M`) at the same height, reading RF only, before it returns to the
-    square's start. The wider aperture sees the tags from lower elevations, which is what
-    fixes their height: on the development piles (seeds 1 and 2) the localization p90
-    went from 3.00 and 3.82 cm to 2.17 and 2.23 cm, for 18 s more motion. A search that
-    does not use RF skips it.
+    square's start: a wider aperture for the tags' height, for about 18 s more motion (the
+    benchmark's ``fusebot-rf-loop`` row and the RF bench's ``fcc-rf-loop`` setting measure
+    what it buys).
     """
     ws = robot.workspace
-    poses = scan_view_poses(ws, height_m)
+    poses = scan_view_poses(ws, height_m, inset_m)
     robot.read_rfid()  # discard reads from before the scan
     frames = []
     for T in poses:
