@@ -119,3 +119,23 @@ def test_sim_robot_collects_rfid_reads_along_its_motion(occluded_pair):
     # Reads come from many antenna positions along the path, not only the waypoints.
     assert len(np.unique(reads.antenna_m, axis=0)) > 4 * len(poses)
     assert len(robot.read_rfid()) == 0  # the buffer empties on read
+
+
+def test_the_stereo_shadow_kernel_marks_what_a_pass_per_shift_marks():
+    """The shadow's kernel against the plain reference it replaced: a pixel is hidden from
+    the right imager when a pixel s columns to its right is nearer by more than s pixels of
+    disparity; NaN hides nothing."""
+    from fusebot.sim.camera import _stereo_shadow
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        disparity = rng.uniform(20, 80, size=(30, 90))
+        disparity[rng.random(disparity.shape) < 0.1] = np.nan
+        disparity[:, ::7] += rng.uniform(0, 40, size=(30, 1))  # near edges cast shadows
+        max_shift, start = int(rng.integers(1, 64)), rng.random(disparity.shape) < 0.05
+        reference, kernel = start.copy(), start.copy()
+        for s in range(1, max_shift + 1):
+            reference[:, :-s] |= disparity[:, s:] - disparity[:, :-s] > s
+        _stereo_shadow(disparity, max_shift, kernel)
+        np.testing.assert_array_equal(kernel, reference)
+        assert reference.sum() > start.sum()  # it did mark shadows

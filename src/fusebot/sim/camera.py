@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import mujoco
+import numba
 import numpy as np
 
 from fusebot.geometry import CameraIntrinsics, check_pose
@@ -59,11 +60,8 @@ class DepthNoise:
         invalid = (z < self.min_range_m) | (z > self.max_range_m)
         disparity = fx * self.baseline_m / z
         if self.shadow:
-            # Pixel u is hidden from the right imager when some pixel u + s (s > 0) on its
-            # right is nearer by more than s pixels of disparity.
             max_shift = int(np.ceil(np.nanmax(disparity) - np.nanmin(disparity)))
-            for s in range(1, min(max_shift, 64) + 1):
-                invalid[:, :-s] |= disparity[:, s:] - disparity[:, :-s] > s
+            _stereo_shadow(disparity, min(max_shift, 64), invalid)
         jump = np.zeros_like(invalid)
         dz_x = np.abs(np.diff(z, axis=1)) > self.edge_jump_m
         dz_y = np.abs(np.diff(z, axis=0)) > self.edge_jump_m
@@ -78,6 +76,32 @@ class DepthNoise:
         noisy = np.round(noisy / self.quantization_m) * self.quantization_m
         noisy[invalid] = np.nan
         return noisy.astype(np.float32)
+
+
+@numba.njit(cache=True, nogil=True)
+def _stereo_shadow(disparity, max_shift, invalid):  # pragma: no cover
+    """Mark in ``invalid`` (H, W) bool every pixel hidden from the right imager: some pixel
+    ``s`` columns to its right (0 < s <= ``max_shift``) is nearer by more than ``s``
+    pixels of ``disparity`` (H, W) float64. The same comparisons as a pass per shift over
+    the whole image; a pixel stops at its first shift that hides it, or once no pixel
+    farther right is near enough to (rounding is monotonic: the bound is exact)."""
+    n_rows, n_cols = disparity.shape
+    farther = np.empty(n_cols)  # the largest disparity at or right of each column (NaN: none)
+    for v in range(n_rows):
+        best = -np.inf
+        for u in range(n_cols - 1, -1, -1):
+            if disparity[v, u] > best:  # False for NaN, which hides nothing
+                best = disparity[v, u]
+            farther[u] = best
+        for u in range(n_cols - 1):
+            if invalid[v, u]:
+                continue
+            for s in range(1, min(max_shift, n_cols - 1 - u) + 1):
+                if farther[u + s] - disparity[v, u] <= s:
+                    break
+                if disparity[v, u + s] - disparity[v, u] > s:
+                    invalid[v, u] = True
+                    break
 
 
 def check_renderable(intrinsics: CameraIntrinsics) -> None:
