@@ -72,6 +72,7 @@ def _summary_without_timing(records):
                 for q in (10, 50, 90):
                     st.pop(f"time_p{q}_s"), st.pop(f"planning_p{q}_s")
                 st.pop("wall_s_mean"), st.pop("build_s_median"), st.pop("step_p50_s")
+                st.pop("time_per_action_p50_s")  # planning is this machine's time
     return s
 
 

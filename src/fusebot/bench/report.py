@@ -31,6 +31,8 @@ from fusebot.sim.catalog import UNBURIABLE_KINDS
 
 #: The paper's Tables II and III (10th, median, 90th percentile).
 PAPER_TABLE2_S = {"FuseBot (Untagged)": (40, 62, 132), "X-Ray": (50, 142, 237)}
+#: The paper's median actions of the rows of Table II (Table I), for its time per action.
+PAPER_MEDIAN_ACTIONS = {"FuseBot (Untagged)": 3, "X-Ray": 5}
 PAPER_TABLE3 = {"fusebot": (2, 2.5, 4), "naive": (2.1, 4, 6.9)}
 TABLE1_FIGURE = "table1.png"
 SEARCH_ROOM_FIGURE = "search_room.png"
@@ -76,7 +78,10 @@ def _row(label: str, row: str, s: dict, paper: tuple | None, time: bool = False)
         split = f"{_fmt(s['motion_p50_s'], 0)} / {_fmt(s['planning_p50_s'], 1)}"
         parts = s.get("motion_parts_p50_s")
         motion = " / ".join(_fmt(parts[k], 0) for k in MOTION_PARTS) if parts else "–"
-        return f"| {label} | {ours} | {split} | {motion} | {s['n']} | {theirs} |"
+        per = _fmt(s.get("time_per_action_p50_s"), 1)
+        paper_per = "–" if paper is None else _fmt(paper[1] / PAPER_MEDIAN_ACTIONS[label], 1)
+        return (f"| {label} | {ours} | {split} | {motion} | {per} | {s['n']} | {theirs} | "
+                f"{paper_per} |")  # fmt: skip
     near = s.get("first_grasp_near_share")
     near = "–" if near is None else f"{near:.0%}"
     return (f"| {label} | {ours} | {rate} | {s['n']} | {_fmt(s['actions_penalized_mean'], 2)} | "
@@ -93,8 +98,9 @@ ACTIONS_HEAD = ("| System | 10th pctl | Median | 90th pctl | Success rate [95 % 
                 "|---|---|---|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
 TIME_HEAD = ("| System | 10th pctl (s) | Median (s) | 90th pctl (s) | median motion / "
              "planning (s) | median motion for the scan / looks / grasps and bin trips / "
-             "views after grasps (s) | n | paper (s) |\n"
-             "|---|---|---|---|---|---|---|---|")  # fmt: skip
+             "views after grasps (s) | median time per action (s) | n | paper (s) | paper's "
+             "median time ÷ median actions (s) |\n"
+             "|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
 
 
 def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str] = (),

@@ -192,6 +192,8 @@ def _policy_stats(rows: list[dict]) -> dict:
     stats["actions_mean"] = float(np.mean(actions)) if actions else None
     stats["actions_penalized_mean"] = float(np.mean(penalized))
     stats |= dict(zip([f"time_p{q}_s" for q in PERCENTILES], percentiles(times), strict=True))
+    per_action = [episode_time_s(res) / res["n_actions"] for res in wins if res["n_actions"]]
+    stats["time_per_action_p50_s"] = float(np.median(per_action)) if per_action else None
     for part in ("motion", "planning"):
         values = percentiles([res[f"{part}_time_s"] for res in wins])
         stats |= dict(zip([f"{part}_p{q}_s" for q in PERCENTILES], values, strict=True))
