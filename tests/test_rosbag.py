@@ -78,7 +78,9 @@ def test_record_then_map_from_the_bag_on_the_command_line(tmp_path):
     assert main(["record", "--scenario", str(scenario), "--out", str(bag)]) == 0
     assert main(["map", "--bag", str(bag), "--out", str(tmp_path / "map")]) == 0
     assert (tmp_path / "map" / "rf_visual_map.png").stat().st_size > 10_000
-    assert main(["record", "--scenario", str(scenario), "--out", str(bag)]) == 2  # exists
+    with pytest.raises(SystemExit) as stop:  # an existing bag: refused as the arguments are read
+        main(["record", "--scenario", str(scenario), "--out", str(bag)])
+    assert stop.value.code == 2
 
 
 @pytest.mark.parametrize("keep", [0.5, 0.05])  # the share of the recording left

@@ -46,10 +46,17 @@ def _not_a_split_header(record: logging.LogRecord) -> bool:
 _HUNG_UP: set[int] = set()
 
 
+#: What sllurp's socket thread logs, with a traceback, when the connection it reads is
+#: closed under it: ``recv`` fails, or ``select`` is handed the closed socket (which of
+#: the two depends on where the thread is when the hang-up lands).
+_CLOSED_UNDER_IT = ("Disconnected from server", "Exception encountered in main loop")
+
+
 def _not_our_hang_up(record: logging.LogRecord) -> bool:
-    """sllurp logs "Disconnected from server", with a traceback, when a connection it is
-    reading is closed under it; after our own hang-up that is no lost reader: it goes."""
-    return not (record.thread in _HUNG_UP and "Disconnected from server" in record.getMessage())
+    """After our own hang-up, sllurp's report of a connection closed under it is no lost
+    reader: it goes."""
+    message = record.getMessage()
+    return not (record.thread in _HUNG_UP and any(m in message for m in _CLOSED_UNDER_IT))
 
 
 @dataclass(frozen=True)
