@@ -191,7 +191,10 @@ def test_a_reader_with_the_pi_ambiguity_reports_the_same_phase_modulo_pi():
 
 def test_the_search_scan_with_the_default_fcc_reader_localizes_the_tags():
     """The search's own scan on a small pile, through the robot: the reader hops on the
-    motion's clock and the arm reports the antenna about 1 mm off its true path."""
+    motion's clock and the arm reports the antenna about 1 mm off its true path. The
+    default scan reads RF along the camera's square alone, no RF-only loop: the RF bench
+    measured it at 1.6 cm median and 4.3 cm p90 over 150 tags (the loop: 0.9 and 2.5;
+    docs/architecture.md), so the bounds are those, not the loop's 1.5 cm."""
     from fusebot.search import run_scan
     from fusebot.search.scan import scan_overburden
     from fusebot.sim.robot import SimRobot
@@ -209,9 +212,12 @@ def test_the_search_scan_with_the_default_fcc_reader_localizes_the_tags():
                                  - tag_pose_m(world, i)[0])
                   for i in robot.channel.tagged_objects()
                   if world.objects[i].tag.epc in loc.estimates]  # fmt: skip
-    assert len(errors) >= 3 and np.median(errors) < 0.015 and max(errors) < 0.05
-    hops = np.unique(np.floor(scan.reads.timestamp_s / 0.4))
-    assert len(np.unique(scan.reads.frequency_hz)) == 50 and len(hops) > 50  # > 1 cycle
+    assert len(errors) >= 3 and np.median(errors) < 0.025 and max(errors) < 0.05
+    dwell = np.floor(scan.reads.timestamp_s / 0.4)  # the 0.4 s dwell each read fell in
+    hops = np.unique(dwell)
+    assert all(len(np.unique(scan.reads.frequency_hz[dwell == d])) == 1 for d in hops)
+    # a new channel each dwell, none again before all 50 were used (the 11 s scan: 29)
+    assert len(np.unique(scan.reads.frequency_hz)) == min(50, len(hops)) and len(hops) > 20
 
 
 def test_the_table_reflects_as_a_dielectric_and_every_transparent_kind_has_an_index():
