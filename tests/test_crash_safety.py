@@ -96,10 +96,10 @@ def test_an_interrupted_bench_ends_in_one_line_and_leaves_no_worker(
     run = subprocess.Popen(cmd, env=os.environ | {"OPENBLAS_NUM_THREADS": "1"},
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                            start_new_session=True)  # its own process group, as in a terminal
-    deadline = time.monotonic() + 120
-    while not (out / "runs.jsonl").exists() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    time.sleep(3.0)  # the workers are building worlds
+    deadline = time.monotonic() + 120  # till both workers are spawned (the parent is then
+    while _group_size(run.pid) < 3 and time.monotonic() < deadline:  # past the moment it
+        time.sleep(0.05)  # spawns them deaf to Ctrl-C; once, a fixed 3 s fell inside it)
+    time.sleep(1.0)  # the workers are importing or building worlds
     if signum == signal.SIGINT:
         os.killpg(run.pid, signum)
     else:
@@ -112,6 +112,17 @@ def test_an_interrupted_bench_ends_in_one_line_and_leaves_no_worker(
     episodes = out / "episodes.jsonl"
     lines = episodes.read_text().splitlines() if episodes.exists() else []
     assert all(json.loads(line)["key"] for line in lines)
+
+
+def _group_size(pgid: int) -> int:
+    """How many processes are in process group ``pgid`` (``/proc/PID/stat``'s 5th field)."""
+    size = 0
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            size += int(stat.read_text().rsplit(")", 1)[1].split()[2]) == pgid
+        except (OSError, IndexError, ValueError):  # a process that ended meanwhile
+            pass
+    return size
 
 
 def _group_gone(pgid: int, within_s: float) -> bool:
@@ -150,3 +161,4 @@ def test_a_full_disk_is_one_line(scenario_files, tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.startswith("fusebot: error: No space left on device") and "\n" not in err, err
     assert not (out / "episodes.jsonl").exists()  # nothing ran without its provenance
+
