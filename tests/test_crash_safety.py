@@ -2,6 +2,7 @@
 episode, and its summary is an uninterrupted run's; Ctrl-C and SIGTERM end it in one line
 with 130 and 143, leaving no worker behind; an --out it cannot write is one line."""
 
+import contextlib
 import json
 import os
 import signal
@@ -118,10 +119,8 @@ def _group_size(pgid: int) -> int:
     """How many processes are in process group ``pgid`` (``/proc/PID/stat``'s 5th field)."""
     size = 0
     for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
+        with contextlib.suppress(OSError, IndexError, ValueError):  # one that just ended
             size += int(stat.read_text().rsplit(")", 1)[1].split()[2]) == pgid
-        except (OSError, IndexError, ValueError):  # a process that ended meanwhile
-            pass
     return size
 
 

@@ -141,10 +141,10 @@ def test_an_episode_over_the_drivers_begins_as_the_episode_in_process(tmp_path):
         driven = run_sim_episode(scenario, "fusebot", built=built, wrap_robot=parts)
     assert direct.success and driven.success
     first = 2  # the grasps before the two parted at seed 5
-    assert [(a.kind, a.lifted) for a in driven.actions[:first]] == [(a.kind, a.lifted)
-                                                                    for a in direct.actions[:first]]
-    np.testing.assert_allclose([a.position_m for a in driven.actions[:first]],
-                               [a.position_m for a in direct.actions[:first]], atol=1e-4)  # fmt: skip
+    same, was = driven.actions[:first], direct.actions[:first]
+    assert [(a.kind, a.lifted) for a in same] == [(a.kind, a.lifted) for a in was]
+    np.testing.assert_allclose([a.position_m for a in same], [a.position_m for a in was],
+                               atol=1e-4)  # fmt: skip
     reader = rigs[0].reader
     assert reader.counts.reads > 1000 and reader.counts.malformed == 0
     assert rigs[0].dropped_reads == 0

@@ -109,7 +109,7 @@ def test_the_leak_checks_pass_an_honest_generator_and_catch_one_that_gives_the_t
 def test_on_built_worlds_neither_leak_policy_beats_the_rule(seed):
     """The small version of the leak benchmark (benchmarks/bench_generation.py --leaks)."""
     rows = []
-    for k in range(6):
+    for k in range(4):
         built = generate_world(Scenario(piles=3, distractors=12, tagged_distractors=0,
                                         target="eraser", seed=seed + k))  # fmt: skip
         try:

@@ -189,37 +189,6 @@ def test_a_reader_with_the_pi_ambiguity_reports_the_same_phase_modulo_pi():
     np.testing.assert_allclose(np.mod(full.phase_rad, np.pi), half.phase_rad, atol=1e-9)
 
 
-def test_the_search_scan_with_the_default_fcc_reader_localizes_the_tags():
-    """The search's own scan on a small pile, through the robot: the reader hops on the
-    motion's clock and the arm reports the antenna about 1 mm off its true path. The
-    default scan reads RF along the camera's square alone, no RF-only loop: the RF bench
-    measured it at 1.6 cm median and 4.3 cm p90 over 150 tags (the loop: 0.9 and 2.5;
-    docs/architecture.md), so the bounds are those, not the loop's 1.5 cm."""
-    from fusebot.search import run_scan
-    from fusebot.search.scan import scan_overburden
-    from fusebot.sim.robot import SimRobot
-    from fusebot.sim.scenario import Scenario
-
-    scenario = Scenario(workspace_size_m=(0.6, 0.6), piles=1, distractors=12,
-                        tagged_distractors=4, target="toy_block", seed=4)  # fmt: skip
-    with SimRobot(scenario) as robot:
-        assert robot.channel.reader.name == "fcc"
-        scan = run_scan(robot)
-        world = robot.generated.world
-        loc = localize_tags(scan.reads, SearchVolume.above(robot.workspace),
-                            overburden=scan_overburden(scan, robot.workspace))
-        errors = [np.linalg.norm(loc.estimates[world.objects[i].tag.epc].position_m
-                                 - tag_pose_m(world, i)[0])
-                  for i in robot.channel.tagged_objects()
-                  if world.objects[i].tag.epc in loc.estimates]  # fmt: skip
-    assert len(errors) >= 3 and np.median(errors) < 0.025 and max(errors) < 0.05
-    dwell = np.floor(scan.reads.timestamp_s / 0.4)  # the 0.4 s dwell each read fell in
-    hops = np.unique(dwell)
-    assert all(len(np.unique(scan.reads.frequency_hz[dwell == d])) == 1 for d in hops)
-    # a new channel each dwell, none again before all 50 were used (the 11 s scan: 29)
-    assert len(np.unique(scan.reads.frequency_hz)) == min(50, len(hops)) and len(hops) > 20
-
-
 def test_the_table_reflects_as_a_dielectric_and_every_transparent_kind_has_an_index():
     world = build_handmade([("toy_block", (0.0, 0.0))], tagged=(0,))
     channel = RFChannel(world, ChannelConfig(table_permittivity=4.0), np.random.default_rng(0))

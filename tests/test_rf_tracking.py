@@ -1,5 +1,6 @@
-"""RF during the search, on a real simulated world: a tagged item lifted away loses its
-kernel, a tag left in place keeps it, a tag the grasp may have moved is localized again."""
+"""RF during the search, on a real simulated world: the scan localizes the tags; a tagged
+item lifted away loses its kernel, a tag left in place keeps it, a tag the grasp may have
+moved is localized again."""
 
 import dataclasses
 
@@ -7,16 +8,16 @@ import numpy as np
 import pytest
 
 from fusebot.geometry import pose_look_down
-from fusebot.rf import Overburden, Quality
+from fusebot.rf import Overburden, Quality, SearchVolume, localize_tags
 from fusebot.search import map_scan, rf_tracking, run_scan
 from fusebot.search.rf_tracking import TagTracker
-from fusebot.search.scan import grid_volume
+from fusebot.search.scan import grid_volume, scan_overburden
 from fusebot.sim.rf_channel import tag_pose_m
 
 
 @pytest.fixture(scope="module")
 def scanned():
-    """A world with tagged items, scanned and mapped, and the tags' item indices."""
+    """A world with tagged items, scanned and mapped, the tags' item indices, and the scan."""
     from fusebot.sim.robot import SimRobot
     from fusebot.sim.scenario import Scenario
 
@@ -28,7 +29,31 @@ def scanned():
                            robot.target_description())  # fmt: skip
         world = robot.generated.world
         index = {o.tag.epc: i for i, o in enumerate(world.objects) if o.tag is not None}
-        yield robot, mapping, index
+        yield robot, mapping, index, scan
+
+
+def test_the_search_scan_with_the_default_fcc_reader_localizes_the_tags(scanned):
+    """The search's own scan on a small pile, through the robot: the reader hops on the
+    motion's clock and the arm reports the antenna about 1 mm off its true path. The
+    default scan reads RF along the camera's square alone, no RF-only loop: the RF bench
+    measured it at 1.6 cm median and 4.3 cm p90 over 150 tags (the loop: 0.9 and 2.5;
+    docs/architecture.md), so the bounds are those, not the loop's 1.5 cm. (First in the
+    module: the world is the scan's, no grasp yet.)"""
+    robot, _, _, scan = scanned
+    assert robot.channel.reader.name == "fcc"
+    world = robot.generated.world
+    loc = localize_tags(scan.reads, SearchVolume.above(robot.workspace),
+                        overburden=scan_overburden(scan, robot.workspace))
+    errors = [np.linalg.norm(loc.estimates[world.objects[i].tag.epc].position_m
+                             - tag_pose_m(world, i)[0])
+              for i in robot.channel.tagged_objects()
+              if world.objects[i].tag.epc in loc.estimates]  # fmt: skip
+    assert len(errors) >= 3 and np.median(errors) < 0.025 and max(errors) < 0.05
+    dwell = np.floor(scan.reads.timestamp_s / 0.4)  # the 0.4 s dwell each read fell in
+    hops = np.unique(dwell)
+    assert all(len(np.unique(scan.reads.frequency_hz[dwell == d])) == 1 for d in hops)
+    # a new channel each dwell, none again before all 50 were used (the 11 s scan: 29)
+    assert len(np.unique(scan.reads.frequency_hz)) == min(50, len(hops)) and len(hops) > 20
 
 
 def _reads_after_a_move(robot, xy):
@@ -40,7 +65,7 @@ def _reads_after_a_move(robot, xy):
 
 
 def test_a_lifted_tag_loses_its_kernel_and_the_others_keep_theirs(scanned):
-    robot, mapping, index = scanned
+    robot, mapping, index, _ = scanned
     located = {e: est for e, est in mapping.localization.estimates.items()
                if est.position_m is not None}  # fmt: skip
     assert len(located) >= 3
@@ -58,7 +83,7 @@ def test_a_lifted_tag_loses_its_kernel_and_the_others_keep_theirs(scanned):
 
 
 def test_a_tag_where_the_grasp_changed_the_scene_is_localized_again(scanned):
-    robot, mapping, index = scanned
+    robot, mapping, index, _ = scanned
     located = {e: est for e, est in mapping.localization.estimates.items()
                if est.quality == Quality.OK and not robot.generated.world.removed[index[e]]}
     epc, est = sorted(located.items())[-1]
@@ -82,7 +107,7 @@ def test_a_tag_the_reads_cannot_fix_is_refitted_only_as_its_reads_double(scanned
                                                                          monkeypatch):
     """Without a position it stays out of the map; with an ambiguous one it is back in it
     (weighted down); either way it is refitted as its reads double, not on every look."""
-    robot, mapping, index = scanned
+    robot, mapping, index, _ = scanned
     epc, est = next(
         (e, x)
         for e, x in sorted(mapping.localization.estimates.items())

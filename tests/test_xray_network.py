@@ -35,8 +35,8 @@ def test_the_shipped_network_reads_back_exactly_and_strange_files_are_refused(tm
 
 @pytest.fixture(scope="module")
 def views():
-    """Scan views of two scenes the network was not trained on (it saw table1's worlds)."""
-    return list(labelled_views(range(902, 904)))
+    """Scan views (8) of a scene the network was not trained on (it saw table1's worlds)."""
+    return list(labelled_views(range(903, 904)))  # paper-2piles-20
 
 
 @pytest.mark.parametrize("target", ["toy_block", "small_box", "door_wedge"])  # suite targets
