@@ -121,6 +121,8 @@ def test_bench_cli_rejects_bad_arguments(capsys):
     assert "groups: unknown 'meteor'; choose from none, rf-drop-30" in capsys.readouterr().err
     assert main(["report", "/nonexistent/bench"]) == 2
     assert "folder: no episodes.jsonl in /nonexistent/bench" in capsys.readouterr().err
+    assert main(["report", __file__]) == 2  # a file, as every other command says it
+    assert f"folder: {__file__} is a file, not a folder" in capsys.readouterr().err
 
 
 def test_bench_cli_writes_summary_and_report(tmp_path, monkeypatch, capsys):

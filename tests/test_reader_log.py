@@ -119,6 +119,10 @@ def _bad(tmp_path, name, text):
     ("timestamp,epc,antenna,channel,phase,rssi\n99e9,E2,1,3,100,-4000\n", None, "time span"),
     (None, "timestamp_s,x_m,y_m,z_m\n0,0,0,0.5\n0,0,0,0.6\n", "line 3: timestamp_s: not after"),
     (None, "timestamp_s,x_m,y_m\n0,0,0\n1,0,0\n", "missing column(s) z_m"),
+    ("timestamp,epc,antenna,channel,phase,rssi\n0,E2,1,3,100\n", None,
+     "line 2: 5 cells where the header has 6"),  # it said 6 cells whatever the row held
+    ("timestamp,epc,antenna,channel,phase,rssi\n0,E2,1,3,100,-4000,7,8\n", None,
+     "line 2: 8 cells where the header has 6"),
 ])  # fmt: skip
 def test_a_bad_log_is_one_line_naming_the_place(tmp_path, capsys, reads_text, poses_text,
                                                 message):  # fmt: skip

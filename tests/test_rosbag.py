@@ -68,6 +68,9 @@ def test_replaying_the_bag_through_the_searcher_gives_the_live_map(recorded):
 def test_a_folder_that_is_not_a_bag_is_refused_in_one_line(tmp_path):
     with pytest.raises(ValueError, match="bag: no rosbag2 directory"):
         BagRobot(tmp_path / "missing")
+    (tmp_path / "scene.png").write_bytes(b"")  # another command's folder, say fusebot scene's
+    with pytest.raises(ValueError, match=r"holds no metadata.yaml: not a rosbag2 folder"):
+        BagRobot(tmp_path)  # it said: Expected metadata file '...' does not exist.
 
 
 def test_record_then_map_from_the_bag_on_the_command_line(tmp_path):

@@ -248,9 +248,11 @@ def _rows(path: str | Path, field: str, required: tuple[str, ...],
                          f"(has {has or 'no header'})")  # fmt: skip
     rows = [(reader.line_num, row) for row in reader]
     for line, row in rows:
-        if None in row.values() or None in row:  # fewer or more cells than the header
-            raise ValueError(f"{path} line {line}: {len(row) - (None in row)} columns where "
-                             f"the header has {len(names)} (cut short?)")  # fmt: skip
+        extra = row.pop(None, [])  # cells past the header's, a list; missing ones are None
+        cells = sum(value is not None for value in row.values()) + len(extra)
+        if cells != len(names):
+            raise ValueError(f"{path} line {line}: {cells} cells where the header has "
+                             f"{len(names)} columns (cut short?)")  # fmt: skip
     if not rows:
         raise ValueError(f"{path}: no rows")
     return rows, names

@@ -206,6 +206,9 @@ class BagRobot:
         by_topic = {topic: key for key, (topic, _) in TOPICS.items()}
         if not Path(path).is_dir():
             raise ValueError(f"bag: no rosbag2 directory {str(path)!r}")
+        if not (Path(path) / "metadata.yaml").is_file():
+            raise ValueError(f"bag: {path} holds no metadata.yaml: not a rosbag2 folder "
+                             "(`fusebot record --out` writes one)")  # fmt: skip
         try:
             with Reader(path) as reader:
                 for connection, stamp_ns, raw in reader.messages():

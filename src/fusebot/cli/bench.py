@@ -166,6 +166,8 @@ def cmd_report(args: argparse.Namespace) -> int:
 
     folder = Path(args.folder)
     episodes = folder / "episodes.jsonl"
+    if folder.is_file():
+        raise ValueError(f"folder: {folder} is a file, not a folder (a `fusebot bench --out` one)")
     if not episodes.is_file():
         raise ValueError(f"folder: no episodes.jsonl in {folder} (a `fusebot bench --out` folder)")
     records, rejected = read_episodes(episodes)
