@@ -97,10 +97,11 @@ def test_an_interrupted_bench_ends_in_one_line_and_leaves_no_worker(
     run = subprocess.Popen(cmd, env=os.environ | {"OPENBLAS_NUM_THREADS": "1"},
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                            start_new_session=True)  # its own process group, as in a terminal
-    deadline = time.monotonic() + 120  # till both workers are spawned (the parent is then
-    while _group_size(run.pid) < 3 and time.monotonic() < deadline:  # past the moment it
-        time.sleep(0.05)  # spawns them deaf to Ctrl-C; once, a fixed 3 s fell inside it)
-    time.sleep(1.0)  # the workers are importing or building worlds
+    deadline = time.monotonic() + 120  # till both workers and multiprocessing's resource
+    while _group_size(run.pid) < 4 and time.monotonic() < deadline:  # tracker are up: the
+        time.sleep(0.05)  # parent is then past the 10-20 ms in which it spawns them deaf to
+    time.sleep(1.0)  # Ctrl-C and a Ctrl-C is lost (a fixed 3 s in fell there on a loaded
+    # machine; a Ctrl-C 0.04 s after runs.jsonl, in 1 of 6 tries); the workers are importing
     if signum == signal.SIGINT:
         os.killpg(run.pid, signum)
     else:

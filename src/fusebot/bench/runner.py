@@ -264,7 +264,9 @@ def _workers_ignore_interrupts() -> Iterator[None]:
     the parent decides and terminates the workers, so an interrupt prints no trace per
     worker, even one still importing (with only :func:`_ignore_interrupts`, run once a
     worker has started, a Ctrl-C 3 s in on a loaded machine had a worker print a
-    traceback). Outside the main thread, where no handler can be set, it does nothing."""
+    traceback). A Ctrl-C in the 10-20 ms it lasts is lost (ignored, it is discarded: the
+    run goes on; a second Ctrl-C stops it). Outside the main thread, where no handler can
+    be set, it does nothing."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
