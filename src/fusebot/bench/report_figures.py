@@ -94,16 +94,25 @@ def plot_paired(by_group: dict, suite: str, path: Path) -> bool:
                         [hi - pair["actions_ratio"]]], fmt="o", capsize=3,
                         color=_color(policy),
                         label=policy_label(policy) if i == 0 else None)  # fmt: skip
+    _save_ratios(fig, ax, groups, f"actions ÷ the same worlds at {SUITES[suite].groups[0]}",
+                 f"{suite}, paired: each policy against itself in the first group "
+                 "(both solved; 95 % bootstrap)", path)  # fmt: skip
+    return True
+
+
+def _save_ratios(fig, ax, names: list[str], ylabel: str, title: str, path: Path) -> None:
+    """Finish a picture of ratios at ``names`` (a line at 1, the names as ticks, the
+    legend beside) and write it to ``path``."""
+    import matplotlib.pyplot as plt
+
     ax.axhline(1.0, color="k", lw=0.8)
-    _name_ticks(ax, groups, slant=len(groups) > 4)
-    ax.set_ylabel(f"actions ÷ the same worlds at {SUITES[suite].groups[0]}")
-    ax.set_title(f"{suite}, paired: each policy against itself in the first group "
-                 "(both solved; 95 % bootstrap)", fontsize=9)  # fmt: skip
+    _name_ticks(ax, names, slant=len(names) > 4)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1))
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
-    return True
 
 
 def plot_search_room(cells: dict[str, dict], rows: list[str], reference: str,
@@ -136,15 +145,9 @@ def plot_search_room(cells: dict[str, dict], rows: list[str], reference: str,
                         fmt="o", capsize=3, color=_color(row),
                         label=policy_label(row) if i == names.index(
                             next(n for n, q in shown if q == row)) else None)  # fmt: skip
-    ax.axhline(1.0, color="k", lw=0.8)
-    _name_ticks(ax, names, slant=len(names) > 4)
-    ax.set_ylabel(f"actions ÷ {reference}")
-    ax.set_title("the search room: each row against the targets' true voxels\n(world for "
-                 "world, both solved; 95 % bootstrap)", fontsize=9)  # fmt: skip
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1))
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save_ratios(fig, ax, names, f"actions ÷ {reference}",
+                 "the search room: each row against the targets' true voxels\n(world for "
+                 "world, both solved; 95 % bootstrap)", path)  # fmt: skip
     return True
 
 
