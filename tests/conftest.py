@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -12,6 +14,17 @@ from fusebot.sim.layout import handmade_layout
 from fusebot.sim.world import SettleTolerance, World
 
 SMALL_WORKSPACE = Workspace.centered(0.6, 0.6)
+
+#: What ``make`` exports, a desktop session or this machine's own shell sets, which a
+#: user's plain headless shell has not (without ``PYTHONUNBUFFERED`` a pipe's output is
+#: held in a buffer: a reader that left is found only when it is flushed).
+NOT_IN_A_PLAIN_SHELL = ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY", "WAYLAND_DISPLAY",
+                        "PYTHONUNBUFFERED")  # fmt: skip
+
+
+def plain_env() -> dict[str, str]:
+    """This process's environment as a user's plain shell would have it."""
+    return {k: v for k, v in os.environ.items() if k not in NOT_IN_A_PLAIN_SHELL}
 
 
 def build_handmade(

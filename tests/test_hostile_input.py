@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import plain_env
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -149,8 +150,8 @@ def test_a_reader_that_closes_the_pipe_ends_the_command_quietly():
 
     example = Path(__file__).parents[1] / "examples" / "config.toml"
     command = [sys.executable, "-m", "fusebot.cli", "validate", str(example)]
-    with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                          text=True) as run:  # fmt: skip
+    with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                          env=plain_env()) as run:  # a user's shell: output to a pipe buffered
         run.stdout.close()  # nothing of it will be read
         stderr = run.stderr.read()
     assert run.returncode in (0, 141) and stderr == ""
@@ -172,8 +173,8 @@ def test_every_command_whose_reader_leaves_stops_printing_not_writing(argv, tmp_
     import sys
 
     command = [sys.executable, "-m", "fusebot.cli", *(a.format(tmp=tmp_path) for a in argv)]
-    with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                          text=True) as run:  # fmt: skip
+    with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                          env=plain_env()) as run:  # a user's shell: output to a pipe buffered
         run.stdout.close()  # nothing of it will be read
         stderr = run.stderr.read()
     assert run.returncode == 141 and stderr == "", stderr
@@ -194,8 +195,8 @@ def test_a_demo_whose_reader_leaves_after_its_first_line_finishes_its_episode(tm
     out = tmp_path / "demo"
     command = [sys.executable, "-m", "fusebot.cli", "demo", "--scenario", str(scenario),
                "--out", str(out)]  # fmt: skip
-    with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                          text=True) as run:  # fmt: skip
+    with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                          env=plain_env()) as run:  # a user's shell: output to a pipe buffered
         first = run.stdout.readline()
         run.stdout.close()  # as head -1 does
         stderr = run.stderr.read()

@@ -1,21 +1,14 @@
 """The installed commands from a plain shell on a headless machine: no ``MUJOCO_GL``, no
 display, none of what ``make`` exports, whatever module imports MuJoCo first."""
 
-import os
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-from conftest import write_small_scenario
+from conftest import plain_env, write_small_scenario
 
-#: What ``make`` exports or a desktop session sets, which a plain headless shell has not.
-NOT_IN_A_PLAIN_SHELL = ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY", "WAYLAND_DISPLAY")
 FUSEBOT = Path(sys.executable).with_name("fusebot")
-
-
-def plain_env() -> dict[str, str]:
-    return {k: v for k, v in os.environ.items() if k not in NOT_IN_A_PLAIN_SHELL}
 
 
 def run(*args: str, cwd: Path) -> subprocess.CompletedProcess:

@@ -177,6 +177,8 @@ def main(argv: list[str] | None = None) -> int:
     import signal
     import threading
 
+    if hasattr(sys.stdout, "reconfigure"):  # a line as it is printed, also into a pipe
+        sys.stdout.reconfigure(line_buffering=True)  # (where a reader that left shows)
     args = _parser().parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")  # fmt: skip
@@ -185,6 +187,7 @@ def main(argv: list[str] | None = None) -> int:
     STDOUT_CLOSED.clear()
     try:
         code = args.func(args)
+        sys.stdout.flush()  # what is left of a last line: a reader that left shows here
         return 141 if code == 0 and STDOUT_CLOSED.is_set() else code  # its files written
     except KeyboardInterrupt:
         print("fusebot: interrupted (Ctrl-C); what had finished is kept", file=sys.stderr)
