@@ -96,12 +96,12 @@ def test_an_interrupted_bench_ends_in_one_line_and_leaves_no_worker(
            "--policies", "fusebot", "--episodes", "2", "--workers", "2", "--out", str(out)]
     run = subprocess.Popen(cmd, env=os.environ | {"OPENBLAS_NUM_THREADS": "1"},
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                           start_new_session=True)  # its own process group, as in a terminal
+                           start_new_session=True,  # its own process group, as in a terminal
+                           preexec_fn=_ctrl_c_at_its_default)  # fmt: skip
     deadline = time.monotonic() + 120  # till both workers and multiprocessing's resource
     while _group_size(run.pid) < 4 and time.monotonic() < deadline:  # tracker are up: the
         time.sleep(0.05)  # parent is then past the 10-20 ms in which it spawns them deaf to
-    time.sleep(1.0)  # Ctrl-C and a Ctrl-C is lost (a fixed 3 s in fell there on a loaded
-    # machine; a Ctrl-C 0.04 s after runs.jsonl, in 1 of 6 tries); the workers are importing
+    time.sleep(1.0)  # Ctrl-C, when a Ctrl-C is lost; the workers are importing
     if signum == signal.SIGINT:
         os.killpg(run.pid, signum)
     else:
@@ -114,6 +114,15 @@ def test_an_interrupted_bench_ends_in_one_line_and_leaves_no_worker(
     episodes = out / "episodes.jsonl"
     lines = episodes.read_text().splitlines() if episodes.exists() else []
     assert all(json.loads(line)["key"] for line in lines)
+
+
+def _ctrl_c_at_its_default() -> None:
+    """In the child before it runs the command: SIGINT handled by default, as a terminal
+    starts a command. pytest's own process was found ignoring SIGINT at this test in
+    full-suite runs (an ignored signal stays ignored across exec, so the bench ran on to
+    the end and exited 0: 3 of 3 full runs, 0 of 10 runs of this module alone); what in
+    the suite leaves it ignored is not yet found."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _group_size(pgid: int) -> int:
