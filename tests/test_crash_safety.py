@@ -170,4 +170,3 @@ def test_a_full_disk_is_one_line(scenario_files, tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.startswith("fusebot: error: No space left on device") and "\n" not in err, err
     assert not (out / "episodes.jsonl").exists()  # nothing ran without its provenance
-
