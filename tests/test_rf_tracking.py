@@ -1,6 +1,7 @@
 """RF during the search, on a real simulated world: the scan localizes the tags; a tagged
-item lifted away loses its kernel, a tag left in place keeps it, a tag the grasp may have
-moved is localized again."""
+item lifted away loses its kernel, a tag left in place keeps it, a rarely heard tag's
+silence says little, a tag the grasp may have moved stays in the map widened and is
+localized again."""
 
 import dataclasses
 
@@ -92,21 +93,52 @@ def test_a_tag_where_the_grasp_changed_the_scene_is_localized_again(scanned):
     reads = _reads_after_a_move(robot, est.position_m[:2])
     box = est.position_m - 0.05, est.position_m + 0.05
     tracker.after_grasp(reads, *box, held=True, overburden=surface)
-    assert epc not in tracker.localization.estimates  # may have moved: out of the map
+    kept = tracker.localization.estimates[epc]  # may have moved: still in the map, widened
+    np.testing.assert_array_equal(kept.position_m, est.position_m)
+    assert kept.quality is Quality.AMBIGUOUS and epc in tracker.moved
+    box_m2 = 0.1**2 / 12
+    np.testing.assert_allclose(np.diag(kept.covariance_m2), np.diag(est.covariance_m2) + box_m2)
     for xy in ([-0.2, -0.2], [0.2, -0.2], [0.2, 0.2], [-0.2, 0.2]):  # the next looks
         robot.move_camera(pose_look_down(np.array([*xy, 0.6])))
         tracker.observe(robot.read_rfid(), surface)
-    again = tracker.localization.estimates.get(epc)
-    assert again is not None, tracker.dropped.get(epc)
+    again = tracker.localization.estimates[epc]
+    assert not np.array_equal(again.position_m, est.position_m)  # refitted from new reads
     truth, _ = tag_pose_m(robot.generated.world, index[epc])
     assert np.linalg.norm(again.position_m - truth) < 0.05
+
+
+def test_a_rarely_heard_tag_stays_through_a_silence_that_drops_a_tag_heard_every_time(scanned):
+    """Grasps far from both tags: one is heard after each of ten, the other after the first
+    only; after two grasps heard by neither, the first has gone, the second stays."""
+    robot, mapping, index, _ = scanned
+    located = sorted(e for e, est in mapping.localization.estimates.items()
+                     if est.position_m is not None and not robot.generated.world.removed[index[e]])
+    always, rarely = located[:2]
+    reads = _reads_after_a_move(robot, np.zeros(2))
+    assert {always, rarely} <= set(reads.epc.tolist())
+    tracker = TagTracker(mapping.localization, grid_volume(mapping.occupancy.grid))
+    far = np.full(3, 10.0), np.full(3, 11.0)  # a box holding no tag
+
+    def grasp(*silent):
+        tracker.after_grasp(reads.select(~np.isin(reads.epc, silent)), *far, held=True,
+                            overburden=None)  # fmt: skip
+
+    grasp()
+    for _ in range(9):
+        grasp(rarely)
+    grasp(always, rarely)
+    assert {always, rarely} <= set(tracker.localization.estimates)
+    grasp(always, rarely)
+    assert always not in tracker.localization.estimates and tracker.dropped[always] == "silent"
+    assert rarely in tracker.localization.estimates  # heard once in 11 batches: silence is usual
 
 
 @pytest.mark.parametrize("quality", [Quality.FAILED, Quality.AMBIGUOUS])
 def test_a_tag_the_reads_cannot_fix_is_refitted_only_as_its_reads_double(scanned, quality,
                                                                          monkeypatch):
-    """Without a position it stays out of the map; with an ambiguous one it is back in it
-    (weighted down); either way it is refitted as its reads double, not on every look."""
+    """Without a position its widened estimate stays in the map; with an ambiguous one
+    that replaces it (both weighted down); either way it is refitted as its reads double,
+    not on every look."""
     robot, mapping, index, _ = scanned
     epc, est = next(
         (e, x)
@@ -136,11 +168,10 @@ def test_a_tag_the_reads_cannot_fix_is_refitted_only_as_its_reads_double(scanned
     step = mine.select(np.arange(len(mine)) < 8)  # 8 reads of the tag per look
     for _ in range(60):
         tracker.observe(step, None)
-    back = tracker.localization.estimates.get(epc)
-    if quality is Quality.FAILED:
-        assert epc in tracker.dropped and back is None
-    else:
-        assert epc not in tracker.dropped and back.quality is Quality.AMBIGUOUS
+    back = tracker.localization.estimates[epc]
+    assert back.quality is Quality.AMBIGUOUS and epc in tracker.moved
+    widened = quality is Quality.FAILED  # the widened one, not the fit's
+    assert bool(np.trace(back.covariance_m2) > np.trace(est.covariance_m2)) == widened
     assert fits[0] >= rf_tracking.MIN_RELOCALIZE_READS
     assert all(b >= rf_tracking.REFIT_GROWTH * a for a, b in zip(fits[:-1], fits[1:], strict=True))
     assert 2 <= len(fits) <= 5  # not one fit per look

@@ -1,14 +1,21 @@
 """RF during the search (beyond the paper, which localizes the tags once, after the scan).
 
-The reader keeps reading on every move after the scan. After each grasp a tag that no
-longer answers has most likely left the pile with the gripper, so its kernel goes: the
-region under it must not stay "occupied by a tagged item" once that item is in the bin. A
-tag that still answers but lay where the grasp changed the scene may have moved: it is
-localized again from the reads heard since that grasp and left out of the map until they
-give a position. An ambiguous position goes back into the map (weighted down and widened
-by its covariance, as after the scan) and is refitted as its reads grow until it is ok: a
-hopping reader hears a few channels per move, so a tag's new fit firms up over several
-moves.
+The reader keeps reading on every move after the scan. A tag that stops answering after a
+grasp has most likely left the pile with the gripper, so its kernel goes: the region under
+it must not stay "occupied by a tagged item" once that item is in the bin. Silence is
+weighed by how often the tag was heard before: one that lay where a holding grasp changed
+the scene goes at once, any other once its silence would be unlikely (at most
+:data:`SILENCE_CHANCE`) for a tag still in the pile; a tag deep in a pile is heard in a
+few batches of many, and its silence says little.
+
+A tag that still answers but lay where the grasp changed the scene may have moved: its
+estimate stays in the map widened by that box (it is somewhere in it, most likely near
+where it was) and weighted down as ambiguous, and it is localized again from the reads
+heard since that grasp. A fit with a position (ok or ambiguous) replaces the widened one
+and is refitted as its reads grow until it is ok: a hopping reader hears a few channels
+per move, so a tag's new fit firms up over several moves. Kept in the map meanwhile, a
+buried target's tag still draws the search: it may be heard in one batch of five, and
+its refit may wait most of an order.
 """
 
 from __future__ import annotations
@@ -24,6 +31,7 @@ from fusebot.rf import (
     LocalizerConfig,
     Quality,
     SearchVolume,
+    TagEstimate,
     localize_tag,
     offset_groups,
 )
@@ -32,9 +40,11 @@ from fusebot.robot import RFIDReads
 #: Reads a batch must hold (of any tag) before a tag's silence in it counts: a reader that
 #: read nothing says nothing about any tag.
 MIN_BATCH_READS = 20
-#: Grasps after which a tag must stay silent to lose its kernel when it did not lie where
-#: the grasp changed the scene (one, when it did and the gripper held something).
-SILENT_GRASPS = 2
+#: How unlikely a tag's silence since it was last heard must be, were it still in the pile,
+#: before it loses its kernel (a tag where a holding grasp changed the scene loses it at
+#: once): its chance to be heard in a batch is the rule of succession's over the batches
+#: since the scan (the scan counts as one it was heard in).
+SILENCE_CHANCE = 0.05
 #: Reads of a possibly moved tag needed before it is localized again.
 MIN_RELOCALIZE_READS = 64
 #: A fit that did not fix a moved tag is tried again once its reads have grown by this
@@ -51,7 +61,7 @@ class TagTracker:
         localization: the current estimates (a tag that left the map is not in it).
         volume: where a tag may be, for re-localization.
         config: the localizer's settings, the scan's.
-        dropped: EPC -> why it left the map ("silent" or "moved, not yet re-localized").
+        dropped: EPC -> why it left the map ("silent").
     """
 
     localization: Localization
@@ -59,6 +69,7 @@ class TagTracker:
     config: LocalizerConfig = field(default_factory=LocalizerConfig)
     dropped: dict[str, str] = field(default_factory=dict)
     _silent: dict[str, int] = field(default_factory=dict)
+    _hearing: dict[str, tuple[int, int]] = field(default_factory=dict)  # (heard in, batches)
     _moved: dict[str, list[RFIDReads]] = field(default_factory=dict)
     _tried_reads: dict[str, int] = field(default_factory=dict)
 
@@ -78,33 +89,47 @@ class TagTracker:
             return changed
         heard = set(reads.epc.tolist())
         estimates = dict(self.localization.estimates)
+        updated = False
         for epc, est in self.localization.estimates.items():
             if est.position_m is None:
                 continue
             inside = bool(np.all((est.position_m >= lower_m) & (est.position_m <= upper_m)))
+            heard_in, batches = self._hearing.get(epc, (1, 1))
+            self._hearing[epc] = (heard_in + (epc in heard), batches + 1)
             if epc not in heard:
                 self._silent[epc] = self._silent.get(epc, 0) + 1
-                if (inside and held) or self._silent[epc] >= SILENT_GRASPS:
+                if (inside and held) or self._silence_chance(epc) <= SILENCE_CHANCE:
                     del estimates[epc]
+                    self._moved.pop(epc, None)
                     self.dropped[epc] = "silent"
-            elif inside:
-                self._silent[epc] = 0
-                del estimates[epc]
-                self.dropped[epc] = "moved, not yet re-localized"
+                    updated = True
+                continue
+            self._silent[epc] = 0
+            if inside:
+                estimates[epc], updated = widened(est, lower_m, upper_m), True
                 self._moved[epc] = [reads.select(reads.epc == epc)]
                 self._tried_reads.pop(epc, None)
-            else:
-                self._silent[epc] = 0
-        if len(estimates) != len(self.localization.estimates):
+        if updated:
             self.localization = dataclasses.replace(self.localization, estimates=estimates)
             return True
         return changed
 
+    @property
+    def moved(self) -> frozenset[str]:
+        """The EPCs a grasp may have moved whose refit is not yet ok."""
+        return frozenset(self._moved)
+
+    def _silence_chance(self, epc: str) -> float:
+        """The chance that a tag still in the pile stays as silent as ``epc`` has since it
+        was last heard: (1 - p)^run, p = (heard in + 1) / (batches + 2)."""
+        heard_in, batches = self._hearing[epc]
+        return (1.0 - (heard_in + 1) / (batches + 2)) ** self._silent[epc]
+
     def _relocalize(self, reads: RFIDReads, overburden: ExcessModel | None) -> bool:
         """Add ``reads`` to each possibly moved tag's and localize those that have enough
         (at least :data:`MIN_RELOCALIZE_READS`, and :data:`REFIT_GROWTH` times as many as
-        at the last try); a fit with a position (ok or ambiguous) returns the tag to the
-        map, and an ok one ends its refits."""
+        at the last try); a fit with a position (ok or ambiguous) replaces its widened
+        estimate, and an ok one ends its refits."""
         fixed = {}
         for epc, batches in list(self._moved.items()):
             batches.append(reads.select(reads.epc == epc))
@@ -118,10 +143,18 @@ class TagTracker:
                                offset_group=offset_groups(mine))  # fmt: skip
             if est.quality in (Quality.OK, Quality.AMBIGUOUS):
                 fixed[epc] = est
-                self.dropped.pop(epc, None)
             if est.quality is Quality.OK:
                 del self._moved[epc], self._tried_reads[epc]
         if fixed:
             estimates = self.localization.estimates | fixed
             self.localization = dataclasses.replace(self.localization, estimates=estimates)
         return bool(fixed)
+
+
+def widened(estimate: TagEstimate, lower_m: np.ndarray, upper_m: np.ndarray) -> TagEstimate:
+    """``estimate`` of a tag that may have moved anywhere in the box ``lower_m``..``upper_m``
+    (3,), meters: where it was, its covariance grown by the box's (a uniform spread,
+    width^2 / 12 per axis), and ambiguous."""
+    box_m2 = np.diag((np.asarray(upper_m) - np.asarray(lower_m)) ** 2 / 12.0)
+    return dataclasses.replace(estimate, covariance_m2=estimate.covariance_m2 + box_m2,
+                               quality=Quality.AMBIGUOUS)  # fmt: skip
