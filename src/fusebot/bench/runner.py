@@ -112,11 +112,11 @@ def run_world(jobs: list[Job], run_id: str | None = None) -> list[list[dict]]:
     ``generation`` holds the build's attempts and the leak checks' reading of the world
     (:func:`~fusebot.bench.leaks.world_leaks`)."""
     import fusebot.sim  # noqa: F401  (GL backend, in the worker process)
-    from fusebot.sim.generate import generate_world
+    from fusebot.sim.world_cache import build_world
 
     t0 = time.perf_counter()
     try:
-        built = generate_world(jobs[0].scenario)
+        built = build_world(jobs[0].scenario)
     except ScenarioError as err:
         return [_failed(job, err, time.perf_counter() - t0, run_id) for job in jobs]
     build = {"generate_s": time.perf_counter() - t0,
@@ -302,7 +302,10 @@ def _run_ray(worlds: list[list[Job]], workers: int, run_id: str | None,
     started = not ray.is_initialized()
     if started:
         ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-    remote = ray.remote(num_cpus=1)(run_world)
+    from fusebot.sim.world_cache import WORLD_CACHE_ENV  # a cluster's workers need it too
+
+    cache = {WORLD_CACHE_ENV: os.environ[WORLD_CACHE_ENV]} if WORLD_CACHE_ENV in os.environ else {}
+    remote = ray.remote(num_cpus=1, runtime_env={"env_vars": cache})(run_world)
     try:
         waiting = [remote.remote(w, run_id) for w in worlds]
         while waiting:

@@ -113,6 +113,10 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--workers", type=positive_int, default=1, help="episodes run in parallel")
     s.add_argument("--backend", choices=("local", "ray"), default="local",
                    help="where episodes run: worker processes here, or a Ray cluster")
+    s.add_argument("--world-cache", type=output_folder, default=None, metavar="DIR",
+                   help="keep every world built in DIR and take it from there on a rerun "
+                        "(one file per scenario and version of the world, safe to delete; "
+                        "default: $FUSEBOT_WORLD_CACHE, else none)")  # fmt: skip
     settings_arguments(s)
     s.add_argument("--label", type=row_label, default=None, metavar="NAME",
                    help="run these settings as rows of their own, NAME beside each policy "

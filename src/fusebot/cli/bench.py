@@ -118,6 +118,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
         "command": "fusebot " + " ".join(sys.argv[1:]), "started": started,
         "machine": f"{machine}, {args.workers} worker(s), {args.backend}",
         "label": args.label, "episodes_to_run": todo}  # fmt: skip
+    if args.world_cache is not None:  # the workers, spawned or on Ray, read it from there
+        from fusebot.sim.world_cache import WORLD_CACHE_ENV
+
+        os.environ[WORLD_CACHE_ENV] = str(args.world_cache)
     out.mkdir(parents=True, exist_ok=True)
     append_record(out / "runs.jsonl", run)  # before the first episode: what ran, from what
     with episode_progress(make_console()) as progress:

@@ -28,13 +28,14 @@ from fusebot.sim.faults import (
     lay_metal_beside_target,
     maybe_time_out,
 )
-from fusebot.sim.generate import GeneratedWorld, generate_world
+from fusebot.sim.generate import GeneratedWorld
 from fusebot.sim.gripper import GraspOutcome, execute_grasp
 from fusebot.sim.motion import MotionModel
 from fusebot.sim.reader import DEFAULT_READER, READERS, ReaderModel, slots_along
 from fusebot.sim.rf_channel import ChannelConfig, RFChannel, tag_pose_m
 from fusebot.sim.scenario import Scenario
 from fusebot.sim.world import SettleTolerance
+from fusebot.sim.world_cache import build_world
 from fusebot.task import TargetDescription
 
 #: The wrist antenna's phase center in the camera frame, meters.
@@ -74,7 +75,7 @@ class SimRobot:
         """
         self.scenario = scenario
         self.generated: GeneratedWorld = (
-            generate_world(scenario, noise=noise, tol=tol) if built is None else built.fork(noise)
+            build_world(scenario, noise=noise, tol=tol) if built is None else built.fork(noise)
         )
         self._tol = tol or SettleTolerance()
         self._motion = motion or MotionModel()

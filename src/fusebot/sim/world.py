@@ -108,6 +108,22 @@ class World:
         twin.dropped = self.dropped.copy()
         return twin
 
+    def __getstate__(self) -> dict:
+        """What pickling keeps (:mod:`fusebot.sim.world_cache`): every attribute, MuJoCo's
+        state as every field of ``data`` (MjData's own pickling leaves out the sleeping
+        islands' counters, and a world restored from it fails its next step)."""
+        return self.__dict__ | {"data": _data_fields(self.data, self.model)}
+
+    def __setstate__(self, state: dict) -> None:
+        """A world that steps bit for bit as the pickled one would."""
+        self.__dict__.update(state)
+        fields, self.data = state["data"], mujoco.MjData(self.model)
+        for name, value in fields.items():
+            if isinstance(value, np.ndarray):
+                getattr(self.data, name)[...] = value
+            else:
+                setattr(self.data, name, value)
+
     # -- state ------------------------------------------------------------------------------
     def positions_m(self) -> np.ndarray:
         """(N, 3) object positions (body frame origins) in the world."""
@@ -317,3 +333,21 @@ class World:
                 self.drop_over(int(i), xy)
             settled = self.settle(tol)
         return settled and bool(np.all(self.on_table()))
+
+
+def _data_fields(data: mujoco.MjData, model: mujoco.MjModel) -> dict[str, np.ndarray | float]:
+    """The state of ``data`` a fresh MjData of ``model`` needs to step on bit for bit,
+    copied: every array the model sizes (those the last step's contacts and constraints
+    size are recomputed by the next), the time and the sleeping islands' counters."""
+    fresh = mujoco.MjData(model)
+    fields: dict[str, np.ndarray | float] = {n: getattr(data, n) for n in _AWAKE_COUNTS}
+    for name in dir(data):
+        value = None if name.startswith("_") else getattr(data, name)
+        if isinstance(value, np.ndarray) and value.shape == getattr(fresh, name).shape:
+            fields[name] = value.copy()
+    return fields
+
+
+#: MjData's numbers besides its arrays that say what sleeps (its others are sizes and
+#: pointers into its own memory, set by every step).
+_AWAKE_COUNTS = ("time", "nbody_awake", "nparent_awake", "ntree_awake", "nv_awake")
