@@ -3,6 +3,7 @@ searcher, written into every record; a user's own scenario files as a suite."""
 
 import dataclasses
 import json
+import os
 import re
 from pathlib import Path
 
@@ -19,6 +20,8 @@ from fusebot.bench.config import (
 from fusebot.bench.records import read_records
 from fusebot.bench.runner import Job, run_job
 from fusebot.cli import main
+from fusebot.sim import world_cache
+from fusebot.sim.generate import generate_world
 from fusebot.sim.scenario import Scenario
 
 EXAMPLE = Path(__file__).parents[1] / "examples" / "config.toml"
@@ -219,17 +222,22 @@ def test_validate_checks_a_configs_search_sizes_as_demo_does(tmp_path, capsys):
         assert err.count("\n") == 0 and "[episode] voxel_size_m: " in err and "voxels" in err
 
 
-def test_a_bench_folder_holds_one_setting_per_row(tmp_path, capsys):
+def test_a_bench_folder_holds_one_setting_per_row(tmp_path, capsys, monkeypatch):
     """A folder resumed with another --config gave its records new keys and the report
     pooled them into one row (5 episodes over 3 worlds, no warning): it is refused in one
     line naming the difference, unless --label asks for a row of its own, which every
-    table then shows apart."""
+    table then shows apart. The world is built once: the labelled row takes it from the
+    world cache."""
     scenario = str(write_small_scenario(tmp_path / "block.toml", seed=4))
     other = tmp_path / "other.toml"
     other.write_text("[episode]\nmax_actions = 12\n")
     out = tmp_path / "bench"
     bench = ["bench", "--scenarios", scenario, "--policies", "fusebot", "--episodes", "1",
-             "--out", str(out)]  # fmt: skip
+             "--out", str(out), "--world-cache", str(tmp_path / "worlds")]  # fmt: skip
+    builds = []
+    monkeypatch.delenv(world_cache.WORLD_CACHE_ENV, raising=False)
+    monkeypatch.setattr(world_cache, "generate_world",
+                        lambda *a, **k: builds.append(1) or generate_world(*a, **k))  # fmt: skip
     assert main(bench) == 0
     runs = (out / "runs.jsonl").read_text()
     capsys.readouterr()
@@ -250,6 +258,8 @@ def test_a_bench_folder_holds_one_setting_per_row(tmp_path, capsys):
     assert "| FuseBot [twelve] — all |" in report and "| FuseBot — all |" in report
     assert main([*bench, "--label", "twelve"]) == 2  # the row keeps its own settings
     assert "episode.max_actions: 15 here, 12 in " in capsys.readouterr().err
+    assert len(builds) == 1 and len(list((tmp_path / "worlds").iterdir())) == 1  # kept
+    assert world_cache.WORLD_CACHE_ENV not in os.environ  # as it was
 
 
 def test_the_command_line_tells_a_configuration_by_the_configurations_own_sections():

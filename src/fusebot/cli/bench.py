@@ -7,6 +7,7 @@ import argparse
 import json
 import os
 import sys
+from contextlib import contextmanager
 from datetime import UTC
 from pathlib import Path
 
@@ -118,13 +119,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
         "command": "fusebot " + " ".join(sys.argv[1:]), "started": started,
         "machine": f"{machine}, {args.workers} worker(s), {args.backend}",
         "label": args.label, "episodes_to_run": todo}  # fmt: skip
-    if args.world_cache is not None:  # the workers, spawned or on Ray, read it from there
-        from fusebot.sim.world_cache import WORLD_CACHE_ENV
-
-        os.environ[WORLD_CACHE_ENV] = str(args.world_cache)
     out.mkdir(parents=True, exist_ok=True)
     append_record(out / "runs.jsonl", run)  # before the first episode: what ran, from what
-    with episode_progress(make_console()) as progress:
+    with _world_cache(args.world_cache), episode_progress(make_console()) as progress:
         task = progress.add_task(f"{suite.name} episodes", total=todo)
         records = run_jobs(jobs, episodes, args.workers, args.backend,
                            on_done=lambda r: progress.advance(task, len(r)),
@@ -144,6 +141,24 @@ def cmd_bench(args: argparse.Namespace) -> int:
                   f"p10/p50/p90 {actions}")  # fmt: skip
     print(f"wrote {episodes}, {out / 'summary.json'} and {report}")
     return 0
+
+
+@contextmanager
+def _world_cache(folder: str | None):
+    """The world cache named ``folder`` (if given) for the workers this block starts,
+    spawned or on Ray (they read it from the environment), as it was after."""
+    from fusebot.sim.world_cache import WORLD_CACHE_ENV
+
+    before = os.environ.get(WORLD_CACHE_ENV)
+    if folder is not None:
+        os.environ[WORLD_CACHE_ENV] = folder
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop(WORLD_CACHE_ENV, None)
+        else:
+            os.environ[WORLD_CACHE_ENV] = before
 
 
 def episode_progress(console):
