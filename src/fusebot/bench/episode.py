@@ -53,9 +53,8 @@ def run_sim_episode(
         rng = np.random.default_rng(np.random.SeedSequence([scenario.seed, 3]))
         searched = robot if wrap_robot is None else wrap_robot(robot)
         order = robot.target_descriptions()
-        target_indices = [o.index for o in world.objects if o.is_target]
-        covers = [covering_objects(world, t) | {t} for t in target_indices]
-        result.truth["targets_xy_m"] = world.positions_m()[target_indices, :2].tolist()
+        covers = [covering_objects(world, t) | {t} for t in world.target_indices]
+        result.truth["targets_xy_m"] = world.positions_m()[world.target_indices, :2].tolist()
         for targets in ([[t] for t in order] if policy in IN_TURN else [order]):
             part = run_episode(searched, targets, robot.tag_database(), searcher,
                                EpisodeResult(searcher.name, scenario.name, scenario.seed),
@@ -70,7 +69,7 @@ def run_sim_episode(
             record.truth["served"] = [k for k, c in enumerate(covers) if c & set(outcome.lifted)]
         if world_time_s is not None:
             world_time_s.update(robot.world_time_s)
-        result.retrieved = [bool(world.removed[t]) for t in target_indices]
+        result.retrieved = [bool(world.removed[t]) for t in world.target_indices]
         result.success = all(result.retrieved)
         if result.success:
             result.failure_reason = None

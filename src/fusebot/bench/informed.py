@@ -45,8 +45,7 @@ class InformedPolicy:
 
     def targets(self) -> list[int]:
         """The targets still on the table."""
-        return [o.index for o in self.world.objects
-                if o.is_target and not self.world.removed[o.index]]  # fmt: skip
+        return [t for t in self.world.target_indices if not self.world.removed[t]]
 
     def looks(self, maps: SearchMaps, rng: np.random.Generator) -> list[np.ndarray]:
         """(2,) world xy of the remaining targets, in the order's order."""

@@ -33,8 +33,7 @@ class OraclePolicy:
 
     def targets(self) -> list[int]:
         """The targets still on the table, in the order's order."""
-        return [o.index for o in self.world.objects
-                if o.is_target and not self.world.removed[o.index]]  # fmt: skip
+        return [t for t in self.world.target_indices if not self.world.removed[t]]
 
     def looks(self, maps: SearchMaps, rng: np.random.Generator) -> list[np.ndarray]:
         return [self.world.positions_m()[t, :2] for t in self.targets()[:1]]

@@ -146,7 +146,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
     def remember_truth(robot):
         world = robot.generated.world  # every target's true position, for the pictures
-        truth["xy"] = world.positions_m()[[o.index for o in world.objects if o.is_target], :2]
+        truth["xy"] = world.positions_m()[world.target_indices, :2]
         truth["robot"] = robot  # what each grasp lifted
 
     recorder = _recorder(args.rrd)

@@ -160,7 +160,7 @@ class MechanicalSearchEnv(gym.Env):
         robot.move_camera(pose_look_down(np.array([a[0], a[1], limits.view_height_m])))
         self._frame = robot.capture()
         self._reads = RFIDReads.concatenate([self._reads, robot.read_rfid()])
-        retrieved = int(world.removed[: self.n_targets].sum())
+        retrieved = int(world.removed[world.target_indices].sum())
         reward = float(retrieved - self._retrieved) - 1.0 / limits.max_actions
         self._retrieved = retrieved
         success = retrieved == self.n_targets
@@ -209,6 +209,7 @@ class MechanicalSearchEnv(gym.Env):
             return out
 
         tags = np.array([index.get(e, -1) for e in reads.epc[keep]], dtype=np.int64)
+        world = self._robot.generated.world
         return {
             "rgb": frame.rgb.copy(),
             "depth_m": np.clip(np.nan_to_num(frame.depth_m, nan=0.0), 0.0, MAX_RANGE_M
@@ -220,18 +221,18 @@ class MechanicalSearchEnv(gym.Env):
             "rf_frequency_hz": padded(reads.frequency_hz, 0.0, np.float64),
             "rf_phase_rad": padded(np.mod(reads.phase_rad, 2 * np.pi), 0.0, np.float32),
             "rf_rssi_dbm": padded(reads.rssi_dbm, 0.0, np.float32),
-            "targets_left": (~self._robot.generated.world.removed[: self.n_targets]
-                             ).astype(np.int8),  # fmt: skip
+            "targets_left": (~world.removed[world.target_indices]).astype(np.int8),
         }
 
     def _info(self) -> dict[str, Any]:
         robot = self._robot
         k = robot.intrinsics
         order = robot.target_descriptions()
-        kinds = [o.kind.name for o in robot.generated.world.objects if o.is_target]
+        world = robot.generated.world
+        kinds = [world.objects[i].kind.name for i in world.target_indices]
         return {"epcs": list(self._epcs), "target_epc": order[0].epc, "n_actions": self._actions,
                 "targets": [{"kind": kind, "color": t.color, "epc": t.epc}
                             for kind, t in zip(kinds, order, strict=True)],
-                "success": bool(robot.generated.world.removed[: self.n_targets].all()),
+                "success": bool(world.removed[world.target_indices].all()),
                 "scenario_seed": robot.scenario.seed,
                 "intrinsics": (k.fx, k.fy, k.cx, k.cy)}  # fmt: skip

@@ -194,9 +194,10 @@ class SimRobot:
 
     def target_descriptions(self) -> list[TargetDescription]:
         """What the searcher is told about the order's targets, in order."""
+        world = self.generated.world
         return [TargetDescription(tuple(float(v) for v in o.kind.dims_m),
                                   o.tag.epc if o.tag else None, TARGET_COLORS[o.order_index][0])
-                for o in self.generated.world.objects if o.is_target]  # fmt: skip
+                for o in (world.objects[i] for i in world.target_indices)]  # fmt: skip
 
     def tag_database(self) -> TagDatabase:
         """The manufacturer's records of every tagged item in the scenario (EPC, kind,

@@ -99,7 +99,7 @@ def order_oracle_actions(world: World) -> int:
     distractor lying directly on any target, counted once however many it covers, then one
     per target (a target lying on another is grasped as a target). For one target it is
     :func:`oracle_actions`."""
-    targets = {o.index for o in world.objects if o.is_target}
+    targets = set(world.target_indices)
     above = set().union(*(objects_above(world, t) for t in targets))
     return len(above - targets) + len(targets)
 

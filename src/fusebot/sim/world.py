@@ -125,6 +125,11 @@ class World:
                 setattr(self.data, name, value)
 
     # -- state ------------------------------------------------------------------------------
+    @property
+    def target_indices(self) -> list[int]:
+        """(K,) the object indices of the order's targets, in the order's order."""
+        return [o.index for o in self.objects if o.is_target]
+
     def positions_m(self) -> np.ndarray:
         """(N, 3) object positions (body frame origins) in the world."""
         return self.data.xpos[self.body_ids].copy()
