@@ -55,3 +55,26 @@ def test_every_command_renders_from_a_plain_headless_shell(tmp_path):
     assert (tmp_path / "bench" / "report.md").is_file()
     assert any((tmp_path / "map").glob("*.png"))
     assert (tmp_path / "bag" / "metadata.yaml").is_file()
+
+
+def test_our_pictures_leave_the_callers_matplotlib_backend_as_it_was(tmp_path):
+    """A notebook's backend stays its own: drawing a contact sheet, a report's picture and
+    the RF bench's does not switch it (fusebot.viz once chose Agg as it was imported)."""
+    probe = (
+        "import matplotlib, numpy as np\n"
+        "matplotlib.use('svg')\n"
+        "from pathlib import Path\n"
+        "from fusebot.viz import save_contact_sheet\n"
+        "from fusebot.bench.report_figures import plot_table1\n"
+        f"out = Path({str(tmp_path)!r})\n"
+        "save_contact_sheet([np.zeros((4, 4)), np.ones((4, 4))], out / 'sheet.png', cmap='viridis')\n"
+        "row = {'n': 2, 'success_rate': 0.5, 'success_ci95': [0.1, 0.9], 'actions_p10': 1.0,\n"
+        "       'actions_p50': 2.0, 'actions_p90': 3.0, 'actions_penalized_mean': 2.5}\n"
+        "plot_table1({'fusebot': row}, out / 'table1.png')\n"
+        "print(matplotlib.get_backend())\n"
+    )
+    done = subprocess.run([sys.executable, "-c", probe], env=plain_env(), capture_output=True,
+                          text=True, check=False, timeout=120)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "svg"
+    assert (tmp_path / "sheet.png").stat().st_size > 0 and (tmp_path / "table1.png").exists()

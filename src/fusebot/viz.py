@@ -4,12 +4,20 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+
+def subplots(nrows: int = 1, ncols: int = 1, figsize: tuple[float, float] | None = None,
+             layout: str | None = None, **kwargs: Any) -> tuple[Figure, Any]:  # fmt: skip
+    """A figure and its axes as ``pyplot.subplots`` gives them (``kwargs`` its), made
+    outside pyplot: drawing never switches the caller's backend (a notebook's stays its
+    own) and the figure is freed with its last reference."""
+    fig = Figure(figsize=figsize, layout=layout)
+    return fig, fig.subplots(nrows, ncols, **kwargs)
 
 
 def save_contact_sheet(
@@ -25,14 +33,14 @@ def save_contact_sheet(
     Scalar images share one color scale (NaN drawn black) with an optional colorbar.
     """
     rows = -(-len(images) // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), squeeze=False)
+    fig, axes = subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), squeeze=False)
     scalar = images[0].ndim == 2
     vmin = vmax = None
     if scalar:
         finite = np.concatenate([im[np.isfinite(im)].ravel() for im in images])
         vmin, vmax = np.percentile(finite, [1, 99]) if finite.size else (0.0, 1.0)
     mappable = None
-    colormap = plt.get_cmap(cmap).with_extremes(bad="black") if cmap else None
+    colormap = matplotlib.colormaps[cmap].with_extremes(bad="black") if cmap else None
     for k, ax in enumerate(axes.flat):
         ax.axis("off")
         if k >= len(images):
@@ -47,10 +55,9 @@ def save_contact_sheet(
 
 
 def _save(fig, path: Path, dpi: int) -> Path:
-    """Write ``fig`` as PNG at ``path`` (folders created) and free it."""
+    """Write ``fig`` as PNG at ``path`` (folders created)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi, bbox_inches="tight")
-    plt.close(fig)
     return path
 
 
@@ -86,7 +93,7 @@ def save_map_figure(
             "Blues_r"),
            ("c) RF-Visual C + R (mean over z)", occupancy.fused.mean(axis=2), "magma"),
            ("d) occupancy distribution (sum over z)", P.sum(axis=2), "jet")]  # fmt: skip
-    fig, axes = plt.subplots(1, 5, figsize=(24, 4.4), layout="constrained")  # bars clear
+    fig, axes = subplots(1, 5, figsize=(24, 4.4), layout="constrained")  # bars clear
     for ax, (title, img, cmap) in zip(axes[:4], top, strict=True):
         im = ax.imshow(img.T, origin="lower", extent=(x0, x1, y0, y1), cmap=cmap)
         fig.colorbar(im, ax=ax, shrink=0.8)
@@ -121,7 +128,7 @@ def save_step_figure(index: int, view, choice, path: Path, truth_xy_m=None) -> P
     H, W = hm.height_m.shape
     extent = (hm.origin_m[0], hm.origin_m[0] + W * hm.cell_m,
               hm.origin_m[1], hm.origin_m[1] + H * hm.cell_m)  # fmt: skip
-    fig, axes = plt.subplots(1, 3, figsize=(17, 4.8), gridspec_kw={"width_ratios": [1, 1, 0.8]})
+    fig, axes = subplots(1, 3, figsize=(17, 4.8), gridspec_kw={"width_ratios": [1, 1, 0.8]})
     ax = axes[0]
     ax.imshow(hm.rgb, origin="lower", extent=extent)
     labels_img = view.labels
@@ -181,7 +188,7 @@ def save_tag_figure(antenna_m: np.ndarray, estimates: Sequence, path: Path,
     """
     from matplotlib.patches import Ellipse, Rectangle
 
-    fig, axes = plt.subplots(1, 2, figsize=(12, 5.5), layout="constrained")
+    fig, axes = subplots(1, 2, figsize=(12, 5.5), layout="constrained")
     for ax, (i, j), name in zip(axes, [(0, 1), (0, 2)], ["from above", "from the side"],
                                 strict=True):  # fmt: skip
         ax.plot(antenna_m[:, i], antenna_m[:, j], "-", color="gray", lw=1, label="antenna")
@@ -229,7 +236,7 @@ def save_hidden_items_figure(
     top = max(float(heights_m.max()), 1e-3)
     shade = np.where(heights_m > 0, 0.55 + 0.45 * np.clip(heights_m / top, 0, 1), 1.0)
     image = np.clip(colors * shade[..., None], 0, 1).transpose(1, 0, 2)
-    fig, ax = plt.subplots(figsize=(7, 7 * (extent_m[3] - extent_m[2])
+    fig, ax = subplots(figsize=(7, 7 * (extent_m[3] - extent_m[2])
                                     / (extent_m[1] - extent_m[0]) + 0.6))  # fmt: skip
     ax.imshow(image, origin="lower", extent=extent_m, interpolation="nearest")
     for xy, fraction, name in hidden:

@@ -31,13 +31,10 @@ def plot_table1(by_policy: dict, path: Path) -> None:
     """Table I at a glance: each policy's success rate with its Wilson interval (left) and
     its actions over successes, 10th-50th-90th percentile, beside the failure-penalized
     mean (right); the paper's values as crosses."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from fusebot.viz import subplots
 
     policies = in_label_order(by_policy)
-    fig, (left, right) = plt.subplots(1, 2, figsize=(9, 3.4))
+    fig, (left, right) = subplots(1, 2, figsize=(9, 3.4))
     for i, policy in enumerate(policies):
         s, color = by_policy[policy], _color(policy)
         lo, hi = s["success_ci95"]
@@ -64,7 +61,6 @@ def plot_table1(by_policy: dict, path: Path) -> None:
     left.set_title(f"table1, {by_policy[policies[0]]['n']} scenarios; x: paper", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def plot_paired(by_group: dict, suite: str, path: Path) -> bool:
@@ -76,13 +72,10 @@ def plot_paired(by_group: dict, suite: str, path: Path) -> bool:
                                 if s.get("vs_first_group", {}).get("actions_ratio")})
     if not policies:
         return False
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from fusebot.viz import subplots
 
     width = 0.8 / len(policies)
-    fig, ax = plt.subplots(figsize=(8.4, 3.6))
+    fig, ax = subplots(figsize=(8.4, 3.6))
     for k, policy in enumerate(policies):
         for i, g in enumerate(groups):
             pair = by_group[g].get(policy, {}).get("vs_first_group")
@@ -103,8 +96,6 @@ def plot_paired(by_group: dict, suite: str, path: Path) -> bool:
 def _save_ratios(fig, ax, names: list[str], ylabel: str, title: str, path: Path) -> None:
     """Finish a picture of ratios at ``names`` (a line at 1, the names as ticks, the
     legend beside) and write it to ``path``."""
-    import matplotlib.pyplot as plt
-
     ax.axhline(1.0, color="k", lw=0.8)
     _name_ticks(ax, names, slant=len(names) > 4)
     ax.set_ylabel(ylabel)
@@ -112,7 +103,6 @@ def _save_ratios(fig, ax, names: list[str], ylabel: str, title: str, path: Path)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1))
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def plot_search_room(cells: dict[str, dict], rows: list[str], reference: str,
@@ -125,15 +115,12 @@ def plot_search_room(cells: dict[str, dict], rows: list[str], reference: str,
              if cells[name].get(row, {}).get("paired", {}).get(reference, {}).get("actions_ratio")]
     if not shown:
         return False
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from fusebot.viz import subplots
 
     names = [n for n in cells if any(n == m for m, _ in shown)]
     drawn = [r for r in rows if any(r == q for _, q in shown)]
     width = 0.8 / len(drawn)
-    fig, ax = plt.subplots(figsize=(8.4, 3.6))
+    fig, ax = subplots(figsize=(8.4, 3.6))
     for k, row in enumerate(drawn):
         for i, name in enumerate(names):
             pair = cells[name].get(row, {}).get("paired", {}).get(reference)
@@ -154,16 +141,13 @@ def plot_search_room(cells: dict[str, dict], rows: list[str], reference: str,
 def plot_groups(by_group: dict, suite: str, path: Path) -> None:
     """Median actions per group and policy, with 10th-90th percentile error bars; the
     paper's medians (where its text gives them) as crosses."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from fusebot.viz import subplots
 
     order = SUITES[suite].groups if suite in SUITES else sorted(by_group)  # the suite's
     groups = [g for g in order if g in by_group]
     policies = in_label_order({p for g in groups for p in by_group[g]})
     width = 0.8 / max(len(policies), 1)
-    fig, ax = plt.subplots(figsize=(8.4, 3.6))
+    fig, ax = subplots(figsize=(8.4, 3.6))
     paper = PAPER_FIG6_MEDIANS.get(suite, {})
     for k, policy in enumerate(policies):
         xs, med, lo, hi = [], [], [], []
@@ -189,7 +173,6 @@ def plot_groups(by_group: dict, suite: str, path: Path) -> None:
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1))  # beside the bars
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def _name_ticks(ax, names: list[str], slant: bool) -> None:

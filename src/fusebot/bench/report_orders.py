@@ -86,12 +86,9 @@ def _plot_order(records: list[dict], path: Path) -> bool:
     if not full:
         return False
     key = max(full, key=lambda k: (k[0], -k[1]))
-    import matplotlib
+    from fusebot.viz import subplots
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(9.0, 1.0 + 0.5 * len(policies)))
+    fig, ax = subplots(figsize=(9.0, 1.0 + 0.5 * len(policies)))
     for row, policy in enumerate(policies):
         result = worlds[key][policy]["result"]
         for action in result["actions"]:
@@ -115,5 +112,4 @@ def _plot_order(records: list[dict], path: Path) -> bool:
     ax.set_ylim(-0.7, len(policies) - 0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
     return True

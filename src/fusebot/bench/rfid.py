@@ -348,11 +348,10 @@ def _time_per_tag(rows: list[dict]) -> float | None:
 def _plot_cdf(rows: dict[str, list[dict]], path: Path) -> None:
     import matplotlib
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from fusebot.viz import subplots
 
-    fig, ax = plt.subplots(figsize=(6, 4))
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    fig, ax = subplots(figsize=(6, 4))
+    colors = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     for (name, rs), color in zip(rows.items(), colors, strict=False):
         for localizer, style in (("overburden", "-"), ("free_space", ":")):
             e = [r["error_m"] for r in rs if r["localizer"] == localizer]
@@ -369,18 +368,14 @@ def _plot_cdf(rows: dict[str, list[dict]], path: Path) -> None:
     ax.legend(fontsize=7)
     ax.set_title("RFID localization error; solid: overburden, dotted: free space")
     fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
 
 
 def _plot_error_vs_std(rows: list[dict], path: Path) -> None:
     """Each localized tag's error against its reported largest std (overburden localizer),
     coloured by the face its tag is on: how far the covariance can be trusted."""
-    import matplotlib
+    from fusebot.viz import subplots
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(5, 4.5))
+    fig, ax = subplots(figsize=(5, 4.5))
     rows = [r for r in rows if r["localizer"] == "overburden" and r["error_m"] is not None]
     for face in MOUNT_FACES:
         mine = [r for r in rows if r["mount_face"] == face]
@@ -398,4 +393,3 @@ def _plot_error_vs_std(rows: list[dict], path: Path) -> None:
     ax.legend(fontsize=7)
     ax.set_title("RFID localization: error against reported uncertainty")
     fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
