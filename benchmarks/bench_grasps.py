@@ -35,6 +35,7 @@ import numpy as np
 
 import fusebot.sim  # noqa: F401  (GL backend)
 from fusebot.bench.grasp_causes import EmptyCause, empty_cause
+from fusebot.bench.summary import wilson_interval
 from fusebot.geometry import pose_look_down
 from fusebot.perception import AnalyticGrasps, DepthSegmenter
 from fusebot.robot import GraspCommand
@@ -55,16 +56,6 @@ def densities(seed: int, soft: bool) -> dict[str, Scenario]:
     dense = load_scenario("paper-3piles-42", seed=seed)
     return {k: v.model_copy(update={"soft_items": soft})
             for k, v in (("sparse", sparse), ("dense", dense))}  # fmt: skip
-
-
-def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """95 % Wilson score interval of a success rate."""
-    if n == 0:
-        return float("nan"), float("nan")
-    p = successes / n
-    center = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return center - half, center + half
 
 
 def _command(hm, grasps, r: int, c: int) -> GraspCommand:
@@ -162,7 +153,7 @@ def picture_sheet(empties: list[Empty], path: Path, per_cause: int = 4) -> None:
 
 
 def _rate(ok: np.ndarray) -> str:
-    low, high = wilson(int(ok.sum()), int(ok.size))
+    low, high = wilson_interval(int(ok.sum()), int(ok.size))
     rate = ok.mean() if ok.size else float("nan")
     return f"{ok.size:3d} grasps, success {rate:.2f} [{low:.2f}, {high:.2f}]"
 

@@ -30,9 +30,11 @@ import numpy as np
 
 #: The parts of an episode's wall time its record gives (``timing``), in the order printed.
 PARTS = ("generate_s", "physics_s", "render_s", "rf_s", "searcher_s", "other_s")
-#: table1's rows as release 0.2.0 ran them.
-TABLE1_ROWS = ("fusebot,fusebot-no-rf,fusebot-rf-ceiling,fusebot-informed,expected-payoff,"
-               "expected-payoff-no-rf,xray,xray-learned,xray-gq,oracle,naive,largest,random")  # fmt: skip
+#: table1's 13 rows as release 0.2.0 ran them.
+TABLE1_ROWS = ",".join((
+    "fusebot", "fusebot-no-rf", "fusebot-paper-rf", "fusebot-rf-ceiling", "expected-payoff",
+    "expected-payoff-no-rf", "xray", "xray-learned", "xray-gq", "oracle", "naive", "largest",
+    "random"))  # fmt: skip
 
 
 def run_once(src: Path | None, out: Path, args: argparse.Namespace) -> dict:
@@ -88,7 +90,8 @@ def main() -> None:
             runs[name] = run_once(code, args.out / f"round{k}-{name}", args)
             _print(runs[name])
         if "against" in runs:
-            runs["rate_ratio"] = runs["this"]["episodes_an_hour"] / runs["against"]["episodes_an_hour"]
+            this, against = runs["this"], runs["against"]
+            runs["rate_ratio"] = this["episodes_an_hour"] / against["episodes_an_hour"]
             print(f"  this ÷ against, episodes an hour: {runs['rate_ratio']:.2f} x")
         rounds.append(runs)
     ratios = [r["rate_ratio"] for r in rounds if "rate_ratio" in r]

@@ -68,7 +68,6 @@ class EpisodeResult:
     robot_errors: int = 0
     motion_parts_s: dict[str, float] = field(default_factory=dict)
     oracle_actions: int | None = None
-    segmentation: str = "depth"
     believed_retrieved: list[bool] = field(default_factory=list)
     retrieved: list[bool] = field(default_factory=list)
     actions: list[ActionRecord] = field(default_factory=list)
