@@ -25,8 +25,7 @@ import numpy as np
 from fusebot.policy import FuseBotPolicy
 from fusebot.rf import TagDatabase, TaggedItem
 from fusebot.robot import Robot
-from fusebot.search.episode import run_episode
-from fusebot.search.records import EpisodeResult
+from fusebot.search import EpisodeResult, run_episode
 from fusebot.task import TargetDescription
 
 
