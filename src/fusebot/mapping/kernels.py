@@ -17,7 +17,7 @@ Decisions (also in ``docs/architecture.md``):
   and Fig. 3(b).
 - **Target kernel** sums to 1, so the convolution is a weighted average of ``C + R`` over
   the places the target's body would cover.
-- **Localization uncertainty** (issue 14, beyond the paper): a tag localized with
+- **Localization uncertainty** (beyond the paper): a tag localized with
   covariance Sigma gets the item's kernel averaged over where the tag may be, which for
   Gaussians is a Gaussian of covariance ``d_s^2 I + Sigma`` whose peak falls by
   ``sqrt(det(d_s^2 I) / det(d_s^2 I + Sigma))``, its mask grown by two of Sigma's largest

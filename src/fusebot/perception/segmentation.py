@@ -41,7 +41,7 @@ class DepthSegmenter:
     dropped.
 
     The learned rule: ``edge_probability`` the boundary probability above which an edge
-    is cut (issue 17: chosen on the views of scenes 0-5 with the model trained on scenes
+    is cut (chosen on the views of scenes 0-5 with the model trained on scenes
     300-347, ``benchmarks/train_edge_model.py``); ``edge_weights`` a model of your own
     written by that script (e.g. trained on your camera's labelled views), None for the
     shipped one.
@@ -51,7 +51,7 @@ class DepthSegmenter:
     above which a fold is a boundary, None for none; ``color_jump`` the chromaticity step
     (r, g, b over their sum) between neighbours that separates objects, 0 for depth alone.
     Its defaults were chosen on the views of scenes 0-5 (``benchmarks/bench_perception.py``):
-    with the color edge, the crease (issue 5's 0.0035, with ``jump_m`` 0.008) split more
+    with the color edge, the crease (0.0035, with ``jump_m`` 0.008) split more
     items than it separated, and a 12 mm jump did better than 8."""
 
     table_m: float = ranged(0.008, 0.0, 0.1, unit="m")

@@ -1,4 +1,4 @@
-"""Expected-payoff extraction: beyond the paper's Alg. 1 (issue 14).
+"""Expected-payoff extraction: beyond the paper's Alg. 1.
 
 On the same RF-Visual belief as FuseBot (every frame integrated, the region under a
 removed item re-observed, tags that left the pile gone), two choices change:

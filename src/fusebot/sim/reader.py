@@ -2,8 +2,8 @@
 
 Three models:
 
-- ``idealized``: the software radio of the paper's prototype as the world had it before
-  (issue 15): every one of 16 channels over 860-960 MHz at every 2 cm of antenna motion,
+- ``idealized``: the software radio of the paper's prototype, as the world first had it:
+  every one of 16 channels over 860-960 MHz at every 2 cm of antenna motion,
   each tag answering independently.
 - ``fcc``: a commercial reader in the US band (FCC part 15.247): 50 channels 500 kHz apart
   over 902.75-927.25 MHz, visited in a fixed pseudo-random order, 0.4 s on each; one
