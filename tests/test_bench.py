@@ -374,12 +374,12 @@ def test_a_policy_that_solves_every_world_is_drawn(tmp_path):
 
 
 def test_the_command_line_lists_every_suite_and_policy_and_shows_defaults(capsys, monkeypatch):
-    from fusebot.bench.policies import POLICIES
+    from fusebot.bench.policies import FACTORIES
     from fusebot.bench.rfid import SETTINGS
     from fusebot.cli import POLICY_NAMES, RFID_SETTING_NAMES, SUITE_NAMES
 
     monkeypatch.setenv("COLUMNS", "400")  # no line breaks inside hyphenated names
-    assert tuple(SUITES) == SUITE_NAMES and set(POLICY_NAMES) == set(POLICIES)
+    assert tuple(SUITES) == SUITE_NAMES and set(POLICY_NAMES) == set(FACTORIES)
     assert tuple(SETTINGS) == RFID_SETTING_NAMES
     with pytest.raises(SystemExit):
         main(["rfid-bench", "--help"])

@@ -64,15 +64,15 @@ def test_the_policies_page_runs_its_own_policy_beside_ours():
     episode on a real simulated world."""
     text = (ROOT / "docs" / "policies.md").read_text()
     code = "\n".join(re.findall(r"```python\n(.*?)```", text, re.DOTALL))
-    from fusebot.bench.policies import POLICIES
+    from fusebot.bench.policies import FACTORIES
 
-    printed, registered = io.StringIO(), dict(POLICIES)
+    printed, registered = io.StringIO(), dict(FACTORIES)
     try:
         with contextlib.redirect_stdout(printed):
             exec(compile(code, "docs/policies.md", "exec"), {"__name__": "policies_page"})
     finally:  # the page registers its policy; the other tests see the benchmark's own
-        POLICIES.clear()
-        POLICIES.update(registered)
+        FACTORIES.clear()
+        FACTORIES.update(registered)
     lines = printed.getvalue().split("\n")
     assert [line.split()[0] for line in lines if line] == ["tallest-first", "largest"]
     assert all(line.split()[1] in ("True", "False") and int(line.split()[2]) >= 1

@@ -8,7 +8,8 @@ import numpy as np
 
 from fusebot.bench.config import RunConfig
 from fusebot.bench.grasp_causes import empty_cause, grasp_truth
-from fusebot.bench.policies import IN_TURN, POLICIES
+from fusebot.bench.policies import make_policy
+from fusebot.bench.policy_names import IN_TURN
 from fusebot.robot import GraspCommand, Robot
 from fusebot.search.episode import StepHook, run_episode
 from fusebot.search.records import EpisodeResult
@@ -29,11 +30,11 @@ def run_sim_episode(
 ) -> EpisodeResult:
     """Build the scenario's world (or search a fork of ``built``, the same world already
     generated), search it with the policy named ``policy`` (a key of
-    :data:`~fusebot.bench.policies.POLICIES`), then add the truth: what each
+    :data:`~fusebot.bench.policies.FACTORIES`), then add the truth: what each
     grasp lifted (and which targets it served: those it lifted, or lifted an item of what
     covered them as the search began), which targets left the table, and the oracle's
     count for the order.
-    A policy of :data:`~fusebot.bench.policies.IN_TURN` searches an order's targets one
+    A policy of :data:`~fusebot.bench.policy_names.IN_TURN` searches an order's targets one
     after another, each with a scan and a map of its own (a searcher that knows one
     target at a time); its record is the searches' together.
 
@@ -45,7 +46,7 @@ def run_sim_episode(
     cfg = config or RunConfig()
     with cfg.sim_robot(scenario, built) as robot:
         world = robot.generated.world
-        searcher = POLICIES[policy](robot)
+        searcher = make_policy(policy, robot)
         result = EpisodeResult(searcher.name, scenario.name, scenario.seed,
                                oracle_actions=order_oracle_actions(world))  # fmt: skip
         if truth_hook is not None:

@@ -13,6 +13,8 @@ import threading
 from functools import partial
 from pathlib import Path
 
+from fusebot.bench.policy_names import POLICY_NAMES
+
 
 class Parser(argparse.ArgumentParser):
     """Bad arguments in one line, naming the argument (the usage is in ``--help``); no
@@ -76,14 +78,10 @@ WORKERS_PER_CORE = 4
 #: The world's reader models (fusebot.sim.reader.READERS, the default first), for
 #: ``--reader``; kept here so that parsing imports no simulator.
 READER_NAMES = ("fcc", "etsi", "idealized")
-#: The benchmark's suites and policies (fusebot.bench.suites.SUITES and
-#: fusebot.bench.policies.POLICIES), for ``--help``; kept here for the same reason.
+#: The benchmark's suites (fusebot.bench.suites.SUITES), for ``--help``; kept here for the
+#: same reason.
 SUITE_NAMES = ("table1", "table1-tagged", "complexity", "num-tags", "tag-distance",
                "policy-ablation", "multi-target", "faults", "soft-items")  # fmt: skip
-POLICY_NAMES = ("fusebot", "expected-payoff", "fusebot-no-rf", "expected-payoff-no-rf",
-                "fusebot-paper-rf", "fusebot-pile-shares", "fusebot-rf-loop", "fusebot-rf-ceiling",
-                "fusebot-informed", "xray", "xray-learned", "xray-gq", "naive", "largest",
-                "random", "oracle", "fusebot-in-turn", "expected-payoff-in-turn")  # fmt: skip
 #: The RF bench's settings (fusebot.bench.rfid.SETTINGS), for ``rfid-bench --settings``.
 RFID_SETTING_NAMES = ("fcc", "idealized", "etsi", "fcc-pi", "fcc-relock", "fcc-noise-0.1",
                       "index-by-material", "index-1.5", "constant-reflection",
