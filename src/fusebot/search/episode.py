@@ -28,29 +28,21 @@ after ``max_actions`` grasps per target, or after ``max_consecutive_failures`` e
 from __future__ import annotations
 
 import dataclasses
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from fusebot.geometry import SCAN_HEIGHT_M, overview_pose, pose_look_down
-from fusebot.mapping import NO_ROOM
-from fusebot.policy import Choice, FuseBotPolicy, Policy, SearchMaps, WorkAreaView, best_grasp_in
-from fusebot.rf import LocalizerConfig, Overburden, TagDatabase
-from fusebot.robot import RFIDReads, Robot
+from fusebot.policy import Choice, FuseBotPolicy, Policy, WorkAreaView, best_grasp_in
+from fusebot.rf import LocalizerConfig, TagDatabase
+from fusebot.robot import GraspFeedback, Robot
+from fusebot.search.belief import SearchBelief
 from fusebot.search.records import ActionRecord, EpisodeResult
-from fusebot.search.rf_tracking import TagTracker
-from fusebot.search.scan import (
-    RFVisualMapping,
-    Scan,
-    grid_volume,
-    map_scan,
-    remap,
-    run_scan,
-)
+from fusebot.search.scan import RFVisualMapping, run_scan
 from fusebot.search.timed_robot import EpisodeAborted, TimedRobot
 from fusebot.search.views import (
+    Detectors,
     Perception,
     avoid_failed,
     focus_on_target,
@@ -114,136 +106,172 @@ def run_episode(
 
     ``on_step(index, view, choice, mapping)`` is called before every grasp (for pictures).
     """
-    cfg = config or EpisodeConfig()
-    perception = perception or Perception()
-    order = as_order(target)
-    detectors = {k: perception.detector.for_target(t) for k, t in enumerate(order)}
-    max_actions = cfg.max_actions * len(order)
+    cfg, perception, order = config or EpisodeConfig(), perception or Perception(), as_order(target)
     result.believed_retrieved = [False] * len(order)
     robot = TimedRobot(robot)
-
-    def left() -> list[TargetDescription]:
-        """The targets still to find."""
-        return [order[k] for k in detectors]
-
-    t0 = time.perf_counter()
-
-    def searcher_s(since_s: float, robot_since_s: float) -> float:
-        """Wall time since ``since_s`` less what the robot's calls took since then."""
-        return time.perf_counter() - since_s - (robot.robot_time_s - robot_since_s)
-
+    searcher_s = robot.searcher_clock()
     try:
-        robot.part = "scan"
-        scan = run_scan(robot, rf_loop=policy.uses_rf and getattr(policy, "rf_loop", False))
-        if not policy.uses_rf:
-            scan = Scan(scan.frames, RFIDReads.empty())
-        mapping = map_scan(scan, robot.workspace, database, order, cfg.voxel_size_m,
-                           cfg.localizer, getattr(policy, "tag_bodies", None))  # fmt: skip
-        tracker = TagTracker(mapping.localization, grid_volume(mapping.occupancy.grid),
-                             cfg.localizer)  # fmt: skip
-        spotted = target_in_frames(scan.frames, robot.workspace, cfg.heightmap_cell_m, detectors)
-        failures = 0
-        failed: list[np.ndarray] = []  # xy of grasps that took nothing
-        showing: tuple[WorkAreaView, int] | None = None  # a look-again view showing a target
-        while result.n_actions < max_actions:
-            if mapping.occupancy.room < NO_ROOM and showing is None and spotted is None:
-                result.failure_reason = NO_ROOM_LEFT  # nowhere left to dig for what is left
-                break
-            t_plan, robot_plan = time.perf_counter(), robot.robot_time_s
-            robot.part = "looks"
-            choice = view = in_view = None
-            if showing is not None:  # grasp the target the moment a frame shows it
-                view, in_view = showing
-                view = avoid_failed(view, failed, cfg.failed_grasp_radius_m)
-                choice = _decide(view, policy, rng, cfg)
-            if choice is None:
-                maps = SearchMaps(mapping.occupancy, mapping.visual, mapping.surface)
-                looks = policy.looks(maps, rng)
-                if spotted is not None:  # the scan saw the target: look at it first, once
-                    looks, spotted = [spotted, *looks], None
-                for look_xy in [*looks[: cfg.max_looks], robot.workspace.center_m[:2]]:
-                    robot.move_camera(pose_look_down(np.array([*look_xy, cfg.view_height_m])))
-                    frame = robot.capture()
-                    mapping.visual.integrate([frame])  # every frame the robot takes is mapped
-                    mapping = remap(mapping, database, left(), frame)
-                    hm = workspace_heightmap(frame, robot.workspace, cfg.heightmap_cell_m)
-                    sighting = spot(hm, detectors)
-                    in_view = None if sighting is None else sighting[0]
-                    view = avoid_failed(perceive(hm, mapping, perception, sighting), failed,
-                                        cfg.failed_grasp_radius_m)  # fmt: skip
-                    choice = _decide(view, policy, rng, cfg)
-                    if choice is not None:
-                        break
-            looks_reads = robot.read_rfid()  # the scene has not changed since the last grasp
-            if policy.uses_rf and tracker.observe(looks_reads, Overburden(mapping.surface)):
-                mapping = remap(mapping, database, left(), localization=tracker.localization)
-                view = dataclasses.replace(view, occupancy=mapping.occupancy)
-                choice = _decide(view, policy, rng, cfg)
-            step_plan = searcher_s(t_plan, robot_plan)
-            if choice is None:
-                result.failure_reason = "nothing graspable at any look point"
-                break
-            if on_step is not None:
-                on_step(result.n_actions, view, choice, mapping)
-            robot.part = "grasps"
-            feedback = robot.grasp(choice.command)
-            robot.part = "views_after_grasps"
-            t_after, robot_after = time.perf_counter(), robot.robot_time_s
-            result.n_actions += 1
-            grasp_xy = np.asarray(choice.command.position_m[:2])
-            robot.move_camera(pose_look_down(np.array([*grasp_xy, cfg.view_height_m])))
-            after = robot.capture()
-            changed = changed_box(view, choice, cfg)
-            mapping.visual.local_update([after], *changed)
-            after_reads = robot.read_rfid()  # heard since the grasp
-            if policy.uses_rf:
-                tracker.after_grasp(after_reads, *changed, feedback.holding,
-                                    Overburden(mapping.surface))  # fmt: skip
-            after_hm = workspace_heightmap(after, robot.workspace, cfg.heightmap_cell_m)
-            seen = sightings(after_hm, detectors)
-            aimed = in_view if choice.mask == -1 else None
-            if aimed is not None and feedback.holding and aimed not in seen:
-                result.believed_retrieved[aimed] = True  # holding it, its color gone from view
-                del detectors[aimed]
-            elif aimed is not None and aimed not in seen:  # it fell or was pushed: where to?
-                robot.move_camera(overview_pose(robot.workspace))
-                wide = robot.capture()
-                mapping.visual.integrate([wide])
-                spotted = target_in_frames([wide], robot.workspace, cfg.heightmap_cell_m,
-                                           detectors)  # fmt: skip
-            shown = largest({k: m for k, m in seen.items() if k in detectors})
-            if detectors:
-                mapping = remap(mapping, database, left(), after,
-                                tracker.localization if policy.uses_rf else None)  # fmt: skip
-                showing = None if shown is None else (
-                    perceive(after_hm, mapping, perception, shown), shown[0])
-            step_plan += searcher_s(t_after, robot_after)
-            c = choice.command
-            result.actions.append(ActionRecord(
-                result.n_actions - 1, "target" if choice.mask == -1 else "extract", choice.mask,
-                choice.score, choice.grasp_quality, list(c.position_m), c.yaw_rad, c.opening_m,
-                feedback.holding, feedback.finger_width_m, bool(seen), step_plan,
-                choice.fallback, aimed))  # fmt: skip
-            failures = 0 if feedback.holding else failures + 1
-            if not feedback.holding:
-                failed.append(np.asarray(choice.command.position_m[:2]))
-            if not detectors:
-                result.believed_success = True  # every target held and gone from view
-                break
-            if failures >= cfg.max_consecutive_failures:
-                result.failure_reason = f"{failures} consecutive grasps took nothing"
-                break
-        else:
-            what = "the target" if len(order) == 1 else "every target"
-            result.failure_reason = f"{max_actions} grasp actions without {what}"
+        with robot.moving_for("scan"):
+            scan = run_scan(robot, rf_loop=policy.uses_rf and getattr(policy, "rf_loop", False))
+        belief = SearchBelief.from_scan(scan, robot.workspace, database, order, cfg.voxel_size_m,
+                                        cfg.localizer, getattr(policy, "tag_bodies", None),
+                                        policy.uses_rf)  # fmt: skip
+        state = _Search(order, {k: perception.detector.for_target(t) for k, t in enumerate(order)})
+        state.spotted = target_in_frames(scan.frames, robot.workspace, cfg.heightmap_cell_m,
+                                         state.detectors)  # fmt: skip
+        result.failure_reason = _search(robot, belief, state, policy, result, rng, cfg,
+                                        perception, on_step)  # fmt: skip
     except EpisodeAborted as abort:  # the robot failed a call twice: the episode ends
         result.failure_reason = str(abort)
     result.motion_time_s = robot.motion_time_s
     result.motion_parts_s = dict(robot.motion_parts_s)
     result.robot_time_s = robot.robot_time_s
     result.robot_errors = robot.robot_errors
-    result.planning_time_s = searcher_s(t0, 0.0)
+    result.planning_time_s = searcher_s()
     return result
+
+
+@dataclass
+class _Search:
+    """What the loop keeps besides its belief.
+
+    Attributes:
+        order: the targets, in order.
+        detectors: the targets still to find (order index -> its color's detector).
+        spotted: (2,) world xy where a frame showed a target, to look at first; or None.
+        showing: the view after the last grasp and the target it shows; or None.
+        failed: (2,) world xy of the grasps that took nothing.
+        failures: empty grasps in a row.
+    """
+
+    order: list[TargetDescription]
+    detectors: Detectors
+    spotted: np.ndarray | None = None
+    showing: tuple[WorkAreaView, int] | None = None
+    failed: list[np.ndarray] = field(default_factory=list)
+    failures: int = 0
+
+    def left(self) -> list[TargetDescription]:
+        """The targets still to find."""
+        return [self.order[k] for k in self.detectors]
+
+
+def _search(robot: TimedRobot, belief: SearchBelief, state: _Search, policy: Policy,
+            result: EpisodeResult, rng: np.random.Generator, cfg: EpisodeConfig,
+            perception: Perception, on_step: StepHook | None) -> str | None:  # fmt: skip
+    """Alg. 1's loop after the scan, filling ``result``: choose, grasp, look again. Returns
+    why it stopped short of every target, or None when every one was struck off."""
+    max_actions = cfg.max_actions * len(state.order)
+    while result.n_actions < max_actions:
+        if belief.no_room and state.showing is None and state.spotted is None:
+            return NO_ROOM_LEFT  # nowhere left to dig for what is left
+        plan_s = robot.searcher_clock()
+        with robot.moving_for("looks"):
+            view, choice, in_view = _choose(robot, belief, state, policy, rng, cfg, perception)
+        step_s = plan_s()
+        if choice is None:
+            return "nothing graspable at any look point"
+        if on_step is not None:
+            on_step(result.n_actions, view, choice, belief.mapping)
+        with robot.moving_for("grasps"):
+            feedback = robot.grasp(choice.command)
+        after_s = robot.searcher_clock()
+        result.n_actions += 1
+        aimed = in_view if choice.mask == -1 else None
+        with robot.moving_for("views_after_grasps"):
+            seen = _look_after(robot, belief, state, view, choice, aimed, feedback.holding,
+                               cfg, perception, result)  # fmt: skip
+        result.actions.append(_action(result.n_actions - 1, choice, feedback, bool(seen),
+                                      step_s + after_s(), aimed))  # fmt: skip
+        state.failures = 0 if feedback.holding else state.failures + 1
+        if not feedback.holding:
+            state.failed.append(np.asarray(choice.command.position_m[:2]))
+        if not state.detectors:
+            result.believed_success = True  # every target held and gone from view
+            return None
+        if state.failures >= cfg.max_consecutive_failures:
+            return f"{state.failures} consecutive grasps took nothing"
+    return f"{max_actions} grasp actions without " + (
+        "the target" if len(state.order) == 1 else "every target")
+
+
+def _choose(robot: TimedRobot, belief: SearchBelief, state: _Search, policy: Policy,
+            rng: np.random.Generator, cfg: EpisodeConfig, perception: Perception,
+            ) -> tuple[WorkAreaView, Choice | None, int | None]:  # fmt: skip
+    """The next grasp: on the target the view after the last grasp showed, else the
+    choice in the first of the policy's look points (the spotted target's first, then the
+    workspace's center last) whose view has one; chosen again if the reads heard along
+    the looks changed the map. Returns (the view it was chosen in, the choice or None,
+    the order index of the target that view shows or None)."""
+    choice = view = in_view = None
+    if state.showing is not None:  # grasp the target the moment a frame shows it
+        view, in_view = state.showing
+        view = avoid_failed(view, state.failed, cfg.failed_grasp_radius_m)
+        choice = _decide(view, policy, rng, cfg)
+    if choice is None:
+        looks = policy.looks(belief.maps, rng)
+        if state.spotted is not None:  # the scan saw the target: look at it first, once
+            looks, state.spotted = [state.spotted, *looks], None
+        for look_xy in [*looks[: cfg.max_looks], robot.workspace.center_m[:2]]:
+            robot.move_camera(pose_look_down(np.array([*look_xy, cfg.view_height_m])))
+            frame = robot.capture()
+            belief.add_frame(frame)  # every frame the robot takes is mapped
+            hm = workspace_heightmap(frame, robot.workspace, cfg.heightmap_cell_m)
+            sighting = spot(hm, state.detectors)
+            in_view = None if sighting is None else sighting[0]
+            view = avoid_failed(perceive(hm, belief.mapping, perception, sighting), state.failed,
+                                cfg.failed_grasp_radius_m)  # fmt: skip
+            choice = _decide(view, policy, rng, cfg)
+            if choice is not None:
+                break
+    if belief.hear(robot.read_rfid()):  # the scene has not changed since the last grasp
+        view = dataclasses.replace(view, occupancy=belief.mapping.occupancy)
+        choice = _decide(view, policy, rng, cfg)
+    return view, choice, in_view
+
+
+def _look_after(robot: TimedRobot, belief: SearchBelief, state: _Search, view: WorkAreaView,
+                choice: Choice, aimed: int | None, held: bool, cfg: EpisodeConfig,
+                perception: Perception, result: EpisodeResult) -> dict:  # fmt: skip
+    """Over the grasp point again: the frame and the reads since the grasp update the
+    belief where the grasp changed the scene. A grasp of target ``aimed`` that ``held``
+    and left it out of view strikes it off; one that left it out of view holding nothing
+    sent it somewhere, and the wrist looks over the whole workspace for it. Returns the
+    targets the frame shows (order index -> mask)."""
+    grasp_xy = np.asarray(choice.command.position_m[:2])
+    robot.move_camera(pose_look_down(np.array([*grasp_xy, cfg.view_height_m])))
+    after = robot.capture()
+    belief.after_grasp(after, *changed_box(view, choice, cfg), robot.read_rfid(), held)
+    after_hm = workspace_heightmap(after, robot.workspace, cfg.heightmap_cell_m)
+    seen = sightings(after_hm, state.detectors)
+    if aimed is not None and held and aimed not in seen:
+        result.believed_retrieved[aimed] = True  # holding it, its color gone from view
+        del state.detectors[aimed]
+    elif aimed is not None and aimed not in seen:  # it fell or was pushed: where to?
+        robot.move_camera(overview_pose(robot.workspace))
+        wide = robot.capture()
+        belief.add_overview(wide)
+        state.spotted = target_in_frames([wide], robot.workspace, cfg.heightmap_cell_m,
+                                         state.detectors)  # fmt: skip
+    shown = largest({k: m for k, m in seen.items() if k in state.detectors})
+    if state.detectors:
+        belief.retarget(state.left(), after)
+        state.showing = None if shown is None else (
+            perceive(after_hm, belief.mapping, perception, shown), shown[0])
+    return seen
+
+
+def _action(index: int, choice: Choice, feedback: GraspFeedback, seen: bool, planning_s: float,
+            aimed: int | None) -> ActionRecord:  # fmt: skip
+    """The record of grasp ``index``: the choice, what the gripper read, whether the view
+    after it showed a target, the searcher's time on the step."""
+    c = choice.command
+    return ActionRecord(
+        index=index, kind="target" if choice.mask == -1 else "extract", mask=choice.mask,
+        score=choice.score, grasp_quality=choice.grasp_quality, position_m=list(c.position_m),
+        yaw_rad=c.yaw_rad, opening_m=c.opening_m, holding=feedback.holding,
+        finger_width_m=feedback.finger_width_m, target_visible_after=seen,
+        planning_time_s=planning_s, fallback=choice.fallback, target=aimed)  # fmt: skip
 
 
 #: Why a search stops that its map says cannot find what is left (:data:`NO_ROOM`).

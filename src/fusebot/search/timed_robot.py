@@ -4,6 +4,8 @@ the rest) and tried once more after a robot error."""
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -38,6 +40,22 @@ class TimedRobot(RobotWrapper):
         self.robot_errors = 0
         self.part = MOTION_PARTS[0]  # what the motion of the next calls is for
         self.motion_parts_s = dict.fromkeys(MOTION_PARTS, 0.0)
+
+    @contextmanager
+    def moving_for(self, part: str) -> Iterator[None]:
+        """The motion of the calls inside the block is for ``part`` (of
+        :data:`MOTION_PARTS`)."""
+        before, self.part = self.part, part
+        try:
+            yield
+        finally:
+            self.part = before
+
+    def searcher_clock(self) -> Callable[[], float]:
+        """A clock started now: this machine's wall time since, less what the robot's
+        calls took, seconds (the searcher's own compute)."""
+        t0, robot_s = time.perf_counter(), self.robot_time_s
+        return lambda: time.perf_counter() - t0 - (self.robot_time_s - robot_s)
 
     def _timed(self, call, *args):
         t0, moved_s = time.perf_counter(), self.motion_time_s
