@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 from fusebot.geometry import pose_look_down
-from fusebot.rf import Overburden, Quality, SearchVolume, localize_tags
+from fusebot.perception import update_surface
+from fusebot.rf import LocalizerConfig, Overburden, Quality, SearchVolume, localize_tags
 from fusebot.search import map_scan, rf_tracking, run_scan
+from fusebot.search.belief import SearchBelief
 from fusebot.search.rf_tracking import TagTracker
 from fusebot.search.scan import grid_volume, scan_overburden
 from fusebot.sim.rf_channel import tag_pose_m
@@ -175,3 +177,26 @@ def test_a_tag_the_reads_cannot_fix_is_refitted_only_as_its_reads_double(scanned
     assert fits[0] >= rf_tracking.MIN_RELOCALIZE_READS
     assert all(b >= rf_tracking.REFIT_GROWTH * a for a, b in zip(fits[:-1], fits[1:], strict=True))
     assert 2 <= len(fits) <= 5  # not one fit per look
+
+
+def test_tags_after_a_grasp_are_refitted_against_the_pile_as_the_view_after_it_shows(
+    scanned, monkeypatch
+):
+    """The belief's update after a grasp: the frame over the grasp reaches the surface
+    before the tracker, which is handed the pile as that frame shows it."""
+    robot, _, _, scan = scanned
+    belief = SearchBelief.from_scan(scan, robot.workspace, robot.tag_database(),
+                                    [robot.target_description()], 0.025, LocalizerConfig(),
+                                    None, uses_rf=True)  # fmt: skip
+    before = belief.mapping.surface
+    robot.move_camera(pose_look_down(np.array([0.05, -0.05, 0.45])))
+    frame = robot.capture()
+    handed = []
+    monkeypatch.setattr(belief.tracker, "after_grasp",
+                        lambda reads, lower, upper, held, overburden: handed.append(overburden))
+    box = np.array([-0.05, -0.1, 0.0]), np.array([0.15, 0.0, 0.2])
+    belief.after_grasp(frame, *box, robot.read_rfid(), held=True)
+    expected = update_surface(before, frame).height_m
+    assert not np.array_equal(expected, before.height_m)  # the frame changed what is known
+    np.testing.assert_array_equal(handed[0].surface.height_m, expected)
+    np.testing.assert_array_equal(belief.mapping.surface.height_m, expected)

@@ -10,6 +10,7 @@ without RF has a belief that was given no reads and ignores those it is handed.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -17,6 +18,7 @@ import numpy as np
 
 from fusebot.geometry import Workspace
 from fusebot.mapping import NO_ROOM, TagBodyModel
+from fusebot.perception import update_surface
 from fusebot.policy import SearchMaps
 from fusebot.rf import LocalizerConfig, Overburden, TagDatabase
 from fusebot.robot import RFIDReads, RGBDFrame
@@ -88,18 +90,21 @@ class SearchBelief:
     def after_grasp(self, frame: RGBDFrame, lower_m: np.ndarray, upper_m: np.ndarray,
                     reads: RFIDReads, held: bool) -> None:  # fmt: skip
         """A grasp changed the box ``lower_m``..``upper_m`` (3,), world meters: ``frame``,
-        taken over it after the grasp, replaces the visual map there, and the ``reads``
-        heard since update the tags (``held``: the gripper held something). The
-        distribution is rebuilt by :meth:`retarget`, once the targets left are known."""
+        taken over it after the grasp, replaces the visual map there and reaches the
+        surface, and then the ``reads`` heard since update the tags against the pile as it
+        is now (``held``: the gripper held something). The distribution is rebuilt by
+        :meth:`retarget`, once the targets left are known."""
         self.mapping.visual.local_update([frame], lower_m, upper_m)
+        self.mapping = dataclasses.replace(
+            self.mapping, surface=update_surface(self.mapping.surface, frame))
         if self.tracker is not None:
             self.tracker.after_grasp(reads, lower_m, upper_m, held, self._overburden())
 
-    def retarget(self, targets: Sequence[TargetDescription], frame: RGBDFrame) -> None:
-        """The distribution of ``targets`` (those still to find), with ``frame`` (the view
-        after a grasp) in the surface and the tags as the tracker has them."""
+    def retarget(self, targets: Sequence[TargetDescription]) -> None:
+        """The distribution of ``targets`` (those still to find), from the maps and the
+        tags as they are now."""
         self.targets = list(targets)
-        self._rebuild(frame, refitted=True)
+        self._rebuild(None, refitted=True)
 
     def _rebuild(self, frame: RGBDFrame | None, refitted: bool) -> None:
         localization = self.tracker.localization if refitted and self.tracker else None

@@ -255,7 +255,7 @@ def _look_after(robot: TimedRobot, belief: SearchBelief, state: _Search, view: W
                                          state.detectors)  # fmt: skip
     shown = largest({k: m for k, m in seen.items() if k in state.detectors})
     if state.detectors:
-        belief.retarget(state.left(), after)
+        belief.retarget(state.left())
         state.showing = None if shown is None else (
             perceive(after_hm, belief.mapping, perception, shown), shown[0])
     return seen
