@@ -110,6 +110,18 @@ def test_bad_command_lines_end_in_one_line_and_code_2(capsys, argv):
     assert stop.value.code == 2 and one_line(err), err
 
 
+def test_a_refusal_shows_where_it_was_raised_with_v_only(capsys):
+    """A bad input is one line; with -v its traceback comes first, so an error raised deep
+    in the library (a bug, not an input) can be found."""
+    assert main(["bench", "--suite", "table1", "--groups", "nowhere"]) == 2
+    plain = capsys.readouterr().err
+    assert main(["-v", "bench", "--suite", "table1", "--groups", "nowhere"]) == 2
+    verbose = capsys.readouterr().err
+    assert "Traceback" not in plain and one_line(plain)
+    assert "Traceback" in verbose and "parse_names" in verbose
+    assert verbose.strip().splitlines()[-1] == plain.strip()
+
+
 def _limited_address_space(limit_bytes: int):
     """A ``preexec_fn`` capping the child's address space (``ulimit -v``)."""
     import resource

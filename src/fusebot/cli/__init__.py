@@ -10,6 +10,7 @@ import argparse
 import logging
 import os
 import sys
+import traceback
 
 from fusebot.cli.arguments import (
     DEFAULT_SCENARIO,
@@ -47,7 +48,8 @@ __all__ = ["POLICY_NAMES", "READER_NAMES", "READER_UNIT_NAMES", "RFID_SETTING_NA
 
 def _parser() -> argparse.ArgumentParser:
     p = Parser(prog="fusebot", description="RF-Visual mechanical search.")
-    p.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
+    p.add_argument("-v", "--verbose", action="store_true",
+                   help="log debug messages, and show an error's traceback")
     sub = p.add_subparsers(dest="command", required=True)
 
     s = sub.add_parser("scenarios", help="list the bundled scenarios")
@@ -175,6 +177,14 @@ def _raise_terminated(signum, frame) -> None:
     raise _Terminated
 
 
+def _say_error(line: str, verbose: bool) -> None:
+    """An error in one line; with ``-v``, the traceback of where it was raised first (a
+    shape error deep in the mapping is a bug to report, not a bad input)."""
+    if verbose:
+        traceback.print_exc()
+    print(f"fusebot: error: {line}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run a command; a bad input ends it in one line with exit 2, Ctrl-C with 130 and
     SIGTERM with 143 (records already written are kept; a bench resumes from them)."""
@@ -200,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
         print("fusebot: terminated (SIGTERM); what had finished is kept", file=sys.stderr)
         return 143
     except ValueError as err:  # ScenarioError and bad arguments found by the library
-        print(f"fusebot: error: {one_line(str(err))}", file=sys.stderr)
+        _say_error(one_line(str(err)), args.verbose)
         return 2
     except MemoryError:  # a size no check foresaw: one line, naming what asked for it
         given = " ".join(sys.argv[1:] if argv is None else argv)
@@ -215,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as err:  # the file it names, when it names one
         what = err.strerror or str(err)
         what += f": {err.filename}" if err.filename else ""
-        print(f"fusebot: error: {one_line(what)}", file=sys.stderr)
+        _say_error(one_line(what), args.verbose)
         return 2
     finally:
         if on_main_thread:
