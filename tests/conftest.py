@@ -22,6 +22,22 @@ NOT_IN_A_PLAIN_SHELL = ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY", "WAYLAND_DI
                         "PYTHONUNBUFFERED")  # fmt: skip
 
 
+#: Test modules that build worlds, spawn processes or run whole commands (marked ``slow``;
+#: ``make test-fast`` leaves them out for the inner loop, ``make test`` runs everything).
+SLOW_MODULES = frozenset({
+    "test_bench", "test_crash_safety", "test_docs", "test_drivers", "test_faults",
+    "test_grasp_success", "test_gym_env", "test_hiding", "test_hostile_input", "test_orders",
+    "test_plain_shell", "test_policy_episode", "test_rf_channel", "test_rf_streaming",
+    "test_rf_tracking", "test_segmentation", "test_tags", "test_world", "test_xray_network",
+})  # fmt: skip
+
+
+def pytest_collection_modifyitems(items) -> None:
+    for item in items:
+        if item.module.__name__ in SLOW_MODULES:
+            item.add_marker(pytest.mark.slow)
+
+
 def plain_env() -> dict[str, str]:
     """This process's environment as a user's plain shell would have it."""
     return {k: v for k, v in os.environ.items() if k not in NOT_IN_A_PLAIN_SHELL}

@@ -1,6 +1,7 @@
 """The installed commands from a plain shell on a headless machine: no ``MUJOCO_GL``, no
 display, none of what ``make`` exports, whatever module imports MuJoCo first."""
 
+import importlib.util
 import subprocess
 import sys
 from pathlib import Path
@@ -46,15 +47,17 @@ def test_every_command_renders_from_a_plain_headless_shell(tmp_path):
         "bench": run("bench", "--scenarios", scenario, "--episodes", "1", "--policies",
                      "fusebot", "--workers", "1", "--out", "bench", cwd=tmp_path),
         "map": run("map", "--scenario", scenario, "--out", "map", cwd=tmp_path),
-        "record": run("record", "--scenario", scenario, "--out", "bag", cwd=tmp_path),
     }  # fmt: skip
+    bags = importlib.util.find_spec("rosbags") is not None  # the ros extra
+    if bags:
+        runs["record"] = run("record", "--scenario", scenario, "--out", "bag", cwd=tmp_path)
     for name, proc in runs.items():
         assert proc.returncode == 0, f"{name}: {proc.stderr[-2000:]}"
         assert "Traceback" not in proc.stderr, name
     assert (tmp_path / "demo" / "episode.json").is_file()
     assert (tmp_path / "bench" / "report.md").is_file()
     assert any((tmp_path / "map").glob("*.png"))
-    assert (tmp_path / "bag" / "metadata.yaml").is_file()
+    assert not bags or (tmp_path / "bag" / "metadata.yaml").is_file()
 
 
 def test_our_pictures_leave_the_callers_matplotlib_backend_as_it_was(tmp_path):

@@ -260,6 +260,8 @@ def test_the_scan_spots_a_visible_target_and_each_view_is_cut_to_what_it_sees():
 
 
 def test_cli_demo_and_map_write_their_files(tmp_path):
+    for extra in ("rerun", "pyoctomap"):
+        pytest.importorskip(extra, reason="the rerun and octomap extras")
     import json
 
     from fusebot.cli import main
