@@ -1,5 +1,5 @@
-"""Grasp outcomes in the physics by predicted quality, on sparse and dense piles (issues 17
-and 28): the geometric quality against the learned chance of success.
+"""Grasp outcomes in the physics by predicted quality, on sparse and dense piles: the
+geometric quality against the learned chance of success.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_grasps.py [--worlds 3]
         [--per-bin 8] [--seed 0] [--rigid] [--sheet empty_grasps.png]

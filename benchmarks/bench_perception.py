@@ -1,5 +1,5 @@
-"""Segmentation against the world's ground truth (issues 5 and 17): depth alone, depth with
-color edges, and the learned edge model, side by side.
+"""Segmentation against the world's ground truth: depth alone, depth with color edges, and
+the learned edge model, side by side.
 
     .venv/bin/python benchmarks/bench_perception.py [--scenes 6] [--first-seed 0]
 
@@ -27,7 +27,7 @@ def main() -> None:
     p.add_argument("--scenes", type=int, default=6)
     p.add_argument("--first-seed", type=int, default=0)
     args = p.parse_args()
-    segmenters = {"depth only (issue 5)": DepthSegmenter(edges="thresholds", jump_m=0.008,
+    segmenters = {"depth only": DepthSegmenter(edges="thresholds", jump_m=0.008,
                                                           crease=0.0035, color_jump=0.0),
                   "depth + color edges": DepthSegmenter(edges="thresholds"),
                   "learned edges": DepthSegmenter(edges="learned")}  # fmt: skip

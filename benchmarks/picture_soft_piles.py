@@ -1,4 +1,4 @@
-"""Pictures of one world built rigid and soft, before and after a grasp (issue 17).
+"""Pictures of one world built rigid and soft, before and after a grasp.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/picture_soft_piles.py
         [--scenario paper-3piles-25] [--seed 0] [--out out/soft-piles.png]

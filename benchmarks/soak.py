@@ -1,5 +1,5 @@
 """Soak: many episodes in one process, its resident memory, open files and child processes
-sampled after each (issue 18).
+sampled after each.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/soak.py [--episodes 300] [--out DIR]
 

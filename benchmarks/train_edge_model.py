@@ -1,4 +1,4 @@
-"""Train the segmenter's edge model on the world's own labelled views (issue 17).
+"""Train the segmenter's edge model on the world's own labelled views.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/train_edge_model.py
         [--first-seed 300] [--scenes 48] [--hidden 64] [--epochs 30]

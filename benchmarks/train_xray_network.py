@@ -1,4 +1,4 @@
-"""Train X-Ray's occupancy network on our world, and score it on held-out worlds (issue 30).
+"""Train X-Ray's occupancy network on our world, and score it on held-out worlds.
 
     OPENBLAS_NUM_THREADS=1 MUJOCO_GL=egl .venv/bin/python benchmarks/train_xray_network.py
         [--seed 21] [--worlds 100] [--validate-seed 22] [--validate-worlds 20]

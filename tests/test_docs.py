@@ -125,3 +125,45 @@ def test_the_quoted_numbers_check_catches_a_wrong_number_and_an_unmarked_one(tmp
     assert len(found) == 2
     assert "the page says 0.81 / 0.72 / 0.91, the records 0.92 / 0.82 / 1.04" in found[1]
     assert "'0.74 [0.64, 0.85]' names no record" in found[0]
+
+
+def _dotted_names(pages) -> dict[str, str]:
+    """Every `fusebot.x.y` name the pages quote in code, with the first page quoting it."""
+    names: dict[str, str] = {}
+    for page in pages:
+        for name in re.findall(r"`(fusebot(?:\.\w+)+)", page.read_text()):
+            names.setdefault(name, page.name)
+    return names
+
+
+def test_every_fusebot_name_a_page_quotes_is_there():
+    """A page's `fusebot.a.b` is a module, or a name in the longest module it starts with
+    (the policies page sent users to a loop fusebot.search did not export). The results'
+    pages are records of their time and are left out."""
+    import importlib
+
+    pages = [ROOT / "README.md"] + [p for p in sorted((ROOT / "docs").rglob("*.md"))
+                                    if "results" not in p.parts]  # fmt: skip
+    missing = []
+    for name, page in _dotted_names(pages).items():
+        parts = name.split(".")
+        for i in range(len(parts), 0, -1):
+            try:
+                found = importlib.import_module(".".join(parts[:i]))
+            except ImportError:
+                continue
+            for attribute in parts[i:]:
+                found = getattr(found, attribute, None)
+            break
+        if found is None:
+            missing.append(f"{page}: {name}")
+    assert not missing, missing
+
+
+def test_no_source_docstring_cites_an_issue():
+    """Issues close and their numbers go stale: the code says what holds and why."""
+    cited = [f"{path.relative_to(ROOT)}:{n}" for path in sorted(ROOT.glob("*/**/*.py"))
+             if path.parts[len(ROOT.parts)] in ("src", "benchmarks")
+             for n, line in enumerate(path.read_text().splitlines(), 1)
+             if re.search(r"\bissues? \d+", line, re.IGNORECASE)]  # fmt: skip
+    assert not cited, cited
