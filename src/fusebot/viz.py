@@ -143,7 +143,7 @@ def save_step_figure(index: int, view, choice, path: Path, truth_xy_m=None) -> P
     dy = np.sin(choice.command.yaw_rad) * choice.command.opening_m / 2
     ax.plot([x - dx, x + dx], [y - dy, y + dy], "-", color="yellow", lw=3)
     ax.plot([x - dx, x + dx], [y - dy, y + dy], "o", color="yellow", ms=6)
-    kind = "target" if choice.mask == -1 else f"mask {choice.mask}"
+    kind = "target" if choice.kind == "target" else f"mask {choice.mask}"
     ax.set_title(f"step {index + 1}: grasp {kind} (quality {choice.grasp_quality:.2f})", fontsize=9)
     ax = axes[1]
     occ = view.occupancy

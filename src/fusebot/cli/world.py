@@ -152,7 +152,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     recorder = _recorder(args.rrd)
 
     def on_step(index, view, choice, mapping):
-        kind = "the target" if choice.mask == -1 else f"mask {choice.mask}"
+        kind = "the target" if choice.kind == "target" else f"mask {choice.mask}"
         console.print(f"step {index + 1}: grasp {kind}, score {choice.score:.4f}, "
                       f"quality {choice.grasp_quality:.2f}")  # fmt: skip
         save_step_figure(index, view, choice, out / STEP_PICTURE.format(index + 1),

@@ -4,6 +4,7 @@ Searcher code: never imports the world.
 """
 
 from fusebot.policy.base import (
+    TARGET_MASK,
     Choice,
     Policy,
     SearchMaps,
@@ -20,6 +21,7 @@ from fusebot.policy.simple import LargestFirstPolicy, NaivePolicy, RandomPolicy
 from fusebot.policy.xray import XRayPolicy, xray_distribution
 
 __all__ = [
+    "TARGET_MASK",
     "Choice",
     "ExpectedPayoffPolicy",
     "FuseBotPolicy",

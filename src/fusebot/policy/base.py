@@ -41,7 +41,8 @@ class Choice:
 
     Attributes:
         command: the grasp to execute.
-        mask: label of the chosen mask (0 when the grasp is not tied to a mask).
+        mask: label of the chosen mask (0 when the grasp is not tied to a mask,
+            :data:`TARGET_MASK` for a grasp of the target itself).
         score: the policy's score of that mask.
         grasp_quality: predicted quality of the grasp.
         scores: every mask's score, by label (for pictures and records).
@@ -55,6 +56,15 @@ class Choice:
     grasp_quality: float
     scores: dict[int, float] = field(default_factory=dict)
     fallback: str | None = None
+
+    @property
+    def kind(self) -> str:
+        """"target" for a grasp of the target itself, else "extract" (of what covers it)."""
+        return "target" if self.mask == TARGET_MASK else "extract"
+
+
+#: :attr:`Choice.mask` of a grasp of the target itself: its own cells, no mask of the view.
+TARGET_MASK = -1
 
 
 #: :attr:`Choice.fallback` when no mask's best grasp beats the policy's threshold tau.

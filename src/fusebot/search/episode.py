@@ -34,7 +34,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fusebot.geometry import SCAN_HEIGHT_M, overview_pose, pose_look_down
-from fusebot.policy import Choice, FuseBotPolicy, Policy, WorkAreaView, best_grasp_in
+from fusebot.policy import (
+    TARGET_MASK,
+    Choice,
+    FuseBotPolicy,
+    Policy,
+    WorkAreaView,
+    best_grasp_in,
+)
 from fusebot.rf import LocalizerConfig, TagDatabase
 from fusebot.robot import GraspFeedback, Robot
 from fusebot.search.belief import SearchBelief
@@ -177,7 +184,7 @@ def _search(robot: TimedRobot, belief: SearchBelief, state: _Search, policy: Pol
             feedback = robot.grasp(choice.command)
         after_s = robot.searcher_clock()
         result.n_actions += 1
-        aimed = in_view if choice.mask == -1 else None
+        aimed = in_view if choice.kind == "target" else None
         with robot.moving_for("views_after_grasps"):
             seen = _look_after(robot, belief, state, view, choice, aimed, feedback.holding,
                                cfg, perception, result)  # fmt: skip
@@ -267,7 +274,7 @@ def _action(index: int, choice: Choice, feedback: GraspFeedback, seen: bool, pla
     after it showed a target, the searcher's time on the step."""
     c = choice.command
     return ActionRecord(
-        index=index, kind="target" if choice.mask == -1 else "extract", mask=choice.mask,
+        index=index, kind=choice.kind, mask=choice.mask,
         score=choice.score, grasp_quality=choice.grasp_quality, position_m=list(c.position_m),
         yaw_rad=c.yaw_rad, opening_m=c.opening_m, holding=feedback.holding,
         finger_width_m=feedback.finger_width_m, target_visible_after=seen,
@@ -291,12 +298,12 @@ def _decide(view: WorkAreaView, policy: Policy, rng, cfg: EpisodeConfig) -> Choi
         return policy.choose(view, rng)
     found = best_grasp_in(view, view.target_mask)
     if found is not None and found[1] >= cfg.min_target_grasp_quality:
-        return Choice(found[0], -1, 0.0, found[1])
+        return Choice(found[0], TARGET_MASK, 0.0, found[1])
     clearing = CLEAR_TARGET.choose(focus_on_target(view, cfg.touch_m), rng)
     if clearing is not None:
         return clearing
     if found is not None:
-        return Choice(found[0], -1, 0.0, found[1], fallback=PINNED_UNTOUCHED)
+        return Choice(found[0], TARGET_MASK, 0.0, found[1], fallback=PINNED_UNTOUCHED)
     return policy.choose(view, rng)
 
 
@@ -307,7 +314,7 @@ def changed_box(view: WorkAreaView, choice: Choice, cfg: EpisodeConfig,
     target's, for a target grasp) plus one voxel, from the table to a voxel above its top."""
     c = np.asarray(choice.command.position_m, dtype=float)
     lower, upper = c - cfg.local_update_half_m, c + cfg.local_update_half_m
-    cells = view.target_mask if choice.mask == -1 else view.labels == choice.mask
+    cells = view.target_mask if choice.kind == "target" else view.labels == choice.mask
     if choice.mask != 0 and cells is not None and cells.any():
         rows, cols = np.nonzero(cells)
         xy = view.heightmap.xy_m(rows, cols)
