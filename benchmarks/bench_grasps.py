@@ -58,12 +58,6 @@ def densities(seed: int, soft: bool) -> dict[str, Scenario]:
             for k, v in (("sparse", sparse), ("dense", dense))}  # fmt: skip
 
 
-def _command(hm, grasps, r: int, c: int) -> GraspCommand:
-    x, y = hm.xy_m(np.array([r]), np.array([c]))[0]
-    return GraspCommand((float(x), float(y), grasps.grasp_height_m(hm, r, c)),
-                        float(grasps.angle_rad[r, c]), float(grasps.width_m[r, c]))  # fmt: skip
-
-
 #: Half-edge of an empty grasp's picture on the sheet, cells of the height map.
 PICTURE_HALF = 20
 
@@ -94,7 +88,7 @@ def grasp_outcomes(scenario: Scenario, per_bin: int, rng: np.random.Generator,
         def succeeds(grasps, r: int, c: int) -> tuple[bool, float]:
             world = robot.generated.world.copy()
             t0 = time.perf_counter()
-            command = _command(hm, grasps, r, c)
+            command = grasps.command_at(hm, r, c)
             outcome = execute_grasp(world, command, SettleTolerance())
             if not outcome.lifted:
                 empties.append(_picture(hm, command, r, c, empty_cause(outcome, command)))

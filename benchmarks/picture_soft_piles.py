@@ -66,8 +66,7 @@ def best_grasp_on_pile(robot: SimRobot, center_m: np.ndarray, radius_m: float) -
     xy = hm.xy_m(rows.ravel(), cols.ravel()).reshape(*rows.shape, 2)
     near = np.linalg.norm(xy - center_m, axis=-1) < radius_m
     r, c = np.unravel_index(np.argmax(np.where(near, grasps.quality, -1.0)), near.shape)
-    return GraspCommand((*map(float, xy[r, c]), grasps.grasp_height_m(hm, r, c)),
-                        float(grasps.angle_rad[r, c]), float(grasps.width_m[r, c]))  # fmt: skip
+    return grasps.command_at(hm, int(r), int(c))
 
 
 def drape_figure(path: Path, rng: np.random.Generator) -> None:

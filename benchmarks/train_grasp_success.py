@@ -52,7 +52,6 @@ from fusebot.perception.grasp_success import (
     GraspSuccessModel,
     grasp_features,
 )
-from fusebot.robot import GraspCommand
 from fusebot.search.views import workspace_heightmap
 from fusebot.sim.gripper import execute_grasp
 from fusebot.sim.robot import SimRobot
@@ -85,9 +84,7 @@ def world_grasps(seed: int, index: int, steps: int, per_step: int) -> tuple[np.n
             rng.shuffle(cells)
             took = []
             for r, c in cells[:per_step]:
-                x, y = hm.xy_m(np.array([r]), np.array([c]))[0]
-                command = GraspCommand((float(x), float(y), g.grasp_height_m(hm, r, c)),
-                                       float(g.angle_rad[r, c]), float(g.width_m[r, c]))
+                command = g.command_at(hm, r, c)
                 outcome = execute_grasp(world.copy(), command, tol)
                 features.append(f[r, c])
                 lifted.append(bool(outcome.lifted))

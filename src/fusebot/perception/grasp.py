@@ -21,7 +21,7 @@ from scipy import ndimage
 
 from fusebot.perception.grasp_success import grasp_features, load_grasp_success
 from fusebot.perception.heightmap import HeightMap
-from fusebot.robot import MAX_OPENING_M
+from fusebot.robot import MAX_OPENING_M, GraspCommand
 from fusebot.validation import check_ranges, ranged
 
 
@@ -42,6 +42,13 @@ class GraspMap:
     def grasp_height_m(self, heightmap: HeightMap, row: int, col: int) -> float:
         """Finger-tip height of the grasp at cell (row, col)."""
         return max(float(heightmap.height_m[row, col]) - self.depth_m, MIN_GRASP_HEIGHT_M)
+
+    def command_at(self, heightmap: HeightMap, row: int, col: int) -> GraspCommand:
+        """The grasp of cell (row, col) of ``heightmap`` (the map these grasps are of): at
+        the cell's world xy and :meth:`grasp_height_m`, with its angle and opening."""
+        x, y = heightmap.xy_m(np.array([row]), np.array([col]))[0]
+        return GraspCommand((float(x), float(y), self.grasp_height_m(heightmap, row, col)),
+                            float(self.angle_rad[row, col]), float(self.width_m[row, col]))
 
 
 #: Finger tips never aim lower than this above the table, meters.

@@ -167,8 +167,4 @@ def best_grasp_in(view: WorkAreaView, mask: np.ndarray) -> tuple[GraspCommand, f
     hm = view.heightmap
     if not np.isfinite(hm.height_m[row, col]):
         return None
-    x, y = hm.xy_m(np.array([row]), np.array([col]))[0]
-    z = view.grasps.grasp_height_m(hm, row, col)
-    command = GraspCommand((float(x), float(y), z), float(view.grasps.angle_rad[row, col]),
-                           float(view.grasps.width_m[row, col]))  # fmt: skip
-    return command, float(view.grasps.quality[row, col])
+    return view.grasps.command_at(hm, row, col), float(view.grasps.quality[row, col])
