@@ -40,7 +40,7 @@ def test_the_search_scan_with_the_default_fcc_reader_localizes_the_tags(scanned)
     motion's clock and the arm reports the antenna about 1 mm off its true path. The
     default scan reads RF along the camera's square alone, no RF-only loop: the RF bench
     measured it at 1.6 cm median and 4.3 cm p90 over 150 tags (the loop: 0.9 and 2.5;
-    docs/architecture.md), so the bounds are those, not the loop's 1.5 cm. (First in the
+    docs/rf.md), so the bounds are those, not the loop's 1.5 cm. (First in the
     module: the world is the scan's, no grasp yet.)"""
     robot, _, _, scan = scanned
     assert robot.channel.reader.name == "fcc"

@@ -1,7 +1,7 @@
 """RF kernels and the target kernel (paper Sec. IV-B and IV-C), with the paper's loose
 formulas made precise.
 
-Decisions (also in ``docs/architecture.md``):
+Decisions (also in ``docs/search.md``):
 
 - **Distances, not squared distances, against lengths.** The paper writes
   ``exp(-||p - p_rfid||^2 / d_s)`` and masks ``||p - p_rfid||^2 <= d_l``, comparing m^2

@@ -9,7 +9,7 @@ compared with the depth measured at that pixel. This is exact for the pinhole mo
 vectorised over the whole grid, and makes the local update after a grasp exact: reset the
 cube to unknown, re-carve it from the new frames, so the surface of an object that is now
 gone turns free or unknown as the new frames say. (The paper used OctoMap; see
-``docs/architecture.md`` for why this replaced it and what was measured.)
+``docs/search.md`` for why this replaced it and what was measured.)
 """
 
 from __future__ import annotations
