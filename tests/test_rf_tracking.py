@@ -19,17 +19,31 @@ from fusebot.sim.rf_channel import tag_pose_m
 
 
 @pytest.fixture(scope="module")
-def scanned():
-    """A world with tagged items, scanned and mapped, the tags' item indices, and the scan."""
+def _scanned_world():
+    """A world with tagged items, built once, and one robot's scan of it mapped."""
+    from fusebot.sim.generate import generate_world
     from fusebot.sim.robot import SimRobot
     from fusebot.sim.scenario import Scenario
 
     scenario = Scenario(workspace_size_m=(0.6, 0.6), piles=1, distractors=12,
                         tagged_distractors=4, target="toy_block", seed=4)  # fmt: skip
-    with SimRobot(scenario) as robot:
+    built = generate_world(scenario)
+    with SimRobot(scenario, built=built) as robot:
         scan = run_scan(robot)
         mapping = map_scan(scan, robot.workspace, robot.tag_database(),
                            robot.target_description())  # fmt: skip
+    yield scenario, built, mapping, scan
+    built.camera.close()
+
+
+@pytest.fixture
+def scanned(_scanned_world):
+    """A robot of its own in that world (a fork: what a test moves, lifts or reads is its
+    own), the scan's mapping, the tags' item indices, and the scan."""
+    from fusebot.sim.robot import SimRobot
+
+    scenario, built, mapping, scan = _scanned_world
+    with SimRobot(scenario, built=built) as robot:
         world = robot.generated.world
         index = {o.tag.epc: i for i, o in enumerate(world.objects) if o.tag is not None}
         yield robot, mapping, index, scan
