@@ -8,6 +8,7 @@ from fusebot.cli import main
 from fusebot.geometry import pose_look_down, square_scan_poses
 from fusebot.robot import GraspCommand, Robot
 from fusebot.sim.camera import DepthNoise
+from fusebot.sim.generate import generate_world
 from fusebot.sim.robot import SimRobot
 from fusebot.sim.scenario import Visibility, load_scenario
 from fusebot.sim.truth import (
@@ -19,10 +20,21 @@ from fusebot.sim.truth import (
 
 
 @pytest.fixture(scope="module")
-def occluded_pair():
+def _occluded_builds():
     """The same occluded scenario built twice."""
     scenario = load_scenario("paper-1pile", seed=3)
-    robots = [SimRobot(scenario), SimRobot(scenario)]
+    builds = [generate_world(scenario), generate_world(scenario)]
+    yield scenario, builds
+    for built in builds:
+        built.camera.close()
+
+
+@pytest.fixture
+def occluded_pair(_occluded_builds):
+    """A robot in each of the two builds, forks of its own for each test (what one test
+    grasps or reads does not reach the next)."""
+    scenario, builds = _occluded_builds
+    robots = [SimRobot(scenario, built=built) for built in builds]
     yield robots
     for r in robots:
         r.close()
@@ -33,7 +45,6 @@ def test_sim_robot_implements_the_protocol(occluded_pair):
 
 
 def test_occluded_target_is_hidden_from_every_scan_pose(occluded_pair):
-    # Runs before the determinism test below, which grasps in both worlds.
     gen = occluded_pair[0].generated
     assert gen.target_visible_fraction <= OCCLUDED_MAX_FRACTION
     poses = square_scan_poses(gen.world.workspace)
