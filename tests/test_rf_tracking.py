@@ -1,7 +1,7 @@
 """RF during the search, on a real simulated world: the scan localizes the tags; a tagged
 item lifted away loses its kernel, a tag left in place keeps it, a rarely heard tag's
-silence says little, a tag the grasp may have moved stays in the map widened and is
-localized again."""
+silence says little and a silent tag that answers again returns, a tag the grasp may have
+moved stays in the map widened and is localized again."""
 
 import dataclasses
 
@@ -54,8 +54,7 @@ def test_the_search_scan_with_the_default_fcc_reader_localizes_the_tags(scanned)
     motion's clock and the arm reports the antenna about 1 mm off its true path. The
     default scan reads RF along the camera's square alone, no RF-only loop: the RF bench
     measured it at 1.6 cm median and 4.3 cm p90 over 150 tags (the loop: 0.9 and 2.5;
-    docs/rf.md), so the bounds are those, not the loop's 1.5 cm. (First in the
-    module: the world is the scan's, no grasp yet.)"""
+    docs/rf.md), so the bounds are those, not the loop's 1.5 cm."""
     robot, _, _, scan = scanned
     assert robot.channel.reader.name == "fcc"
     world = robot.generated.world
@@ -123,12 +122,13 @@ def test_a_tag_where_the_grasp_changed_the_scene_is_localized_again(scanned):
     assert np.linalg.norm(again.position_m - truth) < 0.05
 
 
-def test_a_rarely_heard_tag_stays_through_a_silence_that_drops_a_tag_heard_every_time(scanned):
-    """Grasps far from both tags: one is heard after each of ten, the other after the first
-    only; after two grasps heard by neither, the first has gone, the second stays."""
+def test_a_silence_drops_a_tag_heard_every_time_sooner_than_one_heard_now_and_then(scanned):
+    """Grasps far from both tags: one is heard after each of ten, the other after every
+    third; after two grasps heard by neither, the first has left the map (not after one),
+    the second stays; the first answers again and comes back, to be localized again."""
     robot, mapping, index, _ = scanned
     located = sorted(e for e, est in mapping.localization.estimates.items()
-                     if est.position_m is not None and not robot.generated.world.removed[index[e]])
+                     if est.position_m is not None)  # fmt: skip
     always, rarely = located[:2]
     reads = _reads_after_a_move(robot, np.zeros(2))
     assert {always, rarely} <= set(reads.epc.tolist())
@@ -138,15 +138,15 @@ def test_a_rarely_heard_tag_stays_through_a_silence_that_drops_a_tag_heard_every
     def grasp(*silent):
         tracker.after_grasp(reads.select(~np.isin(reads.epc, silent)), *far, held=True,
                             overburden=None)  # fmt: skip
+        return set(tracker.localization.estimates)
 
-    grasp()
-    for _ in range(9):
-        grasp(rarely)
-    grasp(always, rarely)
-    assert {always, rarely} <= set(tracker.localization.estimates)
-    grasp(always, rarely)
-    assert always not in tracker.localization.estimates and tracker.dropped[always] == "silent"
-    assert rarely in tracker.localization.estimates  # heard once in 11 batches: silence is usual
+    for k in range(10):
+        grasp() if k % 3 == 0 else grasp(rarely)
+    assert {always, rarely} <= grasp(always, rarely)
+    left = grasp(always, rarely)
+    assert always not in left and tracker.dropped[always] == "silent"
+    assert rarely in left  # heard in 4 of 10: two silences in a row are usual
+    assert always in grasp() and always not in tracker.dropped and always in tracker.moved
 
 
 @pytest.mark.parametrize("quality", [Quality.FAILED, Quality.AMBIGUOUS])

@@ -6,7 +6,8 @@ it must not stay "occupied by a tagged item" once that item is in the bin. Silen
 weighed by how often the tag was heard before: one that lay where a holding grasp changed
 the scene goes at once, any other once its silence would be unlikely (at most
 :data:`SILENCE_CHANCE`) for a tag still in the pile; a tag deep in a pile is heard in a
-few batches of many, and its silence says little.
+few batches of many, and its silence says little. A tag that answers again was not
+carried off: its last estimate returns, and it is localized again.
 
 A tag that still answers but lay where the grasp changed the scene may have moved: its
 estimate stays in the map widened by that box (it is somewhere in it, most likely near
@@ -43,7 +44,7 @@ MIN_BATCH_READS = 20
 #: How unlikely a tag's silence since it was last heard must be, were it still in the pile,
 #: before it loses its kernel (a tag where a holding grasp changed the scene loses it at
 #: once): its chance to be heard in a batch is the rule of succession's over the batches
-#: since the scan (the scan counts as one it was heard in).
+#: up to its silence (the scan counts as one it was heard in).
 SILENCE_CHANCE = 0.05
 #: Reads of a possibly moved tag needed before it is localized again.
 MIN_RELOCALIZE_READS = 64
@@ -61,7 +62,7 @@ class TagTracker:
         localization: the current estimates (a tag that left the map is not in it).
         volume: where a tag may be, for re-localization.
         config: the localizer's settings, the scan's.
-        dropped: EPC -> why it left the map ("silent").
+        dropped: EPC -> why it is out of the map ("silent": until it answers again).
     """
 
     localization: Localization
@@ -72,6 +73,7 @@ class TagTracker:
     _hearing: dict[str, tuple[int, int]] = field(default_factory=dict)  # (heard in, batches)
     _moved: dict[str, list[RFIDReads]] = field(default_factory=dict)
     _tried_reads: dict[str, int] = field(default_factory=dict)
+    _silenced: dict[str, TagEstimate] = field(default_factory=dict)  # last estimates
 
     def observe(self, reads: RFIDReads, overburden: ExcessModel | None) -> bool:
         """Reads from moves that changed nothing in the pile (the looks): kept for the tags
@@ -90,7 +92,12 @@ class TagTracker:
         heard = set(reads.epc.tolist())
         estimates = dict(self.localization.estimates)
         updated = False
-        for epc, est in self.localization.estimates.items():
+        for epc in heard & set(self._silenced):  # it answers: it was not carried off
+            estimates[epc], updated = self._silenced.pop(epc), True
+            self.dropped.pop(epc, None)
+            self._moved[epc] = [reads.select(reads.epc == epc)]  # refitted from these on
+            self._tried_reads.pop(epc, None)
+        for epc, est in list(estimates.items()):
             if est.position_m is None:
                 continue
             inside = bool(np.all((est.position_m >= lower_m) & (est.position_m <= upper_m)))
@@ -99,8 +106,9 @@ class TagTracker:
             if epc not in heard:
                 self._silent[epc] = self._silent.get(epc, 0) + 1
                 if (inside and held) or self._silence_chance(epc) <= SILENCE_CHANCE:
-                    del estimates[epc]
+                    self._silenced[epc] = estimates.pop(epc)
                     self._moved.pop(epc, None)
+                    self._tried_reads.pop(epc, None)
                     self.dropped[epc] = "silent"
                     updated = True
                 continue
@@ -121,9 +129,10 @@ class TagTracker:
 
     def _silence_chance(self, epc: str) -> float:
         """The chance that a tag still in the pile stays as silent as ``epc`` has since it
-        was last heard: (1 - p)^run, p = (heard in + 1) / (batches + 2)."""
+        was last heard: (1 - p)^run, p = (heard in + 1) / (batches before the run + 2)."""
         heard_in, batches = self._hearing[epc]
-        return (1.0 - (heard_in + 1) / (batches + 2)) ** self._silent[epc]
+        run = self._silent[epc]
+        return (1.0 - (heard_in + 1) / (batches - run + 2)) ** run
 
     def _relocalize(self, reads: RFIDReads, overburden: ExcessModel | None) -> bool:
         """Add ``reads`` to each possibly moved tag's and localize those that have enough
