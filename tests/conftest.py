@@ -22,8 +22,9 @@ NOT_IN_A_PLAIN_SHELL = ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY", "WAYLAND_DI
                         "PYTHONUNBUFFERED")  # fmt: skip
 
 
-#: Test modules that build worlds, spawn processes or run whole commands (marked ``slow``;
-#: ``make test-fast`` leaves them out for the inner loop, ``make test`` runs everything).
+#: The test modules that take most of the suite's time, marked ``slow``: they build large
+#: worlds, spawn processes or run whole commands (a module outside it may build a small
+#: world). ``make test-fast`` leaves them out for the inner loop; ``make test`` runs all.
 SLOW_MODULES = frozenset({
     "test_bench", "test_crash_safety", "test_docs", "test_drivers", "test_faults",
     "test_grasp_success", "test_gym_env", "test_hiding", "test_hostile_input", "test_orders",

@@ -150,7 +150,10 @@ def test_every_fusebot_name_a_page_quotes_is_there():
         for i in range(len(parts), 0, -1):
             try:
                 found = importlib.import_module(".".join(parts[:i]))
-            except ImportError:
+            except ModuleNotFoundError as err:
+                if not err.name.startswith("fusebot"):  # an optional extra not installed
+                    found = ...
+                    break
                 continue
             for attribute in parts[i:]:
                 found = getattr(found, attribute, None)
@@ -162,8 +165,8 @@ def test_every_fusebot_name_a_page_quotes_is_there():
 
 def test_no_source_docstring_cites_an_issue():
     """Issues close and their numbers go stale: the code says what holds and why."""
-    cited = [f"{path.relative_to(ROOT)}:{n}" for path in sorted(ROOT.glob("*/**/*.py"))
-             if path.parts[len(ROOT.parts)] in ("src", "benchmarks")
+    sources = sorted([*(ROOT / "src").rglob("*.py"), *(ROOT / "benchmarks").rglob("*.py")])
+    cited = [f"{path.relative_to(ROOT)}:{n}" for path in sources
              for n, line in enumerate(path.read_text().splitlines(), 1)
              if re.search(r"\bissues? \d+", line, re.IGNORECASE)]  # fmt: skip
     assert not cited, cited

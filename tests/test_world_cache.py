@@ -105,3 +105,13 @@ def test_a_torn_entry_is_built_again_and_the_environment_names_the_cache(tmp_pat
     assert pickle.loads(entry.read_bytes())["attempt"] == built.attempt
     monkeypatch.setenv(WORLD_CACHE_ENV, "")
     assert WorldCache.from_environment() is None
+
+
+def test_a_cache_that_cannot_be_written_costs_a_warning_not_the_world(tmp_path, caplog):
+    scenario = load_scenario(write_small_scenario(tmp_path / "small.toml"))
+    blocker = tmp_path / "not a folder"
+    blocker.write_text("a file where the cache would go")
+    built = WorldCache(blocker).generate(scenario)
+    built.camera.close()
+    assert built.world.objects and "cannot keep" in caplog.text
+    assert list(tmp_path.glob("**/*.part")) == []

@@ -64,7 +64,12 @@ def make_policy(name: str, robot: SimRobot) -> Policy:
 def register_policy(name: str, factory: Callable[[SimRobot], Policy]) -> None:
     """Add a policy of your own to this process's benchmark as ``name``: ``factory(robot)``
     makes it for each episode once its world is built (a worker process of ``fusebot
-    bench`` is a fresh interpreter and knows only the benchmark's own)."""
+    bench`` is a fresh interpreter and knows only the benchmark's own).
+
+    Raises:
+        ValueError: ``name`` is one of the benchmark's own policies."""
+    if name in POLICY_NAMES:
+        raise ValueError(f"policy: {name!r} is one of the benchmark's own; name yours otherwise")
     FACTORIES[name] = lambda _, robot: factory(robot)
 
 

@@ -150,8 +150,8 @@ def _world_cache(folder: str | None):
     from fusebot.sim.world_cache import WORLD_CACHE_ENV
 
     before = os.environ.get(WORLD_CACHE_ENV)
-    if folder is not None:
-        os.environ[WORLD_CACHE_ENV] = folder
+    if folder is not None:  # absolute: a Ray worker's working folder may be another
+        os.environ[WORLD_CACHE_ENV] = os.path.abspath(folder)
     try:
         yield
     finally:

@@ -101,7 +101,8 @@ class World:
         """An independent twin in the same state (model included: contacts and gravity are
         switched per object), so every policy can search the same settled piles without
         building them again. Stepping both gives bit-identical states."""
-        twin = copy.copy(self)
+        twin = object.__new__(World)  # not copy.copy: that would pickle the state twice
+        twin.__dict__.update(self.__dict__)
         twin.model = copy.deepcopy(self.model)
         twin.data = copy.deepcopy(self.data)
         twin.removed = self.removed.copy()

@@ -14,6 +14,7 @@ again. Entries are pickles of this package's own classes: keep the folder your o
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import logging
 import os
@@ -114,11 +115,17 @@ class WorldCache:
             return None
 
     def _write(self, path: Path, entry: dict) -> None:
-        """Keep ``entry`` at ``path``, whole or not at all (written aside, then renamed)."""
-        self.folder.mkdir(parents=True, exist_ok=True)
+        """Keep ``entry`` at ``path``, whole or not at all (written aside, then renamed); a
+        folder that cannot take it costs the next run a build, not this one its world."""
         part = path.with_suffix(f".{os.getpid()}.part")
-        part.write_bytes(pickle.dumps(entry, protocol=pickle.HIGHEST_PROTOCOL))
-        os.replace(part, path)
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            part.write_bytes(pickle.dumps(entry, protocol=pickle.HIGHEST_PROTOCOL))
+            os.replace(part, path)
+        except OSError as err:
+            log.warning("world cache: cannot keep %s (%s); the world is not kept", path, err)
+            with contextlib.suppress(OSError):  # nothing half-written left behind
+                part.unlink()
 
 
 def build_world(
