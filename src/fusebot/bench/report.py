@@ -132,28 +132,7 @@ def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str]
                   f"{shown}{more}.", ""]  # fmt: skip
     lines += _mixed_rows_section(list(records))
     lines += _scenarios_section(summary)
-    t1 = summary.get("table1", {}).get("all", {})
-    tagged = summary.get("table1-tagged", {}).get("all", {})
-    if t1 or tagged:
-        lines += ["## Table I — efficiency and success rate (suite `table1`, `table1-tagged`)",
-                  "", ACTIONS_HEAD]  # fmt: skip
-        rows = [(table1_label(p), p, t1[p]) for p in in_label_order(t1) if p == "fusebot"]
-        rows += [(table1_label(p).replace("Untagged", "Tagged"), p, tagged[p])
-                 for p in in_label_order(tagged) if split_row(p)[0] == "fusebot"]  # fmt: skip
-        rows += [(table1_label(p), p, t1[p]) for p in in_label_order(t1) if p != "fusebot"]
-        lines += [_row(label, p, st, PAPER_TABLE1.get(label)) for label, p, st in rows]
-        if t1:
-            plot_table1(t1, out / TABLE1_FIGURE)
-            lines += ["", f"![Table I]({TABLE1_FIGURE})"]
-        lines += ["", "## Table II — search and retrieval time (suite `table1`)", "",
-                  "Simulated robot motion (the same speeds for every policy) plus planning: "
-                  "the searcher's own compute on this machine (perception, mapping, "
-                  "localization, policy), not the simulator's rendering or physics.", "",
-                  TIME_HEAD]  # fmt: skip
-        for policy in in_label_order(t1):
-            label = table1_label(policy)
-            lines.append(_row(label, policy, t1[policy], PAPER_TABLE2_S.get(label), time=True))
-        lines.append("")
+    lines += _tables_i_and_ii(summary, out)
     lines += _pile_size_section(pile_sizes or {}, oracle_counts or {})
     ablation = summary.get("policy-ablation", {}).get("all", {})
     if ablation:
@@ -188,6 +167,35 @@ def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str]
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def _tables_i_and_ii(summary: dict, out: Path) -> list[str]:
+    """Tables I and II of suites ``table1`` and ``table1-tagged``, with Table I's picture
+    written into ``out``; none where neither suite ran."""
+    lines: list[str] = []
+    t1 = summary.get("table1", {}).get("all", {})
+    tagged = summary.get("table1-tagged", {}).get("all", {})
+    if t1 or tagged:
+        lines += ["## Table I — efficiency and success rate (suite `table1`, `table1-tagged`)",
+                  "", ACTIONS_HEAD]  # fmt: skip
+        rows = [(table1_label(p), p, t1[p]) for p in in_label_order(t1) if p == "fusebot"]
+        rows += [(table1_label(p).replace("Untagged", "Tagged"), p, tagged[p])
+                 for p in in_label_order(tagged) if split_row(p)[0] == "fusebot"]  # fmt: skip
+        rows += [(table1_label(p), p, t1[p]) for p in in_label_order(t1) if p != "fusebot"]
+        lines += [_row(label, p, st, PAPER_TABLE1.get(label)) for label, p, st in rows]
+        if t1:
+            plot_table1(t1, out / TABLE1_FIGURE)
+            lines += ["", f"![Table I]({TABLE1_FIGURE})"]
+        lines += ["", "## Table II — search and retrieval time (suite `table1`)", "",
+                  "Simulated robot motion (the same speeds for every policy) plus planning: "
+                  "the searcher's own compute on this machine (perception, mapping, "
+                  "localization, policy), not the simulator's rendering or physics.", "",
+                  TIME_HEAD]  # fmt: skip
+        for policy in in_label_order(t1):
+            label = table1_label(policy)
+            lines.append(_row(label, policy, t1[policy], PAPER_TABLE2_S.get(label), time=True))
+        lines.append("")
+    return lines
 
 
 def _pile_size_section(pile_sizes: dict, oracle_counts: dict) -> list[str]:

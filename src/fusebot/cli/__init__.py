@@ -51,7 +51,14 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("-v", "--verbose", action="store_true",
                    help="log debug messages, and show an error's traceback")
     sub = p.add_subparsers(dest="command", required=True)
+    _world_commands(sub)
+    _bench_commands(sub)
+    _rf_commands(sub)
+    return p
 
+
+def _world_commands(sub) -> None:
+    """scenarios, validate, scene, demo, map, record (:mod:`fusebot.cli.world`)."""
     s = sub.add_parser("scenarios", help="list the bundled scenarios")
     s.set_defaults(func=cmd_scenarios)
 
@@ -98,6 +105,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="the new bag directory")
     s.set_defaults(func=cmd_record)
 
+
+def _bench_commands(sub) -> None:
+    """bench, report, rfid-bench (:mod:`fusebot.cli.bench`)."""
     s = sub.add_parser("bench", help="policies against each other on a suite of seeded worlds")
     s.add_argument("--suite", default=None, help=f"{one_of(SUITE_NAMES)} (this or --scenarios)")
     s.add_argument("--scenarios", nargs="+", default=None, metavar="FILE.toml",
@@ -143,6 +153,9 @@ def _parser() -> argparse.ArgumentParser:
                         f"{one_of(RFID_SETTING_NAMES)} (default: all)")  # fmt: skip
     s.set_defaults(func=cmd_rfid_bench)
 
+
+def _rf_commands(sub) -> None:
+    """rf localize (:mod:`fusebot.cli.rf`)."""
     rf = sub.add_parser("rf", help="RFID tools for real data").add_subparsers(
         dest="rf_command", required=True)  # fmt: skip
     s = rf.add_parser("localize", help="localize the tags of a reader log with the arm's poses")
@@ -166,7 +179,6 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--plot", type=output_file, default=None, metavar="FILE.png",
                    help="draw the antenna's path and the estimates with their ellipses")
     s.set_defaults(func=cmd_rf_localize)
-    return p
 
 
 class _Terminated(Exception):
