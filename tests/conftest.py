@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
 
 import numpy as np
@@ -37,6 +38,16 @@ def pytest_collection_modifyitems(items) -> None:
     for item in items:
         if item.module.__name__ in SLOW_MODULES:
             item.add_marker(pytest.mark.slow)
+
+
+def skip_without(*modules: str, module: bool = False) -> None:
+    """Skip this test (``module``: this test module) where an optional extra that provides
+    ``modules`` is not installed. Looked up, not imported: pyrealsense2 imports only once
+    our driver has loaded libusb (``fusebot.drivers.realsense``)."""
+    missing = [m for m in modules if importlib.util.find_spec(m) is None]
+    if missing:
+        pytest.skip(f"needs {', '.join(missing)} (an optional extra, pyproject.toml)",
+                    allow_module_level=module)  # fmt: skip
 
 
 def plain_env() -> dict[str, str]:

@@ -9,9 +9,9 @@ import time
 
 import numpy as np
 import pytest
+from conftest import skip_without
 
-pytest.importorskip("sllurp", reason="the llrp extra: pip install 'fusebot[llrp]'")
-pytest.importorskip("pyllrp", reason="the llrp extra: pip install 'fusebot[llrp]'")
+skip_without("sllurp", "pyllrp", module=True)
 
 from fusebot.drivers.llrp import LLRPReader, ReaderSettings  # noqa: E402
 from fusebot.drivers.llrp_emulator import LLRPEmulator, TagReport, reports_of  # noqa: E402
@@ -125,7 +125,7 @@ def test_an_episode_over_the_drivers_begins_as_the_episode_in_process(tmp_path):
     grasp scores differ a little (seed 5: 0.1266 against 0.1262 at the second grasp) and a
     choice can go the other way (its third grasp took the tissue pack directly,
     the beanie over the drivers: 6 actions against 4; seed 3 matched to the end)."""
-    pytest.importorskip("pyrealsense2", reason="the realsense extra")
+    skip_without("pyrealsense2")
     from fusebot.bench.episode import run_sim_episode
     from fusebot.bench.loopback import loopback_robot
     from fusebot.sim.generate import generate_world
@@ -159,7 +159,7 @@ def test_world_frames_through_the_sdk_and_its_recording_come_back_in_meters(tmp_
     """A world render streamed through the SDK's software device, recorded to a .db3 and
     played back: the colour exactly, the depth to its 1 mm unit, no return (NaN) kept,
     the intrinsics unchanged."""
-    pytest.importorskip("pyrealsense2", reason="the realsense extra")
+    skip_without("pyrealsense2")
     from fusebot.drivers.realsense import RealSenseCamera, SoftwareRealSense
     from fusebot.sim.robot import SimRobot
     from fusebot.sim.scenario import Scenario
@@ -231,8 +231,7 @@ def test_a_rig_file_gives_the_hand_eye_transform_and_bad_fields_are_named(tmp_pa
 def test_record_and_rerun_work_on_the_robot_of_drivers(tmp_path):
     """``--rig loopback``: the bag recorder and the Rerun recorder wrap the robot made of
     drivers as they wrap the simulated one; the bag's scan replays into a map."""
-    for extra in ("pyrealsense2", "rosbags", "rerun"):
-        pytest.importorskip(extra, reason="the realsense, ros and rerun extras")
+    skip_without("pyrealsense2", "rosbags", "rerun")
     from conftest import write_small_scenario
 
     from fusebot.cli import main
