@@ -72,7 +72,7 @@ class SearchBelief:
     def add_frame(self, frame: RGBDFrame) -> None:
         """A look's frame: into the visual map and the surface, the distribution rebuilt."""
         self.mapping.visual.integrate([frame])
-        self._rebuild(frame, refitted=False)
+        self._rebuild(frame)
 
     def add_overview(self, frame: RGBDFrame) -> None:
         """A frame over the whole workspace, taken to find a target that moved: into the
@@ -84,7 +84,7 @@ class SearchBelief:
         estimates, and so the distribution, changed."""
         if self.tracker is None or not self.tracker.observe(reads, self._overburden()):
             return False
-        self._rebuild(None, refitted=True)
+        self._rebuild()
         return True
 
     def after_grasp(self, frame: RGBDFrame, lower_m: np.ndarray, upper_m: np.ndarray,
@@ -104,10 +104,12 @@ class SearchBelief:
         """The distribution of ``targets`` (those still to find), from the maps and the
         tags as they are now."""
         self.targets = list(targets)
-        self._rebuild(None, refitted=True)
+        self._rebuild()
 
-    def _rebuild(self, frame: RGBDFrame | None, refitted: bool) -> None:
-        localization = self.tracker.localization if refitted and self.tracker else None
+    def _rebuild(self, frame: RGBDFrame | None = None) -> None:
+        """The distribution again, from the maps (``frame`` into the surface first, if
+        given) and the tags as the tracker has them."""
+        localization = self.tracker.localization if self.tracker else None
         self.mapping = remap(self.mapping, self.database, self.targets, frame, localization)
 
     def _overburden(self) -> Overburden:

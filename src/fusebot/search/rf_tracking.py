@@ -62,13 +62,11 @@ class TagTracker:
         localization: the current estimates (a tag that left the map is not in it).
         volume: where a tag may be, for re-localization.
         config: the localizer's settings, the scan's.
-        dropped: EPC -> why it is out of the map ("silent": until it answers again).
     """
 
     localization: Localization
     volume: SearchVolume
     config: LocalizerConfig = field(default_factory=LocalizerConfig)
-    dropped: dict[str, str] = field(default_factory=dict)
     _silent: dict[str, int] = field(default_factory=dict)
     _hearing: dict[str, tuple[int, int]] = field(default_factory=dict)  # (heard in, batches)
     _moved: dict[str, list[RFIDReads]] = field(default_factory=dict)
@@ -94,9 +92,7 @@ class TagTracker:
         updated = False
         for epc in heard & set(self._silenced):  # it answers: it was not carried off
             estimates[epc], updated = self._silenced.pop(epc), True
-            self.dropped.pop(epc, None)
-            self._moved[epc] = [reads.select(reads.epc == epc)]  # refitted from these on
-            self._tried_reads.pop(epc, None)
+            self._refit_from(epc, reads)
         for epc, est in list(estimates.items()):
             if est.position_m is None:
                 continue
@@ -109,23 +105,31 @@ class TagTracker:
                     self._silenced[epc] = estimates.pop(epc)
                     self._moved.pop(epc, None)
                     self._tried_reads.pop(epc, None)
-                    self.dropped[epc] = "silent"
                     updated = True
                 continue
             self._silent[epc] = 0
             if inside:
                 estimates[epc], updated = widened(est, lower_m, upper_m), True
-                self._moved[epc] = [reads.select(reads.epc == epc)]
-                self._tried_reads.pop(epc, None)
+                self._refit_from(epc, reads)
         if updated:
             self.localization = dataclasses.replace(self.localization, estimates=estimates)
             return True
         return changed
 
     @property
+    def dropped(self) -> dict[str, str]:
+        """EPC -> why it is out of the map ("silent", until it answers again)."""
+        return dict.fromkeys(self._silenced, "silent")
+
+    @property
     def moved(self) -> frozenset[str]:
         """The EPCs a grasp may have moved whose refit is not yet ok."""
         return frozenset(self._moved)
+
+    def _refit_from(self, epc: str, reads: RFIDReads) -> None:
+        """Localize ``epc`` again from its reads in ``reads`` and those after them."""
+        self._moved[epc] = [reads.select(reads.epc == epc)]
+        self._tried_reads.pop(epc, None)
 
     def _silence_chance(self, epc: str) -> float:
         """The chance that a tag still in the pile stays as silent as ``epc`` has since it
