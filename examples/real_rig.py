@@ -6,7 +6,8 @@
 
 ``--arm module:Class`` names your :class:`fusebot.drivers.parts.Arm` (FuseBot ships none:
 nothing here could exercise one against a real arm), built with no arguments.
-``--items`` lists the tagged items the search may meet, one table each:
+``--items`` lists the tagged items the search may meet, one table each
+(:func:`fusebot.task.read_tag_database`):
 ``[[item]] epc = "E200..."  name = "book"  dims_m = [0.2, 0.15, 0.03]``.
 ``rig.toml`` is a rig file (:mod:`fusebot.drivers.rig_file`). Writes the episode's record
 to ``out/episode.json``; see docs/real-rig.md for the wiring, step by step.
@@ -17,16 +18,14 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
 from fusebot.policy import FuseBotPolicy
-from fusebot.rf import TagDatabase, TaggedItem
 from fusebot.robot import Robot
 from fusebot.search import EpisodeResult, run_episode
-from fusebot.task import TargetDescription
+from fusebot.task import TagDatabase, TargetDescription, read_tag_database
 
 
 def search(robot: Robot, target: TargetDescription, database: TagDatabase,
@@ -36,12 +35,6 @@ def search(robot: Robot, target: TargetDescription, database: TagDatabase,
     result = EpisodeResult("fusebot", "real-rig", seed)
     return run_episode(robot, target, database, FuseBotPolicy(), result,
                        np.random.default_rng(seed))  # fmt: skip
-
-
-def load_items(path: Path) -> TagDatabase:
-    """The tagged items of an items file (module doc)."""
-    items = tomllib.loads(path.read_text()).get("item", [])
-    return TagDatabase(TaggedItem(i["epc"], i["name"], tuple(i["dims_m"])) for i in items)
 
 
 def main() -> None:
@@ -68,7 +61,7 @@ def main() -> None:
     with LLRPReader(ReaderSettings(args.reader)) as reader, \
             RealSenseCamera(args.camera) as camera:  # fmt: skip
         robot = PartsRobot(arm, camera, reader, workspace, calibration)
-        result = search(robot, target, load_items(args.items))
+        result = search(robot, target, read_tag_database(args.items))
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "episode.json").write_text(json.dumps(result.to_json(), indent=2))
     done = f"believed retrieved: {result.believed_success} in {result.n_actions} grasps"

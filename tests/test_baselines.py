@@ -137,12 +137,12 @@ def test_heap_mask_fills_depth_holes_and_drops_specks():
 @pytest.fixture(scope="module")
 def scanned_piles():
     """A real simulated scan (noisy depth) of two piles, mapped without RF, and its world."""
-    from fusebot.rf import TagDatabase
     from fusebot.robot import RFIDReads
     from fusebot.search import map_scan, run_scan
     from fusebot.search.scan import Scan
     from fusebot.sim.robot import SimRobot
     from fusebot.sim.scenario import load_scenario
+    from fusebot.task import TagDatabase
 
     with SimRobot(load_scenario("paper-2piles-20", seed=3)) as robot:
         scan = run_scan(robot, rf_loop=False)

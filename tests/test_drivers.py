@@ -257,6 +257,7 @@ def test_the_real_rig_example_searches_the_robot_of_drivers(tmp_path):
     from fusebot.bench.loopback import loopback_robot
     from fusebot.sim.robot import SimRobot
     from fusebot.sim.scenario import Scenario
+    from fusebot.task import read_tag_database
 
     example = runpy.run_path(str(Path(__file__).parents[1] / "examples" / "real_rig.py"))
     scenario = Scenario(workspace_size_m=(0.6, 0.6), piles=1, distractors=10,
@@ -267,7 +268,7 @@ def test_the_real_rig_example_searches_the_robot_of_drivers(tmp_path):
         items.write_text("".join(f'[[item]]\nepc = "{i.epc}"\nname = "{i.name}"\n'
                                  f"dims_m = {list(i.dims_m)}\n"
                                  for i in world.tag_database()))  # fmt: skip
-        database = example["load_items"](items)
+        database = read_tag_database(items)
         assert {i.epc for i in database} == {i.epc for i in world.tag_database()}
         with loopback_robot(world) as robot:
             result = example["search"](robot, world.target_description(), database)

@@ -122,6 +122,19 @@ def test_a_refusal_shows_where_it_was_raised_with_v_only(capsys):
     assert verbose.strip().splitlines()[-1] == plain.strip()
 
 
+def test_an_error_that_is_no_input_error_is_a_bug_with_its_traceback(monkeypatch):
+    """Only the project's input errors are one line: a NumPy shape error deep in a command
+    is a bug, and leaves the command line with its traceback."""
+    import fusebot.cli
+
+    def broken(args) -> int:
+        raise ValueError("operands could not be broadcast together with shapes (3,) (4,)")
+
+    monkeypatch.setattr(fusebot.cli, "cmd_scenarios", broken)
+    with pytest.raises(ValueError, match="broadcast"):
+        main(["scenarios"])
+
+
 def _limited_address_space(limit_bytes: int):
     """A ``preexec_fn`` capping the child's address space (``ulimit -v``)."""
     import resource

@@ -51,6 +51,22 @@ def test_targets_are_told_apart_by_color_and_no_distractor_takes_one():
     assert not any(d.mask(others).any() for d in detectors)
 
 
+def test_the_detectors_hue_is_the_hexcone_models():
+    """The detector's HSV, vectorized, is :mod:`colorsys`'s pixel by pixel (grey, black and
+    white included: hue 0)."""
+    import colorsys
+
+    from fusebot.perception.target import hsv
+
+    rgb = np.random.default_rng(0).integers(0, 256, (40, 50, 3), dtype=np.uint8)
+    rgb[0, :4] = [(0, 0, 0), (255, 255, 255), (128, 128, 128), (255, 0, 10)]
+    hue, saturation, value = hsv(rgb)
+    want = np.array([colorsys.rgb_to_hsv(*(p / 255.0)) for p in rgb.reshape(-1, 3)])
+    assert np.allclose(hue.ravel(), want[:, 0] * 360.0, atol=1e-3)
+    assert np.allclose(saturation.ravel(), want[:, 1], atol=1e-6)
+    assert np.allclose(value.ravel(), want[:, 2], atol=1e-6)
+
+
 def test_the_order_distribution_is_the_mean_and_an_item_over_two_targets_is_worth_both():
     grid = VoxelGrid((0.0, 0.0, 0.0), 0.025, (4, 4, 2))
     first, second = np.zeros(grid.shape, np.float32), np.zeros(grid.shape, np.float32)

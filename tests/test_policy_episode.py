@@ -16,12 +16,11 @@ from fusebot.policy import (
     WorkAreaView,
     mask_scores,
 )
-from fusebot.rf import TagDatabase
 from fusebot.robot import GraspFeedback, RFIDReads, RGBDFrame
 from fusebot.search import run_scan
 from fusebot.search.episode import NO_ROOM_LEFT, EpisodeConfig, run_episode
 from fusebot.search.records import EpisodeResult
-from fusebot.task import TargetDescription
+from fusebot.task import TagDatabase, TargetDescription
 
 GRID = VoxelGrid((0.0, 0.0, 0.0), 0.025, (4, 4, 6))
 

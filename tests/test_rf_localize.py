@@ -11,8 +11,6 @@ from fusebot.rf import (
     Overburden,
     Quality,
     SearchVolume,
-    TagDatabase,
-    TaggedItem,
     localize_tag,
     localize_tags,
     offset_groups,
@@ -20,6 +18,7 @@ from fusebot.rf import (
 )
 from fusebot.rf.phase_model import C_M_S
 from fusebot.robot import RFIDReads
+from fusebot.task import TagDatabase, TaggedItem
 
 VOLUME = SearchVolume((-0.5, -0.4, 0.0), (0.5, 0.4, 0.35))
 FREQS = np.linspace(860e6, 960e6, 16)

@@ -14,6 +14,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from fusebot.geometry import CameraIntrinsics, Workspace
+from fusebot.validation import InputError
 
 #: The Robotiq 2F-85 stroke: the widest opening a grasp may ask for, in meters.
 MAX_OPENING_M = 0.085
@@ -52,11 +53,11 @@ class GraspCommand:
 
     def __post_init__(self) -> None:
         if len(self.position_m) != 3 or not np.all(np.isfinite(self.position_m)):
-            raise ValueError(f"position_m: expected 3 finite numbers, got {self.position_m}")
+            raise InputError(f"position_m: expected 3 finite numbers, got {self.position_m}")
         if not np.isfinite(self.yaw_rad):
-            raise ValueError(f"yaw_rad: must be finite, got {self.yaw_rad}")
+            raise InputError(f"yaw_rad: must be finite, got {self.yaw_rad}")
         if not 0.0 < self.opening_m <= MAX_OPENING_M + 1e-9:
-            raise ValueError(f"opening_m: must be in (0, {MAX_OPENING_M}], got {self.opening_m}")
+            raise InputError(f"opening_m: must be in (0, {MAX_OPENING_M}], got {self.opening_m}")
 
 
 @dataclass(frozen=True)

@@ -1,12 +1,24 @@
-"""What the robot is asked to find: the searcher's only knowledge of the target, or of
-each target of an order."""
+"""What the robot is asked to find, and what it is told of the pile: the searcher's only
+knowledge of the target (or of each target of an order), and the tag database of the
+tagged items it may meet (paper Sec. III: "a database with the shapes of all
+RFID-tagged items", e.g. from the manufacturer)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+
+from fusebot.validation import InputError, read_toml
+
+
+def _check_dims(dims_m, field: str = "dims_m") -> None:
+    """InputError naming ``field`` unless ``dims_m`` is 3 finite positive sizes."""
+    d = np.asarray(dims_m, dtype=float)
+    if d.shape != (3,) or not np.all(np.isfinite(d)) or np.any(d <= 0):
+        raise InputError(f"{field}: expected 3 positive sizes, got {dims_m}")
 
 
 @dataclass(frozen=True)
@@ -25,9 +37,7 @@ class TargetDescription:
     color: str = "red"
 
     def __post_init__(self) -> None:
-        d = np.asarray(self.dims_m, dtype=float)
-        if d.shape != (3,) or not np.all(np.isfinite(d)) or np.any(d <= 0):
-            raise ValueError(f"dims_m: expected 3 positive sizes, got {self.dims_m}")
+        _check_dims(self.dims_m)
 
 
 def as_order(targets: TargetDescription | Sequence[TargetDescription],
@@ -35,13 +45,95 @@ def as_order(targets: TargetDescription | Sequence[TargetDescription],
     """The targets to retrieve, as a tuple: one target is an order of one.
 
     Raises:
-        ValueError: an empty order, or two targets of one color (they could not be told
+        InputError: an empty order, or two targets of one color (they could not be told
             apart).
     """
     order = (targets,) if isinstance(targets, TargetDescription) else tuple(targets)
     if not order:
-        raise ValueError("targets: give at least one target")
+        raise InputError("targets: give at least one target")
     colors = [t.color for t in order]
     if len(set(colors)) < len(colors):
-        raise ValueError(f"targets: two targets of one color ({', '.join(colors)})")
+        raise InputError(f"targets: two targets of one color ({', '.join(colors)})")
     return order
+
+
+@dataclass(frozen=True)
+class TaggedItem:
+    """A tagged item's record.
+
+    Attributes:
+        epc: its tag's EPC (hex digits).
+        name: what the item is.
+        dims_m: (3,) bounding-box edge lengths, meters (any order; kernels use min and max).
+    """
+
+    epc: str
+    name: str
+    dims_m: tuple[float, float, float]
+
+    def __post_init__(self) -> None:
+        _check_dims(self.dims_m, f"dims_m of {self.epc}")
+
+
+class TagDatabase:
+    """EPC -> :class:`TaggedItem`."""
+
+    def __init__(self, items: Iterable[TaggedItem] = ()) -> None:
+        self._items = {i.epc: i for i in items}
+
+    def __contains__(self, epc: object) -> bool:
+        return epc in self._items
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __iter__(self):
+        return iter(self._items.values())
+
+    def get(self, epc: str) -> TaggedItem | None:
+        return self._items.get(epc)
+
+
+def read_tag_database(path: str | Path) -> TagDatabase:
+    """The tagged items of an items file (TOML), one table each::
+
+        [[item]]
+        epc = "E2801160600002054CC2A2F1"
+        name = "book"
+        dims_m = [0.2, 0.15, 0.03]
+
+    Raises:
+        InputError: no such file, not TOML, an unknown or missing field, an EPC that is not
+            hex digits or is given twice, or sizes that are not 3 positive numbers; the
+            message names the item (``item[K].field``, K from 0).
+    """
+    from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+    from fusebot.validation import first_error
+
+    class _Item(BaseModel):
+        model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+        epc: str = Field(pattern=r"^[0-9A-Fa-f]+$")
+        name: str
+        dims_m: tuple[float, float, float]
+
+        @field_validator("dims_m")
+        @classmethod
+        def _positive(cls, dims: tuple[float, float, float]) -> tuple[float, float, float]:
+            if min(dims) <= 0:
+                raise ValueError("expected 3 positive sizes")
+            return dims
+
+    class _ItemsFile(BaseModel):
+        model_config = ConfigDict(extra="forbid")
+        item: list[_Item] = []
+
+    try:
+        items = _ItemsFile.model_validate(read_toml(path, "items")).item
+    except ValidationError as err:
+        raise InputError(f"{path}: {first_error(err)}") from None
+    epcs = [i.epc.upper() for i in items]
+    for k, epc in enumerate(epcs):
+        if epc in epcs[:k]:
+            raise InputError(f"{path}: item[{k}].epc: {epc} is item[{epcs.index(epc)}]'s too")
+    return TagDatabase(TaggedItem(i.epc, i.name, i.dims_m) for i in items)

@@ -15,6 +15,14 @@ if TYPE_CHECKING:  # the command line checks names without importing pydantic
     from pydantic import ValidationError
 
 
+class InputError(ValueError):
+    """Input that cannot be used: an argument, a setting, a file or a device's message.
+    Its one-line message names the field; the command line prints it and exits 2, where
+    any other error is a bug and shows its traceback. The project's own input errors
+    (:class:`~fusebot.sim.scenario.ScenarioError`, :class:`~fusebot.bench.config.ConfigError`,
+    ...) are kinds of it; a ValueError, so ``except ValueError`` still catches them."""
+
+
 def first_error(err: ValidationError) -> str:
     """The first error pydantic found, in one line: ``field.path: message``."""
     e = err.errors()[0]
@@ -32,25 +40,25 @@ def parse_names(text: str, field: str, known) -> list[str]:
 
 
 def check_names(names, field: str, known, text: str | None = None) -> list[str]:
-    """``names`` (a sequence of str), each out of ``known``, as a list; ValueError names
+    """``names`` (a sequence of str), each out of ``known``, as a list; InputError names
     ``field`` and the unknown, empty or repeated one (``text``: what the user typed, for
     the message; default the names joined by commas)."""
     names = list(names)
     text = ",".join(names) if text is None else text
     if not any(names):
-        raise ValueError(f"{field}: give at least one name")
+        raise InputError(f"{field}: give at least one name")
     if not all(names):
-        raise ValueError(f"{field}: an empty name in {text!r}")
+        raise InputError(f"{field}: an empty name in {text!r}")
     repeated = sorted({n for n in names if names.count(n) > 1})
     if repeated:
-        raise ValueError(f"{field}: {repeated[0]!r} given twice")
+        raise InputError(f"{field}: {repeated[0]!r} given twice")
     for n in names:
         if n not in known:
-            raise ValueError(f"{field}: unknown {n!r}; choose from {', '.join(known)}")
+            raise InputError(f"{field}: unknown {n!r}; choose from {', '.join(known)}")
     return names
 
 
-def read_text(path: str | Path, field: str, error: type[ValueError] = ValueError) -> str:
+def read_text(path: str | Path, field: str, error: type[InputError] = InputError) -> str:
     """The UTF-8 text of the file at ``path`` (newlines as they are); ``error`` naming
     ``field`` and the path for a missing file, a folder, or bytes that are not text."""
     path = Path(path)
@@ -66,7 +74,7 @@ def read_text(path: str | Path, field: str, error: type[ValueError] = ValueError
                     f"at {err.start} is not UTF-8)") from None
 
 
-def read_toml(path: str | Path, field: str, error: type[ValueError] = ValueError) -> dict:
+def read_toml(path: str | Path, field: str, error: type[InputError] = InputError) -> dict:
     """The TOML file at ``path``, parsed (:func:`read_text`; ``error`` for one that is not
     valid TOML, naming it)."""
     try:
@@ -123,7 +131,7 @@ def ranged(default, low: float | None = None, high: float | None = None, *, unit
 
 def check_ranges(settings) -> None:
     """Refuse a field of the dataclass instance ``settings`` outside its :func:`ranged`
-    range: ValueError "name: must be in [low, high] unit (why), got value" (a NaN, an
+    range: InputError "name: must be in [low, high] unit (why), got value" (a NaN, an
     infinity or a boolean is never in range)."""
     for f in dataclasses.fields(settings):
         bound = f.metadata.get(RANGE)
@@ -134,4 +142,4 @@ def check_ranges(settings) -> None:
         if not all(isinstance(v, int | float) and not isinstance(v, bool) and bound.holds(v)
                    for v in values):  # fmt: skip
             each = "each " if isinstance(value, tuple) else ""
-            raise ValueError(f"{f.name}: {each}must be {bound.text()}, got {value}")
+            raise InputError(f"{f.name}: {each}must be {bound.text()}, got {value}")

@@ -18,6 +18,7 @@ import pyoctomap
 from fusebot.geometry import VoxelGrid
 from fusebot.mapping import VisualMap
 from fusebot.mapping.visual import FREE, OCCUPIED, UNKNOWN
+from fusebot.validation import InputError
 
 
 def write_octomap(visual: VisualMap, path: str | Path) -> Path:
@@ -41,11 +42,11 @@ def read_octomap(path: str | Path, grid: VoxelGrid) -> np.ndarray:
     an OctoMap file gives ``grid``'s voxel centers.
 
     Raises:
-        ValueError: the file cannot be read as an OctoMap.
+        InputError: the file cannot be read as an OctoMap.
     """
     tree = pyoctomap.OcTree(grid.voxel_size_m)
     if not Path(path).is_file() or not tree.readBinary(str(path)):
-        raise ValueError(f"octomap: cannot read {str(path)!r} as a binary OctoMap")
+        raise InputError(f"octomap: cannot read {str(path)!r} as a binary OctoMap")
     centers = grid.centers_m().reshape(-1, 3)
     states = np.full(len(centers), UNKNOWN, dtype=np.int8)
     for i, point in enumerate(centers):

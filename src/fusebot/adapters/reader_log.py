@@ -18,7 +18,7 @@ Two CSV files, each with a header row:
 
 Each read's antenna position is the pose log interpolated at its time (linear in
 position, spherical in orientation); reads outside the pose log's time span are dropped
-and counted. Bad input is a ``ValueError`` naming the file, the line and the column.
+and counted. Bad input is an ``InputError`` naming the file, the line and the column.
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from scipy.spatial.transform import Rotation
 
 from fusebot.geometry import PoseLog
 from fusebot.robot import RFIDReads
-from fusebot.validation import read_text
+from fusebot.validation import InputError, read_text
 
 #: The FCC channel table (ChannelIndex 1 ... 50), Hz.
 FCC_CHANNELS_HZ = tuple(902.75e6 + 0.5e6 * i for i in range(50))
@@ -88,18 +88,18 @@ def read_pose_log(path: str | Path) -> PoseLog:
         if has_rotation:
             quats.append([_number(path, line, row, q) for q in quat])
     if len(time) < 2:
-        raise ValueError(f"{path}: need at least 2 poses, got {len(time)}")
+        raise InputError(f"{path}: need at least 2 poses, got {len(time)}")
     time_s = np.asarray(time)
     if np.any(np.diff(time_s) <= 0):
         bad = int(np.argmax(np.diff(time_s) <= 0)) + 1
-        raise ValueError(f"{path} line {rows[bad][0]}: timestamp_s: not after the row before")
+        raise InputError(f"{path} line {rows[bad][0]}: timestamp_s: not after the row before")
     rotation = None
     if has_rotation:
         q = np.asarray(quats)
         norms = np.linalg.norm(q, axis=1)
         if np.any(np.abs(norms - 1) > 1e-3):
             bad = int(np.argmax(np.abs(norms - 1) > 1e-3))
-            raise ValueError(f"{path} line {rows[bad][0]}: qx..qw: not a unit quaternion")
+            raise InputError(f"{path} line {rows[bad][0]}: qx..qw: not a unit quaternion")
         rotation = Rotation.from_quat(q)
     return PoseLog(time_s, np.asarray(position), rotation)
 
@@ -114,29 +114,29 @@ def read_reader_log(path: str | Path, units: ReaderUnits) -> RFIDReads:
     rows, names = _rows(path, "reads", ("timestamp", "epc", "antenna", "phase", "rssi"))
     by_channel = "channel" in names
     if not by_channel and "frequency" not in names:
-        raise ValueError(f"{path}: needs a 'channel' or a 'frequency' column")
+        raise InputError(f"{path}: needs a 'channel' or a 'frequency' column")
     if by_channel and units.channels_hz is None:
-        raise ValueError(f"{path}: a 'channel' column needs a reader with a channel table "
+        raise InputError(f"{path}: a 'channel' column needs a reader with a channel table "
                          "(impinj, impinj-etsi)")  # fmt: skip
     columns: dict[str, list] = {k: [] for k in ("epc", "t", "port", "f", "phase", "rssi")}
     for line, row in rows:
         epc = row["epc"].strip()
         if not epc:
-            raise ValueError(f"{path} line {line}: epc: empty")
+            raise InputError(f"{path} line {line}: epc: empty")
         antenna = _number(path, line, row, "antenna")
         if antenna != int(antenna) or not units.first_antenna <= antenna <= MAX_ANTENNA_ID:
-            raise ValueError(f"{path} line {line}: antenna: not a port number "
+            raise InputError(f"{path} line {line}: antenna: not a port number "
                              f"{units.first_antenna}-{MAX_ANTENNA_ID}: {row['antenna']!r}")
         if by_channel:
             index = _number(path, line, row, "channel")
             if index != int(index) or not 1 <= index <= len(units.channels_hz):
-                raise ValueError(f"{path} line {line}: channel: not an index 1-"
+                raise InputError(f"{path} line {line}: channel: not an index 1-"
                                  f"{len(units.channels_hz)}: {row['channel']!r}")  # fmt: skip
             frequency = units.channels_hz[int(index) - 1]
         else:
             frequency = _number(path, line, row, "frequency") * units.frequency_hz
             if frequency <= 0:
-                raise ValueError(f"{path} line {line}: frequency: must be positive")
+                raise InputError(f"{path} line {line}: frequency: must be positive")
         columns["epc"].append(epc)
         columns["t"].append(_number(path, line, row, "timestamp"))
         columns["port"].append(int(antenna))
@@ -167,12 +167,12 @@ def channel_indices(frequency_hz: np.ndarray, channels_hz) -> np.ndarray:
     """(N,) the 1-based index of each (N,) frequency in the table ``channels_hz``.
 
     Raises:
-        ValueError: a frequency is more than 1 Hz from every channel of the table.
+        InputError: a frequency is more than 1 Hz from every channel of the table.
     """
     table = np.asarray(channels_hz, dtype=float)
     index = np.argmin(np.abs(np.asarray(frequency_hz)[:, None] - table[None]), axis=1)
     if np.any(np.abs(table[index] - frequency_hz) > 1.0):
-        raise ValueError("reads.frequency_hz: not all in the reader's channel table")
+        raise InputError("reads.frequency_hz: not all in the reader's channel table")
     return index + 1
 
 
@@ -186,20 +186,20 @@ def load_reads(
     inside the pose log's span, how many were dropped outside it).
 
     Raises:
-        ValueError: a malformed file (named, with the line and column), or no read within
+        InputError: a malformed file (named, with the line and column), or no read within
             the pose log's span.
     """
     if not np.isfinite(clock_offset_s):
-        raise ValueError(f"clock_offset_s: must be finite, got {clock_offset_s}")
+        raise InputError(f"clock_offset_s: must be finite, got {clock_offset_s}")
     if antenna_offset_m is not None:
         offset = np.asarray(antenna_offset_m, float)
         if offset.shape != (3,) or not np.all(np.isfinite(offset)):
-            raise ValueError(f"antenna_offset_m: expected 3 finite numbers, got {offset}")
+            raise InputError(f"antenna_offset_m: expected 3 finite numbers, got {offset}")
     reads = read_reader_log(reads_path, units)
     time_s = reads.timestamp_s + clock_offset_s
     position, inside = read_pose_log(poses_path).antenna_at(time_s, antenna_offset_m)
     if not inside.any():
-        raise ValueError(f"{reads_path}: no read falls within the pose log's time span "
+        raise InputError(f"{reads_path}: no read falls within the pose log's time span "
                          f"({poses_path}); check the clocks (clock_offset_s)")  # fmt: skip
     located = dataclasses.replace(reads, antenna_m=position, timestamp_s=time_s)
     return located.select(inside), int((~inside).sum())
@@ -244,27 +244,27 @@ def _rows(path: str | Path, field: str, required: tuple[str, ...],
     missing = [c for c in required if c not in names]
     if missing:
         has = ", ".join(names).replace("\r", "\\r").replace("\n", "\\n")
-        raise ValueError(f"{path}: missing column(s) {', '.join(missing)} "
+        raise InputError(f"{path}: missing column(s) {', '.join(missing)} "
                          f"(has {has or 'no header'})")  # fmt: skip
     rows = [(reader.line_num, row) for row in reader]
     for line, row in rows:
         extra = row.pop(None, [])  # cells past the header's, a list; missing ones are None
         cells = sum(value is not None for value in row.values()) + len(extra)
         if cells != len(names):
-            raise ValueError(f"{path} line {line}: {cells} cells where the header has "
+            raise InputError(f"{path} line {line}: {cells} cells where the header has "
                              f"{len(names)} columns (cut short?)")  # fmt: skip
     if not rows:
-        raise ValueError(f"{path}: no rows")
+        raise InputError(f"{path}: no rows")
     return rows, names
 
 
 def _number(path, line: int, row: dict, column: str) -> float:
-    """``row[column]`` as a finite float, else a ValueError naming the place."""
+    """``row[column]`` as a finite float, else an InputError naming the place."""
     text = row.get(column)
     try:
         value = float(text)
     except (TypeError, ValueError):
-        raise ValueError(f"{path} line {line}: {column}: not a number: {text!r}") from None
+        raise InputError(f"{path} line {line}: {column}: not a number: {text!r}") from None
     if not np.isfinite(value):
-        raise ValueError(f"{path} line {line}: {column}: not finite: {text!r}")
+        raise InputError(f"{path} line {line}: {column}: not finite: {text!r}")
     return value

@@ -31,7 +31,6 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from scipy.spatial.transform import Rotation
 
 from fusebot.geometry import CameraIntrinsics, Workspace
-from fusebot.rf import TagDatabase, TaggedItem
 from fusebot.robot import (
     GraspCommand,
     GraspFeedback,
@@ -40,7 +39,8 @@ from fusebot.robot import (
     Robot,
     RobotWrapper,
 )
-from fusebot.task import TargetDescription
+from fusebot.task import TagDatabase, TaggedItem, TargetDescription
+from fusebot.validation import InputError
 
 #: The RF reads' message: one entry per read, the arrays of equal length.
 RFID_READS_MSG = """\
@@ -197,7 +197,7 @@ class BagRobot:
         database: the tag database from the bag.
 
     Raises:
-        ValueError: ``path`` is not a bag with these topics, naming what is missing.
+        InputError: ``path`` is not a bag with these topics, naming what is missing.
     """
 
     def __init__(self, path: str | Path) -> None:
@@ -205,9 +205,9 @@ class BagRobot:
         messages: dict[str, list] = {key: [] for key in TOPICS}
         by_topic = {topic: key for key, (topic, _) in TOPICS.items()}
         if not Path(path).is_dir():
-            raise ValueError(f"bag: no rosbag2 directory {str(path)!r}")
+            raise InputError(f"bag: no rosbag2 directory {str(path)!r}")
         if not (Path(path) / "metadata.yaml").is_file():
-            raise ValueError(f"bag: {path} holds no metadata.yaml: not a rosbag2 folder "
+            raise InputError(f"bag: {path} holds no metadata.yaml: not a rosbag2 folder "
                              "(`fusebot record --out` writes one)")  # fmt: skip
         try:
             with Reader(path) as reader:
@@ -217,15 +217,15 @@ class BagRobot:
                         msg = types.deserialize_cdr(raw, connection.msgtype)
                         messages[key].append((stamp_ns * 1e-9, msg))
         except (ReaderError, SerdeError, OSError) as err:  # cut short, or not rosbag2's
-            raise ValueError(f"bag: {path} cannot be read: {_first_line(err)}") from None
+            raise InputError(f"bag: {path} cannot be read: {_first_line(err)}") from None
         missing = [TOPICS[k][0] for k in ("rgb", "depth", "info", "tf", "episode")
                    if not messages[k]]  # fmt: skip
         if missing:
-            raise ValueError(f"bag: {path} has no messages on {', '.join(missing)}")
+            raise InputError(f"bag: {path} has no messages on {', '.join(missing)}")
         try:
             self._take(messages)
         except (ValueError, KeyError, IndexError, TypeError) as err:  # not what record wrote
-            raise ValueError(f"bag: {path}: its messages are not a FuseBot recording "
+            raise InputError(f"bag: {path}: its messages are not a FuseBot recording "
                              f"({type(err).__name__}: {_first_line(err)})") from None
         self._time_s = 0.0
 

@@ -34,16 +34,15 @@ from typing import TYPE_CHECKING
 
 from pydantic import ConfigDict, ValidationError, create_model
 
-from fusebot.perception import AnalyticGrasps, ColorDetector, DepthSegmenter
+from fusebot.perception import AnalyticGrasps, ColorDetector, DepthSegmenter, Perception
 from fusebot.rf import LocalizerConfig
 from fusebot.search.episode import EpisodeConfig
-from fusebot.search.views import Perception
 from fusebot.sim.camera import DepthNoise
 from fusebot.sim.faults import Faults
 from fusebot.sim.motion import MotionModel
 from fusebot.sim.reader import DEFAULT_READER, READERS, ReaderModel
 from fusebot.sim.rf_channel import ChannelConfig
-from fusebot.validation import RANGE, first_error, read_toml
+from fusebot.validation import RANGE, InputError, first_error, read_toml
 
 if TYPE_CHECKING:  # the world is built where a robot is made: a file is checked without it
     from fusebot.sim.generate import GeneratedWorld
@@ -51,7 +50,7 @@ if TYPE_CHECKING:  # the world is built where a robot is made: a file is checked
     from fusebot.sim.scenario import Scenario
 
 
-class ConfigError(ValueError):
+class ConfigError(InputError):
     """A configuration file that cannot be used; the message names the field."""
 
 

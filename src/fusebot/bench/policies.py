@@ -20,7 +20,7 @@ from fusebot.policy import (
     XRayPolicy,
 )
 from fusebot.sim.robot import SimRobot
-from fusebot.validation import parse_names
+from fusebot.validation import InputError, parse_names
 
 #: Each policy's factory by name (:data:`~fusebot.bench.policy_names.POLICY_SPECS`): called
 #: with its name and the episode's robot once its world is built (X-Ray reads the target's
@@ -67,9 +67,9 @@ def register_policy(name: str, factory: Callable[[SimRobot], Policy]) -> None:
     bench`` is a fresh interpreter and knows only the benchmark's own).
 
     Raises:
-        ValueError: ``name`` is one of the benchmark's own policies."""
+        InputError: ``name`` is one of the benchmark's own policies."""
     if name in POLICY_NAMES:
-        raise ValueError(f"policy: {name!r} is one of the benchmark's own; name yours otherwise")
+        raise InputError(f"policy: {name!r} is one of the benchmark's own; name yours otherwise")
     FACTORIES[name] = lambda _, robot: factory(robot)
 
 

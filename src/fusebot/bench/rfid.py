@@ -35,7 +35,7 @@ from fusebot.sim.rf_channel import ChannelConfig, RFChannel, tag_face_normal, ta
 from fusebot.sim.robot import SimRobot
 from fusebot.sim.scenario import Scenario
 from fusebot.sim.world import World
-from fusebot.validation import check_names
+from fusebot.validation import InputError, check_names
 
 #: The settings every pile set is scanned in: name -> (what it is, reader model name,
 #: changes to the world's ChannelConfig, changes to the reader). The first is the default
@@ -283,7 +283,7 @@ def run_rfid_bench(
     and setting, appended as it is measured) and ``out/error_cdf.png`` and
     ``out/error_vs_std.png``. Returns the summary."""
     if n_tags < 1:
-        raise ValueError(f"tags: must be >= 1, got {n_tags}")
+        raise InputError(f"tags: must be >= 1, got {n_tags}")
     settings = tuple(SETTINGS if settings is None else check_names(settings, "settings",
                                                                    SETTINGS))  # fmt: skip
     out.mkdir(parents=True, exist_ok=True)

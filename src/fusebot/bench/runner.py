@@ -30,6 +30,7 @@ from fusebot.bench.records import (
     row_name,
 )
 from fusebot.sim.scenario import Scenario, ScenarioError
+from fusebot.validation import InputError
 
 #: Fields of a record that describe this run and machine, not the episode; they differ
 #: between runs of the same episode and are left out when records are compared.
@@ -68,7 +69,7 @@ def check_one_setting_per_row(jobs: list[Job], records: list[dict], where: str) 
     and its episodes are pooled in the report, so they must share their settings.
 
     Raises:
-        ValueError: one line naming the first setting that differs, its value here and
+        InputError: one line naming the first setting that differs, its value here and
             in the folder, and how to run the new settings as a row of their own.
     """
     settled = {}
@@ -83,7 +84,7 @@ def check_one_setting_per_row(jobs: list[Job], records: list[dict], where: str) 
             if difference is not None:
                 setting, mine, theirs = difference
                 row = row_name({"policy": policy, "label": job.label})
-                raise ValueError(
+                raise InputError(
                     f"settings: {where} holds {row} on {job.suite}/{job.group} run with other "
                     f"settings ({setting}: {mine} here, {theirs} in {where}); resume it with "
                     "the same --config and --reader, or give --label NAME to run these as a "
@@ -200,9 +201,9 @@ def run_jobs(
     provenance record); return every record of ``jobs``, in the order of ``jobs`` and
     their policies."""
     if backend not in BACKENDS:
-        raise ValueError(f"backend: unknown {backend!r}; choose from {', '.join(BACKENDS)}")
+        raise InputError(f"backend: unknown {backend!r}; choose from {', '.join(BACKENDS)}")
     if workers < 1:
-        raise ValueError(f"workers: must be >= 1, got {workers}")
+        raise InputError(f"workers: must be >= 1, got {workers}")
     out.parent.mkdir(parents=True, exist_ok=True)
     drop_partial_line(out)
     done = {r["key"]: r for r in read_episodes(out)[0]}
@@ -298,7 +299,7 @@ def _run_ray(worlds: list[list[Job]], workers: int, run_id: str | None,
     try:
         import ray
     except ImportError:
-        raise ValueError("backend: 'ray' needs Ray: pip install 'fusebot[ray]'") from None
+        raise InputError("backend: 'ray' needs Ray: pip install 'fusebot[ray]'") from None
     started = not ray.is_initialized()
     if started:
         ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)

@@ -13,6 +13,7 @@ import numpy as np
 
 from fusebot.sim.catalog import HIDEABLE_KINDS
 from fusebot.sim.scenario import Scenario, ScenarioError, TagPlacement, load_scenario
+from fusebot.validation import InputError
 
 #: What RF contributes, paired on every world of a suite: FuseBot and expected-payoff with
 #: RF on and off, FuseBot with the paper's RF kernel, with RF kept within each pile, with a
@@ -258,7 +259,7 @@ SUITES = {
 
 
 def get_suite(name: str) -> Suite:
-    """The suite called ``name``; ValueError lists the known ones."""
+    """The suite called ``name``; InputError lists the known ones."""
     if name not in SUITES:
-        raise ValueError(f"suite: unknown {name!r}; choose from {', '.join(SUITES)}")
+        raise InputError(f"suite: unknown {name!r}; choose from {', '.join(SUITES)}")
     return SUITES[name]

@@ -41,6 +41,7 @@ from fusebot.cli.arguments import (
 from fusebot.cli.bench import cmd_bench, cmd_report, cmd_rfid_bench
 from fusebot.cli.rf import cmd_rf_localize
 from fusebot.cli.world import cmd_demo, cmd_map, cmd_record, cmd_scenarios, cmd_scene, cmd_validate
+from fusebot.validation import InputError
 
 __all__ = ["POLICY_NAMES", "READER_NAMES", "READER_UNIT_NAMES", "RFID_SETTING_NAMES",
            "SUITE_NAMES", "main"]
@@ -190,16 +191,17 @@ def _raise_terminated(signum, frame) -> None:
 
 
 def _say_error(line: str, verbose: bool) -> None:
-    """An error in one line; with ``-v``, the traceback of where it was raised first (a
-    shape error deep in the mapping is a bug to report, not a bad input)."""
+    """An error in one line; with ``-v``, the traceback of where it was raised first."""
     if verbose:
         traceback.print_exc()
     print(f"fusebot: error: {line}", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run a command; a bad input ends it in one line with exit 2, Ctrl-C with 130 and
-    SIGTERM with 143 (records already written are kept; a bench resumes from them)."""
+    """Run a command; a bad input (an :class:`~fusebot.validation.InputError`, or a file
+    that cannot be opened) ends it in one line with exit 2, Ctrl-C with 130 and SIGTERM
+    with 143 (records already written are kept; a bench resumes from them). Any other
+    error is a bug: its traceback shows."""
     import signal
     import threading
 
@@ -221,7 +223,7 @@ def main(argv: list[str] | None = None) -> int:
     except _Terminated:
         print("fusebot: terminated (SIGTERM); what had finished is kept", file=sys.stderr)
         return 143
-    except ValueError as err:  # ScenarioError and bad arguments found by the library
+    except InputError as err:  # bad arguments, settings or files found by the library
         _say_error(one_line(str(err)), args.verbose)
         return 2
     except MemoryError:  # a size no check foresaw: one line, naming what asked for it

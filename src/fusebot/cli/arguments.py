@@ -14,6 +14,7 @@ from functools import partial
 from pathlib import Path
 
 from fusebot.bench.policy_names import POLICY_NAMES
+from fusebot.validation import InputError
 
 
 class Parser(argparse.ArgumentParser):
@@ -310,7 +311,7 @@ def check_search_sizes(workspace, voxel_size_m: float, voxel_name: str, localize
     try:
         workspace_grid(workspace, voxel_size_m)
     except ValueError as err:
-        raise ValueError(f"{voxel_name}: {err}") from None
+        raise InputError(f"{voxel_name}: {err}") from None
     if localizer is not None:
         from fusebot.rf import SearchVolume
         from fusebot.rf.localize import check_volume

@@ -18,6 +18,7 @@ from fusebot.cli.arguments import (
     one_line,
     run_config,
 )
+from fusebot.validation import InputError
 
 
 def cmd_rfid_bench(args: argparse.Namespace) -> int:
@@ -81,17 +82,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from fusebot.validation import parse_names
 
     if (args.suite is None) == (args.scenarios is None):
-        raise ValueError("bench: give --suite or --scenarios, one of them")
+        raise InputError("bench: give --suite or --scenarios, one of them")
     suite = (get_suite(args.suite) if args.suite is not None
              else scenario_files_suite(args.scenarios))  # fmt: skip
     groups = parse_names(args.groups, "groups", suite.groups) if args.groups else suite.groups
     out = Path(args.out or f"out/bench/{suite.name}")
     if args.episodes > MAX_EPISODES:
-        raise ValueError(f"--episodes: at most {MAX_EPISODES} per group, got {args.episodes} "
+        raise InputError(f"--episodes: at most {MAX_EPISODES} per group, got {args.episodes} "
                          "(a run resumes: add episodes later with a larger count)")  # fmt: skip
     most = WORKERS_PER_CORE * (os.cpu_count() or 1)
     if args.backend == "local" and args.workers > most:
-        raise ValueError(f"--workers: at most {most} here ({WORKERS_PER_CORE} per core; each "
+        raise InputError(f"--workers: at most {most} here ({WORKERS_PER_CORE} per core; each "
                          f"holds a world, more only queue), got {args.workers}; a Ray cluster "
                          "takes more (--backend ray)")  # fmt: skip
     drawn = [(g, k, sc) for g, k, sc in suite.scenarios(args.episodes, args.seed) if g in groups]
@@ -186,13 +187,13 @@ def cmd_report(args: argparse.Namespace) -> int:
     folder = Path(args.folder)
     episodes = folder / "episodes.jsonl"
     if folder.is_file():
-        raise ValueError(f"folder: {folder} is a file, not a folder (a `fusebot bench --out` one)")
+        raise InputError(f"folder: {folder} is a file, not a folder (a `fusebot bench --out` one)")
     if not episodes.is_file():
-        raise ValueError(f"folder: no episodes.jsonl in {folder} (a `fusebot bench --out` folder)")
+        raise InputError(f"folder: no episodes.jsonl in {folder} (a `fusebot bench --out` folder)")
     records, rejected = read_episodes(episodes)
     if not records:
         unread = f"{len(rejected)} line(s) not read, first {rejected[0]}" if rejected else "empty"
-        raise ValueError(f"folder: {episodes} holds no episode record ({unread})")
+        raise InputError(f"folder: {episodes} holds no episode record ({unread})")
     _say_rejected(episodes, rejected)
     report = _write_summary_and_report(folder, records, rejected)
     print(f"wrote {folder / 'summary.json'} and {report}")

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from fusebot.cli.arguments import make_console
+from fusebot.validation import InputError
 
 
 def cmd_rf_localize(args: argparse.Namespace) -> int:
@@ -24,7 +25,7 @@ def cmd_rf_localize(args: argparse.Namespace) -> int:
             volume = SearchVolume(tuple(args.volume[:3]), tuple(args.volume[3:]))
             check_volume(volume, config)
         except ValueError as err:  # the volume's own words, named as the argument
-            raise ValueError(f"--volume: {str(err).removeprefix('volume: ')}") from None
+            raise InputError(f"--volume: {str(err).removeprefix('volume: ')}") from None
     reads, dropped = load_reads(args.reads, args.poses, units, args.clock_offset,
                                 args.antenna_offset)  # fmt: skip
     if args.volume is None:  # under the antenna's path, 0.3 m around it, from the table up

@@ -17,6 +17,7 @@ from fusebot.cli.arguments import (
     make_console,
     run_config,
 )
+from fusebot.validation import InputError
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
@@ -251,7 +252,7 @@ def cmd_record(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario, seed=args.seed, targets=args.targets)
     if len(scenario.order()) > 1:
-        raise ValueError("targets: a bag records one target's search; give one target")
+        raise InputError("targets: a bag records one target's search; give one target")
     config = run_config(args, scenario.workspace)
     from fusebot.adapters.rosbag import BagRecordingRobot, BagWriter  # the inputs are good
     from fusebot.bench.episode import run_sim_episode

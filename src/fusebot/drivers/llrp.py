@@ -27,6 +27,7 @@ import numpy as np
 
 from fusebot.adapters.reader_log import FCC_CHANNELS_HZ, READER_UNITS, ReaderUnits, reads_in_si
 from fusebot.robot import RFIDReads, RobotError
+from fusebot.validation import InputError
 
 log = logging.getLogger(__name__)
 
@@ -88,13 +89,13 @@ class ReaderSettings:
 
     def __post_init__(self) -> None:
         if not self.antennas or any(not 1 <= a <= 65535 for a in self.antennas):
-            raise ValueError(f"antennas: expected 1-based ports, got {self.antennas}")
+            raise InputError(f"antennas: expected 1-based ports, got {self.antennas}")
         if self.tx_power_dbm is not None and not np.isfinite(self.tx_power_dbm):
-            raise ValueError(f"tx_power_dbm: must be finite, got {self.tx_power_dbm}")
+            raise InputError(f"tx_power_dbm: must be finite, got {self.tx_power_dbm}")
         if not self.channels_hz or not all(np.isfinite(f) and f > 0 for f in self.channels_hz):
-            raise ValueError("channels_hz: expected positive frequencies")
+            raise InputError("channels_hz: expected positive frequencies")
         if not (np.isfinite(self.timeout_s) and self.timeout_s > 0):
-            raise ValueError(f"timeout_s: must be positive, got {self.timeout_s}")
+            raise InputError(f"timeout_s: must be positive, got {self.timeout_s}")
 
     def sllurp_config(self) -> dict:
         """The settings as sllurp's reader configuration."""
@@ -293,7 +294,7 @@ def _client_class():
     return Client
 
 
-class MalformedReport(ValueError):
+class MalformedReport(InputError):
     """A tag report that cannot become a read: ``field`` is missing or out of range."""
 
     def __init__(self, field: str, problem: str) -> None:

@@ -18,6 +18,7 @@ import numpy as np
 
 from fusebot.geometry import CameraIntrinsics, PoseLog, Workspace, check_pose
 from fusebot.robot import GraspCommand, GraspFeedback, RFIDReads, RGBDFrame
+from fusebot.validation import InputError
 
 log = logging.getLogger(__name__)
 
@@ -116,10 +117,10 @@ class RigCalibration:
         check_pose(self.T_tool_cam, "T_tool_cam")
         offset = np.asarray(self.antenna_in_tool_m, float)
         if offset.shape != (3,) or not np.all(np.isfinite(offset)):
-            raise ValueError(f"antenna_in_tool_m: expected 3 finite numbers, got {offset}")
+            raise InputError(f"antenna_in_tool_m: expected 3 finite numbers, got {offset}")
         for name in ("clock_offset_s", "quiet_s"):
             if not np.isfinite(getattr(self, name)):
-                raise ValueError(f"{name}: must be finite, got {getattr(self, name)}")
+                raise InputError(f"{name}: must be finite, got {getattr(self, name)}")
 
 
 class PartsRobot:

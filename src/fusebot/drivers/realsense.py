@@ -21,6 +21,7 @@ import numpy as np
 from fusebot.drivers.parts import CameraFrame
 from fusebot.geometry import CameraIntrinsics
 from fusebot.robot import RobotError
+from fusebot.validation import InputError
 
 log = logging.getLogger(__name__)
 
@@ -60,9 +61,9 @@ class RealSenseCamera:
                  software: SoftwareRealSense | None = None,
                  timeout_s: float = 5.0) -> None:  # fmt: skip
         if playback is not None and (record_to is not None or software is not None):
-            raise ValueError("playback: a recording plays back alone (no record_to, software)")
+            raise InputError("playback: a recording plays back alone (no record_to, software)")
         if record_to is not None and Path(record_to).suffix != ".db3":
-            raise ValueError(f"record_to: librealsense records .db3 files, got {record_to}")
+            raise InputError(f"record_to: librealsense records .db3 files, got {record_to}")
         self.serial, self.width, self.height, self.fps = serial, width, height, fps
         self.playback, self.record_to = playback, record_to
         self.timeout_s = timeout_s

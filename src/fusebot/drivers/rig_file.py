@@ -19,7 +19,7 @@
     reader_to_arm_s = 0.0     # added to the reader's timestamps
     quiet_s = 0.1             # the reader's silence that ends a move's reads
 
-Bad input is a ``ValueError`` of one line naming the field.
+Bad input is an ``InputError`` of one line naming the field.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from scipy.spatial.transform import Rotation
 
 from fusebot.drivers.parts import RigCalibration
 from fusebot.geometry import Workspace
-from fusebot.validation import first_error, read_toml
+from fusebot.validation import InputError, first_error, read_toml
 
 Vector = tuple[float, float, float]
 
@@ -51,7 +51,7 @@ class _WorkspaceSection(_Section):
         for name in ("x_m", "y_m"):
             low, high = getattr(self, name)
             if not low < high:
-                raise ValueError(f"workspace.{name}: expected [min, max] with min < max")
+                raise InputError(f"workspace.{name}: expected [min, max] with min < max")
         return self
 
 
@@ -62,7 +62,7 @@ class _PoseSection(_Section):
     @model_validator(mode="after")
     def _unit(self) -> _PoseSection:
         if abs(np.linalg.norm(self.quaternion_xyzw) - 1.0) > 1e-3:
-            raise ValueError("camera_in_tool.quaternion_xyzw: not a unit quaternion")
+            raise InputError("camera_in_tool.quaternion_xyzw: not a unit quaternion")
         return self
 
 
@@ -86,12 +86,12 @@ def load_rig(path: str | Path) -> tuple[Workspace, RigCalibration]:
     """The workspace and the calibration of the rig file at ``path`` (module doc).
 
     Raises:
-        ValueError: no such file, not TOML, or a field missing or wrong (named).
+        InputError: no such file, not TOML, or a field missing or wrong (named).
     """
     try:
         rig = _RigFile.model_validate(read_toml(path, "rig"))
     except ValidationError as err:
-        raise ValueError(f"{path}: {first_error(err)}") from None
+        raise InputError(f"{path}: {first_error(err)}") from None
     w = rig.workspace
     T_tool_cam = np.eye(4)
     T_tool_cam[:3, :3] = Rotation.from_quat(rig.camera_in_tool.quaternion_xyzw).as_matrix()

@@ -7,7 +7,7 @@ all along the square path). Then each step is one grasp.
 **Action**: a top-down grasp, ``Box(5)`` = (x, y, z) of the point between the finger tips
 at the bottom of the approach (world frame, m, within the workspace), the closing axis'
 yaw about world z (rad, in [-pi, pi]) and the opening (m, in [0.01, 0.085]); an action
-outside these bounds is refused (``ValueError``; wrap the env in Gymnasium's
+outside these bounds is refused (``InputError``; wrap the env in Gymnasium's
 ``ClipAction`` to clip). A grasp, not a
 mask of the current segmentation: a policy then brings its own segmentation and grasp
 network (or none), and is scored by the same physics as every policy of the benchmark.
@@ -50,6 +50,7 @@ from fusebot.robot import MAX_OPENING_M, GraspCommand, RFIDReads, RGBDFrame
 from fusebot.search import run_scan
 from fusebot.sim.robot import SimRobot
 from fusebot.sim.scenario import Scenario, ScenarioError, load_scenario, scenario_from_dict
+from fusebot.validation import InputError
 
 #: Smallest opening an action may ask for, m.
 MIN_OPENING_M = 0.01
@@ -90,9 +91,9 @@ class MechanicalSearchEnv(gym.Env):
                  render_mode: str | None = None,
                  targets: list[str | dict] | None = None) -> None:  # fmt: skip
         if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode: None or 'rgb_array', got {render_mode!r}")
+            raise InputError(f"render_mode: None or 'rgb_array', got {render_mode!r}")
         if max_reads < 1:
-            raise ValueError(f"max_reads: must be >= 1, got {max_reads}")
+            raise InputError(f"max_reads: must be >= 1, got {max_reads}")
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
         if targets is not None:
             specs = [{"kind": t} if isinstance(t, str) else t for t in targets]
@@ -144,12 +145,12 @@ class MechanicalSearchEnv(gym.Env):
             raise RuntimeError("step: call reset first")
         a = np.asarray(action, dtype=float)
         if a.shape != (5,) or not np.all(np.isfinite(a)):
-            raise ValueError(f"action: expected 5 finite numbers, got {a.shape} {a.tolist()}")
+            raise InputError(f"action: expected 5 finite numbers, got {a.shape} {a.tolist()}")
         low, high = self.action_space.low, self.action_space.high
         outside = (a < low - ACTION_TOLERANCE) | (a > high + ACTION_TOLERANCE)
         if outside.any():
             k = int(np.argmax(outside))
-            raise ValueError(f"action: {ACTION_NAMES[k]} {a[k]:.4g} is outside [{low[k]:.4g}, "
+            raise InputError(f"action: {ACTION_NAMES[k]} {a[k]:.4g} is outside [{low[k]:.4g}, "
                              f"{high[k]:.4g}] (gymnasium.wrappers.ClipAction clips actions)")
         a = np.clip(a, low, high)  # float32 bounds, by a rounding at most
         robot, world = self._robot, self._robot.generated.world

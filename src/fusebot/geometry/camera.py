@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fusebot.geometry.frames import check_pose
+from fusebot.validation import InputError
 
 
 @dataclass(frozen=True)
@@ -60,7 +61,7 @@ def points_from_depth(
     """
     depth_m = np.asarray(depth_m, dtype=float)
     if depth_m.shape != (intrinsics.height, intrinsics.width):
-        raise ValueError(
+        raise InputError(
             f"depth_m: expected shape {(intrinsics.height, intrinsics.width)}, got {depth_m.shape}"
         )
     T = check_pose(T_world_cam, "T_world_cam")

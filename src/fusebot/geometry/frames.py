@@ -9,18 +9,20 @@ from __future__ import annotations
 
 import numpy as np
 
+from fusebot.validation import InputError
+
 
 def check_pose(T: np.ndarray, name: str = "pose") -> np.ndarray:
     """Return ``T`` as a (4, 4) float array; raise ``ValueError`` naming ``name`` if it is not
     a finite rigid transform."""
     T = np.asarray(T, dtype=float)
     if T.shape != (4, 4):
-        raise ValueError(f"{name}: expected shape (4, 4), got {T.shape}")
+        raise InputError(f"{name}: expected shape (4, 4), got {T.shape}")
     if not np.all(np.isfinite(T)):
-        raise ValueError(f"{name}: contains NaN or inf")
+        raise InputError(f"{name}: contains NaN or inf")
     R = T[:3, :3]
     if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or not np.allclose(T[3], [0, 0, 0, 1]):
-        raise ValueError(f"{name}: not a rigid transform (rotation not orthonormal)")
+        raise InputError(f"{name}: not a rigid transform (rotation not orthonormal)")
     return T
 
 

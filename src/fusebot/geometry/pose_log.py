@@ -7,6 +7,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from fusebot.validation import InputError
+
 if TYPE_CHECKING:  # imported where it interpolates: everything that loads geometry waits
     from scipy.spatial.transform import Rotation  # for scipy.spatial otherwise (0.3 s)
 
@@ -39,6 +41,6 @@ class PoseLog:
             from scipy.spatial.transform import Slerp
 
             if self.rotation is None:
-                raise ValueError("antenna offset: the pose log has no orientations (qx..qw)")
+                raise InputError("antenna offset: the pose log has no orientations (qx..qw)")
             pos = pos + Slerp(self.time_s, self.rotation)(tc).apply(np.asarray(offset_m, float))
         return pos, inside

@@ -7,6 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fusebot.validation import InputError
+
 #: The most voxels a grid may have. Every map keeps several arrays over its grid (about 8
 #: bytes a voxel each), so a grid is sized before any is allocated and refused above this:
 #: 10 million voxels is a 1 x 1 x 0.4 m workspace at 3.5 mm. Raise it for a machine that
@@ -28,26 +30,26 @@ class VoxelGrid:
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.voxel_size_m) and self.voxel_size_m > 0):
-            raise ValueError(f"voxel_size_m: must be positive, got {self.voxel_size_m}")
+            raise InputError(f"voxel_size_m: must be positive, got {self.voxel_size_m}")
         if len(self.shape) != 3 or min(self.shape) < 1:
-            raise ValueError(f"shape: expected 3 positive sizes, got {self.shape}")
+            raise InputError(f"shape: expected 3 positive sizes, got {self.shape}")
         if len(self.origin_m) != 3 or not np.all(np.isfinite(self.origin_m)):
-            raise ValueError(f"origin_m: expected 3 finite numbers, got {self.origin_m}")
+            raise InputError(f"origin_m: expected 3 finite numbers, got {self.origin_m}")
         _check_size(math.prod(float(n) for n in self.shape), self.voxel_size_m)
 
     @classmethod
     def covering(cls, lower_m, upper_m, voxel_size_m: float) -> VoxelGrid:
         """The grid of ``voxel_size_m`` voxels that covers the box [lower_m, upper_m]."""
         if not (np.isfinite(voxel_size_m) and voxel_size_m > 0):
-            raise ValueError(f"voxel_size_m: must be positive, got {voxel_size_m}")
+            raise InputError(f"voxel_size_m: must be positive, got {voxel_size_m}")
         lo, hi = np.asarray(lower_m, float), np.asarray(upper_m, float)
         if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
-            raise ValueError("lower_m, upper_m: must be finite")
+            raise InputError("lower_m, upper_m: must be finite")
         if np.any(hi <= lo):
-            raise ValueError(f"upper_m {tuple(hi.tolist())} must exceed lower_m "
+            raise InputError(f"upper_m {tuple(hi.tolist())} must exceed lower_m "
                              f"{tuple(lo.tolist())}")  # fmt: skip
         if voxel_size_m > float(np.min(hi - lo)):
-            raise ValueError(f"voxel_size_m: {voxel_size_m} m is larger than the box's "
+            raise InputError(f"voxel_size_m: {voxel_size_m} m is larger than the box's "
                              f"smallest side, {float(np.min(hi - lo)):.3g} m")  # fmt: skip
         sides = np.maximum(np.ceil((hi - lo) / voxel_size_m - 1e-9), 1.0)
         _check_size(math.prod(sides.tolist()), voxel_size_m)  # before an integer overflows
@@ -86,7 +88,7 @@ class VoxelGrid:
 def _check_size(n_voxels: float, voxel_size_m: float) -> None:
     """Refuse a grid of more than :data:`MAX_VOXELS`, saying what it would have taken."""
     if n_voxels > MAX_VOXELS:
-        raise ValueError(
+        raise InputError(
             f"voxel_size_m: {voxel_size_m:.3g} m makes {n_voxels:.3g} voxels (about "
             f"{n_voxels * 8 / 2**30:.3g} GiB per map array); at most {MAX_VOXELS:.3g} "
             f"(fusebot.geometry.voxels.MAX_VOXELS): a larger voxel, or a smaller box")

@@ -9,6 +9,7 @@ import numpy as np
 from fusebot.geometry.camera import CameraIntrinsics
 from fusebot.geometry.frames import pose_look_down
 from fusebot.geometry.voxels import VoxelGrid
+from fusebot.validation import InputError
 
 #: Height of the scan plane above the table, meters. Higher sees more of the workspace's
 #: top (at 0.6 m the square's eight views miss a quarter of the volume above 20 cm, at
@@ -94,7 +95,7 @@ def square_scan_poses(
         list of (4, 4) ``T_world_cam`` poses.
     """
     if per_side < 2:
-        raise ValueError(f"per_side: need at least 2 waypoints per side, got {per_side}")
+        raise InputError(f"per_side: need at least 2 waypoints per side, got {per_side}")
     sx, sy = workspace.size_m
     hx, hy = max(sx / 2 - inset_m, 0.0), max(sy / 2 - inset_m, 0.0)
     cx, cy, _ = workspace.center_m
@@ -144,9 +145,9 @@ def sample_polyline(points_m: np.ndarray, spacing_m: float) -> np.ndarray:
     """
     pts = np.asarray(points_m, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 2:
-        raise ValueError(f"points_m: expected shape (K >= 2, 3), got {pts.shape}")
+        raise InputError(f"points_m: expected shape (K >= 2, 3), got {pts.shape}")
     if not spacing_m > 0:
-        raise ValueError(f"spacing_m: must be positive, got {spacing_m}")
+        raise InputError(f"spacing_m: must be positive, got {spacing_m}")
     out = []
     for a, b in zip(pts[:-1], pts[1:], strict=True):
         n = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing_m)))

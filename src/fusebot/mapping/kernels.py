@@ -31,6 +31,7 @@ from typing import NamedTuple
 import numpy as np
 
 from fusebot.geometry import VoxelGrid
+from fusebot.validation import InputError
 
 #: Weight of the kernel of a tag whose estimate the localizer flags as ambiguous.
 AMBIGUOUS_WEIGHT = 0.5
@@ -60,14 +61,14 @@ def _gaussian_ball(distance_m: np.ndarray, sigma_m: float, radius_m: float) -> n
 
 
 def checked_tag(position_m, dims_m, name: str = "tag_m") -> tuple[np.ndarray, np.ndarray]:
-    """(position (3,), dims (3,)) as float arrays; ValueError naming ``name`` or ``dims_m``
+    """(position (3,), dims (3,)) as float arrays; InputError naming ``name`` or ``dims_m``
     unless the position is 3 finite numbers and the dims 3 positive sizes."""
     position = np.asarray(position_m, dtype=float)
     dims = np.asarray(dims_m, dtype=float)
     if position.shape != (3,) or not np.all(np.isfinite(position)):
-        raise ValueError(f"{name}: expected 3 finite numbers, got {position_m}")
+        raise InputError(f"{name}: expected 3 finite numbers, got {position_m}")
     if dims.shape != (3,) or not np.all(dims > 0):
-        raise ValueError(f"dims_m: expected 3 positive sizes, got {dims_m}")
+        raise InputError(f"dims_m: expected 3 positive sizes, got {dims_m}")
     return position, dims
 
 
@@ -88,7 +89,7 @@ def rf_kernel(grid: VoxelGrid, tag_m: np.ndarray, dims_m: np.ndarray,
         return (-_gaussian_ball(distance, dims.min(), dims.max())).astype(np.float32)
     cov = np.asarray(covariance_m2, dtype=float)
     if cov.shape != (3, 3) or not np.all(np.isfinite(cov)):
-        raise ValueError(f"covariance_m2: expected a finite 3 x 3 matrix, got {cov.shape}")
+        raise InputError(f"covariance_m2: expected a finite 3 x 3 matrix, got {cov.shape}")
     w, V = np.linalg.eigh((cov + cov.T) / 2)
     w = np.clip(w, 0.0, MAX_TAG_STD_M**2)
     spread = dims.min() ** 2 + w  # eigenvalues of d_s^2 I + Sigma, on Sigma's axes
@@ -114,10 +115,10 @@ def target_kernel(voxel_size_m: float, dims_m: np.ndarray) -> np.ndarray:
     """The target kernel k on a cube of voxels centered on the middle one: (n, n, n)
     float32 summing to 1; Gaussian of sigma d_s masked at d_l / 2 (Sec. IV-C)."""
     if not (np.isfinite(voxel_size_m) and voxel_size_m > 0):
-        raise ValueError(f"voxel_size_m: must be positive, got {voxel_size_m}")
+        raise InputError(f"voxel_size_m: must be positive, got {voxel_size_m}")
     dims = np.asarray(dims_m, dtype=float)
     if dims.shape != (3,) or not np.all(dims > 0):
-        raise ValueError(f"dims_m: expected 3 positive sizes, got {dims_m}")
+        raise InputError(f"dims_m: expected 3 positive sizes, got {dims_m}")
     radius = dims.max() / 2
     half = int(np.ceil(radius / voxel_size_m))
     axis = np.arange(-half, half + 1) * voxel_size_m

@@ -11,6 +11,7 @@ from scipy import ndimage
 from fusebot.geometry import VoxelGrid
 from fusebot.mapping.kernels import rf_kernel, target_kernel
 from fusebot.task import TargetDescription
+from fusebot.validation import InputError
 
 
 @dataclass(frozen=True)
@@ -82,16 +83,16 @@ def occupancy_distribution(
     """
     C = np.asarray(visual, dtype=np.float32)
     if C.shape != grid.shape:
-        raise ValueError(f"visual: expected shape {grid.shape}, got {C.shape}")
+        raise InputError(f"visual: expected shape {grid.shape}, got {C.shape}")
     if not np.all(np.isfinite(C)):
-        raise ValueError("visual: contains NaN or inf")
+        raise InputError("visual: contains NaN or inf")
     from scipy.signal import fftconvolve  # here: it loads scipy.stats (0.5 s) with it
 
     k = target_kernel(grid.voxel_size_m, np.asarray(target.dims_m))
     unexplained = None
     F = np.zeros_like(C) if filled is None else np.asarray(filled, dtype=np.float32)
     if F.shape != C.shape or not np.all((F >= 0) & (F <= 1)):
-        raise ValueError(f"filled: expected shape {C.shape} with values in [0, 1]")
+        raise InputError(f"filled: expected shape {C.shape} with values in [0, 1]")
     R = -C * F  # the untagged target's: where the tagged items may be, it is not
     unexplained_space = C + R  # C (1 - F)
     spread_unexplained = fftconvolve(unexplained_space, k, mode="same")
@@ -202,7 +203,7 @@ def candidate_areas(
     below ``level`` because of RF alone."""
     P = occupancy.probability
     if not 0.0 < level < 1.0:
-        raise ValueError(f"level: must be in (0, 1), got {level}")
+        raise InputError(f"level: must be in (0, 1), got {level}")
     if P.max() <= 0:
         return []
     support = P if occupancy.unexplained is None else occupancy.unexplained

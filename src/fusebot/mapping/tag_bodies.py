@@ -29,6 +29,7 @@ import numpy as np
 from fusebot.geometry import VoxelGrid
 from fusebot.mapping.kernels import MAX_TAG_STD_M, TagKernel, checked_tag, rf_certainty
 from fusebot.mapping.visual import OCCUPIED, UNKNOWN
+from fusebot.validation import InputError
 
 #: The share of its bounding box an item is taken to fill: the inscribed ellipsoid's, pi / 6
 #: (a box fills all of it, a ball or an egg this, a cylinder pi / 4). The tag database gives
@@ -95,11 +96,11 @@ class TagBodyKernels:
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.volume_share) and 0 < self.volume_share <= 1):
-            raise ValueError(f"volume_share: must be in (0, 1], got {self.volume_share}")
+            raise InputError(f"volume_share: must be in (0, 1], got {self.volume_share}")
 
     def filled(self, grid: VoxelGrid, state: np.ndarray, tags: Sequence[TagKernel]) -> np.ndarray:
         if state.shape != grid.shape:
-            raise ValueError(f"state: expected shape {grid.shape}, got {state.shape}")
+            raise InputError(f"state: expected shape {grid.shape}, got {state.shape}")
         empty = np.ones(grid.shape, dtype=np.float64)  # prod(1 - B_i)
         for tag in tags:
             tag = TagKernel(*tag)

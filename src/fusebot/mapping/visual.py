@@ -20,6 +20,7 @@ import numpy as np
 
 from fusebot.geometry import VoxelGrid, check_pose
 from fusebot.robot import RGBDFrame
+from fusebot.validation import InputError
 
 UNKNOWN, FREE, OCCUPIED = -1, 0, 1
 
@@ -50,7 +51,7 @@ class VisualMap:
             depth = np.asarray(frame.depth_m, dtype=float)
             K = frame.intrinsics
             if depth.shape != (K.height, K.width):
-                raise ValueError(
+                raise InputError(
                     f"frame.depth_m: expected {(K.height, K.width)}, got {depth.shape}"
                 )
             p_cam = (centers - T[:3, 3]) @ T[:3, :3]
@@ -84,7 +85,7 @@ class VisualMap:
         boolean (X, Y, Z) mask."""
         lo, hi = np.asarray(lower_m, dtype=float), np.asarray(upper_m, dtype=float)
         if lo.shape != (3,) or hi.shape != (3,) or not np.all(np.isfinite([*lo, *hi])):
-            raise ValueError(f"lower_m, upper_m: expected 3 finite numbers each, got {lo}, {hi}")
+            raise InputError(f"lower_m, upper_m: expected 3 finite numbers each, got {lo}, {hi}")
         inside = np.all((self._centers >= lo) & (self._centers <= hi), axis=1)
         inside = inside.reshape(self.grid.shape)
         self.reset(inside)

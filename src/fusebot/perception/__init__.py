@@ -3,7 +3,8 @@
 Paper Sec. V. Searcher code: never imports the world.
 """
 
-from fusebot.perception.grasp import AnalyticGrasps, GraspMap, GraspPredictor
+from fusebot.perception.grasp import AnalyticGrasps, GraspPredictor
+from fusebot.perception.grasp_map import GraspMap
 from fusebot.perception.heightmap import (
     HeightMap,
     heightmap_from_frame,
@@ -11,6 +12,7 @@ from fusebot.perception.heightmap import (
     update_surface,
 )
 from fusebot.perception.segmentation import DepthSegmenter, Segmenter
+from fusebot.perception.stack import Perception
 from fusebot.perception.target import ColorDetector
 
 __all__ = [
@@ -18,8 +20,9 @@ __all__ = [
     "DepthSegmenter",
     "GraspMap",
     "GraspPredictor",
-    "HeightMap",
     "ColorDetector",
+    "HeightMap",
+    "Perception",
     "Segmenter",
     "heightmap_from_frame",
     "top_surface",

@@ -19,40 +19,11 @@ from typing import Protocol
 import numpy as np
 from scipy import ndimage
 
+from fusebot.perception.grasp_map import MIN_GRASP_HEIGHT_M, GraspMap
 from fusebot.perception.grasp_success import grasp_features, load_grasp_success
 from fusebot.perception.heightmap import HeightMap
-from fusebot.robot import MAX_OPENING_M, GraspCommand
-from fusebot.validation import check_ranges, ranged
-
-
-@dataclass(frozen=True)
-class GraspMap:
-    """Per-cell best grasp: ``quality`` (H, W) in [0, 1], ``angle_rad`` (H, W) of the
-    closing axis in the world xy plane, ``width_m`` (H, W) opening, ``depth_m`` how far
-    below the local top the finger tips go; ``clearance_m`` (H, W), where the predictor
-    knows it, how far below the grasp height the higher of the two finger footprints stays
-    (m, -inf where a finger has no room)."""
-
-    quality: np.ndarray
-    angle_rad: np.ndarray
-    width_m: np.ndarray
-    depth_m: float
-    clearance_m: np.ndarray | None = None
-
-    def grasp_height_m(self, heightmap: HeightMap, row: int, col: int) -> float:
-        """Finger-tip height of the grasp at cell (row, col)."""
-        return max(float(heightmap.height_m[row, col]) - self.depth_m, MIN_GRASP_HEIGHT_M)
-
-    def command_at(self, heightmap: HeightMap, row: int, col: int) -> GraspCommand:
-        """The grasp of cell (row, col) of ``heightmap`` (the map these grasps are of): at
-        the cell's world xy and :meth:`grasp_height_m`, with its angle and opening."""
-        x, y = heightmap.xy_m(np.array([row]), np.array([col]))[0]
-        return GraspCommand((float(x), float(y), self.grasp_height_m(heightmap, row, col)),
-                            float(self.angle_rad[row, col]), float(self.width_m[row, col]))
-
-
-#: Finger tips never aim lower than this above the table, meters.
-MIN_GRASP_HEIGHT_M = 0.006
+from fusebot.robot import MAX_OPENING_M
+from fusebot.validation import InputError, check_ranges, ranged
 
 
 class GraspPredictor(Protocol):
@@ -81,7 +52,7 @@ class AnalyticGrasps:
     def __post_init__(self) -> None:
         check_ranges(self)
         if not self.openings_m:
-            raise ValueError("openings_m: need at least one opening")
+            raise InputError("openings_m: need at least one opening")
         if self.learned_success and self.success_weights is not None:
             load_grasp_success(self.success_weights)  # a bad file is refused now
 

@@ -19,17 +19,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import ndimage
 from scipy.special import expit
 
+from fusebot.perception.grasp_map import GraspMap
 from fusebot.perception.heightmap import HeightMap
 from fusebot.perception.weights_file import model_at, read_weights
-
-if TYPE_CHECKING:
-    from fusebot.perception.grasp import GraspMap
+from fusebot.validation import InputError
 
 #: What each cell's grasp is described by, in this order (heights in meters; "within" a
 #: square of that half-edge).
@@ -135,13 +133,13 @@ class GraspSuccess:
     def __post_init__(self) -> None:
         q, s = np.asarray(self.quality, float), np.asarray(self.success, float)
         if q.shape != s.shape or q.size < 2:
-            raise ValueError("quality, success: need two or more knots of each, as many")
+            raise InputError("quality, success: need two or more knots of each, as many")
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(s))):
-            raise ValueError("quality, success: must be finite")
+            raise InputError("quality, success: must be finite")
         if np.any(np.diff(q) <= 0) or np.any(np.diff(s) < 0):
-            raise ValueError("quality must increase and success must not decrease")
+            raise InputError("quality must increase and success must not decrease")
         if q.min() < 0 or q.max() > 1 or s.min() < 0 or s.max() > 1:
-            raise ValueError("quality, success: must lie in [0, 1]")
+            raise InputError("quality, success: must lie in [0, 1]")
 
     def __call__(self, quality):
         """The chance a grasp of this predicted quality holds something (a float, or an
@@ -188,7 +186,7 @@ class GraspSuccessModel:
         """Read weights written by :meth:`save`.
 
         Raises:
-            ValueError: not such a file, fitted on other features, weights of other
+            InputError: not such a file, fitted on other features, weights of other
                 shapes or not finite (:func:`~fusebot.perception.weights_file.read_weights`),
                 or calibration knots that are not a calibration.
         """
@@ -199,7 +197,7 @@ class GraspSuccessModel:
             calibration = GraspSuccess(tuple(a["knots_quality"].tolist()),
                                        tuple(a["knots_success"].tolist()))  # fmt: skip
         except ValueError as err:
-            raise ValueError(f"weights: {path}: calibration knots: {err}") from None
+            raise InputError(f"weights: {path}: calibration knots: {err}") from None
         return cls(a["mean"], a["std"], a["weights"], float(a["bias"]), calibration)
 
 

@@ -15,6 +15,7 @@ from scipy import ndimage
 
 from fusebot.geometry import check_pose
 from fusebot.robot import RGBDFrame
+from fusebot.validation import InputError
 
 
 @dataclass(frozen=True)
@@ -65,14 +66,14 @@ def heightmap_from_frame(
     (:func:`_fill_dropouts`), larger ones stay NaN.
 
     Raises:
-        ValueError: a non-positive ``cell_m``, a depth image that does not match the
+        InputError: a non-positive ``cell_m``, a depth image that does not match the
             intrinsics, or a pose that is not one.
     """
     if not cell_m > 0:
-        raise ValueError(f"cell_m: must be positive, got {cell_m}")
+        raise InputError(f"cell_m: must be positive, got {cell_m}")
     K = frame.intrinsics
     if frame.depth_m.shape != (K.height, K.width):
-        raise ValueError(f"frame.depth_m: expected shape {(K.height, K.width)}, "
+        raise InputError(f"frame.depth_m: expected shape {(K.height, K.width)}, "
                          f"got {frame.depth_m.shape}")  # fmt: skip
     T = check_pose(frame.T_world_cam, "frame.T_world_cam")
     lo, hi = np.asarray(lower_xy_m, float), np.asarray(upper_xy_m, float)
@@ -154,10 +155,10 @@ def top_surface(
     color.
 
     Raises:
-        ValueError: no frames.
+        InputError: no frames.
     """
     if not frames:
-        raise ValueError("frames: need at least one frame")
+        raise InputError("frames: need at least one frame")
     maps = [heightmap_from_frame(f, lower_xy_m, upper_xy_m, cell_m) for f in frames]
     stack = np.stack([m.height_m for m in maps])
     seen = np.isfinite(stack).any(axis=0)

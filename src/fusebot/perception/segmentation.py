@@ -22,7 +22,7 @@ from scipy import ndimage
 
 from fusebot.perception.edge_model import edge_features, load_edge_model
 from fusebot.perception.heightmap import HeightMap
-from fusebot.validation import check_ranges, ranged
+from fusebot.validation import InputError, check_ranges, ranged
 
 #: The edge rules :class:`DepthSegmenter` knows.
 EDGE_RULES = ("learned", "thresholds")
@@ -66,7 +66,7 @@ class DepthSegmenter:
 
     def __post_init__(self) -> None:
         if self.edges not in EDGE_RULES:
-            raise ValueError(f"edges: {self.edges!r} is not one of {', '.join(EDGE_RULES)}")
+            raise InputError(f"edges: {self.edges!r} is not one of {', '.join(EDGE_RULES)}")
         check_ranges(self)
         if self.edges == "learned" and self.edge_weights is not None:
             load_edge_model(self.edge_weights)  # a bad file is refused now, not mid-search

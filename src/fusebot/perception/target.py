@@ -9,12 +9,11 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
-from matplotlib.colors import rgb_to_hsv
 from scipy import ndimage
 
 from fusebot.perception.heightmap import HeightMap
 from fusebot.task import TargetDescription
-from fusebot.validation import check_ranges, ranged
+from fusebot.validation import InputError, check_ranges, ranged
 
 #: Hue of each color a target may be named by, degrees (HSV).
 COLOR_HUES_DEG = {"red": 0.0, "green": 120.0, "blue": 225.0}
@@ -46,18 +45,17 @@ class ColorDetector:
         """This detector turned to the hue of ``color``, a name.
 
         Raises:
-            ValueError: a color without a hue in :data:`COLOR_HUES_DEG`."""
+            InputError: a color without a hue in :data:`COLOR_HUES_DEG`."""
         if color not in COLOR_HUES_DEG:
-            raise ValueError(f"color: {color!r} is not one of {', '.join(COLOR_HUES_DEG)}")
+            raise InputError(f"color: {color!r} is not one of {', '.join(COLOR_HUES_DEG)}")
         return dataclasses.replace(self, hue_center_deg=COLOR_HUES_DEG[color])
 
     def mask(self, rgb: np.ndarray) -> np.ndarray:
         """(H, W) bool pixels of the color in an (H, W, 3) uint8 image."""
-        hsv = rgb_to_hsv(rgb.astype(np.float32) / 255.0)
-        hue = hsv[..., 0] * 360.0
+        hue, saturation, value = hsv(rgb)
         lo, hi = self.hue_center_deg - self.hue_deg, self.hue_center_deg + self.hue_deg
         near = ((hue >= lo) & (hue <= hi)) | (hue >= lo + 360.0) | (hue <= hi - 360.0)
-        return near & (hsv[..., 1] >= self.min_saturation) & (hsv[..., 2] >= self.min_value)
+        return near & (saturation >= self.min_saturation) & (value >= self.min_value)
 
     def detect(self, heightmap: HeightMap) -> np.ndarray | None:
         """(H, W) bool mask of the largest blob of the color on the height map's top
@@ -71,3 +69,19 @@ class ColorDetector:
         if sizes[best] * heightmap.cell_m**2 < self.min_area_m2:
             return None
         return labels == best + 1
+
+
+def hsv(rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Hue (degrees in [0, 360)), saturation and value (in [0, 1]) of an (H, W, 3) uint8
+    image, each (H, W) float32: the hexcone model, as :func:`colorsys.rgb_to_hsv` has it
+    per pixel (grey: hue 0)."""
+    c = rgb.astype(np.float32) / 255.0
+    value = c.max(axis=-1)
+    spread = value - c.min(axis=-1)
+    saturation = np.divide(spread, value, out=np.zeros_like(value), where=value > 0)
+    r, g, b = np.moveaxis(c, -1, 0)
+    safe = np.where(spread > 0, spread, 1.0)
+    sixths = np.select([value == r, value == g], [(g - b) / safe, 2.0 + (b - r) / safe],
+                       4.0 + (r - g) / safe)  # fmt: skip
+    hue = np.where(spread > 0, (sixths / 6.0) % 1.0, 0.0) * 360.0
+    return hue.astype(np.float32), saturation, value

@@ -11,6 +11,8 @@ from typing import TypeVar
 
 import numpy as np
 
+from fusebot.validation import InputError
+
 Model = TypeVar("Model")
 
 
@@ -33,7 +35,7 @@ def read_weights(path: Path, kind: str, features: tuple[str, ...],
     Every array must be finite; one called ``std`` (a standardization's spread) positive.
 
     Raises:
-        ValueError: not such a file (missing, a directory, not a NumPy archive, cut short),
+        InputError: not such a file (missing, a directory, not a NumPy archive, cut short),
             fitted on other features, an array missing, of another shape, not finite, or a
             spread that is not positive; one line naming ``path``.
     """
@@ -43,19 +45,19 @@ def read_weights(path: Path, kind: str, features: tuple[str, ...],
             arrays = {k: np.asarray(f[k], float) for k in shapes}
     except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as err:
         reason = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise ValueError(f"weights: {path} is not {kind} ({reason})") from None
+        raise InputError(f"weights: {path} is not {kind} ({reason})") from None
     if names != features:
-        raise ValueError(f"weights: {path} expects features {names}, not {features}")
+        raise InputError(f"weights: {path} expects features {names}, not {features}")
     sizes: dict[str, int] = {"F": len(features)}
     for name, shape in shapes.items():
         if not _fits(arrays[name].shape, shape, sizes):
             want = tuple(sizes.get(d, d) if isinstance(d, str) else d for d in shape)
-            raise ValueError(f"weights: {path}: {name} has shape {arrays[name].shape}, "
+            raise InputError(f"weights: {path}: {name} has shape {arrays[name].shape}, "
                              f"expected {want}")  # fmt: skip
         if not np.all(np.isfinite(arrays[name])):
-            raise ValueError(f"weights: {path}: {name} is not finite everywhere")
+            raise InputError(f"weights: {path}: {name} is not finite everywhere")
     if "std" in arrays and not np.all(arrays["std"] > 0):
-        raise ValueError(f"weights: {path}: std must be positive (a feature of zero spread)")
+        raise InputError(f"weights: {path}: std must be positive (a feature of zero spread)")
     return arrays
 
 

@@ -33,6 +33,7 @@ from scipy import ndimage
 from fusebot.perception.heightmap import HeightMap
 from fusebot.perception.perceptron import Perceptron
 from fusebot.perception.weights_file import model_at
+from fusebot.validation import InputError
 
 #: The grid the network sees and answers on, meters per cell.
 COARSE_CELL_M = 0.012
@@ -58,7 +59,7 @@ def coarse(values: np.ndarray, cell_m: float) -> np.ndarray:
     the cells within one coarse cell of its centre (a box of ``COARSE_CELL_M / cell_m``
     cells), so 4 mm maps average 3 x 3 cells and 1 cm maps take their nearest cell."""
     if not (np.isfinite(cell_m) and 0 < cell_m <= COARSE_CELL_M):
-        raise ValueError(f"cell_m: must be in (0, {COARSE_CELL_M}] m, got {cell_m}")
+        raise InputError(f"cell_m: must be in (0, {COARSE_CELL_M}] m, got {cell_m}")
     box = max(1, int(round(COARSE_CELL_M / cell_m)))
     smooth = ndimage.uniform_filter(np.asarray(values, float), box, mode="nearest")
     H, W = smooth.shape

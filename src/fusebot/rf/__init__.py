@@ -4,7 +4,6 @@ Searcher code: never imports the world.
 """
 
 from fusebot.rf.config import LocalizerConfig
-from fusebot.rf.database import TagDatabase, TaggedItem
 from fusebot.rf.estimate import (
     Axis,
     AxisQuality,
@@ -28,9 +27,7 @@ __all__ = [
     "Overburden",
     "Quality",
     "SearchVolume",
-    "TagDatabase",
     "TagEstimate",
-    "TaggedItem",
     "localize_tag",
     "localize_tags",
     "offset_groups",

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fusebot.rf.phase_model import Table
-from fusebot.validation import check_ranges, ranged
+from fusebot.validation import InputError, check_ranges, ranged
 
 
 @dataclass(frozen=True)
@@ -82,12 +82,12 @@ class LocalizerConfig:
     def __post_init__(self) -> None:
         check_ranges(self)
         if not any(np.isclose(self.phase_period_rad, p) for p in (np.pi, 2 * np.pi)):
-            raise ValueError(f"phase_period_rad: pi or 2 pi, got {self.phase_period_rad}")
+            raise InputError(f"phase_period_rad: pi or 2 pi, got {self.phase_period_rad}")
         eps = self.table_permittivity
         if eps is not None and not (len(eps) == 2 and eps[0] < eps[1]):
-            raise ValueError(f"table_permittivity: need (low, high), low < high, got {eps}")
+            raise InputError(f"table_permittivity: need (low, high), low < high, got {eps}")
         if len(self.model_error_std_m) != 2:
-            raise ValueError("model_error_std_m: need (horizontal, vertical), got "
+            raise InputError("model_error_std_m: need (horizontal, vertical), got "
                              f"{self.model_error_std_m}")  # fmt: skip
 
     @property

@@ -10,6 +10,7 @@ from enum import StrEnum
 import numpy as np
 
 from fusebot.geometry import Workspace
+from fusebot.validation import InputError
 
 #: An estimate whose largest standard deviation exceeds this is ambiguous, meters.
 AMBIGUOUS_STD_M = 0.03
@@ -86,9 +87,9 @@ class SearchVolume:
     def __post_init__(self) -> None:
         lo, hi = np.asarray(self.lower_m, float), np.asarray(self.upper_m, float)
         if lo.shape != (3,) or hi.shape != (3,) or not np.all(np.isfinite([lo, hi])):
-            raise ValueError("volume: lower_m and upper_m must be 3 finite numbers each")
+            raise InputError("volume: lower_m and upper_m must be 3 finite numbers each")
         if np.any(hi <= lo):
-            raise ValueError(f"volume: upper_m {tuple(hi.tolist())} must exceed lower_m "
+            raise InputError(f"volume: upper_m {tuple(hi.tolist())} must exceed lower_m "
                              f"{tuple(lo.tolist())}")  # fmt: skip
 
     @classmethod

@@ -44,7 +44,6 @@ import numpy as np
 from scipy import ndimage
 
 from fusebot.rf.config import LocalizerConfig
-from fusebot.rf.database import TagDatabase
 from fusebot.rf.estimate import (
     AMBIGUOUS_STD_M,
     Localization,
@@ -61,6 +60,8 @@ from fusebot.rf.uncertainty import (
     position_covariance,
 )
 from fusebot.robot import RFIDReads
+from fusebot.task import TagDatabase
+from fusebot.validation import InputError
 
 #: Below this many reads, or antenna positions spread less than MIN_APERTURE_M, no estimate.
 MIN_READS = 12
@@ -126,7 +127,7 @@ def localize_tag(
             (:func:`offset_groups`); default: the reads on one frequency.
 
     Raises:
-        ValueError: malformed input (wrong shapes, NaN or inf, no reads), naming the argument.
+        InputError: malformed input (wrong shapes, NaN or inf, no reads), naming the argument.
     """
     return fit_tag(antenna_m, frequency_hz, phase_rad, volume, epc, config, overburden,
                    offset_group).estimate  # fmt: skip
@@ -146,7 +147,7 @@ def check_volume(volume: SearchVolume, config: LocalizerConfig, name: str = "vol
     cells = float(np.prod(np.floor(size / step + 1e-9) + 1.0))
     if cells > MAX_HOLOGRAM_CELLS:
         box = " x ".join(f"{v:.3g}" for v in size)
-        raise ValueError(f"{name}: {box} m at coarse_step_m {step:g} m is {cells:.3g} cells of "
+        raise InputError(f"{name}: {box} m at coarse_step_m {step:g} m is {cells:.3g} cells of "
                          f"the hologram search; at most {MAX_HOLOGRAM_CELLS:.3g} "
                          "(fusebot.rf.localize.MAX_HOLOGRAM_CELLS): a smaller volume or a "
                          "coarser step")  # fmt: skip
@@ -232,7 +233,7 @@ def _problem(antenna_m, frequency_hz, phase_rad, volume: SearchVolume, epc: str,
     if offset_group is None:
         offset_group = f
     elif np.shape(offset_group) != (len(a),):
-        raise ValueError(f"offset_group: expected shape ({len(a)},), got {np.shape(offset_group)}")
+        raise InputError(f"offset_group: expected shape ({len(a)},), got {np.shape(offset_group)}")
     _, channel = np.unique(offset_group, return_inverse=True)
     channel = channel.ravel()
     n_groups = int(channel.max()) + 1
@@ -311,16 +312,16 @@ def remove_offsets(reads: RFIDReads, offsets_rad: dict[tuple[int, float], float]
     (a calibration of the reader: measured once with a tag at a known place).
 
     Raises:
-        ValueError: a read's port and frequency has no offset, or an offset is not finite.
+        InputError: a read's port and frequency has no offset, or an offset is not finite.
     """
     known = {(int(p), float(f)): float(o) for (p, f), o in offsets_rad.items()}
     if not all(np.isfinite(v) for v in known.values()):
-        raise ValueError("offsets_rad: every offset must be finite")
+        raise InputError("offsets_rad: every offset must be finite")
     pairs = [(int(p), float(f)) for p, f in zip(reads.antenna_port, reads.frequency_hz,
                                                  strict=True)]  # fmt: skip
     missing = sorted(set(pairs) - set(known))
     if missing:
-        raise ValueError(f"offsets_rad: no offset for antenna port, frequency {missing[0]}")
+        raise InputError(f"offsets_rad: no offset for antenna port, frequency {missing[0]}")
     offset = np.array([known[pair] for pair in pairs])
     return dataclasses.replace(reads, phase_rad=np.mod(reads.phase_rad - offset, 2 * np.pi))
 

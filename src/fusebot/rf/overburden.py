@@ -22,6 +22,7 @@ from typing import Protocol
 import numpy as np
 
 from fusebot.perception import HeightMap
+from fusebot.validation import InputError
 
 #: Effective refractive index under the pile's surface, calibrated by
 #: ``benchmarks/calibrate_overburden.py --seed 1 --tags 80`` on piles the benchmark never
@@ -69,11 +70,11 @@ class Overburden:
 
     def __post_init__(self) -> None:
         if not self.effective_index >= 1.0:
-            raise ValueError(f"effective_index: must be >= 1, got {self.effective_index}")
+            raise InputError(f"effective_index: must be >= 1, got {self.effective_index}")
         if not np.all(np.isfinite(self.surface.height_m)):
-            raise ValueError("surface: height_m must be finite everywhere (fill unseen cells)")
+            raise InputError("surface: height_m must be finite everywhere (fill unseen cells)")
         if self.samples < 1:
-            raise ValueError(f"samples: must be >= 1, got {self.samples}")
+            raise InputError(f"samples: must be >= 1, got {self.samples}")
 
     @property
     def top_m(self) -> float:

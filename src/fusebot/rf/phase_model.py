@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
+from fusebot.validation import InputError
+
 #: Speed of light, m/s.
 C_M_S = 299_792_458.0
 
@@ -29,23 +31,23 @@ class Table:
 
 def check_reads(antenna_m, frequency_hz, phase_rad):
     """The reads as float arrays, (N, 3) antenna positions (m), (N,) frequencies (Hz) and
-    (N,) phases (rad), checked: ValueError names a wrong shape, NaN or inf, no reads or a
+    (N,) phases (rad), checked: InputError names a wrong shape, NaN or inf, no reads or a
     frequency that is not positive."""
     a = np.asarray(antenna_m, dtype=float)
     f = np.asarray(frequency_hz, dtype=float)
     th = np.asarray(phase_rad, dtype=float)
     if a.ndim != 2 or a.shape[1] != 3:
-        raise ValueError(f"antenna_m: expected shape (N, 3), got {a.shape}")
+        raise InputError(f"antenna_m: expected shape (N, 3), got {a.shape}")
     if len(a) == 0:
-        raise ValueError("antenna_m: no reads")
+        raise InputError("antenna_m: no reads")
     for name, v in (("frequency_hz", f), ("phase_rad", th)):
         if v.shape != (len(a),):
-            raise ValueError(f"{name}: expected shape ({len(a)},), got {v.shape}")
+            raise InputError(f"{name}: expected shape ({len(a)},), got {v.shape}")
     for name, v in (("antenna_m", a), ("frequency_hz", f), ("phase_rad", th)):
         if not np.all(np.isfinite(v)):
-            raise ValueError(f"{name}: contains NaN or inf")
+            raise InputError(f"{name}: contains NaN or inf")
     if np.any(f <= 0):
-        raise ValueError("frequency_hz: must be positive")
+        raise InputError("frequency_hz: must be positive")
     return a, f, th
 
 

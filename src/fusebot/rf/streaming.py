@@ -18,11 +18,11 @@ import time
 import numpy as np
 
 from fusebot.rf.config import LocalizerConfig
-from fusebot.rf.database import TagDatabase
 from fusebot.rf.estimate import Localization, Quality, SearchVolume, TagEstimate
 from fusebot.rf.localize import MIN_READS, TagFit, fit_tag, offset_groups, refit_tag
 from fusebot.rf.overburden import ExcessModel
 from fusebot.robot import RFIDReads
+from fusebot.task import TagDatabase
 
 #: A tag is fitted afresh once its reads have grown by this factor since its last fresh fit.
 FRESH_GROWTH = 2.0

@@ -20,11 +20,11 @@ from fusebot.geometry import Workspace
 from fusebot.mapping import NO_ROOM, TagBodyModel
 from fusebot.perception import update_surface
 from fusebot.policy import SearchMaps
-from fusebot.rf import LocalizerConfig, Overburden, TagDatabase
+from fusebot.rf import LocalizerConfig, Overburden
 from fusebot.robot import RFIDReads, RGBDFrame
 from fusebot.search.rf_tracking import TagTracker
 from fusebot.search.scan import RFVisualMapping, Scan, grid_volume, map_scan, remap
-from fusebot.task import TargetDescription
+from fusebot.task import TagDatabase, TargetDescription
 
 
 @dataclass

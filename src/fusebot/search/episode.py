@@ -42,7 +42,7 @@ from fusebot.policy import (
     WorkAreaView,
     best_grasp_in,
 )
-from fusebot.rf import LocalizerConfig, TagDatabase
+from fusebot.rf import LocalizerConfig
 from fusebot.robot import GraspFeedback, Robot
 from fusebot.search.belief import SearchBelief
 from fusebot.search.records import ActionRecord, EpisodeResult
@@ -60,7 +60,7 @@ from fusebot.search.views import (
     target_in_frames,
     workspace_heightmap,
 )
-from fusebot.task import TargetDescription, as_order
+from fusebot.task import TagDatabase, TargetDescription, as_order
 from fusebot.validation import check_ranges, ranged
 
 

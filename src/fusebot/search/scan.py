@@ -33,11 +33,10 @@ from fusebot.rf import (
     Overburden,
     Quality,
     SearchVolume,
-    TagDatabase,
     localize_tags,
 )
 from fusebot.robot import RFIDReads, RGBDFrame, Robot
-from fusebot.task import TargetDescription, as_order
+from fusebot.task import TagDatabase, TargetDescription, as_order
 
 
 @dataclass(frozen=True)

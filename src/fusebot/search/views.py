@@ -1,40 +1,21 @@
-"""The work area as the searcher sees it: the perception stack, the targets in view, the
-height map of a frame cut to what it shows, and the two changes the episode makes to a
-view (grasps that failed, a pinned target)."""
+"""The work area as the searcher sees it: the targets in view, what the perception stack
+(:class:`~fusebot.perception.Perception`) makes of a frame, the height map of a frame cut
+to what it shows, and the two changes the episode makes to a view (grasps that failed, a
+pinned target)."""
 
 from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import ndimage
 
 from fusebot.geometry import Workspace
-from fusebot.perception import (
-    AnalyticGrasps,
-    ColorDetector,
-    DepthSegmenter,
-    GraspPredictor,
-    HeightMap,
-    Segmenter,
-    heightmap_from_frame,
-)
+from fusebot.perception import ColorDetector, HeightMap, Perception, heightmap_from_frame
 from fusebot.policy import WorkAreaView
 from fusebot.robot import RGBDFrame
 from fusebot.search.scan import RFVisualMapping
-
-
-@dataclass(frozen=True)
-class Perception:
-    """The work-area perception stack; each part is replaceable. The detector is turned
-    to each target of an order in turn (``detector.for_target(target)``)."""
-
-    segmenter: Segmenter = field(default_factory=DepthSegmenter)
-    grasps: GraspPredictor = field(default_factory=AnalyticGrasps)
-    detector: ColorDetector = field(default_factory=ColorDetector)
-
 
 #: The order's targets still to find: their detectors, by place in the order.
 Detectors = dict[int, ColorDetector]

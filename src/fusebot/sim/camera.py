@@ -11,7 +11,7 @@ import numpy as np
 from fusebot.geometry import CameraIntrinsics, check_pose
 from fusebot.sim.model import GROUP_ALONE
 from fusebot.sim.world import World
-from fusebot.validation import check_ranges, ranged
+from fusebot.validation import InputError, check_ranges, ranged
 
 #: MuJoCo cameras look along their -z with y up; OpenCV cameras along +z with y down.
 _CV_FROM_MJ = np.diag([1.0, -1.0, -1.0])
@@ -49,7 +49,7 @@ class DepthNoise:
     def __post_init__(self) -> None:
         check_ranges(self)
         if not self.min_range_m < self.max_range_m:
-            raise ValueError(f"min_range_m: must be below max_range_m ({self.max_range_m} m), "
+            raise InputError(f"min_range_m: must be below max_range_m ({self.max_range_m} m), "
                              f"got {self.min_range_m}")  # fmt: skip
 
     def apply(self, depth_m: np.ndarray, fx: float, rng: np.random.Generator) -> np.ndarray:
@@ -109,12 +109,12 @@ def check_renderable(intrinsics: CameraIntrinsics) -> None:
     it cannot (a real camera's, with its own principal point, belong to the searcher).
 
     Raises:
-        ValueError: fx != fy, or the principal point is not ((W - 1) / 2, (H - 1) / 2).
+        InputError: fx != fy, or the principal point is not ((W - 1) / 2, (H - 1) / 2).
     """
     k = intrinsics
     center = ((k.width - 1) / 2, (k.height - 1) / 2)
     if not np.isclose(k.fx, k.fy) or not np.allclose((k.cx, k.cy), center):
-        raise ValueError(f"intrinsics: the simulated camera renders fx = fy and the principal "
+        raise InputError(f"intrinsics: the simulated camera renders fx = fy and the principal "
                          f"point at {center}, got fx {k.fx}, fy {k.fy}, cx {k.cx}, cy {k.cy}")
 
 

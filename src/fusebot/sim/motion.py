@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fusebot.validation import check_ranges, ranged
+from fusebot.validation import InputError, check_ranges, ranged
 
 
 @dataclass(frozen=True)
@@ -39,7 +39,7 @@ class MotionModel:
     def __post_init__(self) -> None:
         check_ranges(self)
         if len(self.bin_position_m) != 3:
-            raise ValueError(f"bin_position_m: (x, y, z), got {self.bin_position_m}")
+            raise InputError(f"bin_position_m: (x, y, z), got {self.bin_position_m}")
 
     def move_s(self, start_m: np.ndarray, end_m: np.ndarray) -> float:
         """Time for one straight tool move between two (3,) points, seconds."""

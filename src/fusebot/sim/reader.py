@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fusebot.validation import REQUIRED, check_ranges, ranged
+from fusebot.validation import REQUIRED, InputError, check_ranges, ranged
 
 
 @dataclass(frozen=True)
@@ -80,11 +80,11 @@ class ReaderModel:
     def __post_init__(self) -> None:
         check_ranges(self)
         if not self.frequencies_hz:
-            raise ValueError("frequencies_hz: need at least one frequency")
+            raise InputError("frequencies_hz: need at least one frequency")
         if not np.isclose(self.phase_period_rad, np.pi) and not np.isclose(
             self.phase_period_rad, 2 * np.pi
         ):
-            raise ValueError(f"reader.phase_period_rad: pi or 2 pi, got {self.phase_period_rad}")
+            raise InputError(f"reader.phase_period_rad: pi or 2 pi, got {self.phase_period_rad}")
 
     @property
     def hopping(self) -> bool:

@@ -38,7 +38,7 @@ from fusebot.sim.catalog import RFMaterial
 from fusebot.sim.model import GROUP_DISTRACTOR, GROUP_TARGET
 from fusebot.sim.reader import DEFAULT_READER, READERS, ReaderModel, ReadSlots
 from fusebot.sim.world import World
-from fusebot.validation import check_ranges, ranged
+from fusebot.validation import InputError, check_ranges, ranged
 
 C_M_S = 299_792_458.0
 #: The antenna path is ray cast for occluding items once per cell of this size, meters.
@@ -126,7 +126,7 @@ class ChannelConfig:
     def __post_init__(self) -> None:
         check_ranges(self)
         if self.polarization not in ("circular", "linear"):
-            raise ValueError(f"polarization: 'circular' or 'linear', got {self.polarization!r}")
+            raise InputError(f"polarization: 'circular' or 'linear', got {self.polarization!r}")
 
 
 def _mount_axes(world: World, index: int) -> tuple[np.ndarray, int, int, np.ndarray]:

@@ -17,7 +17,6 @@ from fusebot.geometry import (
     check_pose,
     pose_look_down,
 )
-from fusebot.rf import TagDatabase, TaggedItem
 from fusebot.robot import GraspCommand, GraspFeedback, RFIDReads, RGBDFrame
 from fusebot.sim.camera import DepthNoise
 from fusebot.sim.catalog import TARGET_COLORS, RFMaterial
@@ -36,7 +35,7 @@ from fusebot.sim.rf_channel import ChannelConfig, RFChannel, tag_pose_m
 from fusebot.sim.scenario import Scenario
 from fusebot.sim.world import SettleTolerance
 from fusebot.sim.world_cache import build_world
-from fusebot.task import TargetDescription
+from fusebot.task import TagDatabase, TaggedItem, TargetDescription
 
 #: The wrist antenna's phase center in the camera frame, meters.
 ANTENNA_IN_CAMERA_M = np.array([0.06, 0.0, 0.0])

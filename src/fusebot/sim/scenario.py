@@ -18,7 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from fusebot.geometry import SCAN_HEIGHT_M, D415_640x480, Workspace, largest_scanned_m
 from fusebot.sim.catalog import CATALOG
-from fusebot.validation import first_error, read_toml
+from fusebot.validation import InputError, first_error, read_toml
 
 #: A pile of n objects is spawned in a disc of area sum(footprints) / PILE_LAYERS: about
 #: how many layers deep the settled pile ends up.
@@ -27,7 +27,7 @@ PILE_LAYERS = 3.5
 PILE_GAP_M = 0.04
 
 
-class ScenarioError(ValueError):
+class ScenarioError(InputError):
     """A scenario that cannot be built; the message names the field to change."""
 
 
