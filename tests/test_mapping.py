@@ -382,3 +382,18 @@ def test_the_map_says_when_no_target_fits_in_what_it_leaves_unexplained():
     pocket = np.zeros_like(visual)
     pocket[5, 5, 0] = 1.0  # one unseen voxel: the target does not fit
     assert occupancy_distribution(grid, pocket, None, target).room < NO_ROOM
+
+
+def test_a_flat_target_under_a_thin_cover_has_room():
+    """The kernel's weight below the table is no room the map denies: a door wedge (4 cm
+    tall) lying on the table under a cover whose hidden space is one 2.5 cm voxel tall
+    still fits there (the kernel is a ball; before, its half under the table and above
+    the cover made a multi-target search stop with the wedge still buried)."""
+    from fusebot.mapping import NO_ROOM
+
+    grid = VoxelGrid((0.0, 0.0, 0.0), 0.025, (16, 16, 8))
+    wedge = TargetDescription((0.12, 0.05, 0.04))
+    under_cover = np.zeros(grid.shape, np.float32)
+    under_cover[3:13, 3:13, 0] = 1.0  # seen free above it
+    room = occupancy_distribution(grid, under_cover, None, wedge).room
+    assert NO_ROOM < room < 0.9

@@ -30,10 +30,11 @@ class OccupancyMap:
             visual uncertainty alone gives (no tagged item's body taken out), which
             :func:`candidate_areas` clusters so that a pile RF partly explains stays a
             place to look; None where it is ``probability`` itself.
-        room: the most of the target kernel's weight that the unseen space the tagged
-            items leave unexplained holds at any one place, in [0, 1] (an order's: its
-            roomiest target's); below :data:`NO_ROOM` the target fits nowhere the map
-            leaves unexplained.
+        room: the most of the target kernel's weight within the grid (the target lies on
+            the table, inside the workspace) that the unseen space the tagged items leave
+            unexplained holds at any one place, in [0, 1] (an order's: its roomiest
+            target's); below :data:`NO_ROOM` the target fits nowhere the map leaves
+            unexplained.
     """
 
     grid: VoxelGrid
@@ -96,7 +97,8 @@ def occupancy_distribution(
     R = -C * F  # the untagged target's: where the tagged items may be, it is not
     unexplained_space = C + R  # C (1 - F)
     spread_unexplained = fftconvolve(unexplained_space, k, mode="same")
-    room = float(np.clip(spread_unexplained.max(), 0.0, 1.0))  # k sums to 1
+    inside = fftconvolve(np.ones_like(C), k, mode="same")  # k's weight within the grid
+    room = float(np.clip((spread_unexplained / np.maximum(inside, 1e-6)).max(), 0.0, 1.0))
     if target_tag_m is not None:
         R = -rf_kernel(grid, np.asarray(target_tag_m), np.asarray(target.dims_m),
                        target_tag_covariance_m2)  # fmt: skip
@@ -142,7 +144,8 @@ def order_distribution(maps: Sequence[OccupancyMap]) -> OccupancyMap:
 
 
 #: :attr:`OccupancyMap.room` below which no target can be left where the map looks: not
-#: half of its box fits in the unseen space the tagged items leave unexplained.
+#: half of its kernel's weight within the grid fits in the unseen space the tagged items
+#: leave unexplained.
 NO_ROOM = 0.5
 #: A pile holding less than this of the fused distribution is one its tagged items explain
 #: wholly (FFT round-off aside): it loses its share.
