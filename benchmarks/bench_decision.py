@@ -57,12 +57,12 @@ def main() -> None:
                    "choose_s_median": float(np.median(steps[name])),
                    "choose_s_p90": float(np.percentile(steps[name], 90)),
                    "episode_s_per_grasp_median": float(np.median(per_grasp[name]))}
-            for name in policies}  # fmt: skip
+            for name in policies}
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(rows, indent=2))
     print(f"{'policy':18s} {'steps':>6s} {'choose, median':>15s} {'p90':>7s} "
-          f"{'all per grasp':>14s}")  # fmt: skip
+          f"{'all per grasp':>14s}")
     for name, r in rows.items():
         print(f"{name:18s} {r['steps']:6d} {r['choose_s_median']:13.3f} s "
               f"{r['choose_s_p90']:6.3f} {r['episode_s_per_grasp_median']:12.3f} s")

@@ -44,7 +44,7 @@ def build(scenario, leaks: bool = False, picture: Path | None = None) -> dict:
     from fusebot.sim.scenario import ScenarioError
 
     row = {"scenario": scenario.name.rsplit("/", 1)[0], "name": scenario.name,
-           "seed": scenario.seed}  # fmt: skip
+           "seed": scenario.seed}
     t0 = time.perf_counter()
     try:
         built = generate_world(scenario)
@@ -78,7 +78,7 @@ def scenarios(args) -> list:
             tasks += [suite.scenario(g, k, args.seed) for g in groups for k in range(args.seeds)]
     else:
         tasks = [load_scenario(n, seed=k) for n in bundled_scenario_names()
-                 for k in range(args.seeds)]  # fmt: skip
+                 for k in range(args.seeds)]
     # Only what was asked: a suite's own rigid group stays rigid without --rigid.
     change = ({"soft_items": False} if args.rigid else {}) | (
         {"target": args.target} if args.target else {})
@@ -107,7 +107,7 @@ def main() -> None:
     picture = out.with_name("hidden_items.png") if args.leaks and not done else None
     with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
         futures = [pool.submit(build, sc, args.leaks, picture if k == 0 else None)
-                   for k, sc in enumerate(todo)]  # fmt: skip
+                   for k, sc in enumerate(todo)]
         for k, future in enumerate(as_completed(futures), start=1):
             row = future.result()
             with out.open("a") as f:
@@ -143,7 +143,7 @@ def _print_builds(rows: list[dict]) -> None:
         attempts = np.mean([r["attempts"] for r in ok]) if ok else float("nan")
         times = [r["s"] for r in mine]
         print(f"{name:24s} {len(ok):>4d}/{len(mine):<3d} {attempts:14.2f} "
-              f"{np.median(times):9.1f} {np.max(times):7.1f}")  # fmt: skip
+              f"{np.median(times):9.1f} {np.max(times):7.1f}")
         for r in mine:
             if not r["built"]:
                 print(f"  {r['name']} (seed {r['seed']}): {r['error']}")
@@ -159,7 +159,7 @@ def _print_leaks(rows: list[dict]) -> None:
     print(f"\nleak checks over {t['worlds']} worlds; items the target could be (hidden and "
           f"occluded) per world: mean {t['candidates_mean']:.2f} ({counts})")
     ranks = " / ".join(f"{o:.0f} vs {e:.1f}" for o, e in zip(pile["observed"], pile["expected"],
-                                                             strict=True))  # fmt: skip
+                                                             strict=True))
     print(f"  target's pile by size rank (largest first), {pile['worlds']} worlds of several "
           f"piles, observed vs expected: {ranks}; chi2 {pile['chi2']:.2f} on {pile['dof']} "
           f"dof, p {pile['p']:.3f}")

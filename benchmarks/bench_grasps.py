@@ -52,10 +52,10 @@ TAU = 0.8
 def densities(seed: int, soft: bool) -> dict[str, Scenario]:
     sparse = Scenario(name="sparse", workspace_size_m=(0.6, 0.6), piles=1, distractors=10,
                       tagged_distractors=0, target="toy_block", target_visibility="visible",
-                      seed=seed)  # fmt: skip
+                      seed=seed)
     dense = load_scenario("paper-3piles-42", seed=seed)
     return {k: v.model_copy(update={"soft_items": soft})
-            for k, v in (("sparse", sparse), ("dense", dense))}  # fmt: skip
+            for k, v in (("sparse", sparse), ("dense", dense))}
 
 
 #: Half-edge of an empty grasp's picture on the sheet, cells of the height map.
@@ -73,7 +73,7 @@ class Empty:
 
 
 def grasp_outcomes(scenario: Scenario, per_bin: int, rng: np.random.Generator,
-                   empties: list[Empty]):  # fmt: skip
+                   empties: list[Empty]):
     """Of the grasps in ``scenario``'s world: the drawn ones as (geometric quality, learned
     chance, success, wall seconds), and the chosen ones as (geometric's success, learned's
     success) per segment; every empty one goes to ``empties``."""
@@ -100,7 +100,7 @@ def grasp_outcomes(scenario: Scenario, per_bin: int, rng: np.random.Generator,
             for k in rng.permutation(len(rows))[:per_bin]:
                 r, c = rows[k], cols[k]
                 drawn.append((float(geometric.quality[r, c]), float(learned.quality[r, c]),
-                              *succeeds(geometric, r, c)))  # fmt: skip
+                              *succeeds(geometric, r, c)))
         labels = DepthSegmenter().segment(hm)
         for m in np.unique(labels[labels > 0]):
             before, after = (np.unravel_index(np.argmax(np.where(labels == m, g.quality, -1.0)),

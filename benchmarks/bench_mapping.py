@@ -50,10 +50,10 @@ def main() -> None:
     loc = localize_tags(scan.reads, volume, database)
     tags = [(e.position_m, np.asarray(database.get(epc).dims_m))
             for epc, e in loc.estimates.items()
-            if e.quality is not Quality.TOO_FEW_READS and database.get(epc)]  # fmt: skip
+            if e.quality is not Quality.TOO_FEW_READS and database.get(epc)]
     print(f"{len(scan.frames)} frames, {len(tags)} tag kernels, best of {args.repeats}")
     print(f"{'voxel':>7s} {'voxels':>9s} {'integrate':>10s} {'R + conv':>9s} {'full':>7s} "
-          f"{'local':>7s} {'octomap':>8s}")  # fmt: skip
+          f"{'local':>7s} {'octomap':>8s}")
     for voxel in (0.025, 0.01):
         grid = workspace_grid(workspace, voxel)
 
@@ -81,7 +81,7 @@ def main() -> None:
         t_octo = _octomap_s(scan.frames, grid, voxel, args.repeats)
         octo = "n/a" if t_octo is None else f"{t_octo:.3f}"
         print(f"{voxel * 100:5.1f}cm {int(np.prod(grid.shape)):9d} {t_int:10.3f} {t_fuse:9.3f} "
-              f"{t_full:7.3f} {t_local:7.3f} {octo:>8s}   (seconds)")  # fmt: skip
+              f"{t_full:7.3f} {t_local:7.3f} {octo:>8s}   (seconds)")
 
 
 def _octomap_s(frames, grid, voxel, repeats):

@@ -30,14 +30,14 @@ def main() -> None:
     segmenters = {"depth only": DepthSegmenter(edges="thresholds", jump_m=0.008,
                                                           crease=0.0035, color_jump=0.0),
                   "depth + color edges": DepthSegmenter(edges="thresholds"),
-                  "learned edges": DepthSegmenter(edges="learned")}  # fmt: skip
+                  "learned edges": DepthSegmenter(edges="learned")}
     seeds = range(args.first_seed, args.first_seed + args.scenes)
     for name, (recall, precision, iou, seg_s, n, masks) in evaluate(
         segmenters, labelled_views(seeds)
     ).items():
         print(f"{name:20s} seeds {seeds.start}-{seeds.stop - 1}: {n} objects, {masks} masks; "
               f"recall@0.5 {recall:.3f}  precision@0.5 {precision:.3f}  mean IoU {iou:.3f}  "
-              f"{seg_s * 1000:.0f} ms/view")  # fmt: skip
+              f"{seg_s * 1000:.0f} ms/view")
 
 
 if __name__ == "__main__":

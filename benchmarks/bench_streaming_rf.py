@@ -64,7 +64,7 @@ def main() -> None:
                 for i in robot.channel.tagged_objects():
                     obj, truth = world.objects[i], tag_pose_m(world, i)[0]
                     rows[name].append(tag_row(obj, truth, False, loc.estimates.get(obj.tag.epc),
-                                           {"localizer": "overburden"}))  # fmt: skip
+                                           {"localizer": "overburden"}))
         print(f"world {index + 1}/{args.worlds}: {len(updates)} updates so far", flush=True)
     summary = {
         "run": run, "seed": args.seed, "worlds": args.worlds, "chunk_s": args.chunk_s,

@@ -34,7 +34,7 @@ PARTS = ("generate_s", "physics_s", "render_s", "rf_s", "searcher_s", "other_s")
 TABLE1_ROWS = ",".join((
     "fusebot", "fusebot-no-rf", "fusebot-paper-rf", "fusebot-rf-ceiling", "expected-payoff",
     "expected-payoff-no-rf", "xray", "xray-learned", "xray-gq", "oracle", "naive", "largest",
-    "random"))  # fmt: skip
+    "random"))
 
 
 def run_once(src: Path | None, out: Path, args: argparse.Namespace) -> dict:
@@ -45,7 +45,7 @@ def run_once(src: Path | None, out: Path, args: argparse.Namespace) -> dict:
         env["PYTHONPATH"] = str(src)
     command = [sys.executable, "-m", "fusebot.cli", "bench", "--suite", "table1",
                "--episodes", str(args.worlds), "--seed", str(args.seed), "--policies",
-               args.policies, "--workers", str(args.workers), "--out", str(out)]  # fmt: skip
+               args.policies, "--workers", str(args.workers), "--out", str(out)]
     subprocess.run(command, env=env, check=True, stdout=subprocess.DEVNULL)
     runs = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
     finished = next(r for r in runs if r.get("finished"))
@@ -57,13 +57,13 @@ def run_once(src: Path | None, out: Path, args: argparse.Namespace) -> dict:
         "episodes": finished["episodes_run"], "wall_s": finished["wall_s"],
         "episodes_an_hour": 3600.0 * finished["episodes_run"] / finished["wall_s"],
         "parts_s": {p: float(np.mean([t[p] for t in timed])) for p in PARTS},
-    }  # fmt: skip
+    }
 
 
 def _print(run: dict) -> None:
     parts = "  ".join(f"{p[:-2]} {run['parts_s'][p]:.2f}" for p in PARTS)
     print(f"  {run['code']}: {run['episodes']} episodes in {run['wall_s']:.0f} s, "
-          f"{run['episodes_an_hour']:.0f} an hour; per episode, s: {parts}")  # fmt: skip
+          f"{run['episodes_an_hour']:.0f} an hour; per episode, s: {parts}")
 
 
 def main() -> None:
@@ -97,11 +97,11 @@ def main() -> None:
     ratios = [r["rate_ratio"] for r in rounds if "rate_ratio" in r]
     if ratios:
         print(f"over {len(ratios)} round(s): {float(np.exp(np.mean(np.log(ratios)))):.2f} x "
-              "(geometric mean)")  # fmt: skip
+              "(geometric mean)")
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "throughput.json").write_text(json.dumps(
         {"worlds": args.worlds, "seed": args.seed, "policies": args.policies.split(","),
-         "workers": args.workers, "rounds": rounds}, indent=2))  # fmt: skip
+         "workers": args.workers, "rounds": rounds}, indent=2))
     print(f"wrote {args.out / 'throughput.json'}")
 
 

@@ -81,7 +81,7 @@ def main() -> None:
     p.add_argument("--out", default="out/bench/world.json")
     args = p.parse_args()
     rows = [bench_scenario(n, args.seeds, soft)
-            for n in ("paper-3piles-25", "paper-3piles-42") for soft in (False, True)]  # fmt: skip
+            for n in ("paper-3piles-25", "paper-3piles-42") for soft in (False, True)]
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(rows, indent=2))

@@ -42,14 +42,14 @@ def line_rows(seed: int, worlds: int, first: int, names: list[str]) -> list[dict
             for name in names:
                 channel, reader = setting(name)
                 robot.channel = RFChannel(robot.generated.world, channel,
-                                          np.random.default_rng(scenario.seed), reader)  # fmt: skip
+                                          np.random.default_rng(scenario.seed), reader)
                 scan = run_scan(robot)
                 reads = read_along_line(robot, LINE_SCANS[name])
                 overburden = scan_overburden(scan, robot.workspace)
                 config = LocalizerConfig(phase_period_rad=reader.phase_period_rad,
-                                         line_phase_error_rad=0.0)  # fmt: skip
+                                         line_phase_error_rad=0.0)
                 loc = localize_tags(reads, SearchVolume.above(robot.workspace), None, config,
-                                    overburden)  # fmt: skip
+                                    overburden)
                 world = robot.generated.world
                 for index in robot.channel.tagged_objects():
                     epc = world.objects[index].tag.epc

@@ -35,9 +35,9 @@ def errors_and_variances(seed: int, worlds: int, first: int, config: LocalizerCo
         with SimRobot(bench_scenario(seed, world_index)) as robot:
             scan = run_scan(robot)
             overburden = dataclasses.replace(scan_overburden(scan, robot.workspace),
-                                             effective_index=EFFECTIVE_INDEX)  # fmt: skip
+                                             effective_index=EFFECTIVE_INDEX)
             loc = localize_tags(scan.reads, SearchVolume.above(robot.workspace), None, config,
-                                overburden)  # fmt: skip
+                                overburden)
             world = robot.generated.world
             for index in robot.channel.tagged_objects():
                 est = loc.estimates.get(world.objects[index].tag.epc)

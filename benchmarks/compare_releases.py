@@ -49,22 +49,22 @@ def cells(stats: dict | None, policy: str) -> list[str]:
     p50 = stats["actions_p50"]
     return [f"{stats['successes']}/{stats['n']}", "–" if p50 is None else f"{p50:g}",
             f"{stats['actions_penalized_mean']:.2f}", ratio(stats, "xray"),
-            ratio(stats, RF_OFF[policy]) if policy in RF_OFF else "–"]  # fmt: skip
+            ratio(stats, RF_OFF[policy]) if policy in RF_OFF else "–"]
 
 
 def suite_table(suite: str, old: dict, new: dict) -> list[str]:
     """Markdown lines comparing one suite's groups of two summaries."""
     lines = [f"### {suite}", "",
              "| group | policy | solved | actions p50 | mean, failure = 15 | ÷ X-Ray (both) "
-             "| ÷ RF off (both) |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+             "| ÷ RF off (both) |", "|---|---|---|---|---|---|---|"]
     groups = [g for g in new[suite] if g in old[suite]
-              and (g != "all" or several_groups(new[suite]))]  # fmt: skip
+              and (g != "all" or several_groups(new[suite]))]
     for group in groups:
         for policy in sorted(new[suite][group]):
             before = old[suite][group].get(policy)
             after = cells(new[suite][group][policy], policy)
             joined = [a if before is None or b == a == "–" else f"{b} → {a}"
-                      for b, a in zip(cells(before, policy), after, strict=True)]  # fmt: skip
+                      for b, a in zip(cells(before, policy), after, strict=True)]
             lines.append(f"| {group} | {policy} | " + " | ".join(joined) + " |")
     return [*lines, ""]
 

@@ -75,7 +75,7 @@ def main() -> None:
     print()
     for policy, e in sorted(endings.items()):
         ends = ", ".join(f"{n} {reason}" for reason, n in e.most_common()
-                         if reason not in ("episodes", "solved"))  # fmt: skip
+                         if reason not in ("episodes", "solved"))
         print(f"{policy}: {e['solved']} / {e['episodes']} solved; failed: {ends or 'none'}; "
               f"planning per action, median {np.median(planning[policy]):.3f} s")
 

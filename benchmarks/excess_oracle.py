@@ -87,13 +87,13 @@ def pile_errors(seed: int, world_index: int, channel: ChannelConfig) -> list[dic
             models = {"surface": surface}
             for name, ignore in (("true", None), ("true_others", index)):
                 excess = np.array([robot.channel.path_excess_m(truth, a, ignore)
-                                   for a in positions])  # fmt: skip
+                                   for a in positions])
                 models[name] = FixedExcess(positions, excess, surface.top_m)
             row = {"face": mount_face(world, index),
-                   **_excess_error(truth, positions, surface, models["true"].excess_m)}  # fmt: skip
+                   **_excess_error(truth, positions, surface, models["true"].excess_m)}
             for name, model in models.items():
                 est = localize_tag(mine.antenna_m, mine.frequency_hz, mine.phase_rad, volume,
-                                   overburden=model)  # fmt: skip
+                                   overburden=model)
                 if est.position_m is None:
                     break
                 row[name] = float(np.linalg.norm(est.position_m - truth))
@@ -126,7 +126,7 @@ def main() -> None:
     alpha = np.array([r["alpha"] for r in rows])
     beta = np.array([r["beta_m"] for r in rows])
     print(f"surface excess error per tag: alpha std {alpha.std():.2f} (mean {alpha.mean():+.2f}),"
-          f" beta RMS {np.sqrt(np.mean(beta**2)) * 100:.2f} cm")  # fmt: skip
+          f" beta RMS {np.sqrt(np.mean(beta**2)) * 100:.2f} cm")
 
 
 if __name__ == "__main__":

@@ -35,7 +35,7 @@ def main() -> None:
         fills = {"RF off": None,
                  "paper's kernels": PaperKernels().filled(grid, state, tags),
                  "body model (default)": TagBodyKernels().filled(grid, state, tags),
-                 "truth (ceiling)": truth.filled(grid, state, tags)}  # fmt: skip
+                 "truth (ceiling)": truth.filled(grid, state, tags)}
         target_xy = world.positions_m()[0, :2]
         fig, axes = plt.subplots(2, 4, figsize=(16, 7.4))
         extent = (grid.origin_m[0], grid.origin_m[0] + grid.shape[0] * grid.voxel_size_m,
@@ -50,7 +50,7 @@ def main() -> None:
                      (P.sum(axis=2), f"{name}\non the target's columns {on_target:.3f}")]):
                 ax = axes[row, col]
                 shown = ax.imshow(image.T, origin="lower", extent=extent, cmap="magma",
-                                  vmin=0, vmax=(0.1 if row == 0 else None))  # fmt: skip
+                                  vmin=0, vmax=(0.1 if row == 0 else None))
                 ax.plot(*target_xy, "*", color="lime", ms=14, mec="k")
                 for t in tags:
                     ax.plot(*t.position_m[:2], "x", color="cyan", ms=7, mew=2)
@@ -59,7 +59,7 @@ def main() -> None:
         axes[0, 0].set_ylabel("taken as a tagged item's body\n(L per column)")
         axes[1, 0].set_ylabel("target probability\n(per column)")
         fig.suptitle(f"{scenario.name} (seed {args.seed}): {len(tags)} tags localized "
-                     "(cyan x); the untagged target (green star, truth)")  # fmt: skip
+                     "(cyan x); the untagged target (green star, truth)")
         fig.tight_layout()
         args.out.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(args.out, dpi=100)

@@ -42,7 +42,7 @@ from fusebot.sim.world import SettleTolerance, World  # noqa: E402
 #: The close-up scene: (kind, drop point), dropped in this order.
 DRAPE_SCENE = [("toy_block", (-0.12, 0.0)), ("beanie", (-0.12, 0.0)),
                ("small_box", (0.06, 0.06)), ("glove", (0.06, 0.06)),
-               ("tape_roll", (0.08, -0.12)), ("sock", (0.08, -0.12))]  # fmt: skip
+               ("tape_roll", (0.08, -0.12)), ("sock", (0.08, -0.12))]
 
 
 def look_at(eye_m: np.ndarray, target_m: np.ndarray) -> np.ndarray:
@@ -75,7 +75,7 @@ def drape_figure(path: Path, rng: np.random.Generator) -> None:
     eye = look_at(np.array([0.0, -0.42, 0.22]), np.array([0.0, 0.0, 0.03]))
     for ax, soft in zip(axes, (False, True), strict=True):
         world = World(handmade_layout(DRAPE_SCENE, soft=soft), Workspace.centered(0.6, 0.6),
-                      D415_640x480)  # fmt: skip
+                      D415_640x480)
         world.build_piles(rng, SettleTolerance())
         with WristCamera(world, D415_640x480) as camera:
             ax.imshow(camera.rgb(eye, rng))
@@ -101,7 +101,7 @@ def main() -> None:
             pile = world.objects[0].pile
             center = world.layout.centers_m[pile]
             side = look_at(np.array([*center, 0.0]) + [0.0, -0.5, 0.4],
-                           np.array([*center, 0.03]))  # fmt: skip
+                           np.array([*center, 0.03]))
             top = pose_look_down(np.array([*center, 0.6]))
             before = camera.rgb(side, rng), camera.rgb(top, rng)
             command = best_grasp_on_pile(robot, center, 1.5 * world.layout.radii_m[pile])
@@ -113,7 +113,7 @@ def main() -> None:
         for ax, img, title in zip(axes[row], (*before, after),
                                   (f"{model}: side, before", f"{model}: top, before",
                                    f"{model}: side, after the grasp ({taken})"),
-                                  strict=True):  # fmt: skip
+                                  strict=True):
             ax.imshow(img)
             ax.set_title(title)
             ax.axis("off")

@@ -44,7 +44,7 @@ def main() -> None:
     print(f"{scenario.name}: {scenario.piles} pile(s), {scenario.distractors} distractors")
     built = profiled("build", args.top, lambda: generate_world(scenario))
     result = profiled(f"{args.policy} episode", args.top,
-                      lambda: run_sim_episode(scenario, args.policy, built=built))  # fmt: skip
+                      lambda: run_sim_episode(scenario, args.policy, built=built))
     print(f"{result.n_actions} actions, success {result.success}")
     built.camera.close()
 

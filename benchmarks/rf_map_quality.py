@@ -94,7 +94,7 @@ def main() -> None:
             unseen_l.append(float(C.sum()) * grid.voxel_size_m**3 * 1e3)
             true_fill = C * truth.filled(grid, state, tags)
             base = _columns_mass(occupancy_distribution(grid, C, None, target).probability,
-                                 target_share)  # fmt: skip
+                                 target_share)
             fills = {"truth": truth.filled(grid, state, tags)}
             fills |= {n: m.filled(grid, state, tags) for n, m in MODELS.items()}
             for name, F in fills.items():
@@ -104,7 +104,7 @@ def main() -> None:
                 liters = float(R.sum()) * grid.voxel_size_m**3 * 1e3
                 hit = float((R * true_fill).sum())
                 removed[name].append((liters, hit / max(float(R.sum()), 1e-9),
-                                      hit / max(float(true_fill.sum()), 1e-9)))  # fmt: skip
+                                      hit / max(float(true_fill.sum()), 1e-9)))
         print(f"world {k}: {len(tags)} tags, target mass x "
               + ", ".join(f"{n} {gains[n][-1]:.2f}" for n in names), flush=True)
     print(f"\n{args.suite}/{args.group}, seed {args.seed}, {args.episodes} worlds, "

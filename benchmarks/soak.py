@@ -68,13 +68,13 @@ def main() -> None:
     jobs = [Job("soak", 0, "small", k, Scenario(
         name=f"soak/{k}", seed=k, workspace_size_m=(0.6, 0.6), piles=1, distractors=10,
         tagged_distractors=3, target="toy_block"), (policies[k % 2],))
-        for k in range(args.episodes)]  # fmt: skip
+        for k in range(args.episodes)]
     t0, done = time.perf_counter(), [0]
 
     def sample(records: list[dict]) -> None:
         done[0] += len(records)
         row = {"episode": done[0], "rss_mib": rss_mib(), "open_files": open_files(),
-               "children": children(), "wall_s": time.perf_counter() - t0}  # fmt: skip
+               "children": children(), "wall_s": time.perf_counter() - t0}
         with samples.open("a") as fh:
             fh.write(json.dumps(row) + "\n")
         if done[0] % 25 == 0:

@@ -62,7 +62,7 @@ def main() -> None:
     neg = rng.choice(neg, size=min(len(neg), NEGATIVES_PER_POSITIVE * len(pos)), replace=False)
     keep = np.concatenate([pos, neg])
     print(f"scenes {train.start}-{train.stop - 1}: {len(y)} item edges, {len(pos)} boundaries;"
-          f" training on {len(keep)} ({', '.join(FEATURES)})")  # fmt: skip
+          f" training on {len(keep)} ({', '.join(FEATURES)})")
     model = fit_perceptron(EdgeModel, x[keep], y[keep], args.hidden, args.epochs)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -72,10 +72,10 @@ def main() -> None:
     views = list(labelled_views(validate))
     base = DepthSegmenter(edge_weights=str(out))
     with_model = {f"edge probability {q}": dataclasses.replace(base, edge_probability=q)
-                  for q in (0.2, 0.3, 0.4, 0.5)}  # fmt: skip
+                  for q in (0.2, 0.3, 0.4, 0.5)}
     for name, (recall, precision, iou, *_) in evaluate(with_model, views).items():
         print(f"validation scenes {validate.start}-{validate.stop - 1}, {name}: recall "
-              f"{recall:.3f}, precision {precision:.3f}, mean IoU {iou:.3f}")  # fmt: skip
+              f"{recall:.3f}, precision {precision:.3f}, mean IoU {iou:.3f}")
 
 
 if __name__ == "__main__":

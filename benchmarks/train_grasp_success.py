@@ -141,7 +141,7 @@ def calibrate(model_path: Path, episodes: list[str]) -> None:
     model = GraspSuccessModel.load(model_path)
     if model.calibration != GraspSuccess():
         raise SystemExit(f"--out: {model_path} is calibrated already; calibrate runs of "
-                         "the uncalibrated model")  # fmt: skip
+                         "the uncalibrated model")
     chance, lifted = executed_grasps(episodes)
     if chance.size == 0:
         raise SystemExit("--calibrate: no grasps in the given files")
@@ -151,7 +151,7 @@ def calibrate(model_path: Path, episodes: list[str]) -> None:
         print(f"{label}:")
         print("\n".join(reliability(p, lifted)))
     print("knots:", ", ".join(f"{a:.3f} -> {b:.3f}" for a, b in
-                              zip(fitted.quality, fitted.success, strict=True)))  # fmt: skip
+                              zip(fitted.quality, fitted.success, strict=True)))
     dataclasses.replace(model, calibration=fitted).save(model_path)
     print(f"wrote {model_path}")
 
@@ -180,7 +180,7 @@ def main() -> None:
         with ProcessPoolExecutor(args.workers) as pool:
             for k, run in enumerate(pool.map(world_grasps, [args.seed] * args.worlds,
                                              range(args.worlds), [args.steps] * args.worlds,
-                                             [args.per_step] * args.worlds)):  # fmt: skip
+                                             [args.per_step] * args.worlds)):
                 runs.append(run)
                 print(f"world {k + 1}/{args.worlds}: {len(run[1])} grasps", flush=True)
         x = np.concatenate([r[0] for r in runs])

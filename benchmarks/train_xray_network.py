@@ -67,20 +67,20 @@ def gather(seed: int, worlds: int, workers: int, cache: Path | None) -> list:
             n = int(f["n"])
             return [(HeightMap(tuple(f[f"origin_{k}"]), float(f[f"cell_{k}"]), f[f"height_{k}"],
                                np.zeros((*f[f"height_{k}"].shape, 3), np.uint8)),
-                     tuple(f[f"dims_{k}"])) for k in range(n)]  # fmt: skip
+                     tuple(f[f"dims_{k}"])) for k in range(n)]
     t0 = time.perf_counter()
     views = []
     with Pool(workers) as pool:
         for k, got in enumerate(pool.imap(world_views, [(seed, i) for i in range(worlds)])):
             views += got
             print(f"seed {seed}: world {k + 1}/{worlds}, {len(views)} views, "
-                  f"{time.perf_counter() - t0:.0f} s", flush=True)  # fmt: skip
+                  f"{time.perf_counter() - t0:.0f} s", flush=True)
     if cache is not None:
         cache.parent.mkdir(parents=True, exist_ok=True)
         arrays = {"n": np.array(len(views))}
         for k, (hm, dims) in enumerate(views):
             arrays |= {f"origin_{k}": np.array(hm.origin_m), f"cell_{k}": np.array(hm.cell_m),
-                       f"height_{k}": hm.height_m, f"dims_{k}": np.array(dims)}  # fmt: skip
+                       f"height_{k}": hm.height_m, f"dims_{k}": np.array(dims)}
         np.savez_compressed(cache, **arrays)
     return views
 
@@ -106,14 +106,14 @@ def scores(net: XRayNetwork, views) -> dict[str, float]:
         times.append(time.perf_counter() - t)
         predicted.append(net.coarse_probability(hm, dims).ravel() > 0.5)
         truth.append(coarse((xray_distribution(hm, dims) > 0).astype(float),
-                            hm.cell_m).ravel() > 0.5)  # fmt: skip
+                            hm.cell_m).ravel() > 0.5)
     p, t = np.concatenate(predicted), np.concatenate(truth)
     recall, specificity = np.mean(p[t]), np.mean(~p[~t])
     return {"balanced_accuracy": float((recall + specificity) / 2),
             "iou": float(np.sum(p & t) / max(np.sum(p | t), 1)),
             "recall": float(recall), "specificity": float(specificity),
             "cells": int(t.size), "views": len(views),
-            "median_inference_s": float(np.median(times))}  # fmt: skip
+            "median_inference_s": float(np.median(times))}
 
 
 def main() -> None:
@@ -133,15 +133,15 @@ def main() -> None:
 
     train = gather(args.seed, args.worlds, args.workers, cache(args.seed))
     held = gather(args.validate_seed, args.validate_worlds, args.workers,
-                  cache(args.validate_seed))  # fmt: skip
+                  cache(args.validate_seed))
     x, y = labelled(train)
     rng = np.random.default_rng(0)
     inside, others = np.flatnonzero(y > 0), np.flatnonzero(y == 0)
     others = rng.choice(others, size=min(len(others), OTHERS_PER_LABELLED * len(inside)),
-                        replace=False)  # fmt: skip
+                        replace=False)
     keep = np.concatenate([inside, others])
     print(f"seed {args.seed}: {len(train)} views, {len(y)} coarse cells, {len(inside)} in the "
-          f"label; training on {len(keep)}")  # fmt: skip
+          f"label; training on {len(keep)}")
     net = fit_perceptron(XRayNetwork, x[keep], y[keep], args.hidden, args.epochs)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -153,7 +153,7 @@ def main() -> None:
         print(f"{name} (seed {seed}, {s['views']} views, {s['cells']} cells): balanced "
               f"accuracy {s['balanced_accuracy']:.3f}, IoU {s['iou']:.3f} (recall "
               f"{s['recall']:.3f}, specificity {s['specificity']:.3f}); inference "
-              f"{1000 * s['median_inference_s']:.1f} ms median per view")  # fmt: skip
+              f"{1000 * s['median_inference_s']:.1f} ms median per view")
 
 
 if __name__ == "__main__":

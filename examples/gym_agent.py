@@ -30,7 +30,7 @@ def choose(obs: dict, info: dict, low: np.ndarray, high: np.ndarray) -> np.ndarr
     fx, fy, cx, cy = info["intrinsics"]
     intrinsics = CameraIntrinsics(rgb.shape[1], rgb.shape[0], fx, fy, cx, cy)
     frame = RGBDFrame(rgb, np.where(depth > 0, depth, np.nan).astype(np.float32),
-                      obs["camera_pose"], intrinsics)  # fmt: skip
+                      obs["camera_pose"], intrinsics)
     hm = heightmap_from_frame(frame, low[:2], high[:2])
     grasps = AnalyticGrasps().predict(hm)
     shown = [ColorDetector().for_color(t["color"]).detect(hm)
@@ -53,11 +53,11 @@ def run(env: gym.Env, episodes: int, seed: int) -> list[dict]:
         total, done = 0.0, False
         while not done:
             obs, reward, terminated, truncated, info = env.step(
-                choose(obs, info, space.low, space.high))  # fmt: skip
+                choose(obs, info, space.low, space.high))
             total += reward
             done = terminated or truncated
         summaries.append({"seed": seed + k, "return": total, "grasps": info["n_actions"],
-                          "success": info["success"]})  # fmt: skip
+                          "success": info["success"]})
     return summaries
 
 

@@ -29,12 +29,12 @@ from fusebot.task import TagDatabase, TargetDescription, read_tag_database
 
 
 def search(robot: Robot, target: TargetDescription, database: TagDatabase,
-           seed: int = 0) -> EpisodeResult:  # fmt: skip
+           seed: int = 0) -> EpisodeResult:
     """One FuseBot search for ``target`` with ``robot`` (any Robot: the rig of parts, or the
     world behind the drivers)."""
     result = EpisodeResult("fusebot", "real-rig", seed)
     return run_episode(robot, target, database, FuseBotPolicy(), result,
-                       np.random.default_rng(seed))  # fmt: skip
+                       np.random.default_rng(seed))
 
 
 def main() -> None:
@@ -59,7 +59,7 @@ def main() -> None:
     dims = tuple(float(v) for v in args.target_dims.split(","))
     target = TargetDescription(dims, args.target_epc)
     with LLRPReader(ReaderSettings(args.reader)) as reader, \
-            RealSenseCamera(args.camera) as camera:  # fmt: skip
+            RealSenseCamera(args.camera) as camera:
         robot = PartsRobot(arm, camera, reader, workspace, calibration)
         result = search(robot, target, read_tag_database(args.items))
     args.out.mkdir(parents=True, exist_ok=True)

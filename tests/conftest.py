@@ -20,7 +20,7 @@ SMALL_WORKSPACE = Workspace.centered(0.6, 0.6)
 #: user's plain headless shell has not (without ``PYTHONUNBUFFERED`` a pipe's output is
 #: held in a buffer: a reader that left is found only when it is flushed).
 NOT_IN_A_PLAIN_SHELL = ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY", "WAYLAND_DISPLAY",
-                        "PYTHONUNBUFFERED")  # fmt: skip
+                        "PYTHONUNBUFFERED")
 
 
 #: The test modules that take most of the suite's time, marked ``slow``: they build large
@@ -31,7 +31,7 @@ SLOW_MODULES = frozenset({
     "test_grasp_success", "test_gym_env", "test_hiding", "test_hostile_input", "test_orders",
     "test_plain_shell", "test_policy_episode", "test_rf_channel", "test_rf_streaming",
     "test_rf_tracking", "test_segmentation", "test_tags", "test_world", "test_xray_network",
-})  # fmt: skip
+})
 
 
 def pytest_collection_modifyitems(items) -> None:
@@ -47,7 +47,7 @@ def skip_without(*modules: str, module: bool = False) -> None:
     missing = [m for m in modules if importlib.util.find_spec(m) is None]
     if missing:
         pytest.skip(f"needs {', '.join(missing)} (an optional extra, pyproject.toml)",
-                    allow_module_level=module)  # fmt: skip
+                    allow_module_level=module)
 
 
 def plain_env() -> dict[str, str]:
@@ -85,5 +85,5 @@ def write_small_scenario(path, target: str = "toy_block", seed: int = 1):
     in view: worlds that build and search in seconds. Returns ``path``."""
     path.write_text('workspace_size_m = [0.6, 0.6]\npiles = 1\ndistractors = 10\n'
                     f'tagged_distractors = 2\ntarget = "{target}"\n'
-                    f'target_visibility = "visible"\nseed = {seed}\n')  # fmt: skip
+                    f'target_visibility = "visible"\nseed = {seed}\n')
     return path

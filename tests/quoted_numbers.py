@@ -78,7 +78,7 @@ def _by_index(folder: str, suite: str, left: str, right: str) -> tuple[float, ..
     def results(group: str, policy: str) -> dict[int, dict]:
         return {r["index"]: r["result"] for r in episodes(folder)
                 if r["suite"] == suite and r["group"] == group and r["policy"] == policy
-                and r["error"] is None}  # fmt: skip
+                and r["error"] is None}
 
     a, b = results(group_a, policy_a), results(group_b, policy_b)
     both = [k for k in sorted(a.keys() & b.keys()) if a[k]["success"] and b[k]["success"]]

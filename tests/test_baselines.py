@@ -40,7 +40,7 @@ def _view(labels, heights, quality, P=None, grid=None):
     H, W = labels.shape
     hm = HeightMap((0.0, 0.0), CELL, heights.astype(np.float32), np.zeros((H, W, 3), np.uint8))
     grasps = GraspMap(quality.astype(np.float32), np.zeros((H, W), np.float32),
-                      np.full((H, W), 0.08, np.float32), 0.015)  # fmt: skip
+                      np.full((H, W), 0.08, np.float32), 0.015)
     grid = grid or VoxelGrid((0.0, 0.0, 0.0), 0.025, (16, 16, 4))
     P = np.zeros(grid.shape, np.float32) if P is None else P
     return WorkAreaView(hm, labels, grasps, None, OccupancyMap(grid, P, P, P, P))
@@ -111,7 +111,7 @@ def test_a_policy_without_rf_never_sees_a_localized_tag():
     from fusebot.sim.scenario import Scenario
 
     scenario = Scenario(workspace_size_m=(0.6, 0.6), piles=1, distractors=10,
-                        tagged_distractors=4, target="toy_block", seed=2)  # fmt: skip
+                        tagged_distractors=4, target="toy_block", seed=2)
     seen: dict[str, list[int]] = {}
     for policy in ("fusebot", "xray"):
         hook = lambda i, view, choice, m, p=policy: seen.setdefault(p, []).append(  # noqa: E731
@@ -155,7 +155,7 @@ def _on_a_pile(world, xy, margin_m=0.01) -> bool:
     """Whether world xy lies within ``margin_m`` of the footprint of an item on the table."""
     boxes = world.aabbs_m()[world.on_table()]
     inside = np.all((boxes[:, 0, :2] - margin_m <= xy) & (xy <= boxes[:, 1, :2] + margin_m),
-                    axis=1)  # fmt: skip
+                    axis=1)
     return bool(inside.any())
 
 

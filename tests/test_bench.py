@@ -52,7 +52,7 @@ def _jobs(n: int, policies=("fusebot",)) -> list[Job]:
     """Small, fast scenarios (one pile of 10 in a 60 cm workspace)."""
     return [Job("tiny", 0, "g", k, Scenario(name=f"tiny/{k}", seed=k, workspace_size_m=(0.6, 0.6),
                 piles=1, distractors=10, tagged_distractors=3, target="toy_block"),
-                policies) for k in range(n)]  # fmt: skip
+                policies) for k in range(n)]
 
 
 def _without_timing(record: dict) -> dict:
@@ -60,7 +60,7 @@ def _without_timing(record: dict) -> dict:
     if "result" in r:
         r["result"] = {k: v for k, v in r["result"].items() if k not in TIMING_FIELDS}
         r["result"]["actions"] = [{k: v for k, v in a.items() if k != "planning_time_s"}
-                                  for a in r["result"]["actions"]]  # fmt: skip
+                                  for a in r["result"]["actions"]]
     return r
 
 
@@ -110,7 +110,7 @@ def test_bench_cli_rejects_bad_arguments(capsys):
     assert "suite: unknown 'table9'" in capsys.readouterr().err
     for policies, message in [("fusebot,alphago", "--policies: unknown 'alphago'"),
                               ("fusebot,,xray", "--policies: an empty name"),
-                              ("xray,xray", "'xray' given twice")]:  # fmt: skip
+                              ("xray,xray", "'xray' given twice")]:
         with pytest.raises(SystemExit) as stop:  # refused while parsing, in 0.1 s
             main(["bench", "--suite", "table1", "--policies", policies])
         assert stop.value.code == 2 and message in capsys.readouterr().err
@@ -129,11 +129,11 @@ def test_bench_cli_writes_summary_and_report(tmp_path, monkeypatch, capsys):
     from fusebot.bench import suites
 
     tiny = suites.Suite("tiny", 1, ("g",), ("fusebot", "xray"),
-                        lambda group, rng, name: _jobs(1)[0].scenario)  # fmt: skip
+                        lambda group, rng, name: _jobs(1)[0].scenario)
     monkeypatch.setitem(suites.SUITES, "tiny", tiny)
     assert main(["bench", "--suite", "tiny", "--episodes", "1", "--out", str(tmp_path)]) == 0
     printed = [line.split()[:2] for line in capsys.readouterr().out.splitlines()
-               if "success" in line]  # fmt: skip
+               if "success" in line]
     assert sorted(printed) == [["g", "fusebot"], ["g", "xray"]]  # one group, not again as "all"
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert set(summary["tiny"]["g"]) == {"fusebot", "xray"}
@@ -163,7 +163,7 @@ def test_the_rfid_bench_times_each_scan_and_measures_the_one_without_the_rf_loop
     overburden = {"overburden": LOCALIZERS["overburden"]}
     with SimRobot(_jobs(1)[0].scenario) as robot:
         rows = {loop: localization_rows(robot, channel, 3, {}, overburden, reader, rf_loop=loop)
-                for loop in (True, False)}  # fmt: skip
+                for loop in (True, False)}
     assert [len(r) for r in rows.values()] == [3, 3]  # a row per tag placed
     with_loop, without = (rows[k][0]["scan_motion_s"] for k in (True, False))
     assert 5 < without < with_loop - 5  # the loop around the edges is seconds of motion
@@ -179,7 +179,7 @@ def test_rf_stats_count_the_errors_within_the_reported_std():
         return {"localizer": "overburden", "error_m": error, "std_max_m": std,
                 "axis_error_over_std": None if error is None else error / std / 2,
                 "n_unobservable": None if error is None else unseen,
-                "occluded": False, "n_reads": reads, "quality": "ok"}  # fmt: skip
+                "occluded": False, "n_reads": reads, "quality": "ok"}
 
     rows = [row(e, 0.02) for e in (0.01, 0.03, 0.05, 0.07)] + [row(None, None, reads=0)]
     rows[0]["n_unobservable"] = 1
@@ -215,7 +215,7 @@ def _record(policy, index, success, actions, fallbacks=0):
 def test_summary_pairs_policies_and_penalizes_failures():
     records = [_record("a", 0, True, 2), _record("b", 0, True, 4, fallbacks=2),
                _record("a", 1, True, 3), _record("b", 1, False, 15),
-               _record("a", 2, False, 15), _record("b", 2, False, 15)]  # fmt: skip
+               _record("a", 2, False, 15), _record("b", 2, False, 15)]
     records[1]["result"]["motion_time_s"] = 21.0  # b's search of world 0 took 22 s, a's 11
     a = summarize(records)["s"]["all"]["a"]
     assert a["actions_penalized_mean"] == pytest.approx((2 + 3 + 15) / 3)
@@ -275,9 +275,9 @@ def test_an_interrupted_run_says_how_many_episodes_it_finished(tmp_path):
              "machine": "m", "started": "2026-12-22T10:00:00+00:00", "episodes_to_run": 8}
     whole = start | {"run_id": "whole", "episodes_to_run": 2}
     runs = [whole, {"run_id": "whole", "finished": True, "wall_s": 120.0, "episodes_run": 2},
-            start]  # fmt: skip
+            start]
     records = [_record("a", k, True, 2) | {"run_id": "cut" if k < 3 else "whole"}
-               for k in range(5)]  # fmt: skip
+               for k in range(5)]
     report = write_report(summarize(records), tmp_path, runs, records=records).read_text()
     assert "| 2026-12-22T10:00:00+00:00 | 2.0 min | 2 |" in report
     assert "| 2026-12-22T10:00:00+00:00 | unfinished | 3 of 8 |" in report
@@ -286,10 +286,10 @@ def test_an_interrupted_run_says_how_many_episodes_it_finished(tmp_path):
 def test_a_paired_suite_compares_each_group_with_its_first_world_for_world(tmp_path):
     def tagged(group, index, success, actions):
         return _record("fusebot", index, success, actions) | {"suite": "num-tags",
-                                                               "group": group}  # fmt: skip
+                                                               "group": group}
     records = [tagged("0", 0, True, 6), tagged("0", 1, True, 4), tagged("0", 2, False, 15),
                tagged("6-9", 0, True, 3), tagged("6-9", 1, True, 5), tagged("6-9", 2, True, 9),
-               _record("fusebot", 0, True, 2)]  # another suite: not paired  # fmt: skip
+               _record("fusebot", 0, True, 2)]  # another suite: not paired
     summary = summarize(records)
     pair = summary["num-tags"]["6-9"]["fusebot"]["vs_first_group"]
     assert (pair["n"], pair["both_solved"], pair["only_this"]) == (3, 2, 1)
@@ -313,9 +313,9 @@ def test_table1_is_reported_by_pile_size_over_the_papers_whole_range(tmp_path):
         r = _record(policy, index, success, actions) | {"suite": "table1",
                                                          "scenario": {"distractors": distractors}}
         r["result"]["oracle_actions"] = oracle
-        return r  # fmt: skip
+        return r
     records = [world(p, k, d, True, n, o) for p, n in (("fusebot", 3), ("oracle", 2))
-               for k, d, o in ((0, 12, 2), (1, 25, 3), (2, 40, 3))]  # fmt: skip
+               for k, d, o in ((0, 12, 2), (1, 25, 3), (2, 40, 3))]
     records.append(world("fusebot", 3, 19, False, 15, 4) | {"error": None})
     records.append(_record("fusebot", 4, True, 2) | {"suite": "table1"})  # says no size
     records[-1]["result"]["oracle_actions"] = None  # nor a count
@@ -325,7 +325,7 @@ def test_table1_is_reported_by_pile_size_over_the_papers_whole_range(tmp_path):
     assert sizes["30-40"]["fusebot"]["paired"]["oracle"]["actions_ratio"] == pytest.approx(1.5)
     assert oracle_counts(records) == {2: 1, 3: 2, 4: 1}
     report = write_report(summarize(records), tmp_path, [], (), sizes,
-                          oracle_counts(records)).read_text()  # fmt: skip
+                          oracle_counts(records)).read_text()
     assert "| FuseBot (Untagged) — 20-29 distractors | 3 | 3 | 3 | 100%" in report
     assert "2: 1, 3: 2, 4: 1; 10th / median / 90th percentile 2.3 / 3 / 3.7" in report
 
@@ -358,10 +358,10 @@ def test_a_local_ray_cluster_takes_the_loopback_address():
 
     code = ("from fusebot.bench.runner import loopback_ray; loopback_ray(); "
             "from ray._private import ray_constants, services; "
-            "print(ray_constants.ENABLE_RAY_CLUSTER, services.get_node_ip_address())")  # fmt: skip
+            "print(ray_constants.ENABLE_RAY_CLUSTER, services.get_node_ip_address())")
     env = {k: v for k, v in os.environ.items() if not k.startswith("RAY_")}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env=env, check=True).stdout.split()  # fmt: skip
+                         env=env, check=True).stdout.split()
     assert out == ["False", "127.0.0.1"]
 
 
@@ -403,7 +403,7 @@ def test_a_labelled_row_is_its_own_row_in_table_one_paired_with_its_own_label(tm
     records = []
     for index in range(4):
         for policy, label, actions in (("fusebot", None, 4), ("oracle", None, 2),
-                                       ("fusebot", "mine", 3), ("oracle", "mine", 3)):  # fmt: skip
+                                       ("fusebot", "mine", 3), ("oracle", "mine", 3)):
             record = _record(policy, index, True, actions) | {"suite": "table1"}
             records.append(record | ({"label": label} if label else {}))
     summary = summarize(records)["table1"]["all"]
@@ -411,10 +411,10 @@ def test_a_labelled_row_is_its_own_row_in_table_one_paired_with_its_own_label(tm
     assert all(stats["n"] == 4 for stats in summary.values())
     report = write_report(summarize(records), tmp_path, []).read_text()
     mine = next(line for line in report.splitlines()
-                if line.startswith("| FuseBot (Untagged) [mine] |"))  # fmt: skip
+                if line.startswith("| FuseBot (Untagged) [mine] |"))
     assert "| 1.00 [1.00, 1.00] (4);" in mine  # 3 actions over its own oracle's 3, not 2
     assert any(line.startswith("| FuseBot (Untagged) | ") and "| 2.00 [2.00, 2.00] (4);" in line
-               for line in report.splitlines())  # fmt: skip
+               for line in report.splitlines())
     assert "| Oracle (executed) [mine] |" in report
 
 
@@ -424,9 +424,9 @@ def test_a_row_that_pools_several_settings_is_named_in_the_report(tmp_path):
     row without a word: the report names each such row and the first setting that
     differs."""
     records = [_record("oracle", k, True, 2) | {"config": {"episode": {"max_actions": m}}}
-               for k, m in ((0, 15), (1, 15), (2, 12))]  # fmt: skip
+               for k, m in ((0, 15), (1, 15), (2, 12))]
     records += [_record("fusebot", k, True, 3) | {"config": {"episode": {"max_actions": 15}}}
-                for k in range(3)]  # fmt: skip
+                for k in range(3)]
     report = write_report(summarize(records), tmp_path, [], records=records).read_text()
     assert "## Rows of several settings" in report
     assert "`s` g oracle: episode.max_actions 15 and 12" in report

@@ -14,7 +14,7 @@ compare = runpy.run_path(str(ROOT / "benchmarks" / "compare_releases.py"))
 def test_a_release_against_itself_moves_nothing_and_names_every_policy(capsys):
     compare["main"]([str(RELEASE), str(RELEASE), "--suites", "table1"])
     rows = [line for line in capsys.readouterr().out.splitlines()
-            if line.startswith("| untagged |")]  # fmt: skip
+            if line.startswith("| untagged |")]
     summary = compare["load_summary"](RELEASE)
     assert sorted(r.split(" | ")[1] for r in rows) == sorted(summary["table1"]["untagged"])
     for row in rows:

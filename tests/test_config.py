@@ -26,7 +26,7 @@ from fusebot.sim.scenario import Scenario
 
 EXAMPLE = Path(__file__).parents[1] / "examples" / "config.toml"
 SMALL = Scenario(name="small", workspace_size_m=(0.6, 0.6), piles=1, distractors=10,
-                 tagged_distractors=2, target="toy_block", seed=1)  # fmt: skip
+                 tagged_distractors=2, target="toy_block", seed=1)
 
 
 def test_the_example_config_sets_the_world_and_the_searcher_apart():
@@ -52,7 +52,7 @@ def test_the_example_config_sets_the_world_and_the_searcher_apart():
     ({"motion": 3}, "motion: expected a table"),
     ({"episode": {"localizer": {"model_error_std_m": [0.01, -0.01]}}},
      "model_error_std_m: each must be in [0, 0.1] m"),
-])  # fmt: skip
+])
 def test_a_bad_setting_is_one_line_naming_it(data, message):
     with pytest.raises(ConfigError, match=re.escape(message)):
         config_from_dict(data, "my.toml")
@@ -85,7 +85,7 @@ def test_a_config_reaches_the_episode_and_is_in_its_record():
     config = dataclasses.replace(RunConfig(reader="idealized"),
                                  episode=dataclasses.replace(RunConfig().episode, max_actions=1))
     job = Job("mine", 0, "g", 0, SMALL,
-              ("fusebot",), config)  # fmt: skip
+              ("fusebot",), config)
     (record,) = run_job(job)
     assert record["result"]["n_actions"] <= 1
     assert record["config"]["episode"]["max_actions"] == 1 and record["reader"] == "idealized"
@@ -101,7 +101,7 @@ def test_bench_runs_a_users_scenario_files_paired_across_policies(tmp_path):
     before = set(tmp_path.parent.iterdir())
     out = tmp_path / "bench"
     assert main(["bench", "--scenarios", *files, "--policies", "fusebot,xray", "--episodes", "1",
-                 "--out", str(out)]) == 0  # fmt: skip
+                 "--out", str(out)]) == 0
     records = read_records(out / "episodes.jsonl")
     assert {(r["group"], r["policy"]) for r in records} == {
         (g, p) for g in ("block", "box") for p in ("fusebot", "xray")}
@@ -120,7 +120,7 @@ SECTION_CLASSES = {"reader_model": "ReaderModel", "channel": "ChannelConfig",
                    "depth_noise": "DepthNoise", "motion": "MotionModel", "faults": "Faults",
                    "episode": "EpisodeConfig", "episode.localizer": "LocalizerConfig",
                    "perception.segmenter": "DepthSegmenter", "perception.grasps": "AnalyticGrasps",
-                   "perception.detector": "ColorDetector"}  # fmt: skip
+                   "perception.detector": "ColorDetector"}
 
 
 def test_every_section_is_listed_with_its_settings():
@@ -135,7 +135,7 @@ def _numeric_fields(cls) -> list[str]:
     numeric = []
     for f in dataclasses.fields(cls):
         kinds = {a for t in (hints[f.name], *typing.get_args(hints[f.name]))
-                 for a in (t, *typing.get_args(t))}  # fmt: skip
+                 for a in (t, *typing.get_args(t))}
         if kinds & {int, float} and hints[f.name] is not bool:
             numeric.append(f.name)
     return numeric
@@ -150,7 +150,7 @@ def test_every_numeric_setting_has_a_range(section):
     cls = type(section_settings()[section])
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unbounded = [name for name in _numeric_fields(cls) if RANGE not in fields[name].metadata
-                 and name != "phase_period_rad"]  # pi or 2 pi, checked on its own  # fmt: skip
+                 and name != "phase_period_rad"]  # pi or 2 pi, checked on its own
     assert unbounded == []
 
 
@@ -187,23 +187,23 @@ def test_a_setting_outside_its_range_is_refused_naming_it_its_unit_and_limit(sec
                 config_from_dict(data, "c.toml")
             message = str(refused.value)
             assert f"c.toml: {section}: {f.name}: " in message and bound.text() in message, (
-                message)  # fmt: skip
+                message)
 
 
 @pytest.mark.parametrize(("setting", "says"), [
     ("[depth_noise]\nrandom_dropout = 2.0", "depth_noise: random_dropout: must be in [0, 1]"),
     ("[perception.grasps]\nn_angles = 0", "perception.grasps: n_angles: must be in [1, 180]"),
     ("[motion]\ntool_speed_m_s = 1e-9", "motion: tool_speed_m_s: must be in [0.01, 2] m/s"),
-])  # fmt: skip
+])
 def test_the_settings_that_validated_and_then_gave_nonsense_are_refused(setting, says, tmp_path,
-                                                                         capsys):  # fmt: skip
+                                                                         capsys):
     """A dropout of 2.0 validated, then searched nothing ("nothing graspable at any look
     point in 0 actions"); 0 grasp angles gave 11 grasps of quality 0; a tool speed of 1e-9
     m/s ran 9 s into "out of memory". Refused where they are read, validate included."""
     path = tmp_path / "c.toml"
     path.write_text(setting + "\n")
     for argv in (["validate", str(path)],
-                 ["demo", "--config", str(path), "--out", str(tmp_path / "demo")]):  # fmt: skip
+                 ["demo", "--config", str(path), "--out", str(tmp_path / "demo")]):
         assert main(argv) == 2
         err = capsys.readouterr().err.strip()
         assert err.count("\n") == 0 and says in err, err
@@ -216,7 +216,7 @@ def test_validate_checks_a_configs_search_sizes_as_demo_does(tmp_path, capsys):
     path = tmp_path / "fine.toml"
     path.write_text("[episode]\nvoxel_size_m = 0.002\n")
     for argv in (["validate", str(path)],
-                 ["demo", "--config", str(path), "--out", str(tmp_path / "demo")]):  # fmt: skip
+                 ["demo", "--config", str(path), "--out", str(tmp_path / "demo")]):
         assert main(argv) == 2
         err = capsys.readouterr().err.strip()
         assert err.count("\n") == 0 and "[episode] voxel_size_m: " in err and "voxels" in err
@@ -233,11 +233,11 @@ def test_a_bench_folder_holds_one_setting_per_row(tmp_path, capsys, monkeypatch)
     other.write_text("[episode]\nmax_actions = 12\n")
     out = tmp_path / "bench"
     bench = ["bench", "--scenarios", scenario, "--policies", "fusebot", "--episodes", "1",
-             "--out", str(out), "--world-cache", str(tmp_path / "worlds")]  # fmt: skip
+             "--out", str(out), "--world-cache", str(tmp_path / "worlds")]
     builds = []
     monkeypatch.delenv(world_cache.WORLD_CACHE_ENV, raising=False)
     monkeypatch.setattr(world_cache, "generate_world",
-                        lambda *a, **k: builds.append(1) or generate_world(*a, **k))  # fmt: skip
+                        lambda *a, **k: builds.append(1) or generate_world(*a, **k))
     assert main(bench) == 0
     runs = (out / "runs.jsonl").read_text()
     capsys.readouterr()

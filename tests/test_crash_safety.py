@@ -26,14 +26,14 @@ EPISODES = 4
 def scenario_files(tmp_path_factory):
     folder = tmp_path_factory.mktemp("scenarios")
     return [str(write_small_scenario(folder / f"{name}.toml", target, seed=3))
-            for name, target in (("block", "toy_block"), ("box", "small_box"))]  # fmt: skip
+            for name, target in (("block", "toy_block"), ("box", "small_box"))]
 
 
 def _bench(files, out) -> subprocess.Popen:
     """``fusebot bench`` on ``files`` into ``out``, started; its errors go to
     ``out``/../stderr.txt."""
     cmd = [sys.executable, "-m", "fusebot.cli", "bench", "--scenarios", *files,
-           "--policies", "fusebot", "--episodes", "2", "--out", str(out)]  # fmt: skip
+           "--policies", "fusebot", "--episodes", "2", "--out", str(out)]
     env = os.environ | {"OPENBLAS_NUM_THREADS": "1"}
     with open(out.parent / "stderr.txt", "a") as err:
         return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=err)
@@ -59,7 +59,7 @@ def uninterrupted(scenario_files, tmp_path_factory):
 
 @pytest.mark.parametrize("kill_after", [0, 1, 3])  # episodes written before the kill
 def test_a_killed_bench_resumes_without_losing_or_repeating_an_episode(
-        scenario_files, uninterrupted, tmp_path, kill_after):  # fmt: skip
+        scenario_files, uninterrupted, tmp_path, kill_after):
     out = tmp_path / "bench"
     episodes = out / "episodes.jsonl"
     run = _bench(scenario_files, out)
@@ -82,12 +82,12 @@ def test_a_killed_bench_resumes_without_losing_or_repeating_an_episode(
     summary = json.loads((out / "summary.json").read_text())
     for group in ("block", "box"):
         assert summary["scenarios"][group]["fusebot"]["successes"] == \
-            summarize(uninterrupted)["scenarios"][group]["fusebot"]["successes"]  # fmt: skip
+            summarize(uninterrupted)["scenarios"][group]["fusebot"]["successes"]
 
 
 @pytest.mark.parametrize(("signum", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_an_interrupted_bench_ends_in_one_line_and_leaves_no_worker(
-        scenario_files, tmp_path, signum, code):  # fmt: skip
+        scenario_files, tmp_path, signum, code):
     """Ctrl-C goes to the terminal's whole process group (workers included), SIGTERM to the
     command alone; either way: its own exit code, one line, no worker left, and the
     records written so far whole."""
@@ -97,7 +97,7 @@ def test_an_interrupted_bench_ends_in_one_line_and_leaves_no_worker(
     run = subprocess.Popen(cmd, env=os.environ | {"OPENBLAS_NUM_THREADS": "1"},
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                            start_new_session=True,  # its own process group, as in a terminal
-                           preexec_fn=_ctrl_c_at_its_default)  # fmt: skip
+                           preexec_fn=_ctrl_c_at_its_default)
     deadline = time.monotonic() + 120  # till both workers and multiprocessing's resource
     while _group_size(run.pid) < 4 and time.monotonic() < deadline:  # tracker are up: the
         time.sleep(0.05)  # parent is then past the 10-20 ms in which it spawns them deaf to
@@ -151,7 +151,7 @@ def test_an_out_folder_it_cannot_write_is_one_line(scenario_files, tmp_path, cap
     blocker.write_text("")
     with pytest.raises(SystemExit) as stop:  # refused as the arguments are read
         main(["bench", "--scenarios", *scenario_files, "--policies", "fusebot",
-              "--out", str(blocker / "bench")])  # fmt: skip
+              "--out", str(blocker / "bench")])
     err = capsys.readouterr().err.strip()
     assert stop.value.code == 2
     assert err.startswith("fusebot bench: error: argument --out:") and "\n" not in err
@@ -166,7 +166,7 @@ def test_a_full_disk_is_one_line(scenario_files, tmp_path, capsys):
     out.mkdir()
     (out / "runs.jsonl").symlink_to("/dev/full")
     assert main(["bench", "--scenarios", *scenario_files, "--policies", "fusebot",
-                 "--episodes", "1", "--out", str(out)]) == 2  # fmt: skip
+                 "--episodes", "1", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("fusebot: error: No space left on device") and "\n" not in err, err
     assert not (out / "episodes.jsonl").exists()  # nothing ran without its provenance

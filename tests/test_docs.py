@@ -9,7 +9,7 @@ import pytest
 
 ROOT = Path(__file__).parents[1]
 PAGES = [ROOT / "README.md", ROOT / "CHANGELOG.md", *sorted((ROOT / "docs").glob("*.md")),
-         *sorted((ROOT / "docs" / "results").glob("**/README.md"))]  # fmt: skip
+         *sorted((ROOT / "docs" / "results").glob("**/README.md"))]
 LINK = re.compile(r"\]\(([^)#\s]+)(?:#[^)]*)?\)")
 ANCHOR = re.compile(r"\]\(([^)#\s]*)#([^)\s]+)\)")
 NAMED_PATH = re.compile(r"`((?:docs|benchmarks|examples|tests|src)/[^`\s|*]+)`")
@@ -20,7 +20,7 @@ def test_every_link_and_named_path_of_a_page_exists(page):
     text = page.read_text()
     missing = [link for link in LINK.findall(text)
                if not link.startswith(("http://", "https://", "mailto:"))
-               and not (page.parent / link).exists()]  # fmt: skip
+               and not (page.parent / link).exists()]
     missing += [path for path in NAMED_PATH.findall(text)
                 if not any(c in path for c in "<>{}") and not (ROOT / path.rstrip("/")).exists()]
     assert missing == []
@@ -76,7 +76,7 @@ def test_the_policies_page_runs_its_own_policy_beside_ours():
     lines = printed.getvalue().split("\n")
     assert [line.split()[0] for line in lines if line] == ["tallest-first", "largest"]
     assert all(line.split()[1] in ("True", "False") and int(line.split()[2]) >= 1
-               for line in lines if line)  # fmt: skip
+               for line in lines if line)
 
 
 def test_the_world_page_lists_every_kind_of_the_catalog():
@@ -97,7 +97,7 @@ def test_the_adapters_page_gives_every_settings_range():
     from fusebot.bench.config import ranges_table
 
     assert ranges_table() in (ROOT / "docs" / "adapters.md").read_text(), (
-        "docs/adapters.md: paste `python -m fusebot.bench.config`'s table")  # fmt: skip
+        "docs/adapters.md: paste `python -m fusebot.bench.config`'s table")
 
 
 #: The pages that quote results: each ratio, interval and success rate names its record.
@@ -143,7 +143,7 @@ def test_every_fusebot_name_a_page_quotes_is_there():
     import importlib
 
     pages = [ROOT / "README.md"] + [p for p in sorted((ROOT / "docs").rglob("*.md"))
-                                    if "results" not in p.parts]  # fmt: skip
+                                    if "results" not in p.parts]
     missing = []
     for name, page in _dotted_names(pages).items():
         parts = name.split(".")
@@ -168,5 +168,5 @@ def test_no_source_docstring_cites_an_issue():
     sources = sorted([*(ROOT / "src").rglob("*.py"), *(ROOT / "benchmarks").rglob("*.py")])
     cited = [f"{path.relative_to(ROOT)}:{n}" for path in sources
              for n, line in enumerate(path.read_text().splitlines(), 1)
-             if re.search(r"\bissues? \d+", line, re.IGNORECASE)]  # fmt: skip
+             if re.search(r"\bissues? \d+", line, re.IGNORECASE)]
     assert not cited, cited

@@ -23,7 +23,7 @@ EPCS = ("E200" + "A1" * 10, "E200" + "B2" * 10)
 def _reports(n: int, start_us: int = 1_000_000) -> list[TagReport]:
     """``n`` reads of two tags, 10 ms apart, over the FCC channels."""
     return [TagReport(EPCS[i % 2], 1, 1 + i % 50, (37 * i) % 4096, -5000 - i, start_us + 10_000 * i)
-            for i in range(n)]  # fmt: skip
+            for i in range(n)]
 
 
 def _wait_for(reader: LLRPReader, n: int, timeout_s: float = 10.0) -> RFIDReads:
@@ -85,7 +85,7 @@ def test_a_malformed_report_is_one_line_and_the_others_are_kept(rig, caplog):
     no_phase = llrp.RO_ACCESS_REPORT_Message(Parameters=[llrp.TagReportData_Parameter(Parameters=[
         llrp.EPC_96_Parameter(EPC=int(EPCS[1], 16)), llrp.AntennaID_Parameter(AntennaID=1),
         llrp.ChannelIndex_Parameter(ChannelIndex=3),
-        llrp.FirstSeenTimestampUTC_Parameter(Microseconds=3_000_000)])])  # fmt: skip
+        llrp.FirstSeenTimestampUTC_Parameter(Microseconds=3_000_000)])])
     with caplog.at_level(logging.WARNING, logger="fusebot.drivers.llrp"):
         emulator.emit(good[:5] + bad_channel)
         emulator.send_raw(llrp.PackMessage(no_phase).tobytes())
@@ -105,13 +105,13 @@ def test_reports_of_the_world_round_trip_to_its_reads():
     rng = np.random.default_rng(0)
     reads = RFIDReads(np.array([EPCS[0]] * n), np.zeros((n, 3)), 902.75e6 + 0.5e6 * np.arange(n),
                       rng.uniform(0, 2 * np.pi, n), rng.uniform(-70, -30, n),
-                      np.sort(rng.uniform(0, 10, n)))  # fmt: skip
+                      np.sort(rng.uniform(0, 10, n)))
     reports = reports_of(reads)
     phase = np.array([r.phase for r in reports]) * 2 * np.pi / 4096
     assert np.max(np.abs(np.angle(np.exp(1j * (phase - reads.phase_rad))))) <= np.pi / 4096
     assert [r.channel_index for r in reports] == list(range(1, n + 1))
     off = RFIDReads(reads.epc[:1], reads.antenna_m[:1], np.array([903.1e6]), reads.phase_rad[:1],
-                    reads.rssi_dbm[:1])  # fmt: skip
+                    reads.rssi_dbm[:1])
     with pytest.raises(ValueError, match="frequency_hz"):
         reports_of(off)
 
@@ -133,7 +133,7 @@ def test_an_episode_over_the_drivers_begins_as_the_episode_in_process(tmp_path):
 
     scenario = Scenario(workspace_size_m=(0.6, 0.6), piles=1, distractors=10,
                         tagged_distractors=3, target="toy_block",
-                        target_visibility="occluded", seed=5)  # fmt: skip
+                        target_visibility="occluded", seed=5)
     built = generate_world(scenario)
     direct = run_sim_episode(scenario, "fusebot", built=built)
     rigs = []
@@ -148,7 +148,7 @@ def test_an_episode_over_the_drivers_begins_as_the_episode_in_process(tmp_path):
     same, was = driven.actions[:first], direct.actions[:first]
     assert [(a.kind, a.lifted) for a in same] == [(a.kind, a.lifted) for a in was]
     np.testing.assert_allclose([a.position_m for a in same], [a.position_m for a in was],
-                               atol=1e-4)  # fmt: skip
+                               atol=1e-4)
     reader = rigs[0].reader
     assert reader.counts.reads > 1000 and reader.counts.malformed == 0
     assert rigs[0].dropped_reads == 0
@@ -221,7 +221,7 @@ def test_a_rig_file_gives_the_hand_eye_transform_and_bad_fields_are_named(tmp_pa
     for old, new, field in [("0.7071068, 0.7071068]", "0.5, 0.5]", "quaternion_xyzw"),
                             ("x_m = [-0.4, 0.4]", "x_m = [0.4, -0.4]", "workspace.x_m"),
                             ("reader_to_arm_s = -1.5", "reader_to_arm_s = nan", "reader_to_arm"),
-                            ("[antenna]", "[antena]", "antenna")]:  # fmt: skip
+                            ("[antenna]", "[antena]", "antenna")]:
         path.write_text(RIG.replace(old, new))
         with pytest.raises(ValueError, match=field) as err:
             load_rig(path)
@@ -239,12 +239,12 @@ def test_record_and_rerun_work_on_the_robot_of_drivers(tmp_path):
     scenario = write_small_scenario(tmp_path / "small.toml")
     bag = tmp_path / "episode"
     assert main(["record", "--scenario", str(scenario), "--rig", "loopback",
-                 "--out", str(bag)]) == 0  # fmt: skip
+                 "--out", str(bag)]) == 0
     assert main(["map", "--bag", str(bag), "--out", str(tmp_path / "map")]) == 0
     assert (tmp_path / "map" / "rf_visual_map.png").stat().st_size > 10_000
     rrd = tmp_path / "episode.rrd"
     assert main(["demo", "--scenario", str(scenario), "--rig", "loopback", "--rrd", str(rrd),
-                 "--out", str(tmp_path / "demo")]) == 0  # fmt: skip
+                 "--out", str(tmp_path / "demo")]) == 0
     assert rrd.stat().st_size > 100_000 and (tmp_path / "demo" / "step_01.png").exists()
 
 
@@ -262,12 +262,12 @@ def test_the_real_rig_example_searches_the_robot_of_drivers(tmp_path):
     example = runpy.run_path(str(Path(__file__).parents[1] / "examples" / "real_rig.py"))
     scenario = Scenario(workspace_size_m=(0.6, 0.6), piles=1, distractors=10,
                         tagged_distractors=3, target="toy_block",
-                        target_visibility="visible", seed=1)  # fmt: skip
+                        target_visibility="visible", seed=1)
     with SimRobot(scenario) as world:
         items = tmp_path / "items.toml"
         items.write_text("".join(f'[[item]]\nepc = "{i.epc}"\nname = "{i.name}"\n'
                                  f"dims_m = {list(i.dims_m)}\n"
-                                 for i in world.tag_database()))  # fmt: skip
+                                 for i in world.tag_database()))
         database = read_tag_database(items)
         assert {i.epc for i in database} == {i.epc for i in world.tag_database()}
         with loopback_robot(world) as robot:
@@ -286,7 +286,7 @@ def test_a_reader_that_is_not_there_or_bad_settings_are_one_clear_error():
     with pytest.raises(RobotError, match=f"reader 127.0.0.1:{port}: cannot connect"):
         LLRPReader(ReaderSettings("127.0.0.1", port, timeout_s=1.0)).start()
     for field, bad in (("antennas", {"antennas": (0,)}), ("tx_power_dbm", {"tx_power_dbm": np.nan}),
-                       ("timeout_s", {"timeout_s": -1.0})):  # fmt: skip
+                       ("timeout_s", {"timeout_s": -1.0})):
         with pytest.raises(ValueError, match=field):
             ReaderSettings("127.0.0.1", **bad)
 

@@ -20,7 +20,7 @@ from fusebot.sim.scenario import Scenario
 
 SMALL = Scenario(name="small", workspace_size_m=(0.6, 0.6), piles=1, distractors=10,
                  tagged_distractors=3, target="toy_block", target_visibility="visible",
-                 seed=2)  # fmt: skip
+                 seed=2)
 
 
 @pytest.fixture(scope="module")
@@ -114,7 +114,7 @@ def test_the_nearest_metal_item_is_laid_beside_the_target():
     from fusebot.sim.world import SettleTolerance
 
     world = build_handmade([("toy_block", (0.0, 0.0)), ("soda_can", (0.2, 0.2)),
-                            ("stapler", (-0.25, -0.22)), ("sponge", (-0.1, 0.0))])  # fmt: skip
+                            ("stapler", (-0.25, -0.22)), ("sponge", (-0.1, 0.0))])
     far = np.linalg.norm(world.positions_m()[1:3, :2], axis=1)
     assert lay_metal_beside_target(world, np.random.default_rng(0), SettleTolerance()) == 1
     gap = np.linalg.norm(world.positions_m()[1, :2] - world.positions_m()[0, :2])

@@ -99,7 +99,7 @@ def _trace(**changes) -> GraspOutcome:
     ({"stall_m": 0.02, "landed_on": (3,)}, EmptyCause.ON_ITEM),
     ({"top_m": 0.033}, EmptyCause.ABOVE),
     ({}, EmptyCause.SQUEEZED_OUT),
-])  # fmt: skip
+])
 def test_the_causes_are_told_apart_in_their_order(changes, cause):
     command = GraspCommand((0.0, 0.0, 0.03), 0.0, 0.085)  # tips 3 cm up; the top at 5 cm
     assert empty_cause(_trace(**changes), command) is cause
@@ -113,7 +113,7 @@ def test_no_grasp_that_reads_empty_carries_anything_to_the_bin():
     rng = np.random.default_rng(2)
     kinds = sorted(k for k in CATALOG if CATALOG[k].dims_m.max() < 0.13)
     world = build_handmade([(str(kinds[i]), tuple(float(v) for v in rng.uniform(-0.05, 0.05, 2)))
-                            for i in rng.integers(len(kinds), size=8)])  # fmt: skip
+                            for i in rng.integers(len(kinds), size=8)])
     outcomes = []
     for _ in range(10):  # at what is on top, off its middle, of widths that may miss it
         on_table = np.flatnonzero(~world.removed)
@@ -128,4 +128,4 @@ def test_no_grasp_that_reads_empty_carries_anything_to_the_bin():
     let_go = [o for o in outcomes if o.trace.let_go]
     assert let_go and all(o.result is GraspResult.DROPPED for o in let_go)
     assert all(empty_cause(o, GraspCommand((0, 0, 0), 0, 0.085)) is EmptyCause.LET_GO
-               for o in let_go)  # fmt: skip
+               for o in let_go)

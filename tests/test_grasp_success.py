@@ -30,7 +30,7 @@ def test_the_shipped_weights_load_and_round_trip(tmp_path):
     np.testing.assert_allclose(copy.probability(x), model.probability(x))
     np.savez(tmp_path / "other.npz", features=np.array(["a"]), mean=[0.0], std=[1.0],
              weights=[1.0], bias=0.0, knots_quality=[0.0, 1.0],
-             knots_success=[0.0, 1.0])  # fmt: skip
+             knots_success=[0.0, 1.0])
     with pytest.raises(ValueError, match="expects features"):
         GraspSuccessModel.load(tmp_path / "other.npz")
     fields = dict(np.load(tmp_path / "copy.npz"))
@@ -46,7 +46,7 @@ def test_the_shipped_weights_load_and_round_trip(tmp_path):
 def view():
     """A real view of one pile of 12 items and its robot (closed after the module)."""
     scenario = Scenario(workspace_size_m=(0.6, 0.6), piles=1, distractors=12,
-                        tagged_distractors=0, target="toy_block", seed=4)  # fmt: skip
+                        tagged_distractors=0, target="toy_block", seed=4)
     with SimRobot(scenario) as robot:
         robot.move_camera(pose_look_down(robot.workspace.center_m + [0.0, 0.0, 0.6]))
         yield robot, workspace_heightmap(robot.capture(), robot.workspace, 0.004)
@@ -73,13 +73,13 @@ def test_the_chance_is_a_probability_where_the_fingers_fit_and_the_best_grasps_h
     np.testing.assert_array_equal(g.angle_rad, geometric.angle_rad)
     labels = DepthSegmenter().segment(hm)
     best = sorted(((float(g.quality[labels == m].max()), m) for m in np.unique(labels) if m),
-                  reverse=True)[:3]  # fmt: skip
+                  reverse=True)[:3]
     lifted = 0
     for _, m in best:
         r, c = np.unravel_index(np.argmax(np.where(labels == m, g.quality, -1.0)), labels.shape)
         x, y = hm.xy_m(np.array([r]), np.array([c]))[0]
         command = GraspCommand((float(x), float(y), g.grasp_height_m(hm, r, c)),
-                               float(g.angle_rad[r, c]), float(g.width_m[r, c]))  # fmt: skip
+                               float(g.angle_rad[r, c]), float(g.width_m[r, c]))
         lifted += bool(execute_grasp(robot.generated.world.copy(), command,
-                                     SettleTolerance()).lifted)  # fmt: skip
+                                     SettleTolerance()).lifted)
     assert best[0][0] > 0.7 and lifted >= 2

@@ -17,7 +17,7 @@ from fusebot.sim.scenario import Scenario  # noqa: E402
 
 #: A small world that builds fast: one pile, the target in view.
 SMALL = Scenario(workspace_size_m=(0.5, 0.5), piles=1, distractors=10, tagged_distractors=2,
-                 target="toy_block", target_visibility="visible")  # fmt: skip
+                 target="toy_block", target_visibility="visible")
 
 
 @pytest.mark.filterwarnings("ignore:.*symmetric and normalized space")  # grasps are in meters
@@ -58,7 +58,7 @@ def test_grasps_cost_and_the_benchmarks_limits_end_the_episode():
     for yaw in np.linspace(0.0, np.pi, 4, endpoint=False):  # the first yaw that holds it
         x, y, z = env.unwrapped._robot.generated.world.positions_m()[0]  # the target's center
         _, reward, terminated, _, info = env.step(np.array([x, y, z - 0.01, yaw, 0.085],
-                                                           np.float32))  # fmt: skip
+                                                           np.float32))
         if info["holding"]:
             break
     assert info["success"] and terminated and reward == pytest.approx(1 - 1 / 15)

@@ -37,7 +37,7 @@ def test_every_pile_hides_items_by_its_size_alone():
 
 def test_the_target_is_any_hidden_item_with_equal_chance():
     piles = np.array([layout.plan_layout(THREE_PILES, np.random.default_rng(s)).objects[0].pile
-                      for s in range(300)])  # fmt: skip
+                      for s in range(300)])
     counts = np.bincount(piles, minlength=3)
     assert stats.chisquare(counts).pvalue > 0.001, counts
 
@@ -64,7 +64,7 @@ def test_nothing_but_its_color_and_place_in_the_list_tells_the_target_apart(monk
         by_rank = sorted(plan.objects, key=lambda o: o.drop_rank)
         where = {o.index: o.drop_xy_m for o in plan.objects}
         return [(o.kind.name, o.pile, o.drop_xy_m, o.drop_rank, o.drop_quat, o.hidden,
-                 where.get(o.cover_of)) for o in by_rank]  # fmt: skip
+                 where.get(o.cover_of)) for o in by_rank]
 
     assert items(a) == items(b)
     assert a.objects[0].rgba == b.objects[0].rgba == TARGET_COLORS[0][1]  # red, and first
@@ -72,7 +72,7 @@ def test_nothing_but_its_color_and_place_in_the_list_tells_the_target_apart(monk
 
 def test_a_built_world_hides_an_item_in_every_pile_and_the_target_among_them():
     built = generate_world(Scenario(piles=3, distractors=15, tagged_distractors=0,
-                                    target="toy_block", seed=2))  # fmt: skip
+                                    target="toy_block", seed=2))
     try:
         world = built.world
         hidden = built.hidden_fractions
@@ -90,7 +90,7 @@ def _row(target_pile: int, piles: int = 3) -> WorldLeaks:
     column over pile 0's candidate."""
     xy = [[float(p), 0.0] for p in range(piles)]
     return WorldLeaks(piles, target_pile, list(range(piles)), list(range(piles)), xy,
-                      xy[target_pile], xy[0], list(range(piles)))  # fmt: skip
+                      xy[target_pile], xy[0], list(range(piles)))
 
 
 def test_the_leak_checks_pass_an_honest_generator_and_catch_one_that_gives_the_target_away():
@@ -111,7 +111,7 @@ def test_on_built_worlds_neither_leak_policy_beats_the_rule(seed):
     rows = []
     for k in range(4):
         built = generate_world(Scenario(piles=3, distractors=12, tagged_distractors=0,
-                                        target="eraser", seed=seed + k))  # fmt: skip
+                                        target="eraser", seed=seed + k))
         try:
             rows.append(world_leaks(built))
         finally:
@@ -128,7 +128,7 @@ def test_the_report_reads_each_world_once_and_shows_the_checks():
     def record(group: str, index: int, target_pile: int) -> dict:
         reading = _row(target_pile).to_json()
         return {"suite": "num-tags", "seed": 1, "index": index, "group": group,
-                "generation": {"attempts": 1, "leaks": reading}}  # fmt: skip
+                "generation": {"attempts": 1, "leaks": reading}}
 
     records = [record(g, k, k % 3) for g in ("0", "6-9") for k in range(6)]  # paired groups
     records.append({"suite": "num-tags", "seed": 1, "index": 9, "group": "0",

@@ -24,10 +24,10 @@ VALUES = st.one_of(
     st.integers(-10**6, 10**6), st.floats(allow_nan=True, allow_infinity=True),
     st.text(max_size=12), st.booleans(),
     st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=3),
-)  # fmt: skip
+)
 #: Examples per property; FUSEBOT_EXAMPLES=1500 for a deeper search (taken before landing).
 SLOW = settings(max_examples=int(os.environ.get("FUSEBOT_EXAMPLES", 60)), deadline=None,
-                suppress_health_check=[HealthCheck.function_scoped_fixture])  # fmt: skip
+                suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 
 def toml_value(value) -> str:
@@ -35,7 +35,7 @@ def toml_value(value) -> str:
         return "true" if value else "false"
     if isinstance(value, float):
         return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf") \
-            if math.isinf(value) else repr(value)  # fmt: skip
+            if math.isinf(value) else repr(value)
     if isinstance(value, list):
         return "[" + ", ".join(toml_value(v) for v in value) + "]"
     if isinstance(value, str):
@@ -49,7 +49,7 @@ def one_line(text: str) -> bool:
 
 @SLOW
 @given(st.dictionaries(st.sampled_from([*SCENARIO_FIELDS, "colour", "seeds"]), VALUES,
-                       max_size=5))  # fmt: skip
+                       max_size=5))
 def test_any_scenario_file_loads_or_is_refused_in_one_line_naming_a_field(tmp_path, data):
     path = tmp_path / "s.toml"
     path.write_text("".join(f"{k} = {toml_value(v)}\n" for k, v in data.items()))
@@ -70,7 +70,7 @@ def test_any_scenario_file_loads_or_is_refused_in_one_line_naming_a_field(tmp_pa
     st.one_of(VALUES, st.dictionaries(st.sampled_from(
         ["max_actions", "tool_speed_m_s", "occluder_index", "localizer", "grasps",
          "phase_noise_floor_rad", "random_dropout", "nope"]), VALUES, max_size=3)),
-    max_size=3))  # fmt: skip
+    max_size=3))
 def test_any_configuration_is_taken_or_refused_in_one_line(data):
     try:
         config = config_from_dict(data, "c.toml")
@@ -82,7 +82,7 @@ def test_any_configuration_is_taken_or_refused_in_one_line(data):
 
 @given(st.text(max_size=20))
 @pytest.mark.parametrize("parse", [finite_float, non_negative_int, positive_float,
-                                   positive_int])  # fmt: skip
+                                   positive_int])
 def test_a_number_argument_is_finite_and_in_range_or_refused(parse, text):
     try:
         value = parse(text)
@@ -99,7 +99,7 @@ def test_a_number_argument_is_finite_and_in_range_or_refused(parse, text):
 @SLOW
 @given(st.lists(st.one_of(st.text(max_size=8), st.sampled_from(
     ["--episodes", "--seed", "--voxel", "--policies", "--groups", "--workers", "--reader",
-     "nan", "inf", "-1", "0", "fusebot,,xray", "--suite", "table9"])), max_size=6))  # fmt: skip
+     "nan", "inf", "-1", "0", "fusebot,,xray", "--suite", "table9"])), max_size=6))
 def test_bad_command_lines_end_in_one_line_and_code_2(capsys, argv):
     """A bench on an unknown suite and anything after it: only ever refused, each refusal
     one line on standard error (the parse error or the suite's)."""
@@ -149,7 +149,7 @@ def _limited_address_space(limit_bytes: int):
     ["map", "--voxel", "0.0005"],  # took the whole machine's memory
     ["map", "--voxel", "0.001"],  # a NumPy allocation traceback
     ["bench", "--suite", "table1", "--episodes", "1000000000"],  # grew 60 MB/s in silence
-])  # fmt: skip
+])
 def test_sizes_beyond_the_limits_are_refused_at_once_within_6_gb(argv, tmp_path):
     """Under a 6 GB address space: refused in one line naming the argument and the size it
     would have taken, in seconds, before any world is built and nothing written."""
@@ -160,7 +160,7 @@ def test_sizes_beyond_the_limits_are_refused_at_once_within_6_gb(argv, tmp_path)
     t0 = time.monotonic()
     command = [sys.executable, "-m", "fusebot.cli", *argv, "--out", str(tmp_path / "out")]
     run = subprocess.run(command, capture_output=True, text=True, timeout=60, cwd=tmp_path,
-                         preexec_fn=_limited_address_space(6 * 2**30))  # fmt: skip
+                         preexec_fn=_limited_address_space(6 * 2**30))
     assert run.returncode == 2 and one_line(run.stderr), run.stderr
     assert "--voxel" in run.stderr or "--episodes" in run.stderr
     assert time.monotonic() - t0 < 30
@@ -189,7 +189,7 @@ DATA = Path(__file__).parent / "data"
     ["scenarios"],
     ["rf", "localize", "--reads", str(DATA / "reader_log_reads.csv"), "--poses",
      str(DATA / "reader_log_poses.csv"), "--out", "{tmp}/tags.json"],
-])  # fmt: skip
+])
 def test_every_command_whose_reader_leaves_stops_printing_not_writing(argv, tmp_path):
     """``| head`` on a command whose table comes before its files: the output stops, the
     files are written, the command ends with 141 and nothing on standard error (Rich's
@@ -219,7 +219,7 @@ def test_a_demo_whose_reader_leaves_after_its_first_line_finishes_its_episode(tm
                         'tagged_distractors = 2\ntarget = "toy_block"\nseed = 2\n')
     out = tmp_path / "demo"
     command = [sys.executable, "-m", "fusebot.cli", "demo", "--scenario", str(scenario),
-               "--out", str(out)]  # fmt: skip
+               "--out", str(out)]
     with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                           env=plain_env()) as run:  # a user's shell: output to a pipe buffered
         first = run.stdout.readline()
@@ -239,7 +239,7 @@ def test_a_voxel_grid_is_sized_before_it_is_made():
     side = round(MAX_VOXELS ** (1 / 3)) - 1
     assert VoxelGrid.covering((0, 0, 0), (side, side, side), 1.0).shape == (side,) * 3
     for make in (lambda: VoxelGrid.covering((0, 0, 0), (1, 1, 0.4), 1e-4),
-                 lambda: VoxelGrid((0.0, 0.0, 0.0), 0.01, (10**6, 10**6, 10**6))):  # fmt: skip
+                 lambda: VoxelGrid((0.0, 0.0, 0.0), 0.01, (10**6, 10**6, 10**6))):
         with pytest.raises(ValueError, match=r"voxel_size_m: .* voxels \(about .* GiB"):
             make()
 
@@ -263,7 +263,7 @@ def _bad_weights(folder, kind: str) -> dict[str, str]:
     first = next(k for k, v in arrays.items() if v.ndim == 2 or k == "weights")
     for name, change in (("NaN", {first: arrays[first] * np.nan}),
                          ("zero spread", {"std": arrays["std"] * 0}),
-                         ("a wrong shape", {first: arrays[first][..., :3]})):  # fmt: skip
+                         ("a wrong shape", {first: arrays[first][..., :3]})):
         paths[name] = folder / f"{kind}_{len(paths)}.npz"
         np.savez(paths[name], features=np.array(module.FEATURES), **(arrays | change))
     paths["missing"] = folder / "nowhere.npz"
@@ -273,9 +273,9 @@ def _bad_weights(folder, kind: str) -> dict[str, str]:
 @pytest.mark.parametrize(("kind", "section", "field"), [
     ("edge", "perception.segmenter", "edge_weights"),
     ("grasp", "perception.grasps", "success_weights"),
-])  # fmt: skip
+])
 def test_a_bad_weights_file_is_refused_before_any_world_is_built(tmp_path, capsys, kind,
-                                                                 section, field):  # fmt: skip
+                                                                 section, field):
     for problem, path in _bad_weights(tmp_path, kind).items():
         config = tmp_path / "config.toml"
         config.write_text(f'[{section}]\n{field} = "{path}"\n')
@@ -291,9 +291,9 @@ def test_a_bad_weights_file_is_refused_before_any_world_is_built(tmp_path, capsy
     ["map", "--out", "{file}"], ["demo", "--out", "{file}/sub"], ["bench", "--out", "{file}"],
     ["scene", "--out", "{file}"], ["rfid-bench", "--out", "{file}"], ["record", "--out", "{file}"],
     ["rf", "localize", "--reads", "r.csv", "--poses", "p.csv", "--out", "{dir}"],
-])  # fmt: skip
+])
 def test_an_output_path_that_cannot_be_written_is_refused_before_anything_runs(
-        argv, tmp_path, capsys):  # fmt: skip
+        argv, tmp_path, capsys):
     """A folder where a file goes, a file where a folder goes or under a file: one line
     naming the argument, at once (before a 15-second world build, as it was)."""
     (tmp_path / "file").write_text("")
@@ -310,15 +310,15 @@ def _episode_record(index: int) -> dict:
     action = {"index": 0, "kind": "target", "mask": -1, "score": 1.0, "grasp_quality": 0.9,
               "position_m": [0.0, 0.0, 0.05], "yaw_rad": 0.0, "opening_m": 0.085,
               "holding": True, "finger_width_m": 0.05, "target_visible_after": False,
-              "planning_time_s": 0.05, "fallback": None, "lifted": ["target"]}  # fmt: skip
+              "planning_time_s": 0.05, "fallback": None, "lifted": ["target"]}
     result = {"policy": "fusebot", "scenario": "s", "seed": 0, "success": True,
               "failure_reason": None, "n_actions": 1, "oracle_actions": 1,
-              "motion_time_s": 20.0, "planning_time_s": 0.5, "actions": [action]}  # fmt: skip
+              "motion_time_s": 20.0, "planning_time_s": 0.5, "actions": [action]}
     timing = {"generate_s": 1.0, "render_s": 0.5, "physics_s": 0.5, "rf_s": 0.1,
-              "searcher_s": 0.5, "other_s": 0.1, "build_s": 5.0}  # fmt: skip
+              "searcher_s": 0.5, "other_s": 0.1, "build_s": 5.0}
     return {"key": f"s/0/g/{index}/fusebot", "suite": "s", "seed": 0, "group": "g",
             "index": index, "policy": "fusebot", "error": None, "result": result,
-            "generation": {"attempts": 1}, "wall_s": 2.7, "timing": timing}  # fmt: skip
+            "generation": {"attempts": 1}, "wall_s": 2.7, "timing": timing}
 
 
 #: Where a record may be damaged: a path of keys into it.
@@ -333,7 +333,7 @@ RECORD_PLACES = [(), ("result",), ("timing",), ("generation",), ("result", "acti
                 max_size=4),
        st.lists(st.sampled_from(["", "{", "[1, 2]", "null", '{"key": 1}', "\x00"]), max_size=2))
 def test_a_report_over_any_records_is_written_or_refused_in_one_line(tmp_path_factory, capsys,
-                                                                      damage, junk):  # fmt: skip
+                                                                      damage, junk):
     """Records damaged anywhere (a field dropped or of another kind), torn lines and
     foreign ones: the report is written from the records it can use and says how many
     lines it did not read, or, with none to use, refused in one line; never a traceback;
@@ -372,9 +372,9 @@ def test_a_report_over_any_records_is_written_or_refused_in_one_line(tmp_path_fa
     ("[episode]\nheightmap_cell_m = -0.004", "episode: heightmap_cell_m"),
     ("[motion]\ntool_speed_m_s = -17.0", "motion: tool_speed_m_s"),
     ("[motion]\nmove_overhead_s = -1.0", "motion: move_overhead_s"),
-])  # fmt: skip
+])
 def test_nonsense_settings_are_refused_before_any_world_is_built(config, field, tmp_path,
-                                                                 capsys):  # fmt: skip
+                                                                 capsys):
     """Taken silently before: a negative tool speed reported "motion -17 s", max_actions = 0
     searched, a TOML true counted as 1."""
     path = tmp_path / "config.toml"
@@ -388,7 +388,7 @@ def test_nonsense_settings_are_refused_before_any_world_is_built(config, field, 
 @pytest.mark.parametrize(("text", "field"), [
     ("piles = true", "piles"), ("distractors = 20.0", "distractors"),
     ('name = "two\\nlines"', "name"), ("seed = false", "seed"),
-])  # fmt: skip
+])
 def test_nonsense_scenario_fields_are_refused(text, field, tmp_path, capsys):
     path = tmp_path / "scenario.toml"
     path.write_text(text + "\n")
@@ -435,9 +435,9 @@ def test_an_existing_bag_folder_is_refused_in_a_sentence_that_ends(tmp_path, cap
     (["demo", "--config", "{path}", "--out", "{out}"], "config"),
     (["bench", "--scenarios", "{path}", "--out", "{out}"], "scenario"),
     (["rf", "localize", "--reads", "{path}", "--poses", "{path}"], "reads"),
-])  # fmt: skip
+])
 def test_a_folder_or_a_binary_file_given_as_an_input_file_is_named_as_such(
-        argv, field, tmp_path, capsys):  # fmt: skip
+        argv, field, tmp_path, capsys):
     """A folder was "no such file"; a binary file gave "'utf-8' codec can't decode byte
     0x89 in position 0" without the file's name."""
     folder, binary = tmp_path / "a_folder.toml", tmp_path / "picture.toml"
@@ -459,7 +459,7 @@ def test_a_search_volume_too_large_to_search_is_refused_naming_its_size_and_the_
     1.25e11 cells."""
     argv = ["rf", "localize", "--reads", str(DATA / "reader_log_reads.csv"), "--poses",
             str(DATA / "reader_log_poses.csv"), "--volume", "-100", "-100", "-100", "100", "100",
-            "100"]  # fmt: skip
+            "100"]
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert one_line(err) and err.startswith("fusebot: error: --volume: "), err
@@ -486,7 +486,7 @@ def test_memory_no_check_foresaw_is_named_with_the_command_that_asked_for_it(cap
       str(DATA / "reader_log_poses.csv"), "--antenna-offset", "5", "0", "0"],
      "argument --antenna-offset: must be in [-1, 1] m"),
     (["bench", "--suite", "table1", "--workers", "100000"], "--workers: at most"),
-])  # fmt: skip
+])
 def test_number_arguments_beyond_their_range_are_refused_with_it(argv, says, capsys, tmp_path):
     """Taken before: 100,000 tags to localize (days), an antenna 5 m from the tool, 100,000
     worker processes (ten of them started for table1's ten worlds)."""
@@ -506,7 +506,7 @@ HEAVY = ("mujoco", "matplotlib", "numba", "scipy.stats", "scipy.optimize", "rosb
     ["bench", "--suite", "table9"], ["bench", "--scenarios", "{bad}"],
     ["record", "--out", "{tmp}"], ["demo", "--config", "{tmp}"],
     ["rf", "localize", "--reads", "{tmp}/r.csv", "--poses", "{tmp}/p.csv"],
-])  # fmt: skip
+])
 def test_a_refusal_comes_before_the_heavy_imports(argv, tmp_path):
     """Every refusal cost 2-4 s of imports (MuJoCo, matplotlib, scipy's statistics) before
     it said a word: a bad scenario, file or size is refused before them."""
@@ -518,7 +518,7 @@ def test_a_refusal_comes_before_the_heavy_imports(argv, tmp_path):
     args = [a.format(bad=bad, tmp=tmp_path) for a in argv]
     probe = ("import sys\nfrom fusebot.cli import main\n"
              f"try:\n    code = main({args!r})\nexcept SystemExit as stop:\n    code = stop.code\n"
-             f"print(code, [m for m in {HEAVY!r} if m in sys.modules])\n")  # fmt: skip
+             f"print(code, [m for m in {HEAVY!r} if m in sys.modules])\n")
     run = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
-                         timeout=60, cwd=tmp_path)  # fmt: skip
+                         timeout=60, cwd=tmp_path)
     assert run.stdout.split(maxsplit=1) == ["2", "[]\n"], (run.stdout, run.stderr)

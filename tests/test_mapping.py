@@ -207,7 +207,7 @@ def test_an_uncertain_tag_spreads_its_kernel_and_an_ambiguous_one_counts_less():
     grid = VoxelGrid.covering((0, 0, 0), (0.6, 0.6, 0.3), 0.01)
     tag, dims = np.array([0.3, 0.3, 0.15]), np.array([0.06, 0.04, 0.03])
     np.testing.assert_allclose(rf_kernel(grid, tag, dims, np.zeros((3, 3))),
-                               rf_kernel(grid, tag, dims), atol=1e-6)  # fmt: skip
+                               rf_kernel(grid, tag, dims), atol=1e-6)
     sharp = rf_kernel(grid, tag, dims, np.diag([0.005, 0.005, 0.005]) ** 2)
     loose = rf_kernel(grid, tag, dims, np.diag([0.08, 0.005, 0.005]) ** 2)  # unsure along x
     assert loose.min() > 0.5 * sharp.min()  # a lower peak ...
@@ -278,7 +278,7 @@ def test_bad_input_names_the_argument():
         VoxelGrid.covering((0, 0, 0), (1, 1, 1), 0.0)
     with pytest.raises(ValueError, match="T_world_cam"):
         VisualMap(grid).integrate([RGBDFrame(np.zeros((1, 1, 3)), np.zeros((480, 640)),
-                                             np.full((4, 4), np.nan), None)])  # fmt: skip
+                                             np.full((4, 4), np.nan), None)])
     with pytest.raises(ValueError, match="dims_m"):
         TargetDescription((0.1, 0.0, 0.05))
 
@@ -305,7 +305,7 @@ def test_top_surface_ignores_what_one_frame_alone_saw(perfect_camera):
     depth = views[1].depth_m.copy()
     depth[120:160, 120:160] -= 0.1
     bumped = [views[0], RGBDFrame(views[1].rgb, depth, views[1].T_world_cam, views[1].intrinsics),
-              views[2]]  # fmt: skip
+              views[2]]
     footprint = (-0.3, -0.3), (0.3, 0.3)
     clean = top_surface(views, *footprint).height_m
     alone, before = (top_surface(v[1:2], *footprint).height_m for v in (bumped, views))
@@ -355,13 +355,13 @@ def test_a_real_view_stands_no_phantoms_over_lower_surfaces():
     from fusebot.sim.truth import top_at
 
     scenario = Scenario(workspace_size_m=(0.6, 0.6), piles=1, distractors=14,
-                        tagged_distractors=0, target="toy_block", seed=6)  # fmt: skip
+                        tagged_distractors=0, target="toy_block", seed=6)
     with SimRobot(scenario) as robot:
         robot.move_camera(pose_look_down(robot.workspace.center_m + [0.0, 0.0, 0.6]))
         hm = workspace_heightmap(robot.capture(), robot.workspace, 0.004)
         rows, cols = np.nonzero(np.nan_to_num(hm.height_m) > 0.01)
         truth = np.array([top_at(robot.generated.world, x, y)[1]
-                          for x, y in hm.xy_m(rows, cols)])  # fmt: skip
+                          for x, y in hm.xy_m(rows, cols)])
     too_high = hm.height_m[rows, cols] - truth > 0.02
     assert len(rows) > 1000 and too_high.mean() < 0.09
 

@@ -20,7 +20,7 @@ def test_a_scanned_visual_map_round_trips_through_an_octomap(tmp_path, origin):
     from fusebot.sim.scenario import Scenario
 
     scenario = Scenario(workspace_size_m=(0.6, 0.6), piles=1, distractors=10,
-                        tagged_distractors=1, target="toy_block", seed=1)  # fmt: skip
+                        tagged_distractors=1, target="toy_block", seed=1)
     with SimRobot(scenario) as robot:
         scan = run_scan(robot, rf_loop=False)
     grid = VoxelGrid.covering(origin, np.add(origin, (0.6, 0.6, 0.3)), 0.02)

@@ -43,11 +43,11 @@ def test_targets_are_told_apart_by_color_and_no_distractor_takes_one():
     assert distractor_hue_bands(1) == [(40.0, 320.0)]
     rng = np.random.default_rng(0)
     detectors = [ColorDetector().for_target(TargetDescription((0.1,) * 3, color=name))
-                 for name, _ in TARGET_COLORS]  # fmt: skip
+                 for name, _ in TARGET_COLORS]
     image = np.array([[[round(255 * c) for c in rgba[:3]] for _, rgba in TARGET_COLORS]], np.uint8)
     assert [list(d.mask(image)[0]) for d in detectors] == np.eye(3, dtype=bool).tolist()
     others = np.array([[[round(255 * c) for c in distractor_rgba(rng, 3)[:3]]
-                        for _ in range(2000)]], np.uint8)  # fmt: skip
+                        for _ in range(2000)]], np.uint8)
     assert not any(d.mask(others).any() for d in detectors)
 
 
@@ -81,9 +81,9 @@ def test_the_order_distribution_is_the_mean_and_an_item_over_two_targets_is_wort
     from fusebot.perception import GraspMap, HeightMap
 
     hm = HeightMap((0.0, 0.0), 0.025, np.where(labels > 0, 0.02, np.nan).astype(np.float32),
-                   np.zeros((4, 4, 3), np.uint8))  # fmt: skip
+                   np.zeros((4, 4, 3), np.uint8))
     grasps = GraspMap(np.ones((4, 4), np.float32), np.zeros((4, 4), np.float32),
-                      np.full((4, 4), 0.08, np.float32), 0.015)  # fmt: skip
+                      np.full((4, 4), 0.08, np.float32), 0.015)
     scores = mask_scores(WorkAreaView(hm, labels, grasps, None, mean))
     assert scores[1] == pytest.approx(scores[2] + scores[3])  # worth the other two together
 
@@ -106,7 +106,7 @@ def test_the_world_shows_each_target_in_its_own_color(two_visible_world):
 
     world = two_visible_world.world
     assert [o.name for o in world.objects[:3]] == ["target", "target1", "obj02_" +
-                                                   world.objects[2].kind.name]  # fmt: skip
+                                                   world.objects[2].kind.name]
     assert all(f >= 0.5 for f in two_visible_world.visible_fractions)
     assert order_oracle_actions(world) >= 2
     with SimRobot(Scenario(**TWO_VISIBLE), built=two_visible_world) as robot:
@@ -131,7 +131,7 @@ def test_an_order_is_searched_and_each_target_struck_off(two_visible_world):
     from fusebot.bench.episode import run_sim_episode
 
     results = {policy: run_sim_episode(Scenario(**TWO_VISIBLE), policy, built=two_visible_world)
-               for policy in ("fusebot", "fusebot-in-turn", "oracle")}  # fmt: skip
+               for policy in ("fusebot", "fusebot-in-turn", "oracle")}
     for result in results.values():
         assert result.retrieved == [True, True] and result.success
         assert result.believed_retrieved == [True, True] and result.believed_success
@@ -157,10 +157,10 @@ def test_the_environment_says_which_targets_remain(two_visible_world):
 
 def test_demo_refuses_a_bad_target_list_in_one_line(tmp_path):
     run = subprocess.run([sys.executable, "-m", "fusebot.cli", "demo", "--targets", "toy_car:red",
-                          "--out", str(tmp_path)], capture_output=True, text=True)  # fmt: skip
+                          "--out", str(tmp_path)], capture_output=True, text=True)
     assert run.returncode != 0 and "Traceback" not in run.stderr
     assert "expected KIND or KIND:tagged, got 'toy_car:red'" in run.stderr
     run = subprocess.run([sys.executable, "-m", "fusebot.cli", "demo", "--targets", "toy_car,anvil",
-                          "--out", str(tmp_path)], capture_output=True, text=True)  # fmt: skip
+                          "--out", str(tmp_path)], capture_output=True, text=True)
     assert run.returncode != 0 and "Traceback" not in run.stderr
     assert len(run.stderr.strip().splitlines()) == 1 and "targets.1.kind" in run.stderr

@@ -14,13 +14,13 @@ FUSEBOT = Path(sys.executable).with_name("fusebot")
 
 def run(*args: str, cwd: Path) -> subprocess.CompletedProcess:
     return subprocess.run([str(FUSEBOT), *args], env=plain_env(), cwd=cwd, capture_output=True,
-                          text=True, check=False, timeout=600)  # fmt: skip
+                          text=True, check=False, timeout=600)
 
 
 #: Modules that import MuJoCo, or the first of ours a user or a command may import.
 FIRST_IMPORTS = ("fusebot.bench.ceiling", "fusebot.bench.runner", "fusebot.bench.episode",
                  "fusebot.sim.world", "fusebot.sim.camera", "fusebot.sim.truth",
-                 "fusebot.envs", "fusebot.cli.world")  # fmt: skip
+                 "fusebot.envs", "fusebot.cli.world")
 
 
 @pytest.mark.parametrize("module", FIRST_IMPORTS)
@@ -36,7 +36,7 @@ def test_the_gl_backend_is_chosen_before_mujoco_loads_whatever_is_imported_first
         "print(getattr(Seen, 'gl', 'never'))\n"
     )
     out = subprocess.run([sys.executable, "-c", probe], env=plain_env(), capture_output=True,
-                         text=True, check=True).stdout.split()[-1]  # fmt: skip
+                         text=True, check=True).stdout.split()[-1]
     assert out in ("egl", "osmesa", "never"), f"{module} loaded mujoco with MUJOCO_GL={out}"
 
 
@@ -47,7 +47,7 @@ def test_every_command_renders_from_a_plain_headless_shell(tmp_path):
         "bench": run("bench", "--scenarios", scenario, "--episodes", "1", "--policies",
                      "fusebot", "--workers", "1", "--out", "bench", cwd=tmp_path),
         "map": run("map", "--scenario", scenario, "--out", "map", cwd=tmp_path),
-    }  # fmt: skip
+    }
     bags = importlib.util.find_spec("rosbags") is not None  # the ros extra
     if bags:
         runs["record"] = run("record", "--scenario", scenario, "--out", "bag", cwd=tmp_path)
@@ -78,7 +78,7 @@ def test_our_pictures_leave_the_callers_matplotlib_backend_as_it_was(tmp_path):
         "print(matplotlib.get_backend())\n"
     )
     done = subprocess.run([sys.executable, "-c", probe], env=plain_env(), capture_output=True,
-                          text=True, check=False, timeout=120)  # fmt: skip
+                          text=True, check=False, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "svg"
     assert (tmp_path / "sheet.png").stat().st_size > 0 and (tmp_path / "table1.png").exists()

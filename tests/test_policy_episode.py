@@ -29,7 +29,7 @@ def _view(labels, quality, heights, P):
     H, W = labels.shape
     hm = HeightMap((0.0, 0.0), 0.025, heights.astype(np.float32), np.zeros((H, W, 3), np.uint8))
     grasps = GraspMap(quality.astype(np.float32), np.zeros((H, W), np.float32),
-                      np.full((H, W), 0.08, np.float32), 0.015)  # fmt: skip
+                      np.full((H, W), 0.08, np.float32), 0.015)
     occ = OccupancyMap(GRID, P, P, P, P.astype(np.float32))
     return WorkAreaView(hm, labels, grasps, None, occ)
 
@@ -87,7 +87,7 @@ def test_expected_payoff_weighs_the_score_by_the_calibrated_chance_of_holding():
 
 @pytest.mark.parametrize("knots", [((0.0,), (0.5,)), ((0.0, 1.0), (0.5, 0.4)),
                                    ((0.0, 1.0), (0.0, float("nan"))), ((0.5, 0.2), (0.1, 0.2)),
-                                   ((0.0, 1.5), (0.0, 1.0))])  # fmt: skip
+                                   ((0.0, 1.5), (0.0, 1.0))])
 def test_a_grasp_calibration_that_is_not_one_is_refused(knots):
     with pytest.raises(ValueError, match="quality"):
         GraspSuccess(*knots)
@@ -137,7 +137,7 @@ def _run(holds, target_m: float = 0.03):
     robot = BlockRobot(holds)
     result = EpisodeResult("fusebot", "block", 0)
     run_episode(robot, TargetDescription((target_m,) * 3), TagDatabase(), FuseBotPolicy(),
-                result, np.random.default_rng(0), EpisodeConfig())  # fmt: skip
+                result, np.random.default_rng(0), EpisodeConfig())
     return robot, result
 
 
@@ -175,7 +175,7 @@ def test_an_actions_step_time_is_the_searchers_not_the_robots():
     robot = SlowGrasps(holds=False)
     result = EpisodeResult("fusebot", "block", 0)
     run_episode(robot, TargetDescription((0.03, 0.03, 0.03)), TagDatabase(), FuseBotPolicy(),
-                result, np.random.default_rng(0), EpisodeConfig())  # fmt: skip
+                result, np.random.default_rng(0), EpisodeConfig())
     steps = [a.planning_time_s for a in result.actions]
     assert len(steps) == 5 and min(steps) > 0
     assert sum(steps) < result.planning_time_s
@@ -214,7 +214,7 @@ def test_episode_in_the_world_retrieves_a_visible_target():
 
     scenario = Scenario(workspace_size_m=(0.6, 0.6), piles=1, distractors=10,
                         tagged_distractors=2, target="toy_block",
-                        target_visibility="visible", seed=1)  # fmt: skip
+                        target_visibility="visible", seed=1)
     result = run_sim_episode(scenario, "fusebot")
     assert result.success
     assert result.actions[-1].kind == "target"
@@ -236,7 +236,7 @@ def test_the_scan_spots_a_visible_target_and_each_view_is_cut_to_what_it_sees():
 
     scenario = Scenario(workspace_size_m=(0.9, 0.9), piles=1, distractors=10,
                         tagged_distractors=0, target="toy_block",
-                        target_visibility="visible", seed=2)  # fmt: skip
+                        target_visibility="visible", seed=2)
     cfg = EpisodeConfig()
     with SimRobot(scenario) as robot:
         scan = run_scan(robot, rf_loop=False)
@@ -272,7 +272,7 @@ def test_cli_demo_and_map_write_their_files(tmp_path):
     record = json.loads((out / "episode.json").read_text(), parse_constant=_reject)
     assert record["success"] and record["n_actions"] == len(record["actions"]) >= 1
     assert {"motion_time_s", "planning_time_s", "oracle_actions", "policy", "seed",
-            "scenario", "failure_reason"} <= set(record)  # fmt: skip
+            "scenario", "failure_reason"} <= set(record)
     assert len(list(out.glob("step_*.png"))) == record["n_actions"]
     # The 3D recording holds every frame (the scan's 9, one after each grasp, the looks),
     # every grasp, and the map and tags at each step, on the world's clock.
@@ -290,7 +290,7 @@ def test_cli_demo_and_map_write_their_files(tmp_path):
 
 
 def test_the_demo_says_what_each_grasp_lifted_and_leaves_no_earlier_run_beside_its_own(
-        tmp_path, capsys):  # fmt: skip
+        tmp_path, capsys):
     """Every grasp slips (a fault), so each comes up empty and the second in a row ends
     the episode: the step lines said nothing of an empty grasp, and a reused --out kept
     the pictures of an earlier, longer run beside the new episode.json."""
@@ -308,7 +308,7 @@ def test_the_demo_says_what_each_grasp_lifted_and_leaves_no_earlier_run_beside_i
     (out / "notes.txt").write_text("mine")  # not the command's: kept
     capsys.readouterr()
     assert main(["demo", "--scenario", str(scenario), "--config", str(config),
-                 "--out", str(out)]) == 0  # fmt: skip
+                 "--out", str(out)]) == 0
     lines = capsys.readouterr().out.splitlines()
     record = json.loads((out / "episode.json").read_text())
     assert record["n_actions"] == 2 and not any(a["holding"] for a in record["actions"])

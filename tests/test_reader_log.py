@@ -40,7 +40,7 @@ def test_the_localize_table_keeps_whole_epcs_when_piped_and_the_plot_is_drawn(tm
                                                                               capsys):
     out, plot = tmp_path / "estimates.json", tmp_path / "tags.png"
     assert main(["rf", "localize", "--reads", str(READS), "--poses", str(POSES),
-                 "--out", str(out), "--plot", str(plot)]) == 0  # fmt: skip
+                 "--out", str(out), "--plot", str(plot)]) == 0
     printed = capsys.readouterr().out  # captured: not a terminal, as in a pipe
     assert all(t["epc"] in printed for t in json.loads(out.read_text())["tags"])
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -53,7 +53,7 @@ def test_a_line_scans_log_gives_the_ring_around_the_line_with_honest_stds(tmp_pa
     out = tmp_path / "estimates.json"
     assert main(["rf", "localize", "--reads", str(DATA / "reader_log_line_reads.csv"),
                  "--poses", str(DATA / "reader_log_line_poses.csv"), "--free-space",
-                 "--out", str(out)]) == 0  # fmt: skip
+                 "--out", str(out)]) == 0
     truth = json.loads((DATA / "reader_log_truth.json").read_text())
     for tag in json.loads(out.read_text())["tags"]:
         assert tag["quality"] == "ambiguous" and len(tag["unobservable"]) == 1
@@ -84,7 +84,7 @@ def test_a_log_written_in_a_readers_units_reads_back(tmp_path, units):
     reads = RFIDReads(np.array(["E2AA", "E2BB"] * (n // 2)), np.full((n, 3), np.nan),
                       rng.choice(table, n), rng.uniform(0, unit.phase_period_rad, n),
                       rng.uniform(-70, -40, n), np.sort(rng.uniform(0, 10, n)),
-                      rng.integers(0, 2, n))  # fmt: skip
+                      rng.integers(0, 2, n))
     path = tmp_path / "reads.csv"
     write_reader_log(reads, path, unit)
     back = read_reader_log(path, unit)
@@ -123,9 +123,9 @@ def _bad(tmp_path, name, text):
      "line 2: 5 cells where the header has 6"),  # it said 6 cells whatever the row held
     ("timestamp,epc,antenna,channel,phase,rssi\n0,E2,1,3,100,-4000,7,8\n", None,
      "line 2: 8 cells where the header has 6"),
-])  # fmt: skip
+])
 def test_a_bad_log_is_one_line_naming_the_place(tmp_path, capsys, reads_text, poses_text,
-                                                message):  # fmt: skip
+                                                message):
     reads = str(READS) if reads_text is None else _bad(tmp_path, "reads.csv", reads_text)
     poses = str(POSES) if poses_text is None else _bad(tmp_path, "poses.csv", poses_text)
     assert main(["rf", "localize", "--reads", reads, "--poses", poses]) == 2
@@ -145,16 +145,16 @@ def _damaged(path: Path, lines: int, damage, cut: int | None) -> str:
 
 
 CELLS = st.one_of(st.text(max_size=6), st.sampled_from(
-    ["nan", "inf", "-inf", "", "1e999", "-1", "0", "51", "9" * 30, '"', "E2"]))  # fmt: skip
+    ["nan", "inf", "-inf", "", "1e999", "-1", "0", "51", "9" * 30, '"', "E2"]))
 
 
 @settings(max_examples=int(os.environ.get("FUSEBOT_EXAMPLES", 60)), deadline=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])  # fmt: skip
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.lists(st.tuples(st.integers(0, 40), st.integers(0, 5), CELLS), max_size=4),
        st.lists(st.tuples(st.integers(0, 40), st.integers(0, 3), CELLS), max_size=4),
        st.one_of(st.none(), st.integers(0, 600)), st.booleans())
 def test_any_damaged_log_is_read_or_refused_in_one_line(tmp_path, reads_damage, poses_damage,
-                                                        cut, cut_reads):  # fmt: skip
+                                                        cut, cut_reads):
     """The two files a user hands to ``rf localize``, damaged anywhere (cells of every kind,
     a file cut short): read, or refused by a ValueError of one line naming the file."""
     reads, poses = tmp_path / "reads.csv", tmp_path / "poses.csv"
@@ -164,4 +164,4 @@ def test_any_damaged_log_is_read_or_refused_in_one_line(tmp_path, reads_damage, 
         load_reads(reads, poses, READER_UNITS["impinj"])
     except ValueError as err:
         assert "\n" not in str(err) and ("reads.csv" in str(err) or "poses.csv" in str(err)
-                                         or "pose log" in str(err)), str(err)  # fmt: skip
+                                         or "pose log" in str(err)), str(err)

@@ -29,7 +29,7 @@ def every_channel_at(a, reader=IDEAL):
     k = len(reader.frequencies_hz)
     return ReadSlots(np.repeat(a, k, axis=0), np.tile(np.arange(k), len(a)),
                      np.zeros(len(a) * k, int), np.repeat(np.arange(len(a)) * 0.1, k),
-                     np.zeros(len(a) * k), one_tag=False)  # fmt: skip
+                     np.zeros(len(a) * k), one_tag=False)
 
 
 def listen(world, a, axis=(1.0, 0.0, 0.0), cfg=None, reader=IDEAL, seed=0):
@@ -51,7 +51,7 @@ def test_reader_reports_only_what_a_reader_reports_and_is_seeded():
     r1, r2 = listen(world, a), listen(world, a)
     fields = {f.name for f in dataclasses.fields(r1)}
     assert fields == {"epc", "antenna_m", "frequency_hz", "phase_rad", "rssi_dbm",
-                      "timestamp_s", "antenna_port"}  # fmt: skip
+                      "timestamp_s", "antenna_port"}
     assert len(r1) > 0.8 * len(a) * 16  # read rate 0.9 per channel
     assert np.all((r1.phase_rad >= 0) & (r1.phase_rad < 2 * np.pi))
     assert np.all((r1.rssi_dbm < -20) & (r1.rssi_dbm > -80))
@@ -82,7 +82,7 @@ def test_crossed_linear_polarization_is_a_null():
 def test_phase_noise_grows_as_the_tag_gets_farther():
     world = build_handmade([("toy_block", (0.0, 0.0)), ("sponge", (0.12, 0.0))], tagged=(1,))
     cfg = ChannelConfig(table_permittivity=None, table_reflection=0.0, ricean_k_db_at_0m=200.0,
-                        ricean_k_db_per_m=0.0)  # fmt: skip
+                        ricean_k_db_per_m=0.0)
     quiet = dataclasses.replace(IDEAL, read_rate=1.0, phase_noise_floor_rad=0.0)
     spreads = []
     for z in (0.5, 3.0):
@@ -98,7 +98,7 @@ def test_scan_localizes_a_tag_in_a_small_scene():
     the localizer for 5 %: a square at one height leaves the tag's height poorly fixed,
     and the covariance does not always say so)."""
     world = build_handmade([("toy_block", (0.0, 0.0)), ("sponge", (0.1, 0.05)),
-                            ("small_box", (-0.1, -0.05))], tagged=(1, 2))  # fmt: skip
+                            ("small_box", (-0.1, -0.05))], tagged=(1, 2))
     a = square(half=0.3, n=80)  # the paper's scan: a 0.6 m square 0.6 m above the table
     overconfident = 0
     for seed in range(6):
@@ -131,7 +131,7 @@ def test_the_tags_face_normal_points_out_of_its_item():
     """The box's tag is on a vertical face, the block's under it: the normal points from
     the item's center through the tag, and the bench names the face."""
     world = build_handmade([("small_box", (0.0, 0.0)), ("toy_block", (0.2, 0.0))],
-                           tagged=(0, 1))  # fmt: skip
+                           tagged=(0, 1))
     for i, face in ((0, "side"), (1, "bottom")):
         lo, hi = world.aabbs_m()[i]
         outward = tag_pose_m(world, i)[0] - (lo + hi) / 2
@@ -148,7 +148,7 @@ def _move(reader, start, end, t0=0.0, speed=0.25, pause=0.5):
 
 def test_a_hopping_reader_reads_one_tag_per_slot_on_its_hop_schedule():
     world = build_handmade([("toy_block", (0.0, 0.0)), ("sponge", (0.12, 0.0)),
-                            ("small_box", (-0.12, 0.0))], tagged=(1, 2))  # fmt: skip
+                            ("small_box", (-0.12, 0.0))], tagged=(1, 2))
     fcc = READERS["fcc"]
     slots = _move(fcc, (-0.3, -0.2, 0.6), (0.3, 0.2, 0.6), t0=1.3)
     assert slots.one_tag and np.allclose(np.diff(slots.time_s), 1 / fcc.reads_per_s)
@@ -183,7 +183,7 @@ def test_a_reader_with_the_pi_ambiguity_reports_the_same_phase_modulo_pi():
     slots = _move(fcc, (-0.2, 0.0, 0.6), (0.2, 0.0, 0.6))
     pol = np.tile([1.0, 0.0, 0.0], (len(slots.time_s), 1))
     full, half = (RFChannel(world, ChannelConfig(), np.random.default_rng(3), r).reads(slots, pol)
-                  for r in (fcc, folded))  # fmt: skip
+                  for r in (fcc, folded))
     assert len(full) == len(half) > 100
     assert np.all(half.phase_rad < np.pi) and np.any(full.phase_rad > np.pi)
     np.testing.assert_allclose(np.mod(full.phase_rad, np.pi), half.phase_rad, atol=1e-9)
@@ -205,13 +205,13 @@ def test_the_table_reflects_as_a_dielectric_and_every_transparent_kind_has_an_in
                                      {"tag_coupling_m": 0.01},
                                      {"item_scatter_m": 0.003, "metal_scatter_m": 0.03},
                                      {"reflected_path_delay": True},
-                                     {"occluder_index": None}])  # fmt: skip
+                                     {"occluder_index": None}])
 def test_each_world_variant_changes_what_the_reader_hears(variant):
     """Two tags 9 cm apart, one under a notebook, a soda can beside them: each variant
     moves the phases the reader reports (same draws otherwise)."""
     world = build_handmade([("toy_block", (0.0, 0.0)), ("sponge", (0.0, 0.07)),
                             ("soda_can", (-0.12, 0.0)), ("notebook", (0.0, 0.0))],
-                           tagged=(0, 1))  # fmt: skip
+                           tagged=(0, 1))
     a = square(half=0.25, n=20)
     base = listen(world, a)
     changed = listen(world, a, cfg=ChannelConfig(**variant))

@@ -128,10 +128,10 @@ def test_too_few_reads_is_flagged_not_a_number():
         ({"phase_rad": np.zeros(19)}, "phase_rad"),
         ({"antenna_m": np.zeros((20, 2))}, "antenna_m"),
     ],
-)  # fmt: skip
+)
 def test_bad_input_names_the_argument(kwargs, name):
     args = {"antenna_m": np.random.default_rng(0).uniform(size=(20, 3)),
-            "frequency_hz": np.full(20, 915e6), "phase_rad": np.zeros(20)} | kwargs  # fmt: skip
+            "frequency_hz": np.full(20, 915e6), "phase_rad": np.zeros(20)} | kwargs
     with pytest.raises(ValueError, match=name):
         localize_tag(volume=VOLUME, **args)
 
@@ -222,7 +222,7 @@ def test_known_reader_offsets_are_removed_and_two_antenna_ports_fit_apart():
         th = 4 * np.pi * f * np.linalg.norm(a - tag, axis=1) / C_M_S + chip
         th = np.mod(th + np.tile(reader, len(a) // len(FREQS)), 2 * np.pi)
         batches.append(RFIDReads(np.full(len(a), "E2"), a, f, th, np.full(len(a), -50.0),
-                                 np.arange(len(a)) * 0.01, np.full(len(a), port)))  # fmt: skip
+                                 np.arange(len(a)) * 0.01, np.full(len(a), port)))
     reads = RFIDReads.concatenate(batches)
     assert len(np.unique(offset_groups(reads))) == 2 * len(FREQS)
     clean = remove_offsets(reads, offsets)
@@ -259,7 +259,7 @@ def flat_layer(top_m: float, cell_m: float = 0.01) -> HeightMap:
     """A pile surface at ``top_m`` everywhere over the test volume."""
     shape = (int(0.8 / cell_m), int(1.0 / cell_m))
     return HeightMap((-0.5, -0.4), cell_m, np.full(shape, top_m, np.float32),
-                     np.zeros((*shape, 3), np.uint8))  # fmt: skip
+                     np.zeros((*shape, 3), np.uint8))
 
 
 def test_excess_path_of_a_flat_layer_is_its_slant_thickness():
@@ -301,7 +301,7 @@ def test_covariance_predicts_the_move_an_excess_model_error_causes(error):
     a, f, th = measure(square_path(), tag, rng, delay=delay)
     told = LocalizerConfig(table_z_m=None, excess_scale_std=0.3 if error == "scale" else 0.0,
                            excess_tilt_std_m=0.007 if error == "tilt" else 0.0,
-                           model_error_std_m=(0.0, 0.0))  # fmt: skip
+                           model_error_std_m=(0.0, 0.0))
     est = localize_tag(a, f, th, VOLUME, config=told, overburden=over)
     move = est.position_m - tag
     size = np.linalg.norm(move)
@@ -309,7 +309,7 @@ def test_covariance_predicts_the_move_an_excess_model_error_causes(error):
     assert size > 0.004
     assert np.sqrt(along @ est.covariance_m2 @ along) == pytest.approx(size, rel=0.15)
     untold = LocalizerConfig(table_z_m=None, excess_scale_std=0.0, excess_tilt_std_m=0.0,
-                             model_error_std_m=(0.0, 0.0))  # fmt: skip
+                             model_error_std_m=(0.0, 0.0))
     untold = localize_tag(a, f, th, VOLUME, config=untold, overburden=over)
     assert np.sqrt(along @ untold.covariance_m2 @ along) < 0.5 * size
 
@@ -337,7 +337,7 @@ def test_excess_gradient_matches_finite_differences():
         h = 1e-7
         numeric = np.stack([(over.excess_path_m(tag + h * e, antennas)
                              - over.excess_path_m(tag - h * e, antennas)) / (2 * h)
-                            for e in np.eye(3)], axis=1)  # fmt: skip
+                            for e in np.eye(3)], axis=1)
         np.testing.assert_allclose(grad, numeric, atol=1e-3 * np.abs(numeric).max())
 
 
@@ -361,7 +361,7 @@ def test_fit_jacobian_matches_finite_differences(model):
     args = (a, f, np.exp(1j * harmonic * th), channel, len(FREQS), table, excess, harmonic)
     h = 1e-7
     numeric = np.stack([(residuals(x + h * e, *args) - residuals(x - h * e, *args)) / (2 * h)
-                        for e in np.eye(len(x))], axis=1)  # fmt: skip
+                        for e in np.eye(len(x))], axis=1)
     analytic = jacobian(x, *args)
     assert np.linalg.norm(analytic - numeric) < 1e-4 * np.linalg.norm(numeric)
 
@@ -376,7 +376,7 @@ def test_hologram_is_the_formula():
     k = 4 * np.pi * f / C_M_S
     points = rng.uniform([-0.4, -0.3, 0.0], [0.4, 0.3, 0.3], (50, 3))
     direct = [sum(abs(np.exp(1j * (th - k * np.linalg.norm(a - p, axis=1)))[channel == c].sum())
-                  ** 2 for c in range(len(FREQS))) for p in points]  # fmt: skip
+                  ** 2 for c in range(len(FREQS))) for p in points]
     direct = np.array(direct) / (np.bincount(channel) ** 2).sum()
     got = hologram(points, a, k, np.exp(1j * th), channel, len(FREQS))
     np.testing.assert_allclose(got, direct, atol=1e-5)
@@ -394,7 +394,7 @@ def test_a_reader_that_relocks_on_every_hop_gets_an_offset_per_stay():
     th = 4 * np.pi * f * np.linalg.norm(a - tag, axis=1) / C_M_S
     th = np.mod(th + rng.uniform(0, 2 * np.pi, stay.max() + 1)[stay], 2 * np.pi)
     reads = RFIDReads(np.full(len(a), "E2"), a, f, th, np.full(len(a), -50.0),
-                      np.arange(len(a)) * 0.01)  # fmt: skip
+                      np.arange(len(a)) * 0.01)
     groups = offset_groups(reads, per_visit=True)
     assert len(np.unique(groups)) == stay.max() + 1
     relocked = localize_tags(reads, VOLUME, config=FREE_SPACE, per_visit=True).estimates["E2"]
@@ -432,19 +432,19 @@ def test_a_short_line_scan_of_the_world_says_its_distance_is_weak():
     from fusebot.sim.scenario import Scenario
 
     scenario = Scenario(workspace_size_m=(0.8, 0.6), piles=1, distractors=10,
-                        tagged_distractors=6, seed=11)  # fmt: skip
+                        tagged_distractors=6, seed=11)
     with SimRobot(scenario) as robot:
         scan = run_scan(robot)
         overburden = scan_overburden(scan, robot.workspace)
         volume, world = SearchVolume.above(robot.workspace), robot.generated.world
         truth = {world.objects[i].tag.epc: tag_pose_m(world, i)[0]
-                 for i in robot.channel.tagged_objects()}  # fmt: skip
+                 for i in robot.channel.tagged_objects()}
         lines = {}
         for name, line in (("long", LinePass()), ("short", LinePass(length_m=0.25))):
             reads = read_along_line(robot, line)
             lines[name] = localize_tags(reads, volume, overburden=overburden).estimates
     both = [e for e in lines["long"] if e in lines["short"] and lines["long"][e].line
-            and lines["short"][e].line]  # fmt: skip
+            and lines["short"][e].line]
     assert len(both) >= 3
     for epc in both:
         long, short = lines["long"][epc].line, lines["short"][epc].line

@@ -16,7 +16,7 @@ def test_streamed_reads_end_where_the_batch_fit_does_and_updates_are_mostly_refi
     from fusebot.sim.scenario import Scenario
 
     scenario = Scenario(workspace_size_m=(0.6, 0.6), piles=1, distractors=10,
-                        tagged_distractors=6, seed=8)  # fmt: skip
+                        tagged_distractors=6, seed=8)
     with SimRobot(scenario) as robot:
         scan = run_scan(robot)
         overburden = scan_overburden(scan, robot.workspace)
@@ -28,7 +28,7 @@ def test_streamed_reads_end_where_the_batch_fit_does_and_updates_are_mostly_refi
             stream.add(reads.select(window == w))
         world = robot.generated.world
         truth = {world.objects[i].tag.epc: tag_pose_m(world, i)[0]
-                 for i in robot.channel.tagged_objects()}  # fmt: skip
+                 for i in robot.channel.tagged_objects()}
     streamed = stream.localization.estimates
     assert set(streamed) == set(batch.estimates) and len(streamed) >= 3
     for epc, est in batch.estimates.items():

@@ -20,7 +20,7 @@ def recorded(tmp_path_factory):
     from fusebot.sim.scenario import Scenario
 
     scenario = Scenario(workspace_size_m=(0.6, 0.6), piles=1, distractors=10,
-                        tagged_distractors=3, target="toy_block", seed=2)  # fmt: skip
+                        tagged_distractors=3, target="toy_block", seed=2)
     path = tmp_path_factory.mktemp("bag") / "scan"
     with SimRobot(scenario) as robot, BagWriter(path) as writer:
         target, database = robot.target_description(), robot.tag_database()
@@ -57,12 +57,12 @@ def test_replaying_the_bag_through_the_searcher_gives_the_live_map(recorded):
     replay = map_scan(replayed_scan, robot.workspace, robot.database, robot.target)
     np.testing.assert_array_equal(replay.visual.state, live.visual.state)
     np.testing.assert_allclose(replay.occupancy.probability, live.occupancy.probability,
-                               atol=1e-9)  # fmt: skip
+                               atol=1e-9)
     assert replay.localization.estimates.keys() == live.localization.estimates.keys()
     for epc, est in live.localization.estimates.items():
         if est.position_m is not None:
             np.testing.assert_allclose(replay.localization.estimates[epc].position_m,
-                                       est.position_m, atol=1e-9)  # fmt: skip
+                                       est.position_m, atol=1e-9)
 
 
 def test_a_folder_that_is_not_a_bag_is_refused_in_one_line(tmp_path):

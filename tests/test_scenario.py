@@ -80,7 +80,7 @@ def test_cli_process_exits_non_zero(tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "fusebot.cli", "validate", str(path)],
         capture_output=True, text=True, check=False,
-    )  # fmt: skip
+    )
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert "distractors:" in proc.stderr
@@ -88,13 +88,13 @@ def test_cli_process_exits_non_zero(tmp_path):
 
 @pytest.mark.parametrize("size", [(100.0, 100.0), (3.0, 3.0), (1.6, 0.8), (1.0, 1.3)])
 def test_a_workspace_the_scan_cannot_see_is_refused_by_validate_as_by_the_commands(
-        size, tmp_path, capsys):  # fmt: skip
+        size, tmp_path, capsys):
     """[100, 100] validated, then demo refused it on 1.92e8 voxels; [3, 3] validated, then
     the episode failed "nothing graspable" after 117 s: the scan's views saw a ring of the
     table and not the piles in its middle."""
     path = _write(tmp_path, f"workspace_size_m = [{size[0]}, {size[1]}]\n")
     for argv in (["validate", str(path)],
-                 ["demo", "--scenario", str(path), "--out", str(tmp_path / "demo")]):  # fmt: skip
+                 ["demo", "--scenario", str(path), "--out", str(tmp_path / "demo")]):
         assert main(argv) == 2
         err = capsys.readouterr().err.strip()
         assert err.count("\n") == 0 and "workspace_size_m: " in err, err

@@ -31,7 +31,7 @@ def test_soft_and_rigid_scenarios_draw_the_same_items():
     scenario = load_scenario("paper-3piles-25", seed=4)
     rigid = plan_layout(scenario, np.random.default_rng(0))
     soft = plan_layout(scenario.model_copy(update={"soft_items": True}),
-                       np.random.default_rng(0))  # fmt: skip
+                       np.random.default_rng(0))
     assert [o.kind.name for o in rigid.objects] == [o.kind.name for o in soft.objects]
     assert [o.tag for o in rigid.objects] == [o.tag for o in soft.objects]
     assert any(o.kind.soft for o in soft.objects)
@@ -56,7 +56,7 @@ def test_a_beanie_drapes_over_a_block_only_when_soft(soft, perfect_camera):
 
 def test_a_settled_soft_pile_is_at_rest_and_the_same_twice():
     items = [("toy_block", (0.0, 0.0)), ("glove", (0.02, 0.0)), ("sock", (-0.03, 0.02)),
-             ("stuffed_animal", (0.0, -0.05)), ("beanie", (0.01, 0.01))]  # fmt: skip
+             ("stuffed_animal", (0.0, -0.05)), ("beanie", (0.01, 0.01))]
     a, b = build_handmade(items, soft=True), build_handmade(items, soft=True)
     lin, ang = a.object_speeds()
     assert np.all(lin < TOL.linear_m_s) and np.all(ang < TOL.angular_rad_s)
@@ -70,7 +70,7 @@ def test_a_soft_beanie_is_grasped_by_its_crown_and_goes_to_the_bin(perfect_camer
     above = pose_look_down(np.array([0.0, 0.0, 0.6]))
     assert not (camera.segmentation(above) == 0).any()  # the block is hidden under it
     out = execute_grasp(world, GraspCommand((float(x), float(y), float(z) - 0.01), 0.0,
-                                            0.085), TOL)  # fmt: skip
+                                            0.085), TOL)
     assert out.result is GraspResult.ONE and out.lifted == (1,)
     assert np.linalg.norm(world.positions_m()[1] - BIN_ORIGIN_M) < 0.01
     assert (camera.segmentation(above) == 0).any()  # and shows once the beanie is gone

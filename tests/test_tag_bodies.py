@@ -31,7 +31,7 @@ def scene(request):
 
     world = build_handmade([("toy_block", (0.0, 0.0)), ("toy_ball", (0.1, 0.0)),
                             ("notebook", (0.1, 0.0)), ("sponge", (-0.12, 0.05))],
-                           tagged=(1,))  # fmt: skip
+                           tagged=(1,))
     camera = WristCamera(world, D415_640x480, DepthNoise(enabled=False))
     request.addfinalizer(camera.close)
     grid = workspace_grid(SMALL_WORKSPACE)
@@ -59,7 +59,7 @@ def test_the_papers_kernel_is_unrelated_to_its_items_volume_and_the_body_model_i
     grid = VoxelGrid.covering((-0.3, -0.3, -0.3), (0.3, 0.3, 0.3), 0.01)
     unseen = np.full(grid.shape, UNKNOWN, dtype=np.int8)
     for dims, low, high in (((0.07, 0.07, 0.07), 3.0, 4.0),  # a ball: 3.5 x its box
-                            ((0.21, 0.15, 0.012), 0.04, 0.1)):  # a notebook: 0.07 x  # fmt: skip
+                            ((0.21, 0.15, 0.012), 0.04, 0.1)):  # a notebook: 0.07 x
         tag = TagKernel(np.zeros(3), np.array(dims))
         box_voxels = np.prod(dims) / grid.voxel_size_m**3
         paper = PaperKernels().filled(grid, unseen, [tag]).sum() / box_voxels

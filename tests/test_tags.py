@@ -11,7 +11,7 @@ from fusebot.sim.scenario import Scenario, ScenarioError, TagPlacement
 from fusebot.sim.tags import surface_gap_m, touching, world_key
 
 BASE = Scenario(workspace_size_m=(0.8, 0.6), piles=2, distractors=14, tagged_distractors=0,
-                target="toy_block", seed=12)  # fmt: skip
+                target="toy_block", seed=12)
 
 
 def _with(**changes) -> Scenario:
@@ -74,7 +74,7 @@ def test_placements_follow_the_settled_geometry(built):
     world = plain.world
     target_pile = world.objects[0].pile
     gaps = {i: surface_gap_m(world, 0, i) for i in range(1, len(world.objects))
-            if world.objects[i].pile == target_pile}  # fmt: skip
+            if world.objects[i].pile == target_pile}
     near = plain.retagged(_with(tagged_distractors=2, tag_placement=TagPlacement.TOUCHING))
     other = plain.retagged(_with(tagged_distractors=3, tag_placement=TagPlacement.OTHER_PILES))
     far = plain.retagged(_with(tagged_distractors=2, tag_placement=TagPlacement.OPPOSITE))
@@ -103,7 +103,7 @@ def test_paired_suites_draw_one_world_per_index_and_nested_tag_counts():
         counts = [s.tagged_distractors for s in scenarios]
         assert counts == sorted(counts)
         assert all(TAG_BINS[g][0] <= n <= TAG_BINS[g][1]
-                   for g, n in zip(suite.groups, counts, strict=True))  # fmt: skip
+                   for g, n in zip(suite.groups, counts, strict=True))
     distance = SUITES["tag-distance"]
     scenarios = [distance.scenario(group, 3, 5) for group in distance.groups]
     assert len({world_key(s) for s in scenarios}) == 1
@@ -116,7 +116,7 @@ def test_paired_suites_draw_one_world_per_index_and_nested_tag_counts():
 def test_the_runner_builds_each_world_once_for_its_groups():
     suite = SUITES["num-tags"]
     jobs = [Job(suite.name, 5, group, k, suite.scenario(group, k, 5), ("fusebot",))
-            for group in suite.groups for k in range(3)]  # fmt: skip
+            for group in suite.groups for k in range(3)]
     worlds = by_world(jobs)
     assert [len(w) for w in worlds] == [4, 4, 4]
     assert [[j.group for j in w] for w in worlds] == [list(suite.groups)] * 3

@@ -12,7 +12,7 @@ BOOK = 'epc = "E2801160600002054CC2A2F1"\nname = "book"\ndims_m = [0.2, 0.15, 0.
 def test_an_items_file_reads_as_the_database_it_lists(tmp_path):
     path = tmp_path / "items.toml"
     path.write_text(f"[[item]]\n{BOOK}[[item]]\nepc = \"AB12\"\nname = \"mug\"\n"
-                    "dims_m = [0.08, 0.08, 0.1]\n")  # fmt: skip
+                    "dims_m = [0.08, 0.08, 0.1]\n")
     database = read_tag_database(path)
     assert len(database) == 2 and "AB12" in database
     assert database.get("E2801160600002054CC2A2F1") == TaggedItem(
@@ -27,7 +27,7 @@ def test_an_items_file_reads_as_the_database_it_lists(tmp_path):
     (BOOK.replace('name = "book"\n', ""), "item.0.name"),
     (BOOK + "colour = \"red\"\n", "item.0.colour: unknown field"),
     (BOOK + "[[item]]\n" + BOOK.lower(), "item[1].epc: E2801160600002054CC2A2F1 is item[0]'s"),
-])  # fmt: skip
+])
 def test_a_bad_items_file_is_one_line_naming_the_item_and_field(tmp_path, text, field):
     path = tmp_path / "items.toml"
     path.write_text("[[item]]\n" + text)

@@ -81,7 +81,7 @@ def test_visible_target_scenario():
 
 def test_covering_ground_truth_on_a_handmade_stack(perfect_camera):
     world = build_handmade([("toy_block", (0.0, 0.0)), ("sponge", (0.0, 0.0)),
-                            ("eraser", (0.15, 0.0))])  # fmt: skip
+                            ("eraser", (0.15, 0.0))])
     assert covering_objects(world) == {1}
     assert oracle_actions(world) == 2
     assert covering_objects(world, 2) == set()

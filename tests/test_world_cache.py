@@ -20,7 +20,7 @@ from fusebot.sim.world_cache import WORLD_CACHE_ENV, WorldCache, build_world
 def _in_motion():
     """A settled hand-made pile, then one item pushed so contacts are live mid-step."""
     world = build_handmade([("sponge", (0.0, 0.0)), ("toy_block", (0.0, 0.0)),
-                            ("eraser", (0.05, 0.0))])  # fmt: skip
+                            ("eraser", (0.05, 0.0))])
     world.data.qvel[world._dof_adr[2] : world._dof_adr[2] + 3] = (0.3, 0.0, 0.1)
     world.step(40)
     assert world.data.ncon > 0
@@ -30,7 +30,7 @@ def _in_motion():
 @pytest.mark.parametrize("make", [
     lambda: build_handmade([("sponge", (0.0, 0.0)), ("toy_block", (0.0, 0.0))]),
     _in_motion,
-], ids=["at rest", "in motion"])  # fmt: skip
+], ids=["at rest", "in motion"])
 def test_a_pickled_world_steps_and_grasps_bit_for_bit_as_the_original(make):
     world = make()
     restored = pickle.loads(pickle.dumps(world))
@@ -58,7 +58,7 @@ def test_a_kept_world_is_the_built_one_and_is_not_built_again(tmp_path, monkeypa
     kept = cache.generate(scenario)
     try:
         assert (kept.attempt, kept.visible_fractions, kept.hidden_fractions) == (
-            built.attempt, built.visible_fractions, built.hidden_fractions)  # fmt: skip
+            built.attempt, built.visible_fractions, built.hidden_fractions)
         assert [o.tag for o in kept.world.objects] == [o.tag for o in built.world.objects]
         pose = pose_look_down(np.array([0.0, 0.0, 0.5]))
         np.testing.assert_array_equal(kept.camera.true_depth(pose), built.camera.true_depth(pose))
@@ -92,7 +92,7 @@ def test_a_scenario_that_cannot_be_built_is_kept_as_its_error(tmp_path, monkeypa
 
 
 def test_a_torn_entry_is_built_again_and_the_environment_names_the_cache(tmp_path, monkeypatch,
-                                                                        caplog):  # fmt: skip
+                                                                        caplog):
     scenario = load_scenario(write_small_scenario(tmp_path / "small.toml"))
     cache = WorldCache(tmp_path / "worlds")
     entry = cache.path(scenario, world_cache.D415_640x480, SettleTolerance())

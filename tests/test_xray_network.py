@@ -74,7 +74,7 @@ def test_xray_learned_searches_a_simulated_world_through_both_of_its_maps():
     from fusebot.sim.scenario import Scenario
 
     scenario = Scenario(workspace_size_m=(0.6, 0.6), piles=1, distractors=10,
-                        tagged_distractors=0, target="toy_block", seed=2)  # fmt: skip
+                        tagged_distractors=0, target="toy_block", seed=2)
     result = run_sim_episode(scenario, "xray-learned")
     assert result.policy == "xray-learned" and result.actions
     assert result.actions[0].fallback is None  # it found where the target can hide

@@ -121,11 +121,11 @@ class RFIDReads:
     @staticmethod
     def empty() -> RFIDReads:
         return RFIDReads(np.array([], dtype=str), np.zeros((0, 3)), np.zeros(0), np.zeros(0),
-                         np.zeros(0))  # fmt: skip
+                         np.zeros(0))
 
 
 _READ_FIELDS = ("epc", "antenna_m", "frequency_hz", "phase_rad", "rssi_dbm", "timestamp_s",
-                "antenna_port")  # fmt: skip
+                "antenna_port")
 
 
 @runtime_checkable

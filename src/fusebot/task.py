@@ -41,7 +41,7 @@ class TargetDescription:
 
 
 def as_order(targets: TargetDescription | Sequence[TargetDescription],
-             ) -> tuple[TargetDescription, ...]:  # fmt: skip
+             ) -> tuple[TargetDescription, ...]:
     """The targets to retrieve, as a tuple: one target is an order of one.
 
     Raises:

@@ -106,7 +106,7 @@ class Range:
         unit = f" {self.unit}" if self.unit else ""
         if self.low is not None and self.high is not None:
             span = (f"in {'(' if self.low_open else '['}{self.low:g}, {self.high:g}"
-                    f"{')' if self.high_open else ']'}{unit}")  # fmt: skip
+                    f"{')' if self.high_open else ']'}{unit}")
         elif self.low is not None:
             span = f"{'>' if self.low_open else '>='} {self.low:g}{unit}"
         else:
@@ -121,7 +121,7 @@ REQUIRED = dataclasses.MISSING
 
 
 def ranged(default, low: float | None = None, high: float | None = None, *, unit: str = "",
-           low_open: bool = False, high_open: bool = False, why: str = ""):  # fmt: skip
+           low_open: bool = False, high_open: bool = False, why: str = ""):
     """A dataclass field of ``default`` (:data:`REQUIRED`: none) whose values (each value,
     for a tuple; None is let through for an optional setting) must lie in the
     :class:`Range` the other arguments give; :func:`check_ranges` checks them."""
@@ -140,6 +140,6 @@ def check_ranges(settings) -> None:
             continue
         values = value if isinstance(value, tuple) else (value,)
         if not all(isinstance(v, int | float) and not isinstance(v, bool) and bound.holds(v)
-                   for v in values):  # fmt: skip
+                   for v in values):
             each = "each " if isinstance(value, tuple) else ""
             raise InputError(f"{f.name}: {each}must be {bound.text()}, got {value}")

@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 
 
 def subplots(nrows: int = 1, ncols: int = 1, figsize: tuple[float, float] | None = None,
-             layout: str | None = None, **kwargs: Any) -> tuple[Figure, Any]:  # fmt: skip
+             layout: str | None = None, **kwargs: Any) -> tuple[Figure, Any]:
     """A figure and its axes as ``pyplot.subplots`` gives them (``kwargs`` its), made
     outside pyplot: drawing never switches the caller's backend (a notebook's stays its
     own) and the figure is freed with its last reference."""
@@ -46,7 +46,7 @@ def save_contact_sheet(
         if k >= len(images):
             continue
         mappable = ax.imshow(images[k], cmap=colormap, vmin=vmin, vmax=vmax,
-                             interpolation="nearest")  # fmt: skip
+                             interpolation="nearest")
         if titles:
             ax.set_title(titles[k], fontsize=8)
     if scalar and colorbar_label and mappable is not None:
@@ -92,7 +92,7 @@ def save_map_figure(
            ("b) RF R = -C F, F: a tagged item fills it (min over z)", occupancy.rf.min(axis=2),
             "Blues_r"),
            ("c) RF-Visual C + R (mean over z)", occupancy.fused.mean(axis=2), "magma"),
-           ("d) occupancy distribution (sum over z)", P.sum(axis=2), "jet")]  # fmt: skip
+           ("d) occupancy distribution (sum over z)", P.sum(axis=2), "jet")]
     fig, axes = subplots(1, 5, figsize=(24, 4.4), layout="constrained")  # bars clear
     for ax, (title, img, cmap) in zip(axes[:4], top, strict=True):
         im = ax.imshow(img.T, origin="lower", extent=(x0, x1, y0, y1), cmap=cmap)
@@ -105,13 +105,13 @@ def save_map_figure(
         for rank, a in enumerate(areas[:5], start=1):
             ax.plot(a.center_m[0], a.center_m[1], "o", mfc="none", mec="cyan", ms=14)
             ax.text(a.center_m[0], a.center_m[1], str(rank), color="cyan", ha="center",
-                    va="center", fontsize=8)  # fmt: skip
+                    va="center", fontsize=8)
         if truth_m is not None:
             ax.plot(truth_m[0], truth_m[1], "*", color="lime", ms=14, mec="black")
     iy = int(np.unravel_index(np.argmax(P), P.shape)[1])
     ax = axes[4]
     im = ax.imshow(P[:, iy, :].T, origin="lower", extent=(x0, x1, z0, z1), cmap="jet",
-                   aspect="auto")  # fmt: skip
+                   aspect="auto")
     fig.colorbar(im, ax=ax, shrink=0.8)
     ax.set_title(f"side slice y = {y0 + (iy + 0.5) * g.voxel_size_m:+.3f} m", fontsize=9)
     ax.set_xlabel("x (m)")
@@ -127,7 +127,7 @@ def save_step_figure(index: int, view, choice, path: Path, truth_xy_m=None) -> P
     hm = view.heightmap
     H, W = hm.height_m.shape
     extent = (hm.origin_m[0], hm.origin_m[0] + W * hm.cell_m,
-              hm.origin_m[1], hm.origin_m[1] + H * hm.cell_m)  # fmt: skip
+              hm.origin_m[1], hm.origin_m[1] + H * hm.cell_m)
     fig, axes = subplots(1, 3, figsize=(17, 4.8), gridspec_kw={"width_ratios": [1, 1, 0.8]})
     ax = axes[0]
     ax.imshow(hm.rgb, origin="lower", extent=extent)
@@ -151,10 +151,10 @@ def save_step_figure(index: int, view, choice, path: Path, truth_xy_m=None) -> P
     gx1 = g.origin_m[0] + g.shape[0] * g.voxel_size_m
     gy1 = g.origin_m[1] + g.shape[1] * g.voxel_size_m
     im = ax.imshow(occ.probability.sum(axis=2).T, origin="lower", cmap="jet",
-                   extent=(g.origin_m[0], gx1, g.origin_m[1], gy1))  # fmt: skip
+                   extent=(g.origin_m[0], gx1, g.origin_m[1], gy1))
     fig.colorbar(im, ax=ax, shrink=0.8)
     ax.plot([extent[0], extent[1], extent[1], extent[0], extent[0]],
-            [extent[2], extent[2], extent[3], extent[3], extent[2]], "w--", lw=1)  # fmt: skip
+            [extent[2], extent[2], extent[3], extent[3], extent[2]], "w--", lw=1)
     ax.plot(x, y, "x", color="yellow", ms=10, mew=3)
     if truth_xy_m is not None:  # (2,) one target, or (K, 2) an order's
         xy = np.atleast_2d(truth_xy_m)
@@ -175,7 +175,7 @@ def save_step_figure(index: int, view, choice, path: Path, truth_xy_m=None) -> P
 
 
 def save_tag_figure(antenna_m: np.ndarray, estimates: Sequence, path: Path,
-                    volume_m: tuple | None = None) -> Path:  # fmt: skip
+                    volume_m: tuple | None = None) -> Path:
     """The antenna's path and every tag's estimate, from above (x-y) and from the side
     (x-z): each estimate a dot with its 2-std ellipse in that plane (from its covariance),
     green when ``ok``, orange when ``ambiguous`` (an unobservable direction's ellipse runs
@@ -190,7 +190,7 @@ def save_tag_figure(antenna_m: np.ndarray, estimates: Sequence, path: Path,
 
     fig, axes = subplots(1, 2, figsize=(12, 5.5), layout="constrained")
     for ax, (i, j), name in zip(axes, [(0, 1), (0, 2)], ["from above", "from the side"],
-                                strict=True):  # fmt: skip
+                                strict=True):
         ax.plot(antenna_m[:, i], antenna_m[:, j], "-", color="gray", lw=1, label="antenna")
         if volume_m is not None:
             lo, hi = np.asarray(volume_m[0]), np.asarray(volume_m[1])
@@ -203,14 +203,14 @@ def save_tag_figure(antenna_m: np.ndarray, estimates: Sequence, path: Path,
             p = np.asarray(est.position_m)
             ax.plot(p[i], p[j], "o", color=color, ms=5)
             ax.annotate(est.epc[-4:], (p[i], p[j]), fontsize=7, xytext=(3, 3),
-                        textcoords="offset points")  # fmt: skip
+                        textcoords="offset points")
             if est.covariance_m2 is not None:
                 cov = np.asarray(est.covariance_m2)[np.ix_([i, j], [i, j])]
                 w, v = np.linalg.eigh(cov)
                 w = np.sqrt(np.clip(w, 0.0, None))
                 angle = float(np.degrees(np.arctan2(v[1, 1], v[0, 1])))
                 ax.add_patch(Ellipse((p[i], p[j]), 4 * w[1], 4 * w[0], angle=angle,
-                                     fill=False, ec=color, lw=1))  # fmt: skip
+                                     fill=False, ec=color, lw=1))
         corners = [antenna_m] if volume_m is None else [antenna_m, np.asarray(volume_m)]
         span = np.concatenate(corners)[:, [i, j]]
         lo, hi = span.min(axis=0) - 0.05, span.max(axis=0) + 0.05
@@ -237,18 +237,18 @@ def save_hidden_items_figure(
     shade = np.where(heights_m > 0, 0.55 + 0.45 * np.clip(heights_m / top, 0, 1), 1.0)
     image = np.clip(colors * shade[..., None], 0, 1).transpose(1, 0, 2)
     fig, ax = subplots(figsize=(7, 7 * (extent_m[3] - extent_m[2])
-                                    / (extent_m[1] - extent_m[0]) + 0.6))  # fmt: skip
+                                    / (extent_m[1] - extent_m[0]) + 0.6))
     ax.imshow(image, origin="lower", extent=extent_m, interpolation="nearest")
     for xy, fraction, name in hidden:
         occluded = fraction <= 0.02
         ax.scatter(*xy, s=260, facecolors="none", linewidths=2,
-                   edgecolors="white" if occluded else "0.5")  # fmt: skip
+                   edgecolors="white" if occluded else "0.5")
         if name.startswith("target"):
             ax.scatter(*xy, marker="*", s=180, color="red", edgecolors="white", zorder=3)
         ax.annotate(f"{name}\n{fraction:.0%} shows", xy, xytext=(9, 9), fontsize=7,
-                    textcoords="offset points", color="white")  # fmt: skip
+                    textcoords="offset points", color="white")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(title or "hidden items (ringed white: occluded; star: the target)",
-                 fontsize=9)  # fmt: skip
+                 fontsize=9)
     return _save(fig, path, dpi=110)

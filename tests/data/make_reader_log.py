@@ -44,7 +44,7 @@ def corners(half: float, z: float) -> np.ndarray:
 def main() -> None:
     items = [("toy_block", (-0.15, -0.1)), ("sponge", (0.12, -0.12)), ("small_box", (0.0, 0.15))]
     world = World(handmade_layout(items, tagged=(0, 1, 2)), Workspace.centered(0.6, 0.6),
-                  D415_640x480)  # fmt: skip
+                  D415_640x480)
     if not world.build_piles(np.random.default_rng(0), SettleTolerance()):
         raise RuntimeError("the scene did not settle")
     for seed, (prefix, path, speed) in enumerate(SCANS.values(), start=11):
@@ -58,7 +58,7 @@ def main() -> None:
 
 
 def write_logs(world: World, path: np.ndarray, speed_m_s: float, rng: np.random.Generator,
-               prefix: str) -> None:  # fmt: skip
+               prefix: str) -> None:
     """The reads and pose logs of the antenna along (W, 3) ``path`` at ``speed_m_s``."""
     fcc = READERS["fcc"]
     channel = RFChannel(world, ChannelConfig(), rng, fcc)
@@ -75,7 +75,7 @@ def write_logs(world: World, path: np.ndarray, speed_m_s: float, rng: np.random.
     poses = np.column_stack([np.interp(log_times, times, points[:, i]) for i in range(3)])
     reads = RFIDReads.concatenate(batches)
     write_reader_log(reads.select(np.arange(len(reads)) % 4 == 0), HERE / f"{prefix}_reads.csv",
-                     READER_UNITS["impinj"])  # fmt: skip
+                     READER_UNITS["impinj"])
     write_pose_log(log_times, poses, HERE / f"{prefix}_poses.csv")
 
 

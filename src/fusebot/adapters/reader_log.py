@@ -70,7 +70,7 @@ class ReaderUnits:
 READER_UNITS: dict[str, ReaderUnits] = {
     "impinj": ReaderUnits(1e-6, 2 * np.pi / 4096, 2 * np.pi, 0.01, 1.0, FCC_CHANNELS_HZ, 1),
     "impinj-etsi": ReaderUnits(1e-6, 2 * np.pi / 4096, 2 * np.pi, 0.01, 1.0, ETSI_CHANNELS_HZ,
-                               1),  # fmt: skip
+                               1),
     "thingmagic": ReaderUnits(1e-3, np.pi / 180, np.pi, 1.0, 1e3, None, 1),
     "si": ReaderUnits(1.0, 1.0, 2 * np.pi, 1.0, 1.0, None, 0),
 }
@@ -117,7 +117,7 @@ def read_reader_log(path: str | Path, units: ReaderUnits) -> RFIDReads:
         raise InputError(f"{path}: needs a 'channel' or a 'frequency' column")
     if by_channel and units.channels_hz is None:
         raise InputError(f"{path}: a 'channel' column needs a reader with a channel table "
-                         "(impinj, impinj-etsi)")  # fmt: skip
+                         "(impinj, impinj-etsi)")
     columns: dict[str, list] = {k: [] for k in ("epc", "t", "port", "f", "phase", "rssi")}
     for line, row in rows:
         epc = row["epc"].strip()
@@ -131,7 +131,7 @@ def read_reader_log(path: str | Path, units: ReaderUnits) -> RFIDReads:
             index = _number(path, line, row, "channel")
             if index != int(index) or not 1 <= index <= len(units.channels_hz):
                 raise InputError(f"{path} line {line}: channel: not an index 1-"
-                                 f"{len(units.channels_hz)}: {row['channel']!r}")  # fmt: skip
+                                 f"{len(units.channels_hz)}: {row['channel']!r}")
             frequency = units.channels_hz[int(index) - 1]
         else:
             frequency = _number(path, line, row, "frequency") * units.frequency_hz
@@ -144,11 +144,11 @@ def read_reader_log(path: str | Path, units: ReaderUnits) -> RFIDReads:
         columns["phase"].append(_number(path, line, row, "phase"))
         columns["rssi"].append(_number(path, line, row, "rssi"))
     return reads_in_si(columns["epc"], columns["port"], columns["f"], columns["phase"],
-                       columns["rssi"], columns["t"], units)  # fmt: skip
+                       columns["rssi"], columns["t"], units)
 
 
 def reads_in_si(epc, antenna, frequency_hz, phase, rssi, timestamp,
-                units: ReaderUnits) -> RFIDReads:  # fmt: skip
+                units: ReaderUnits) -> RFIDReads:
     """Reads as a reader gives them, (N,) each: antenna numbers from
     ``units.first_antenna``, phase, RSSI and timestamp in ``units``, the frequency already
     in Hz; as :class:`RFIDReads` in SI units, ``antenna_m`` NaN (the reader's file or the
@@ -160,7 +160,7 @@ def reads_in_si(epc, antenna, frequency_hz, phase, rssi, timestamp,
                             units.phase_period_rad),
                      np.asarray(rssi, dtype=float) * units.rssi_db,
                      np.asarray(timestamp, dtype=float) * units.timestamp_s,
-                     np.asarray(antenna, dtype=int) - units.first_antenna)  # fmt: skip
+                     np.asarray(antenna, dtype=int) - units.first_antenna)
 
 
 def channel_indices(frequency_hz: np.ndarray, channels_hz) -> np.ndarray:
@@ -179,7 +179,7 @@ def channel_indices(frequency_hz: np.ndarray, channels_hz) -> np.ndarray:
 def load_reads(
     reads_path: str | Path, poses_path: str | Path, units: ReaderUnits,
     clock_offset_s: float = 0.0, antenna_offset_m=None,
-) -> tuple[RFIDReads, int]:  # fmt: skip
+) -> tuple[RFIDReads, int]:
     """The reader log's reads with each antenna position from the pose log at the read's
     time (``clock_offset_s`` added to the reader's timestamps first; ``antenna_offset_m``
     (3,): the antenna in the tool frame, for a log of tool poses). Returns (the reads
@@ -200,7 +200,7 @@ def load_reads(
     position, inside = read_pose_log(poses_path).antenna_at(time_s, antenna_offset_m)
     if not inside.any():
         raise InputError(f"{reads_path}: no read falls within the pose log's time span "
-                         f"({poses_path}); check the clocks (clock_offset_s)")  # fmt: skip
+                         f"({poses_path}); check the clocks (clock_offset_s)")
     located = dataclasses.replace(reads, antenna_m=position, timestamp_s=time_s)
     return located.select(inside), int((~inside).sum())
 
@@ -222,7 +222,7 @@ def write_reader_log(reads: RFIDReads, path: str | Path, units: ReaderUnits) -> 
             out.writerow([f"{reads.timestamp_s[i] / units.timestamp_s:.6f}", reads.epc[i],
                           int(reads.antenna_port[i]) + units.first_antenna, channel_values[i],
                           f"{reads.phase_rad[i] / units.phase_rad:.6f}",
-                          f"{reads.rssi_dbm[i] / units.rssi_db:.3f}"])  # fmt: skip
+                          f"{reads.rssi_dbm[i] / units.rssi_db:.3f}"])
 
 
 def write_pose_log(time_s: np.ndarray, position_m: np.ndarray, path: str | Path) -> None:
@@ -235,7 +235,7 @@ def write_pose_log(time_s: np.ndarray, position_m: np.ndarray, path: str | Path)
 
 
 def _rows(path: str | Path, field: str, required: tuple[str, ...],
-          ) -> tuple[list[tuple[int, dict]], list]:  # fmt: skip
+          ) -> tuple[list[tuple[int, dict]], list]:
     """((line number, row) for every data row, the header's column names) of a CSV file
     (the ``field`` of the input, for its errors) that must have the ``required`` columns."""
     reader = csv.DictReader(io.StringIO(read_text(path, field), newline=""))
@@ -245,14 +245,14 @@ def _rows(path: str | Path, field: str, required: tuple[str, ...],
     if missing:
         has = ", ".join(names).replace("\r", "\\r").replace("\n", "\\n")
         raise InputError(f"{path}: missing column(s) {', '.join(missing)} "
-                         f"(has {has or 'no header'})")  # fmt: skip
+                         f"(has {has or 'no header'})")
     rows = [(reader.line_num, row) for row in reader]
     for line, row in rows:
         extra = row.pop(None, [])  # cells past the header's, a list; missing ones are None
         cells = sum(value is not None for value in row.values()) + len(extra)
         if cells != len(names):
             raise InputError(f"{path} line {line}: {cells} cells where the header has "
-                             f"{len(names)} columns (cut short?)")  # fmt: skip
+                             f"{len(names)} columns (cut short?)")
     if not rows:
         raise InputError(f"{path}: no rows")
     return rows, names

@@ -55,7 +55,7 @@ class RerunRecorder:
         self._rec.log("world/camera", rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3]))
         self._rec.log("world/camera", rr.Pinhole(image_from_camera=K.matrix(), width=K.width,
                                                  height=K.height,
-                                                 camera_xyz=rr.ViewCoordinates.RDF))  # fmt: skip
+                                                 camera_xyz=rr.ViewCoordinates.RDF))
         self._rec.log("world/camera/rgb", rr.Image(frame.rgb))
         depth = np.nan_to_num(np.asarray(frame.depth_m, np.float32), nan=0.0)
         self._rec.log("world/camera/depth", rr.DepthImage(depth, meter=1.0))
@@ -73,10 +73,10 @@ class RerunRecorder:
         occupied = centers[visual.state == OCCUPIED]
         self._rec.log("world/map/occupied", rr.Boxes3D(centers=occupied,
                                                        half_sizes=np.full_like(occupied, half),
-                                                       colors=(150, 150, 150)))  # fmt: skip
+                                                       colors=(150, 150, 150)))
         unknown = centers[visual.state == UNKNOWN]
         self._rec.log("world/map/unknown", rr.Points3D(unknown, radii=half / 3,
-                                                       colors=(80, 80, 200)))  # fmt: skip
+                                                       colors=(80, 80, 200)))
 
     def distribution(self, occupancy: OccupancyMap) -> None:
         """The distribution's :data:`DISTRIBUTION_VOXELS` most likely voxels, colored by
@@ -90,7 +90,7 @@ class RerunRecorder:
         colors = np.column_stack([shade, np.full_like(shade, 64), 255 - shade])
         centers = occupancy.grid.centers_m().reshape(-1, 3)[top]
         self._rec.log("world/map/distribution", rr.Points3D(
-            centers, colors=colors, radii=occupancy.grid.voxel_size_m / 2))  # fmt: skip
+            centers, colors=colors, radii=occupancy.grid.voxel_size_m / 2))
 
     def tags(self, localization: Localization) -> None:
         """Every tag estimate as a point labelled with its EPC's end, and its covariance's
@@ -109,7 +109,7 @@ class RerunRecorder:
         labels = [f"{e.epc[-4:]} {e.quality.value}" for e in found]
         self._rec.log("world/tags", rr.Ellipsoids3D(centers=centers, half_sizes=half_sizes,
                                                     quaternions=rotations, labels=labels,
-                                                    colors=(240, 180, 0)))  # fmt: skip
+                                                    colors=(240, 180, 0)))
 
     def grasp(self, command: GraspCommand, feedback: GraspFeedback) -> None:
         """One more grasp: its point and closing axis."""
@@ -118,9 +118,9 @@ class RerunRecorder:
         colors = [(40, 200, 40) if held else (220, 40, 40) for _, held in self._grasps]
         self._rec.log("world/grasps", rr.Points3D(points, colors=colors, radii=0.008))
         axis = 0.5 * command.opening_m * np.array([np.cos(command.yaw_rad),
-                                                   np.sin(command.yaw_rad), 0.0])  # fmt: skip
+                                                   np.sin(command.yaw_rad), 0.0])
         self._rec.log("world/grasps/fingers", rr.Arrows3D(
-            origins=[np.asarray(command.position_m) - axis], vectors=[2 * axis]))  # fmt: skip
+            origins=[np.asarray(command.position_m) - axis], vectors=[2 * axis]))
 
     def close(self) -> None:
         """Flush everything to the file."""

@@ -87,7 +87,7 @@ class BagWriter:
         self._writer.open()
         self._connections = {key: self._writer.add_connection(topic, msgtype,
                                                               typestore=self._types)
-                             for key, (topic, msgtype) in TOPICS.items()}  # fmt: skip
+                             for key, (topic, msgtype) in TOPICS.items()}
 
     def __enter__(self) -> BagWriter:
         return self
@@ -110,14 +110,14 @@ class BagWriter:
         return t["std_msgs/msg/Header"](stamp=stamp, frame_id=frame_id)
 
     def episode(self, workspace: Workspace, target: TargetDescription,
-                database: TagDatabase) -> None:  # fmt: skip
+                database: TagDatabase) -> None:
         """What the searcher is told, once, at time 0."""
         text = json.dumps({
             "workspace_m": [workspace.x_min_m, workspace.x_max_m, workspace.y_min_m,
                             workspace.y_max_m, workspace.height_m],
             "target": {"dims_m": list(target.dims_m), "epc": target.epc, "color": target.color},
             "tags": [{"epc": i.epc, "name": i.name, "dims_m": list(i.dims_m)} for i in database],
-        })  # fmt: skip
+        })
         self._write("episode", self._types.types["std_msgs/msg/String"](data=text), 0.0)
 
     def frame(self, frame: RGBDFrame, time_s: float) -> None:
@@ -128,28 +128,28 @@ class BagWriter:
         rgb = np.ascontiguousarray(frame.rgb, dtype=np.uint8)
         self._write("rgb", t["sensor_msgs/msg/Image"](
             header=header, height=K.height, width=K.width, encoding="rgb8", is_bigendian=0,
-            step=3 * K.width, data=rgb.reshape(-1)), time_s)  # fmt: skip
+            step=3 * K.width, data=rgb.reshape(-1)), time_s)
         depth = np.asarray(frame.depth_m, dtype=np.float64)
         mm = np.where(np.isfinite(depth), np.round(depth / DEPTH_UNIT_M), 0.0)
         mm = np.clip(mm, 0, np.iinfo(np.uint16).max).astype("<u2")
         self._write("depth", t["sensor_msgs/msg/Image"](
             header=header, height=K.height, width=K.width, encoding="16UC1", is_bigendian=0,
-            step=2 * K.width, data=mm.view(np.uint8).reshape(-1)), time_s)  # fmt: skip
+            step=2 * K.width, data=mm.view(np.uint8).reshape(-1)), time_s)
         P = np.hstack([K.matrix(), np.zeros((3, 1))])
         roi = t["sensor_msgs/msg/RegionOfInterest"](x_offset=0, y_offset=0, height=0,
-                                                    width=0, do_rectify=False)  # fmt: skip
+                                                    width=0, do_rectify=False)
         self._write("info", t["sensor_msgs/msg/CameraInfo"](
             header=header, height=K.height, width=K.width, distortion_model="plumb_bob",
             d=np.zeros(5), k=K.matrix().reshape(-1), r=np.eye(3).reshape(-1),
-            p=P.reshape(-1), binning_x=0, binning_y=0, roi=roi), time_s)  # fmt: skip
+            p=P.reshape(-1), binning_x=0, binning_y=0, roi=roi), time_s)
         T = np.asarray(frame.T_world_cam, dtype=float)
         x, y, z, w = Rotation.from_matrix(T[:3, :3]).as_quat()
         transform = t["geometry_msgs/msg/Transform"](
             translation=t["geometry_msgs/msg/Vector3"](x=T[0, 3], y=T[1, 3], z=T[2, 3]),
-            rotation=t["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w))  # fmt: skip
+            rotation=t["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w))
         stamped = t["geometry_msgs/msg/TransformStamped"](
             header=self._header(time_s, WORLD_FRAME), child_frame_id=CAMERA_FRAME,
-            transform=transform)  # fmt: skip
+            transform=transform)
         self._write("tf", t["tf2_msgs/msg/TFMessage"](transforms=[stamped]), time_s)
 
     def reads(self, reads: RFIDReads, time_s: float) -> None:
@@ -170,7 +170,7 @@ class BagRecordingRobot(RobotWrapper):
     robot's motion time (the episode's description first)."""
 
     def __init__(self, robot: Robot, writer: BagWriter, target: TargetDescription,
-                 database: TagDatabase) -> None:  # fmt: skip
+                 database: TagDatabase) -> None:
         super().__init__(robot)
         self.writer = writer
         writer.episode(robot.workspace, target, database)
@@ -208,7 +208,7 @@ class BagRobot:
             raise InputError(f"bag: no rosbag2 directory {str(path)!r}")
         if not (Path(path) / "metadata.yaml").is_file():
             raise InputError(f"bag: {path} holds no metadata.yaml: not a rosbag2 folder "
-                             "(`fusebot record --out` writes one)")  # fmt: skip
+                             "(`fusebot record --out` writes one)")
         try:
             with Reader(path) as reader:
                 for connection, stamp_ns, raw in reader.messages():
@@ -219,7 +219,7 @@ class BagRobot:
         except (ReaderError, SerdeError, OSError) as err:  # cut short, or not rosbag2's
             raise InputError(f"bag: {path} cannot be read: {_first_line(err)}") from None
         missing = [TOPICS[k][0] for k in ("rgb", "depth", "info", "tf", "episode")
-                   if not messages[k]]  # fmt: skip
+                   if not messages[k]]
         if missing:
             raise InputError(f"bag: {path} has no messages on {', '.join(missing)}")
         try:
@@ -238,15 +238,15 @@ class BagRobot:
         target = episode["target"]
         self.target = TargetDescription(tuple(target["dims_m"]), target["epc"], target["color"])
         self.database = TagDatabase(TaggedItem(t["epc"], t["name"], tuple(t["dims_m"]))
-                                    for t in episode["tags"])  # fmt: skip
+                                    for t in episode["tags"])
         info = messages["info"][0][1]
         k = np.asarray(info.k).reshape(3, 3)
         self._intrinsics = CameraIntrinsics(int(info.width), int(info.height), float(k[0, 0]),
                                             float(k[1, 1]), float(k[0, 2]),
-                                            float(k[1, 2]))  # fmt: skip
+                                            float(k[1, 2]))
         streams = zip(messages["rgb"], messages["depth"], messages["tf"], strict=True)
         self._frames = [(s, self._frame(rgb, depth, tf))
-                        for (s, rgb), (_, depth), (_, tf) in streams]  # fmt: skip
+                        for (s, rgb), (_, depth), (_, tf) in streams]
         self._reads = [(s, _reads(msg)) for s, msg in messages["reads"]]
 
     def _frame(self, rgb, depth, tf) -> RGBDFrame:
@@ -298,7 +298,7 @@ def _reads(msg) -> RFIDReads:
     return RFIDReads(np.array(msg.epc, dtype=str), antenna.reshape(-1, 3),
                      np.asarray(msg.frequency_hz, float), np.asarray(msg.phase_rad, float),
                      np.asarray(msg.rssi_dbm, float), np.asarray(msg.timestamp_s, float),
-                     np.asarray(msg.antenna_port, dtype=int))  # fmt: skip
+                     np.asarray(msg.antenna_port, dtype=int))
 
 
 def _first_line(err: Exception) -> str:

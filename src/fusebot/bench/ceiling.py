@@ -36,7 +36,7 @@ class TrueTagBodies:
     def filled(self, grid: VoxelGrid, state: np.ndarray, tags: Sequence[TagKernel]) -> np.ndarray:
         on_table = self.world.on_table()
         tagged = [o.index for o in self.world.objects
-                  if o.tag is not None and not o.is_target and on_table[o.index]]  # fmt: skip
+                  if o.tag is not None and not o.is_target and on_table[o.index]]
         return self.share(grid, tagged)
 
     def share(self, grid: VoxelGrid, indices: Sequence[int]) -> np.ndarray:

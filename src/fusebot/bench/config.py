@@ -126,7 +126,7 @@ def section_settings(config: RunConfig | None = None) -> dict[str, object]:
     c = config or RunConfig()
     return {"reader_model": c.reader_preset(), **{name: getattr(c, name) for name in SECTIONS},
             "episode": c.episode, "episode.localizer": c.episode.localizer,
-            **{f"perception.{name}": getattr(c, name) for name in PERCEPTION}}  # fmt: skip
+            **{f"perception.{name}": getattr(c, name) for name in PERCEPTION}}
 
 
 def ranges_table() -> str:
@@ -139,7 +139,7 @@ def ranges_table() -> str:
             bound = f.metadata.get(RANGE)
             if bound is not None:
                 rows.append(f"| `[{section}] {f.name}` | {_shown(getattr(settings, f.name))} | "
-                            f"{bound.text()} |")  # fmt: skip
+                            f"{bound.text()} |")
     return "\n".join(rows)
 
 
@@ -170,30 +170,30 @@ def config_from_dict(data: dict, source: str = "config") -> RunConfig:
     unknown = sorted(set(data) - CONFIG_KEYS)
     if unknown:
         raise ConfigError(f"{source}: {unknown[0]}: unknown section (known: "
-                          f"{', '.join(sorted(CONFIG_KEYS))})")  # fmt: skip
+                          f"{', '.join(sorted(CONFIG_KEYS))})")
     reader = data.get("reader", DEFAULT_READER)
     if not isinstance(reader, str) or reader not in READERS:
         raise ConfigError(f"{source}: reader: one of {', '.join(READERS)}, got {reader!r}")
     preset = READERS[reader]
     changes = _table(data, "reader_model", source)
     model = _validated(ReaderModel, {**dataclasses.asdict(preset), **changes},
-                       f"{source}: reader_model")  # fmt: skip
+                       f"{source}: reader_model")
     values = {"reader": reader,
-              "reader_model": tuple((k, getattr(model, k)) for k in sorted(changes))}  # fmt: skip
+              "reader_model": tuple((k, getattr(model, k)) for k in sorted(changes))}
     for name, cls in SECTIONS.items():
         values[name] = _validated(cls, _table(data, name, source), f"{source}: {name}")
     episode = _table(data, "episode", source)
     localizer = _validated(LocalizerConfig, _table(episode, "localizer", f"{source}: episode"),
-                           f"{source}: episode.localizer")  # fmt: skip
+                           f"{source}: episode.localizer")
     values["episode"] = _validated(EpisodeConfig, {**episode, "localizer": localizer},
-                                   f"{source}: episode")  # fmt: skip
+                                   f"{source}: episode")
     perception = _table(data, "perception", source)
     unknown = sorted(set(perception) - set(PERCEPTION))
     if unknown:
         raise ConfigError(f"{source}: perception.{unknown[0]}: unknown section")
     for name, cls in PERCEPTION.items():
         values[name] = _validated(cls, _table(perception, name, f"{source}: perception"),
-                                  f"{source}: perception.{name}")  # fmt: skip
+                                  f"{source}: perception.{name}")
     return RunConfig(**values)
 
 
@@ -214,10 +214,10 @@ def _validated(cls, values: dict, where: str):
             continue
         default = (f.default if f.default is not dataclasses.MISSING
                    else f.default_factory() if f.default_factory is not dataclasses.MISSING
-                   else ...)  # fmt: skip
+                   else ...)
         fields[f.name] = (hints[f.name], default)
     model = create_model(cls.__name__, __config__=ConfigDict(
-        extra="forbid", allow_inf_nan=False, arbitrary_types_allowed=True), **fields)  # fmt: skip
+        extra="forbid", allow_inf_nan=False, arbitrary_types_allowed=True), **fields)
     for name, value in values.items():  # pydantic would take true as 1
         hint = fields.get(name, (bool,))[0]
         if isinstance(value, bool) and hint is not bool and bool not in typing.get_args(hint):

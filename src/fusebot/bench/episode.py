@@ -48,7 +48,7 @@ def run_sim_episode(
         world = robot.generated.world
         searcher = make_policy(policy, robot)
         result = EpisodeResult(searcher.name, scenario.name, scenario.seed,
-                               oracle_actions=order_oracle_actions(world))  # fmt: skip
+                               oracle_actions=order_oracle_actions(world))
         if truth_hook is not None:
             truth_hook(robot)
         rng = np.random.default_rng(np.random.SeedSequence([scenario.seed, 3]))
@@ -59,7 +59,7 @@ def run_sim_episode(
         for targets in ([[t] for t in order] if policy in IN_TURN else [order]):
             part = run_episode(searched, targets, robot.tag_database(), searcher,
                                EpisodeResult(searcher.name, scenario.name, scenario.seed),
-                               rng, cfg.episode, cfg.perception(), on_step)  # fmt: skip
+                               rng, cfg.episode, cfg.perception(), on_step)
             add_search(result, part)
         for record, outcome in zip(result.actions, robot.outcomes, strict=True):
             record.lifted = [world.objects[i].name for i in outcome.lifted]

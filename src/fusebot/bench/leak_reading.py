@@ -29,10 +29,10 @@ def world_leaks(generated: GeneratedWorld) -> WorldLeaks:
     """Read ``generated`` (a world whose first target is occluded) for the checks."""
     world = generated.world
     candidates = [i for i, f in sorted(generated.hidden_fractions.items())
-                  if f <= OCCLUDED_MAX_FRACTION]  # fmt: skip
+                  if f <= OCCLUDED_MAX_FRACTION]
     if 0 not in candidates:
         raise ValueError("generated: the target is not one of the hidden items that ended "
-                         "occluded (the leak checks read worlds of occluded targets)")  # fmt: skip
+                         "occluded (the leak checks read worlds of occluded targets)")
     xy = world.positions_m()[:, :2]
     heights, _, cell_xy = top_view(generated.world)
     window = max(1, round(COLUMN_WINDOW_M / SURFACE_CELL_M))
@@ -41,7 +41,7 @@ def world_leaks(generated: GeneratedWorld) -> WorldLeaks:
     centers = world.layout.centers_m
     nearest = np.argmin(np.linalg.norm(cell_xy[..., None, :] - centers, axis=-1), axis=-1)
     volume = np.array([heights[(nearest == p) & (heights > PILE_FLOOR_M)].sum()
-                       for p in range(len(centers))])  # fmt: skip
+                       for p in range(len(centers))])
     rank = np.empty(len(centers), dtype=int)
     rank[np.argsort(-volume, kind="stable")] = np.arange(len(centers))
     return WorldLeaks(
@@ -49,7 +49,7 @@ def world_leaks(generated: GeneratedWorld) -> WorldLeaks:
         candidate_piles=[int(world.objects[c].pile) for c in candidates],
         candidate_xy_m=xy[candidates].tolist(), target_xy_m=xy[0].tolist(),
         deepest_xy_m=deepest.tolist(), pile_rank=rank.tolist(),
-    )  # fmt: skip
+    )
 
 
 def top_view(world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -76,4 +76,4 @@ def hidden_items_picture(generated: GeneratedWorld, path: Path) -> Path:
     ws = world.workspace
     return save_hidden_items_figure(palette[shows], heights,
                                     (ws.x_min_m, ws.x_max_m, ws.y_min_m, ws.y_max_m), hidden,
-                                    path)  # fmt: skip
+                                    path)

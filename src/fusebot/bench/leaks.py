@@ -90,7 +90,7 @@ def leak_tests(rows: list[WorldLeaks]) -> dict:
                  "p": float(stats.chi2.sf(chi2, dof)) if several else None},
         "deepest": _against_rule(deepest),
         "largest": _against_rule(largest),
-    }  # fmt: skip
+    }
 
 
 def _near(r: WorldLeaks, xy_m) -> tuple[bool, float]:

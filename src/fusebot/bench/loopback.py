@@ -48,7 +48,7 @@ class WorldThroughRealSense:
 
 @contextmanager
 def loopback_robot(robot: SimRobot, record_to: Path | None = None,
-                   depth_scale_m: float = 0.001) -> Iterator[PartsRobot]:  # fmt: skip
+                   depth_scale_m: float = 0.001) -> Iterator[PartsRobot]:
     """``robot``'s world as a rig of drivers; the emulator, the reader's connection and the
     camera close on exit. ``record_to``: a ``.db3`` file the camera's frames are recorded
     to; ``depth_scale_m``: the camera's depth unit (the D400's default 1 mm; it can be set
@@ -64,4 +64,4 @@ def loopback_robot(robot: SimRobot, record_to: Path | None = None,
         arm = SimArm(robot, lambda reads: emulator.emit(reports_of(reads, channels)))
         calibration = RigCalibration(T_TOOL_CAM, ANTENNA_IN_TOOL_M)
         yield PartsRobot(arm, WorldThroughRealSense(robot, camera, device), reader,
-                         robot.workspace, calibration)  # fmt: skip
+                         robot.workspace, calibration)

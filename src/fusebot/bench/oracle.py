@@ -60,5 +60,5 @@ class OraclePolicy:
         rows, cols = np.nonzero(view.labels == mask)
         pick = np.linspace(0, len(rows) - 1, min(PROBES_PER_MASK, len(rows))).astype(int)
         tops = [stack[0] if (stack := column_stack(self.world, x, y)) else -1
-                for x, y in view.heightmap.xy_m(rows[pick], cols[pick])]  # fmt: skip
+                for x, y in view.heightmap.xy_m(rows[pick], cols[pick])]
         return Counter(tops).most_common(1)[0][0]

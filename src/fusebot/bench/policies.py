@@ -52,7 +52,7 @@ FACTORIES: dict[str, Callable[[str, SimRobot], Policy]] = {
 }
 if set(FACTORIES) != set(POLICY_NAMES):  # one table: a policy named is a policy made
     raise ImportError(f"policies without a factory or a spec: "
-                      f"{sorted(set(FACTORIES) ^ set(POLICY_NAMES))}")  # fmt: skip
+                      f"{sorted(set(FACTORIES) ^ set(POLICY_NAMES))}")
 
 
 def make_policy(name: str, robot: SimRobot) -> Policy:

@@ -7,7 +7,7 @@ from fusebot.bench.records import LABEL_MARK, split_row
 
 #: The paper's Table I (10th, median, 90th percentile, success rate).
 PAPER_TABLE1 = {"FuseBot (Untagged)": (2, 3, 6, 0.95), "FuseBot (Tagged)": (2, 2, 5, 0.95),
-                "X-Ray": (2, 5, 11, 0.84)}  # fmt: skip
+                "X-Ray": (2, 5, 11, 0.84)}
 
 
 def in_label_order(by_policy: dict) -> list[str]:

@@ -18,7 +18,7 @@ def _git(*args: str) -> str | None:
     """Output of ``git args`` in the package's source tree, or None outside a checkout."""
     try:
         done = subprocess.run(["git", *args], cwd=Path(__file__).parent, capture_output=True,
-                              text=True, timeout=10, check=True)  # fmt: skip
+                              text=True, timeout=10, check=True)
     except (OSError, subprocess.SubprocessError):
         return None
     return done.stdout.strip()
@@ -47,7 +47,7 @@ def configs(config=None) -> dict[str, dict]:
             "SettleTolerance": dataclasses.asdict(SettleTolerance()),
             "ReaderModel": dataclasses.asdict(cfg.reader_preset()),
             "perception": {name: dataclasses.asdict(getattr(cfg, name))
-                           for name in ("segmenter", "grasps", "detector")}}  # fmt: skip
+                           for name in ("segmenter", "grasps", "detector")}}
 
 
 def provenance(config=None) -> dict:

@@ -37,7 +37,7 @@ PAPER_TABLE3 = {"fusebot": (2, 2.5, 4), "naive": (2.1, 4, 6.9)}
 TABLE1_FIGURE = "table1.png"
 SEARCH_ROOM_FIGURE = "search_room.png"
 FIGURES = {"complexity": "fig6a_complexity.png", "num-tags": "fig6b_num_tags.png",
-           "tag-distance": "fig6c_tag_distance.png"}  # fmt: skip
+           "tag-distance": "fig6c_tag_distance.png"}
 
 
 def _fmt(v, digits: int = 1) -> str:
@@ -81,12 +81,12 @@ def _row(label: str, row: str, s: dict, paper: tuple | None, time: bool = False)
         per = _fmt(s.get("time_per_action_p50_s"), 1)
         paper_per = "–" if paper is None else _fmt(paper[1] / PAPER_MEDIAN_ACTIONS[label], 1)
         return (f"| {label} | {ours} | {split} | {motion} | {per} | {s['n']} | {theirs} | "
-                f"{paper_per} |")  # fmt: skip
+                f"{paper_per} |")
     near = s.get("first_grasp_near_share")
     near = "–" if near is None else f"{near:.0%}"
     return (f"| {label} | {ours} | {rate} | {s['n']} | {_fmt(s['actions_penalized_mean'], 2)} | "
             f"{_fmt(s['oracle_gap_mean'], 2)} | {near} | {_vs(row, s, 'oracle')} | "
-            f"{_vs(row, s, 'xray')} | {_vs(row, s, 'xray-learned')} | {theirs} |")  # fmt: skip
+            f"{_vs(row, s, 'xray')} | {_vs(row, s, 'xray-learned')} | {theirs} |")
 
 
 ACTIONS_HEAD = ("| System | 10th pctl | Median | 90th pctl | Success rate [95 % CI] | n | "
@@ -95,17 +95,17 @@ ACTIONS_HEAD = ("| System | 10th pctl | Median | 90th pctl | Success rate [95 % 
                 "÷ executed oracle [95 % CI] (both solved); only this / only oracle, McNemar p | "
                 "÷ X-Ray with a perfect network (`xray`), likewise | ÷ X-Ray with its learned "
                 "network (`xray-learned`), likewise | paper 10th / median / 90th |\n"
-                "|---|---|---|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
+                "|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 TIME_HEAD = ("| System | 10th pctl (s) | Median (s) | 90th pctl (s) | median motion / "
              "planning (s) | median motion for the scan / looks / grasps and bin trips / "
              "views after grasps (s) | median time per action (s) | n | paper (s) | paper's "
              "median time ÷ median actions (s) |\n"
-             "|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
+             "|---|---|---|---|---|---|---|---|---|---|")
 
 
 def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str] = (),
                  pile_sizes: dict | None = None, oracle_counts: dict | None = None,
-                 records: list[dict] = ()) -> Path:  # fmt: skip
+                 records: list[dict] = ()) -> Path:
     """Write ``out/report.md`` (and the figures it shows) from ``summary``; return it.
     ``rejected``: a note per line of the episodes file the summary could not use;
     ``pile_sizes`` table1's statistics by pile size
@@ -121,7 +121,7 @@ def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str]
              "ratio to another policy is total actions over its total on the scenarios both "
              "solved, with a percentile bootstrap 95 % interval over those scenarios; beside it, "
              "how many scenarios each solved that the other did not, and McNemar's exact "
-             "two-sided p on those.", ""]  # fmt: skip
+             "two-sided p on those.", ""]
     if runs:
         lines += _runs_section(merge_runs(runs), records)
     if rejected:
@@ -129,7 +129,7 @@ def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str]
         more = f"; and {len(rejected) - 10} more" if len(rejected) > 10 else ""
         lines += ["## Records not read", "",
                   f"**{len(rejected)} line(s) of episodes.jsonl are not in this report**: "
-                  f"{shown}{more}.", ""]  # fmt: skip
+                  f"{shown}{more}.", ""]
     lines += _mixed_rows_section(list(records))
     lines += _scenarios_section(summary)
     lines += _tables_i_and_ii(summary, out)
@@ -139,26 +139,26 @@ def write_report(summary: dict, out: Path, runs: list[dict], rejected: list[str]
         lines += ["## Table III — extraction policy (suite `policy-ablation`)", "", ACTIONS_HEAD]
         for policy in in_label_order(ablation):
             lines.append(_row(policy_label(policy), policy, ablation[policy],
-                              PAPER_TABLE3.get(policy)))  # fmt: skip
+                              PAPER_TABLE3.get(policy)))
         lines.append("")
     # table1-tagged: every policy in its own section; orders: a section of their own
     tabled = ("table1", "policy-ablation", ORDERS_SUITE)
     for suite in [*(s for s in FIGURES if s in summary),
-                  *(s for s in summary if s not in FIGURES and s not in tabled)]:  # fmt: skip
+                  *(s for s in summary if s not in FIGURES and s not in tabled)]:
         png = FIGURES.get(suite, f"{suite}.png")
         plot_groups(summary[suite], suite, out / png)
         title = f"Fig. 6 — suite `{suite}`" if suite in FIGURES else f"Suite `{suite}`"
         lines += [f"## {title}", "", f"![{suite}]({png})", ""]
         if plot_paired(summary[suite], suite, out / f"{suite}_paired.png"):
             lines += [f"![{suite}, each group against its first, world for world]"
-                      f"({suite}_paired.png)", ""]  # fmt: skip
+                      f"({suite}_paired.png)", ""]
         lines.append(ACTIONS_HEAD)
         several = several_groups(summary[suite])  # one group: reported as a whole, "all"
         for group in (g for g in summary[suite] if g == "all" or g in several):
             by_policy = summary[suite][group]
             for policy in in_label_order(by_policy):
                 lines.append(_row(f"{policy_label(policy)} — {group}", policy,
-                                  by_policy[policy], None))  # fmt: skip
+                                  by_policy[policy], None))
         lines.append("")
     lines += orders_section(summary, list(records), out)
     lines += _rf_section(summary, out)
@@ -177,10 +177,10 @@ def _tables_i_and_ii(summary: dict, out: Path) -> list[str]:
     tagged = summary.get("table1-tagged", {}).get("all", {})
     if t1 or tagged:
         lines += ["## Table I — efficiency and success rate (suite `table1`, `table1-tagged`)",
-                  "", ACTIONS_HEAD]  # fmt: skip
+                  "", ACTIONS_HEAD]
         rows = [(table1_label(p), p, t1[p]) for p in in_label_order(t1) if p == "fusebot"]
         rows += [(table1_label(p).replace("Untagged", "Tagged"), p, tagged[p])
-                 for p in in_label_order(tagged) if split_row(p)[0] == "fusebot"]  # fmt: skip
+                 for p in in_label_order(tagged) if split_row(p)[0] == "fusebot"]
         rows += [(table1_label(p), p, t1[p]) for p in in_label_order(t1) if p != "fusebot"]
         lines += [_row(label, p, st, PAPER_TABLE1.get(label)) for label, p, st in rows]
         if t1:
@@ -190,7 +190,7 @@ def _tables_i_and_ii(summary: dict, out: Path) -> list[str]:
                   "Simulated robot motion (the same speeds for every policy) plus planning: "
                   "the searcher's own compute on this machine (perception, mapping, "
                   "localization, policy), not the simulator's rendering or physics.", "",
-                  TIME_HEAD]  # fmt: skip
+                  TIME_HEAD]
         for policy in in_label_order(t1):
             label = table1_label(policy)
             lines.append(_row(label, policy, t1[policy], PAPER_TABLE2_S.get(label), time=True))
@@ -204,10 +204,10 @@ def _pile_size_section(pile_sizes: dict, oracle_counts: dict) -> list[str]:
         return []
     lines = ["## Table I by pile size (suite `table1`)", "",
              "The paper's trials had 1-3 piles and 10-40 distractors; each row is over the "
-             "worlds of that many distractors, paired within them.", "", ACTIONS_HEAD]  # fmt: skip
+             "worlds of that many distractors, paired within them.", "", ACTIONS_HEAD]
     for size, by_policy in pile_sizes.items():
         lines += [_row(f"{table1_label(p)} — {size} distractors", p, by_policy[p], None)
-                  for p in in_label_order(by_policy)]  # fmt: skip
+                  for p in in_label_order(by_policy)]
     if oracle_counts:
         counts = [c for c, n in oracle_counts.items() for _ in range(n)]
         p10, p50, p90 = (_fmt(v) for v in percentiles(counts))
@@ -215,7 +215,7 @@ def _pile_size_section(pile_sizes: dict, oracle_counts: dict) -> list[str]:
         lines += ["", f"The oracle count (objects lying directly on the target + 1) over the "
                   f"{len(counts)} worlds: {shown}; 10th / median / 90th percentile {p10} / "
                   f"{p50} / {p90}, beside the paper's FuseBot 2 / 3 / 6 and X-Ray 2 / 5 / 11 "
-                  "actions (it gives no count of its worlds)."]  # fmt: skip
+                  "actions (it gives no count of its worlds)."]
     return [*lines, ""]
 
 
@@ -226,7 +226,7 @@ RF_PAIRS = (("fusebot", "fusebot-no-rf"), ("fusebot-paper-rf", "fusebot-no-rf"),
 #: The search room, and how much of it each map takes: (a row, the informed row) pairs.
 ROOM_PAIRS = tuple((p, "fusebot-informed") for p in
                    ("fusebot-no-rf", "fusebot", "fusebot-paper-rf", "fusebot-pile-shares",
-                    "fusebot-rf-ceiling", "expected-payoff-no-rf", "expected-payoff"))  # fmt: skip
+                    "fusebot-rf-ceiling", "expected-payoff-no-rf", "expected-payoff"))
 
 
 def _rf_section(summary: dict, out: Path) -> list[str]:
@@ -236,7 +236,7 @@ def _rf_section(summary: dict, out: Path) -> list[str]:
     (``out/search_room.png``) where an informed row ran."""
     head = ("| suite | group | policy | success | mean actions (successes) | ÷ comparison "
             "[95 % CI] (both solved); only this / only comparison, McNemar p |",
-            "|---|---|---|---|---|---|")  # fmt: skip
+            "|---|---|---|---|---|---|")
     rows = []
     for suite, group in _suite_groups(summary):
         by_policy = summary[suite][group]
@@ -245,7 +245,7 @@ def _rf_section(summary: dict, out: Path) -> list[str]:
                 other = peer(row, off, by_policy)
                 if other in by_policy:
                     rows.append(_rf_row(suite, group, f"{row} ÷ {other}", by_policy[row],
-                                        by_policy[row]["paired"].get(other)))  # fmt: skip
+                                        by_policy[row]["paired"].get(other)))
     across = []
     for suite, groups in summary.items():
         for group, by_policy in groups.items():
@@ -263,13 +263,13 @@ def _rf_section(summary: dict, out: Path) -> list[str]:
              "the targets' true voxels (the fewest actions any map can lead it to): what a "
              "better map can still save; each row ÷ informed says how much of it is left. A "
              "paired suite searches one world per index in every group (the tags only "
-             "differ), so each group is also compared with its first.", ""]  # fmt: skip
+             "differ), so each group is also compared with its first.", ""]
     cells = {(suite if group == "all" else f"{suite}/{group}"): summary[suite][group]
-             for suite, group in _suite_groups(summary)}  # fmt: skip
+             for suite, group in _suite_groups(summary)}
     room = [row for row, _ in ROOM_PAIRS]
     if plot_search_room(cells, room, ROOM_PAIRS[0][1], out / SEARCH_ROOM_FIGURE):
         lines += [f"![the search room: each row ÷ informed, per suite]({SEARCH_ROOM_FIGURE})",
-                  ""]  # fmt: skip
+                  ""]
     return [*lines, *head, *rows, *across, ""]
 
 
@@ -287,11 +287,11 @@ def _mixed_rows_section(records: list[dict]) -> list[str]:
     if not mixed:
         return []
     named = "; ".join(f"`{suite}` {group} {row}: {setting} {a} and {b}"
-                      for suite, group, row, (setting, a, b) in mixed)  # fmt: skip
+                      for suite, group, row, (setting, a, b) in mixed)
     return ["## Rows of several settings", "",
             f"**{len(mixed)} row(s) pool episodes run with different settings**, each "
             f"reported as one: {named}. Run other settings as rows of their own with "
-            "`fusebot bench --label NAME`.", ""]  # fmt: skip
+            "`fusebot bench --label NAME`.", ""]
 
 
 def _scenarios_section(summary: dict) -> list[str]:
@@ -300,12 +300,12 @@ def _scenarios_section(summary: dict) -> list[str]:
              "not reliably hide them): " + ", ".join(UNBURIABLE_KINDS) + ". Every drawn "
              "scenario is built once; all policies search copies of that one world.", "",
              "| suite | group | scenarios built | drawn but not built | build attempts (mean) "
-             "| build time, median (s) |", "|---|---|---|---|---|---|"]  # fmt: skip
+             "| build time, median (s) |", "|---|---|---|---|---|---|"]
     for suite, group in _suite_groups(summary):
         stats = next(iter(summary[suite][group].values()))
         lines.append(f"| `{suite}` | {group} | {stats['n']} | {stats['skipped']} | "
                      f"{_fmt(stats['build_attempts_mean'], 2)} | "
-                     f"{_fmt(stats['build_s_median'], 1)} |")  # fmt: skip
+                     f"{_fmt(stats['build_s_median'], 1)} |")
     return [*lines, ""]
 
 
@@ -313,7 +313,7 @@ def _suite_groups(summary: dict) -> list[tuple[str, str]]:
     """(suite, group) rows of the per-suite tables: each group of a suite of several (a
     fault, a world variant), else the suite as a whole ("all")."""
     return [(suite, g) for suite, groups in summary.items()
-            for g in (several_groups(groups) or ["all"])]  # fmt: skip
+            for g in (several_groups(groups) or ["all"])]
 
 
 def _wall_time_section(summary: dict, runs: list[dict]) -> list[str]:
@@ -325,7 +325,7 @@ def _wall_time_section(summary: dict, runs: list[dict]) -> list[str]:
              "searcher's own compute, and the rest. Fallback: the share of actions a stated "
              "fallback chose (no grasp above tau; for X-Ray, no placement under the heap).", "",
              "| suite | group | policy | wall | build | render | physics | RF | searcher | "
-             "other | fallback |", "|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+             "other | fallback |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for suite, group in _suite_groups(summary):
         for policy, st in summary[suite][group].items():
             w = st["wall_s_mean"]
@@ -335,10 +335,10 @@ def _wall_time_section(summary: dict, runs: list[dict]) -> list[str]:
             share = "–" if st["fallback_share"] is None else f"{st['fallback_share']:.0%}"
             lines.append(f"| `{suite}` | {group} | {policy} | {parts} | {share} |")
     rates = [(r["command"], r["episodes_run"] / r["wall_s"] * 3600) for r in runs
-             if r.get("wall_s") and r.get("episodes_run")]  # fmt: skip
+             if r.get("wall_s") and r.get("episodes_run")]
     if rates:
         lines += ["", "Throughput: " + "; ".join(f"`{c}` {rate:.0f} episodes per hour"
-                                                 for c, rate in rates) + "."]  # fmt: skip
+                                                 for c, rate in rates) + "."]
     return [*lines, ""]
 
 
@@ -364,7 +364,7 @@ def _runs_section(runs: list[dict], records: Iterable[dict]) -> list[str]:
     run that ended before its closing line (interrupted, killed) is said so, with the
     episodes of it the records hold (by ``run_id``) out of those it set out to run."""
     lines = ["## Runs", "", "| command | commit | machine | versions | started | wall time | "
-             "episodes run |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+             "episodes run |", "|---|---|---|---|---|---|---|"]
     done = Counter(r.get("run_id") for r in records)
     for r in runs:
         commit = (r.get("commit") or "unknown")[:10]
@@ -378,7 +378,7 @@ def _runs_section(runs: list[dict], records: Iterable[dict]) -> list[str]:
                      f"{r['started']} | {wall} | {ran} |")
     if any(r.get("dirty") for r in runs):
         lines += ["", "**Some runs came from a tree with uncommitted changes**: their code is "
-                  "not exactly the commit named."]  # fmt: skip
+                  "not exactly the commit named."]
     if any("commit" not in r for r in runs):
         lines += ["", "Runs without a commit were made before provenance was recorded."]
     return [*lines, ""]

@@ -19,7 +19,7 @@ COLORS = {"fusebot": "tab:green", "expected-payoff": "tab:red", "fusebot-no-rf":
           "expected-payoff-no-rf": "salmon",
           "xray": "tab:blue", "xray-learned": "navy", "xray-gq": "tab:cyan",
           "naive": "tab:orange", "largest": "tab:purple",
-          "random": "tab:gray", "oracle": "black"}  # fmt: skip
+          "random": "tab:gray", "oracle": "black"}
 
 
 def _color(row: str) -> str:
@@ -41,11 +41,11 @@ def plot_table1(by_policy: dict, path: Path) -> None:
         rate = s["success_rate"]
         # Wilson's bound of 10 in 10 is 1 less a rounding: never a negative error bar
         left.bar(i, rate, color=color, yerr=[[max(rate - lo, 0.0)], [max(hi - rate, 0.0)]],
-                 capsize=4)  # fmt: skip
+                 capsize=4)
         if s["actions_p50"] is not None:
             right.errorbar(i - 0.1, s["actions_p50"], fmt="o", color=color, capsize=4,
                            yerr=[[s["actions_p50"] - s["actions_p10"]],
-                                 [s["actions_p90"] - s["actions_p50"]]])  # fmt: skip
+                                 [s["actions_p90"] - s["actions_p50"]]])
         right.plot(i + 0.1, s["actions_penalized_mean"], "s", color=color, mfc="none")
         paper = PAPER_TABLE1.get(table1_label(policy))
         if paper is not None:
@@ -57,7 +57,7 @@ def plot_table1(by_policy: dict, path: Path) -> None:
     left.set_ylabel("success rate (95 % CI)")
     right.set_ylabel("grasp actions")
     right.set_title("median, 10th-90th (dot); failures as the limit, mean (square)",
-                    fontsize=8)  # fmt: skip
+                    fontsize=8)
     left.set_title(f"table1, {by_policy[policies[0]]['n']} scenarios; x: paper", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -86,10 +86,10 @@ def plot_paired(by_group: dict, suite: str, path: Path) -> bool:
             ax.errorbar(x, pair["actions_ratio"], yerr=[[pair["actions_ratio"] - lo],
                         [hi - pair["actions_ratio"]]], fmt="o", capsize=3,
                         color=_color(policy),
-                        label=policy_label(policy) if i == 0 else None)  # fmt: skip
+                        label=policy_label(policy) if i == 0 else None)
     _save_ratios(fig, ax, groups, f"actions ÷ the same worlds at {SUITES[suite].groups[0]}",
                  f"{suite}, paired: each policy against itself in the first group "
-                 "(both solved; 95 % bootstrap)", path)  # fmt: skip
+                 "(both solved; 95 % bootstrap)", path)
     return True
 
 
@@ -106,7 +106,7 @@ def _save_ratios(fig, ax, names: list[str], ylabel: str, title: str, path: Path)
 
 
 def plot_search_room(cells: dict[str, dict], rows: list[str], reference: str,
-                     path: Path) -> bool:  # fmt: skip
+                     path: Path) -> bool:
     """Each of ``rows`` against ``reference`` (the informed row) on the worlds both solved,
     per cell of ``cells`` ({"suite" or "suite/group": {policy: statistics}}): total actions
     over the reference's with the bootstrap 95 % interval; RF off's is the search room.
@@ -131,10 +131,10 @@ def plot_search_room(cells: dict[str, dict], rows: list[str], reference: str,
                         yerr=[[pair["actions_ratio"] - lo], [hi - pair["actions_ratio"]]],
                         fmt="o", capsize=3, color=_color(row),
                         label=policy_label(row) if i == names.index(
-                            next(n for n, q in shown if q == row)) else None)  # fmt: skip
+                            next(n for n, q in shown if q == row)) else None)
     _save_ratios(fig, ax, names, f"actions ÷ {reference}",
                  "the search room: each row against the targets' true voxels\n(world for "
-                 "world, both solved; 95 % bootstrap)", path)  # fmt: skip
+                 "world, both solved; 95 % bootstrap)", path)
     return True
 
 
@@ -160,7 +160,7 @@ def plot_groups(by_group: dict, suite: str, path: Path) -> None:
             lo.append(s["actions_p50"] - s["actions_p10"])
             hi.append(s["actions_p90"] - s["actions_p50"])
         ax.bar(xs, med, width, yerr=[lo, hi], capsize=3, color=_color(policy),
-               label=policy_label(policy))  # fmt: skip
+               label=policy_label(policy))
         theirs = paper.get(policy)
         for i, g in enumerate(groups):
             value = theirs.get(g) if isinstance(theirs, dict) else theirs

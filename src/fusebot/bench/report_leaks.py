@@ -43,7 +43,7 @@ def leaks_section(records: list[dict]) -> list[str]:
              "The tables above give every policy's own first grasps.", "",
              "| suite | worlds | candidates per world | target's pile: chi2, p | deepest "
              "column: found / predicted, p | largest pile: found / predicted, p |",
-             "|---|---|---|---|---|---|"]  # fmt: skip
+             "|---|---|---|---|---|---|"]
     for suite, rows in readings.items():
         try:
             t = leak_tests(rows)
@@ -53,7 +53,7 @@ def leaks_section(records: list[dict]) -> list[str]:
         pile = t["pile"]
         pile_text = "–" if pile["p"] is None else f"{pile['chi2']:.2f}, {pile['p']:.2f}"
         lines.append(f"| `{suite}` | {t['worlds']} | {t['candidates_mean']:.2f} | {pile_text} | "
-                     f"{_check(t['deepest'])} | {_check(t['largest'])} |")  # fmt: skip
+                     f"{_check(t['deepest'])} | {_check(t['largest'])} |")
     return [*lines, ""]
 
 

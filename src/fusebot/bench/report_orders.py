@@ -21,7 +21,7 @@ ORDERS_HEAD = ("| group | policy | targets retrieved | orders done [95 % CI] | a
                "median / 90th pctl (orders done) | ÷ one after another [95 % CI] (both done) "
                "| ÷ executed oracle, likewise | time ÷ one after another, likewise | "
                "median time: episode / scan (s) | median step (s) | n |\n"
-               "|---|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
+               "|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def orders_section(summary: dict, records: list[dict], out: Path) -> list[str]:
@@ -35,7 +35,7 @@ def orders_section(summary: dict, records: list[dict], out: Path) -> list[str]:
              "once (one map, the mean of the remaining targets' distributions) or, as its "
              "`-in-turn` twin, one after another with a scan and a map for each. Actions "
              "count for the whole order; a ratio pairs the worlds both finished.", "",
-             ORDERS_HEAD]  # fmt: skip
+             ORDERS_HEAD]
     for group in sorted(g for g in groups if g != "all"):
         for policy, stats in sorted(groups[group].items()):
             lines.append(_order_row(group, policy, stats))
@@ -52,7 +52,7 @@ def _order_row(group: str, policy: str, s: dict) -> str:
     oracle = s["paired"].get(peer(policy, "oracle", s["paired"]))
     lo, hi = s["success_ci95"]
     actions = " / ".join("–" if s[f"actions_p{q}"] is None else f"{s[f'actions_p{q}']:.1f}"
-                         for q in PERCENTILES)  # fmt: skip
+                         for q in PERCENTILES)
     step = "–" if s["step_p50_s"] is None else f"{s['step_p50_s']:.3f}"
     parts = s["motion_parts_p50_s"] or {}
     time = "–" if s["time_p50_s"] is None else f"{s['time_p50_s']:.0f} / {parts['scan']:.0f}"
@@ -96,18 +96,18 @@ def _plot_order(records: list[dict], path: Path) -> bool:
             color = TARGET_COLORS[served[0]][1][:3] if served else "0.6"  # the world's
             x = action["index"]
             ax.scatter(x, row, s=140, marker="s", edgecolors=color, linewidths=2,
-                       facecolors=color if action["holding"] else "none")  # fmt: skip
+                       facecolors=color if action["holding"] else "none")
             if action["kind"] == "target":
                 ax.scatter(x, row, s=40, marker="*", color="black")
     end = max(worlds[key][p]["result"]["n_actions"] for p in policies)
     for row, policy in enumerate(policies):
         targets = worlds[key][policy]["result"].get("retrieved") or [False]
         ax.text(end + 0.2, row, f"{sum(targets)} of {len(targets)} retrieved", va="center",
-                fontsize=8)  # fmt: skip
+                fontsize=8)
     ax.set_xlim(-0.7, end + 2.5)
     ax.set_yticks(range(len(policies)), policies)
     ax.set_xlabel("grasp: the color of the target it served (gray: none); hollow: nothing "
-                  "held; star: a target grasp")  # fmt: skip
+                  "held; star: a target grasp")
     ax.set_title(f"{ORDERS_SUITE} {key[0]}, world {key[1]}: which target each grasp served")
     ax.set_ylim(-0.7, len(policies) - 0.3)
     fig.tight_layout()

@@ -79,7 +79,7 @@ SETTINGS: dict[str, tuple[str, str, dict, dict]] = {
                     "workspace's edges (about 18 s more motion)", "fcc", {}, {}),
     "fcc-edge-square": ("the default world, the camera's square 5 cm in from the edges, not "
                         "15: a wider aperture on the camera's own path", "fcc", {}, {}),
-}  # fmt: skip
+}
 
 
 @dataclass(frozen=True)
@@ -101,7 +101,7 @@ LINE_SCANS: dict[str, LinePass] = {
     "fcc-line": LinePass(), "fcc-line-far": LinePass(height_m=SCAN_HEIGHT_M + 0.4),
     "fcc-line-short": LinePass(length_m=0.3), "fcc-line-multipath": LinePass(),
     "etsi-line": LinePass(),
-}  # fmt: skip
+}
 #: The settings whose scan ends with the RF-only loop (``run_scan(rf_loop=True)``), and
 #: those whose camera square lies another distance in from the edges, meters.
 RF_LOOP_SETTINGS = frozenset({"fcc-rf-loop"})
@@ -116,21 +116,21 @@ def bench_scenario(seed: int, world_index: int) -> Scenario:
     """Pile set ``world_index`` of the benchmark with ``seed``: 3 piles, 30 distractors of
     which 10 are tagged."""
     return Scenario(name="rfid-bench", piles=3, distractors=30, tagged_distractors=10,
-                    seed=seed * 1000 + world_index)  # fmt: skip
+                    seed=seed * 1000 + world_index)
 
 
 def setting(name: str) -> tuple[ChannelConfig, ReaderModel]:
     """The world's channel and reader of setting ``name`` (a key of :data:`SETTINGS`)."""
     _, reader, channel_changes, reader_changes = SETTINGS[name]
     return (dataclasses.replace(ChannelConfig(), **channel_changes),
-            dataclasses.replace(READERS[reader], **reader_changes))  # fmt: skip
+            dataclasses.replace(READERS[reader], **reader_changes))
 
 
 def localization_rows(
     robot: SimRobot, channel: ChannelConfig, seed: int, label: dict,
     localizers: dict[str, float | None], reader: ReaderModel | None = None,
     line: LinePass | None = None, rf_loop: bool = False, inset_m: float = SCAN_INSET_M,
-) -> list[dict]:  # fmt: skip
+) -> list[dict]:
     """Run the search's scan with a fresh channel (and ``reader``, default the robot's),
     localize with each of ``localizers`` (see :data:`LOCALIZERS`) and compare with the
     truth: one row per tag placed and localizer, with the scan's motion time
@@ -139,7 +139,7 @@ def localization_rows(
     ``line_scan`` the reads are those of :func:`read_along_line` instead; with
     ``rf_loop`` the scan ends with its RF-only loop; ``inset_m``: its square's inset."""
     robot.channel = RFChannel(robot.generated.world, channel, np.random.default_rng(seed),
-                              reader or robot.channel.reader)  # fmt: skip
+                              reader or robot.channel.reader)
     config = LocalizerConfig(phase_period_rad=robot.channel.reader.phase_period_rad)
     t_motion = robot.motion_time_s
     scan = run_scan(robot, rf_loop=rf_loop, inset_m=inset_m)
@@ -161,7 +161,7 @@ def localization_rows(
         ob = None if index is None else dataclasses.replace(overburden, effective_index=index)
         t0 = time.process_time()
         loc = localize_tags(scan.reads, volume, robot.tag_database(), config, ob,
-                            per_visit=robot.channel.reader.per_hop_offsets)  # fmt: skip
+                            per_visit=robot.channel.reader.per_hop_offsets)
         cpu_s = (time.process_time() - t0) / max(len(loc.estimates), 1)
         for obj, truth, occluded, face in tags:
             more = {**label, "localizer": name, "cpu_s": cpu_s, "mount_face": face}
@@ -194,7 +194,7 @@ def tag_row(obj, truth: np.ndarray, occluded: bool, est, label: dict) -> dict:
            "material": obj.kind.rf_material.value, "occluded": bool(occluded),
            "truth_m": truth.tolist(), "n_reads": 0, "quality": "not_read",
            "error_m": None, "error_xy_m": None, "error_z_m": None, "std_max_m": None,
-           "axis_error_over_std": None, "n_unobservable": None, "line": False}  # fmt: skip
+           "axis_error_over_std": None, "n_unobservable": None, "line": False}
     if est is None:
         return row
     row.update(n_reads=est.n_reads, quality=est.quality.value)
@@ -205,14 +205,14 @@ def tag_row(obj, truth: np.ndarray, occluded: bool, est, label: dict) -> dict:
                error_z_m=float(d[2]), std_max_m=est.observable_std_m,
                n_unobservable=len(est.unobservable),
                axis_error_over_std=max(abs(float(d @ ax.direction)) / ax.std_m
-                                       for ax in est.axes if np.isfinite(ax.std_m)))  # fmt: skip
+                                       for ax in est.axes if np.isfinite(ax.std_m)))
     if est.line is not None:  # what a line scan sees: along-line position, distance from it
         ring = np.abs(est.line.of(truth) - [est.line.along_m, est.line.radius_m])
         row.update(line=True, error_m=float(np.linalg.norm(ring)),
                    along_error_m=float(ring[0]), radius_error_m=float(ring[1]),
                    along_std_m=float(est.line.std_m[0]), radius_std_m=float(est.line.std_m[1]),
                    std_max_m=float(est.line.std_m.max()),
-                   axis_error_over_std=float((ring / est.line.std_m).max()))  # fmt: skip
+                   axis_error_over_std=float((ring / est.line.std_m).max()))
     return row
 
 
@@ -249,7 +249,7 @@ def accuracy(rows: list[dict], localizer: str = "overburden") -> dict:
         "quality_counts": {
             q: sum(r["quality"] == q for r in rows)
             for q in [*(x.value for x in Quality), "not_read"]
-        },  # fmt: skip
+        },
     }
 
 
@@ -265,7 +265,7 @@ def _line_accuracy(rows: list[dict]) -> dict | None:
             "radius_error_median_m": float(np.median(radius)),
             "radius_error_max_m": float(radius.max()),
             "radius_std_median_m": float(np.median(std)),
-            "radius_within_3_std": float(np.mean(radius <= 3 * std))}  # fmt: skip
+            "radius_within_3_std": float(np.mean(radius <= 3 * std))}
 
 
 def _both(rows: list[dict]) -> dict:
@@ -285,7 +285,7 @@ def run_rfid_bench(
     if n_tags < 1:
         raise InputError(f"tags: must be >= 1, got {n_tags}")
     settings = tuple(SETTINGS if settings is None else check_names(settings, "settings",
-                                                                   SETTINGS))  # fmt: skip
+                                                                   SETTINGS))
     out.mkdir(parents=True, exist_ok=True)
     rows_path = out / "tags.jsonl"
     rows_path.write_text("")
@@ -302,7 +302,7 @@ def run_rfid_bench(
                 channel, reader = setting(name)
                 new = localization_rows(robot, channel, scenario.seed, label, LOCALIZERS,
                                         reader, LINE_SCANS.get(name), name in RF_LOOP_SETTINGS,
-                                        SCAN_INSETS.get(name, SCAN_INSET_M))  # fmt: skip
+                                        SCAN_INSETS.get(name, SCAN_INSET_M))
                 rows[name].extend(new)
                 with rows_path.open("a") as fh:
                     fh.writelines(json.dumps(r) + "\n" for r in new)
@@ -322,11 +322,11 @@ def run_rfid_bench(
                       **_both(rows[name]), "mean_time_per_tag_s": _time_per_tag(rows[name]),
                       "scan_motion_s_median": float(np.median(
                           [r["scan_motion_s"] for r in rows[name]]))}
-                     for name in settings],  # fmt: skip
+                     for name in settings],
         "channel": dataclasses.asdict(channel),
         "reader": {k: v for k, v in dataclasses.asdict(reader).items() if k != "frequencies_hz"}
         | {"frequencies_hz": [min(reader.frequencies_hz), max(reader.frequencies_hz),
-                              len(reader.frequencies_hz)]},  # fmt: skip
+                              len(reader.frequencies_hz)]},
         "worlds": world_index,
         "seed": seed,
         "provenance": run,
@@ -359,7 +359,7 @@ def _plot_cdf(rows: dict[str, list[dict]], path: Path) -> None:
             if len(e):
                 ax.plot(e, np.arange(1, len(e) + 1) / len(e), style, color=color,
                         label=f"{name}, {localizer}",
-                        lw=2 if name == next(iter(rows)) else 1)  # fmt: skip
+                        lw=2 if name == next(iter(rows)) else 1)
     for target in (1.5, 3.0):
         ax.axvline(target, color="gray", lw=0.8)
     ax.set_xlabel("3D localization error (cm); gray: the 1.5 and 3 cm targets")
@@ -380,7 +380,7 @@ def _plot_error_vs_std(rows: list[dict], path: Path) -> None:
     for face in MOUNT_FACES:
         mine = [r for r in rows if r["mount_face"] == face]
         ax.scatter([r["std_max_m"] * 100 for r in mine], [r["error_m"] * 100 for r in mine],
-                   s=14, label=f"tag on the {face} ({len(mine)})")  # fmt: skip
+                   s=14, label=f"tag on the {face} ({len(mine)})")
     line = np.array([0.05, 50.0])
     for k, style in ((1, "-"), (2, "--"), (3, ":")):
         ax.plot(line, k * line, style, color="gray", lw=0.8, label=f"error = {k} std")

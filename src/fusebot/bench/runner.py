@@ -88,7 +88,7 @@ def check_one_setting_per_row(jobs: list[Job], records: list[dict], where: str) 
                     f"settings: {where} holds {row} on {job.suite}/{job.group} run with other "
                     f"settings ({setting}: {mine} here, {theirs} in {where}); resume it with "
                     "the same --config and --reader, or give --label NAME to run these as a "
-                    "row of their own")  # fmt: skip
+                    "row of their own")
 
 
 def run_job(job: Job, run_id: str | None = None) -> list[dict]:
@@ -122,7 +122,7 @@ def run_world(jobs: list[Job], run_id: str | None = None) -> list[list[dict]]:
         return [_failed(job, err, time.perf_counter() - t0, run_id) for job in jobs]
     build = {"generate_s": time.perf_counter() - t0,
              "episodes": sum(len(job.policies) for job in jobs),
-             "generation": {"attempts": built.attempt + 1, "leaks": _leaks(built)}}  # fmt: skip
+             "generation": {"attempts": built.attempt + 1, "leaks": _leaks(built)}}
     records = [_search(jobs[0], built, build, run_id)]
     try:
         for job in jobs[1:]:
@@ -156,13 +156,13 @@ def _head(job: Job, policy: str, run_id: str | None) -> dict:
     return {"key": job.key(policy), "run_id": run_id, "suite": job.suite, "seed": job.seed,
             "group": job.group, "index": job.index, "policy": policy, "label": job.label,
             "reader": job.config.reader, "config": job.config.to_json(),
-            "scenario": job.scenario.model_dump(mode="json")}  # fmt: skip
+            "scenario": job.scenario.model_dump(mode="json")}
 
 
 def _failed(job: Job, err: ScenarioError, wall_s: float, run_id: str | None) -> list[dict]:
     """The records of ``job``'s policies when its world could not be had."""
     return [_head(job, p, run_id) | {"error": str(err), "result": None, "wall_s": wall_s}
-            for p in job.policies]  # fmt: skip
+            for p in job.policies]
 
 
 def _search(job: Job, built, build: dict, run_id: str | None) -> list[dict]:
@@ -176,15 +176,15 @@ def _search(job: Job, built, build: dict, run_id: str | None) -> list[dict]:
         t = time.perf_counter()
         world_s: dict[str, float] = {}
         result = run_sim_episode(job.scenario, policy, job.config, built=built,
-                                 world_time_s=world_s)  # fmt: skip
+                                 world_time_s=world_s)
         wall = time.perf_counter() - t
         parts = {f"{part}_s": world_s.get(part, 0.0) for part in WORLD_PARTS}
         parts["searcher_s"] = result.planning_time_s
         timing = {"generate_s": share, **parts, "other_s": wall - sum(parts.values()),
-                  "build_s": build["generate_s"]}  # fmt: skip
+                  "build_s": build["generate_s"]}
         records.append(_head(job, policy, run_id) | {
             "error": None, "result": result.to_json(), "generation": build["generation"],
-            "wall_s": wall + share, "timing": timing})  # fmt: skip
+            "wall_s": wall + share, "timing": timing})
     return records
 
 
@@ -235,7 +235,7 @@ def by_world(jobs: list[Job]) -> list[list[Job]]:
 
 
 def _run_local(worlds: list[list[Job]], workers: int, run_id: str | None,
-               ) -> Iterator[list[list[dict]]]:  # fmt: skip
+               ) -> Iterator[list[list[dict]]]:
     if workers == 1:
         yield from (run_world(w, run_id) for w in worlds)
         return
@@ -294,7 +294,7 @@ def loopback_ray() -> None:
 
 
 def _run_ray(worlds: list[list[Job]], workers: int, run_id: str | None,
-             ) -> Iterator[list[list[dict]]]:  # fmt: skip
+             ) -> Iterator[list[list[dict]]]:
     loopback_ray()
     try:
         import ray

@@ -84,5 +84,5 @@ def evaluate(
         ious = np.array(all_ious)
         out[name] = (float(np.mean(ious >= 0.5)), n_matched[0] / max(n_masks[0], 1),
                      float(ious.mean()), float(np.median(seg_s)), len(ious),
-                     n_masks[0])  # fmt: skip
+                     n_masks[0])
     return out

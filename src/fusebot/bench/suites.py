@@ -50,7 +50,7 @@ class Suite:
     def scenarios(self, episodes: int, seed: int) -> list[tuple[str, int, Scenario]]:
         """(group, index, scenario) for ``episodes`` scenarios per group."""
         return [(group, k, self.scenario(group, k, seed))
-                for group in self.groups for k in range(episodes)]  # fmt: skip
+                for group in self.groups for k in range(episodes)]
 
     def configure(self, group: str, config):
         """The run settings (a :class:`~fusebot.bench.config.RunConfig`) for ``group``:
@@ -89,7 +89,7 @@ def _mixed(group: str, rng: np.random.Generator, name: str) -> Scenario:
     return Scenario(name=name, seed=_seed(rng), piles=piles,
                     distractors=distractors,
                     tagged_distractors=int(rng.integers(0, min(10, distractors) + 1)),
-                    target=_target(rng), target_tagged=group == "tagged")  # fmt: skip
+                    target=_target(rng), target_tagged=group == "tagged")
 
 
 def _complexity(group: str, rng: np.random.Generator, name: str) -> Scenario:
@@ -110,7 +110,7 @@ def _num_tags(group: str, rng: np.random.Generator, name: str) -> Scenario:
     seed, target, quantile = _seed(rng), _target(rng), rng.random()
     return Scenario(name=name, seed=seed, piles=3, distractors=24,
                     tagged_distractors=low + int(quantile * (high - low + 1)),
-                    target=target)  # fmt: skip
+                    target=target)
 
 
 def _tag_distance(group: str, rng: np.random.Generator, name: str) -> Scenario:
@@ -118,7 +118,7 @@ def _tag_distance(group: str, rng: np.random.Generator, name: str) -> Scenario:
     touching the target, across its pile from it, or in other piles."""
     seed, target, tags = _seed(rng), _target(rng), int(rng.integers(2, 6))
     return Scenario(name=name, seed=seed, piles=3, distractors=24, tagged_distractors=tags,
-                    target=target, tag_placement=TagPlacement(group))  # fmt: skip
+                    target=target, tag_placement=TagPlacement(group))
 
 
 def _target(rng: np.random.Generator) -> str:
@@ -144,11 +144,11 @@ def _order(group: str, rng: np.random.Generator, name: str) -> Scenario:
     kinds = rng.choice(TARGET_KINDS, size=k, replace=False)
     tagging = ORDER_TAGGING[int(rng.integers(len(ORDER_TAGGING)))]
     tagged = {"untagged": np.zeros(k, bool), "tagged": np.ones(k, bool),
-              "mixed": rng.permutation(np.arange(k) < rng.integers(1, k))}[tagging]  # fmt: skip
+              "mixed": rng.permutation(np.arange(k) < rng.integers(1, k))}[tagging]
     return Scenario(name=name, seed=_seed(rng), piles=piles, distractors=distractors,
                     tagged_distractors=int(rng.integers(0, 11)),
                     targets=[{"kind": str(kind), "tagged": bool(t)}
-                             for kind, t in zip(kinds, tagged, strict=True)])  # fmt: skip
+                             for kind, t in zip(kinds, tagged, strict=True)])
 
 
 #: The faults suite's groups: name -> the faults (fields of fusebot.sim.faults.Faults).
@@ -209,11 +209,11 @@ class ScenarioFiles(Suite):
     def scenario(self, group: str, index: int, seed: int) -> Scenario:
         base = dict(self.files)[group]
         return base.model_copy(update={"seed": base.seed + 1000 * seed + index,
-                                       "name": f"{group}/{index:03d}"})  # fmt: skip
+                                       "name": f"{group}/{index:03d}"})
 
 
 def scenario_files_suite(paths, policies: tuple[str, ...] = ("fusebot", "xray"),
-                         ) -> ScenarioFiles:  # fmt: skip
+                         ) -> ScenarioFiles:
     """The suite of the scenario files at ``paths`` (validated on loading).
 
     Raises:
@@ -225,12 +225,12 @@ def scenario_files_suite(paths, policies: tuple[str, ...] = ("fusebot", "xray"),
         stem = Path(path).stem
         if not stem.isprintable():
             raise ScenarioError(f"scenarios: {stem!r}: a file's name names its group in the "
-                                "report, so it must be printable on one line")  # fmt: skip
+                                "report, so it must be printable on one line")
         if stem in dict(files):
             raise ScenarioError(f"scenarios: two files named {stem!r}; stems name the groups")
         files.append((stem, load_scenario(path)))
     return ScenarioFiles(FILES_SUITE, 1, tuple(s for s, _ in files), policies, _no_draw,
-                         files=tuple(files))  # fmt: skip
+                         files=tuple(files))
 
 
 def _no_draw(group: str, rng: np.random.Generator, name: str) -> Scenario:
@@ -255,7 +255,7 @@ SUITES = {
         VariantSuite("soft-items", 1, tuple(SOFT_GROUPS), ("fusebot", "xray", "oracle"),
                      _no_draw, scenario_changes=SOFT_GROUPS),
     ]
-}  # fmt: skip
+}
 
 
 def get_suite(name: str) -> Suite:

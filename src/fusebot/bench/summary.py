@@ -76,7 +76,7 @@ def mcnemar_exact_p(only_a: int, only_b: int) -> float:
 
 
 def paired_ratio(pairs: list[tuple[int, int]], resamples: int = BOOTSTRAP_RESAMPLES,
-                 ) -> tuple[float | None, list[float] | None]:  # fmt: skip
+                 ) -> tuple[float | None, list[float] | None]:
     """Sum of A's actions over sum of B's on paired (a, b) counts, and a percentile
     bootstrap 95 % interval over the pairs (None, None with no pairs)."""
     if not pairs:
@@ -104,12 +104,12 @@ def summarize(records: list[dict]) -> dict:
     out: dict = defaultdict(dict)
     for (suite, group), by_policy in sorted(cells.items()):
         results = {p: {_scenario_key(r): r["result"] for r in rows}
-                   for p, rows in by_policy.items()}  # fmt: skip
+                   for p, rows in by_policy.items()}
         out[suite][group] = {
             policy: _policy_stats(rows) | {"skipped": len(skipped[suite, group]),
                                            "paired": _paired(results, policy)}
             for policy, rows in sorted(by_policy.items())
-        }  # fmt: skip
+        }
     for suite, groups in out.items():
         _pair_with_first_group(suite, groups, cells)
     return dict(out)
@@ -128,7 +128,7 @@ def by_pile_size(records: list[dict], suite: str = "table1") -> dict:
     pairs the policies of a group (records of other sizes are left out)."""
     binned = [r | {"group": b} for r in records if r["suite"] == suite
               for b, (lo, hi) in PILE_SIZE_BINS.items()
-              if lo <= _distractors(r) <= hi]  # fmt: skip
+              if lo <= _distractors(r) <= hi]
     groups = summarize(binned).get(suite, {})
     return {b: groups[b] for b in PILE_SIZE_BINS if b in groups}
 
@@ -145,7 +145,7 @@ def oracle_counts(records: list[dict], suite: str = "table1") -> dict[int, int]:
     directly on the target + 1) is the world's, the same for every policy."""
     counts = {_scenario_key(r): r["result"]["oracle_actions"] for r in records
               if r["suite"] == suite and r["error"] is None
-              and r["result"]["oracle_actions"] is not None}  # fmt: skip
+              and r["result"]["oracle_actions"] is not None}
     return dict(sorted(Counter(counts.values()).items()))
 
 
@@ -163,7 +163,7 @@ def _pair_with_first_group(suite: str, groups: dict, cells: dict) -> None:
         for policy, stats in groups[group].items():
             reference = cells[suite, first].get(policy, [])
             results = {"this": {_world_key(r): r["result"] for r in cells[suite, group][policy]},
-                       "first": {_world_key(r): r["result"] for r in reference}}  # fmt: skip
+                       "first": {_world_key(r): r["result"] for r in reference}}
             stats["vs_first_group"] = _paired(results, "this")["first"]
 
 
@@ -183,11 +183,11 @@ def _policy_stats(rows: list[dict]) -> dict:
     actions = [res["n_actions"] for res in wins]
     times = [episode_time_s(res) for res in wins]
     gaps = [res["n_actions"] - res["oracle_actions"] for res in wins
-            if res["oracle_actions"] is not None]  # fmt: skip
+            if res["oracle_actions"] is not None]
     penalized = [res["n_actions"] if res["success"] else FAILURE_ACTIONS for res in results]
     steps = [a for res in results for a in res["actions"]]
     stats = {"n": len(results), "successes": len(wins), "success_rate": len(wins) / len(results),
-             "success_ci95": [low, high]}  # fmt: skip
+             "success_ci95": [low, high]}
     stats |= dict(zip([f"actions_p{q}" for q in PERCENTILES], percentiles(actions), strict=True))
     stats["actions_mean"] = float(np.mean(actions)) if actions else None
     stats["actions_penalized_mean"] = float(np.mean(penalized))
@@ -199,7 +199,7 @@ def _policy_stats(rows: list[dict]) -> dict:
         stats |= dict(zip([f"{part}_p{q}_s" for q in PERCENTILES], values, strict=True))
     split = [res["motion_parts_s"] for res in wins if res.get("motion_parts_s")]
     stats["motion_parts_p50_s"] = {part: float(np.median([m.get(part, 0.0) for m in split]))
-                                   for part in MOTION_PARTS} if split else None  # fmt: skip
+                                   for part in MOTION_PARTS} if split else None
     stats["oracle_gap_mean"] = float(np.mean(gaps)) if gaps else None
     near = [n for res in results if (n := first_grasp_near_target(res)) is not None]
     stats["first_grasp_near_share"] = float(np.mean(near)) if near else None
@@ -212,9 +212,9 @@ def _policy_stats(rows: list[dict]) -> dict:
     )
     timed = [r["timing"] | {"wall_s": r["wall_s"]} for r in rows if "timing" in r]
     stats["wall_s_mean"] = {part: float(np.mean([t[part] for t in timed])) for part in
-                            (("wall_s", *WALL_PARTS) if timed else ())}  # fmt: skip
+                            (("wall_s", *WALL_PARTS) if timed else ())}
     built = [(r["generation"]["attempts"], r["timing"]["build_s"]) for r in rows
-             if "generation" in r]  # fmt: skip
+             if "generation" in r]
     stats["build_attempts_mean"] = float(np.mean([a for a, _ in built])) if built else None
     stats["build_s_median"] = float(np.median([b for _, b in built])) if built else None
     return stats
@@ -235,12 +235,12 @@ def _paired(results: dict[str, dict[tuple, dict]], policy: str) -> dict[str, dic
         only_theirs = sum(theirs[k]["success"] and not mine[k]["success"] for k in common)
         both = [k for k in common if mine[k]["success"] and theirs[k]["success"]]
         ratio, interval = paired_ratio([(mine[k]["n_actions"], theirs[k]["n_actions"])
-                                        for k in both])  # fmt: skip
+                                        for k in both])
         time_ratio, time_interval = paired_ratio([(episode_time_s(mine[k]),
                                                    episode_time_s(theirs[k])) for k in both])
         out[other] = {"n": len(common), "only_this": only_mine, "only_other": only_theirs,
                       "mcnemar_p": mcnemar_exact_p(only_mine, only_theirs),
                       "both_solved": len(both), "actions_ratio": ratio,
                       "actions_ratio_ci95": interval, "time_ratio": time_ratio,
-                      "time_ratio_ci95": time_interval}  # fmt: skip
+                      "time_ratio_ci95": time_interval}
     return out

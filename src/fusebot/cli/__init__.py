@@ -64,9 +64,9 @@ def _world_commands(sub) -> None:
     s.set_defaults(func=cmd_scenarios)
 
     s = sub.add_parser("validate", help="check a scenario or a run configuration (--config) "
-                       "and print it with its defaults")  # fmt: skip
+                       "and print it with its defaults")
     s.add_argument("file", help="a bundled scenario's name, or a scenario or configuration "
-                   "TOML file")  # fmt: skip
+                   "TOML file")
     s.set_defaults(func=cmd_validate)
 
     s = sub.add_parser("scene", help="build a scenario and write pictures of the scan")
@@ -100,7 +100,7 @@ def _world_commands(sub) -> None:
     s.set_defaults(func=cmd_map)
 
     s = sub.add_parser("record", help="run one search episode, recording its sensor streams "
-                       "as a ROS 2 bag (MCAP)")  # fmt: skip
+                       "as a ROS 2 bag (MCAP)")
     episode_arguments(s)
     s.add_argument("--out", type=new_folder, required=True, metavar="DIR",
                    help="the new bag directory")
@@ -113,68 +113,68 @@ def _bench_commands(sub) -> None:
     s.add_argument("--suite", default=None, help=f"{one_of(SUITE_NAMES)} (this or --scenarios)")
     s.add_argument("--scenarios", nargs="+", default=None, metavar="FILE.toml",
                    help="your own scenario files instead of a suite: one group per file, "
-                        "--episodes seeds from each file's")  # fmt: skip
+                        "--episodes seeds from each file's")
     s.add_argument("--episodes", type=positive_int, default=10, help="scenarios per group")
     s.add_argument("--seed", type=non_negative_int, default=0,
                    help="the suite's seed: one seed, one set of worlds")
     s.add_argument("--policies", type=names_in(POLICY_NAMES, "policies"), default=None,
                    help=f"comma-separated, out of {one_of(POLICY_NAMES)} "
-                        "(default: the suite's)")  # fmt: skip
+                        "(default: the suite's)")
     s.add_argument("--groups", default=None,
                    help="comma-separated: run only these of the suite's groups (each suite's "
-                        "are in docs/benchmark.md; default: all)")  # fmt: skip
+                        "are in docs/benchmark.md; default: all)")
     s.add_argument("--workers", type=positive_int, default=1, help="episodes run in parallel")
     s.add_argument("--backend", choices=("local", "ray"), default="local",
                    help="where episodes run: worker processes here, or a Ray cluster")
     s.add_argument("--world-cache", type=output_folder, default=None, metavar="DIR",
                    help="keep every world built in DIR and take it from there on a rerun "
                         "(one file per scenario and version of the world, safe to delete; "
-                        "default: $FUSEBOT_WORLD_CACHE, else none)")  # fmt: skip
+                        "default: $FUSEBOT_WORLD_CACHE, else none)")
     settings_arguments(s)
     s.add_argument("--label", type=row_label, default=None, metavar="NAME",
                    help="run these settings as rows of their own, NAME beside each policy "
                         "in every table (a folder refuses other settings in a row it "
-                        "holds)")  # fmt: skip
+                        "holds)")
     s.add_argument("--out", type=output_folder, default=None,
                    help="output folder (default out/bench/SUITE)")
     s.set_defaults(func=cmd_bench)
 
     s = sub.add_parser("report", help="rewrite a bench folder's summary and report from its "
-                       "records, running nothing")  # fmt: skip
+                       "records, running nothing")
     s.add_argument("folder", help="a `fusebot bench --out` folder (episodes.jsonl, runs.jsonl)")
     s.set_defaults(func=cmd_report)
 
     s = sub.add_parser("rfid-bench", help="RFID localization accuracy in random piles")
     s.add_argument("--tags", type=number_in(1, MAX_TAGS, integer=True), default=50,
-                   help="tags to localize at least")  # fmt: skip
+                   help="tags to localize at least")
     s.add_argument("--seed", type=non_negative_int, default=0, help="the piles' seed")
     s.add_argument("--out", type=output_folder, default="out/rfid-bench", help="output folder")
     s.add_argument("--settings", type=names_in(RFID_SETTING_NAMES, "settings"), default=None,
                    help=f"comma-separated settings to measure, the first counted, out of "
-                        f"{one_of(RFID_SETTING_NAMES)} (default: all)")  # fmt: skip
+                        f"{one_of(RFID_SETTING_NAMES)} (default: all)")
     s.set_defaults(func=cmd_rfid_bench)
 
 
 def _rf_commands(sub) -> None:
     """rf localize (:mod:`fusebot.cli.rf`)."""
     rf = sub.add_parser("rf", help="RFID tools for real data").add_subparsers(
-        dest="rf_command", required=True)  # fmt: skip
+        dest="rf_command", required=True)
     s = rf.add_parser("localize", help="localize the tags of a reader log with the arm's poses")
     s.add_argument("--reads", type=input_file, required=True,
                    help="reads CSV (see fusebot.adapters.reader_log)")
     s.add_argument("--poses", type=input_file, required=True,
                    help="antenna pose CSV, on the reader's clock")
     s.add_argument("--units", choices=sorted(READER_UNIT_NAMES), default="impinj",
-                   help="the reader's units (default impinj: LLRP)")  # fmt: skip
+                   help="the reader's units (default impinj: LLRP)")
     s.add_argument("--free-space", action="store_true", help="no table under the tags")
     s.add_argument("--clock-offset", type=finite_float, default=0.0,
-                   help="seconds added to the reader's timestamps")  # fmt: skip
+                   help="seconds added to the reader's timestamps")
     s.add_argument("--antenna-offset", type=number_in(-1.0, 1.0, "m"), nargs=3, default=None,
                    metavar=("X", "Y", "Z"), help="antenna in the tool frame, m (tool poses)")
     s.add_argument("--volume", type=finite_float, nargs=6, default=None,
                    metavar=("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
                    help="where the tags may be, m (default: 0.3 m around the antenna's path, "
-                   "from the table to below it)")  # fmt: skip
+                   "from the table to below it)")
     s.add_argument("--out", type=output_file, default=None,
                    help="write the estimates as JSON here")
     s.add_argument("--plot", type=output_file, default=None, metavar="FILE.png",
@@ -209,7 +209,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.stdout.reconfigure(line_buffering=True)  # (where a reader that left shows)
     args = _parser().parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING,
-                        format="%(levelname)s %(name)s: %(message)s")  # fmt: skip
+                        format="%(levelname)s %(name)s: %(message)s")
     on_main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _raise_terminated) if on_main_thread else None
     STDOUT_CLOSED.clear()
@@ -230,7 +230,7 @@ def main(argv: list[str] | None = None) -> int:
         given = " ".join(sys.argv[1:] if argv is None else argv)
         print(f"fusebot: error: out of memory in `fusebot {one_line(given)}`: its scenario, "
               "--config settings or sizes ask for more than this machine has (each setting's "
-              "limit: docs/reliability.md)", file=sys.stderr)  # fmt: skip
+              "limit: docs/reliability.md)", file=sys.stderr)
         return 2
     except BrokenPipeError:  # `fusebot ... | head`: the reader left, nothing is wrong (a
         # print's; the consoles go quiet instead and the command ends its work, above)

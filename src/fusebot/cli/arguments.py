@@ -82,19 +82,19 @@ READER_NAMES = ("fcc", "etsi", "idealized")
 #: The benchmark's suites (fusebot.bench.suites.SUITES), for ``--help``; kept here for the
 #: same reason.
 SUITE_NAMES = ("table1", "table1-tagged", "complexity", "num-tags", "tag-distance",
-               "policy-ablation", "multi-target", "faults", "soft-items")  # fmt: skip
+               "policy-ablation", "multi-target", "faults", "soft-items")
 #: The RF bench's settings (fusebot.bench.rfid.SETTINGS), for ``rfid-bench --settings``.
 RFID_SETTING_NAMES = ("fcc", "idealized", "etsi", "fcc-pi", "fcc-relock", "fcc-noise-0.1",
                       "index-by-material", "index-1.5", "constant-reflection",
                       "reflected-delay", "tag-orientation", "tag-coupling", "item-multipath",
                       "fcc-line", "fcc-line-far", "fcc-line-short", "fcc-line-multipath",
-                      "etsi-line", "fcc-rf-loop", "fcc-edge-square")  # fmt: skip
+                      "etsi-line", "fcc-rf-loop", "fcc-edge-square")
 #: Reader unit conventions ``fusebot rf localize --units`` accepts (fusebot.adapters).
 READER_UNIT_NAMES = ("impinj", "impinj-etsi", "thingmagic", "si")
 #: The top-level keys of a run configuration (fusebot.bench.config.CONFIG_KEYS), so that
 #: ``validate`` tells a configuration from a scenario before it imports the library.
 CONFIG_KEYS = frozenset({"reader", "reader_model", "episode", "perception", "channel",
-                         "depth_noise", "motion", "faults"})  # fmt: skip
+                         "depth_noise", "motion", "faults"})
 
 
 def is_config_file(path: str) -> bool:
@@ -221,7 +221,7 @@ def number_in(low: float, high: float, unit: str = "", integer: bool = False):
         if not low <= value <= high:
             unit_text = f" {unit}" if unit else ""
             raise argparse.ArgumentTypeError(f"must be in [{low:g}, {high:g}]{unit_text}, "
-                                             f"got {text}")  # fmt: skip
+                                             f"got {text}")
         return value
 
     return parse
@@ -259,13 +259,13 @@ def episode_arguments(s: argparse.ArgumentParser) -> None:
                    help="override the seed (default: the scenario's own)")
     s.add_argument("--targets", type=target_list, default=None, metavar="KIND,KIND",
                    help="search for an order of these targets instead of the scenario's "
-                        "(up to 3; KIND:tagged for a tagged one)")  # fmt: skip
+                        "(up to 3; KIND:tagged for a tagged one)")
     s.add_argument("--policy", type=names_in(POLICY_NAMES, "policy", one=True),
                    default="fusebot", help=one_of(POLICY_NAMES))
     s.add_argument("--rig", choices=("sim", "loopback"), default="sim",
                    help="sim: the searcher calls the world; loopback: the world behind the "
                         "real drivers (its camera through the RealSense SDK, its RF through "
-                        "an LLRP reader emulator over TCP)")  # fmt: skip
+                        "an LLRP reader emulator over TCP)")
     settings_arguments(s)
 
 
@@ -297,7 +297,7 @@ def checked_config(path: str | None, *workspaces):
     config = load_config(path) if path else RunConfig()
     for workspace in workspaces:
         check_search_sizes(workspace, config.episode.voxel_size_m, "[episode] voxel_size_m",
-                           config.episode.localizer)  # fmt: skip
+                           config.episode.localizer)
     return config
 
 
@@ -317,4 +317,4 @@ def check_search_sizes(workspace, voxel_size_m: float, voxel_name: str, localize
         from fusebot.rf.localize import check_volume
 
         check_volume(SearchVolume.above(workspace), localizer,
-                     "[episode.localizer] coarse_step_m: the workspace")  # fmt: skip
+                     "[episode.localizer] coarse_step_m: the workspace")

@@ -31,11 +31,11 @@ def cmd_rfid_bench(args: argparse.Namespace) -> int:
     settings = tuple(parse_names(args.settings, "settings", SETTINGS)) if args.settings else None
     console = make_console()
     with Progress(TextColumn("localizing tags"), BarColumn(), TextColumn("{task.completed}/"
-                  "{task.total}"), TimeRemainingColumn(), console=console) as bar:  # fmt: skip
+                  "{task.total}"), TimeRemainingColumn(), console=console) as bar:
         task = bar.add_task("tags", total=args.tags)
         summary = run_rfid_bench(args.tags, args.seed, Path(args.out),
                                  lambda done, total: bar.update(task, completed=done),
-                                 settings)  # fmt: skip
+                                 settings)
 
     def cm(v):
         return "n/a" if v is None else f"{v * 100:.2f} cm"
@@ -48,13 +48,13 @@ def cmd_rfid_bench(args: argparse.Namespace) -> int:
     )
     if (within := summary["within_k_std"])["1"] is not None:
         console.print(f"  error within 1 / 2 / 3 reported std: {within['1']:.2f} / "
-                      f"{within['2']:.2f} / {within['3']:.2f} of the tags")  # fmt: skip
+                      f"{within['2']:.2f} / {within['3']:.2f} of the tags")
     for face, stats in summary["by_mount_face"].items():
         console.print(f"  tags on the {face} of their item ({stats['n_localized']}): median "
-                      f"{cm(stats['median_error_m'])}, p90 {cm(stats['p90_error_m'])}")  # fmt: skip
+                      f"{cm(stats['median_error_m'])}, p90 {cm(stats['p90_error_m'])}")
     free = summary["free_space"]
     console.print(f"  same reads, pile ignored (free space): median {cm(free['median_error_m'])}, "
-                  f"p90 {cm(free['p90_error_m'])}")  # fmt: skip
+                  f"p90 {cm(free['p90_error_m'])}")
     table = Table(title="by reader model and world variant (overburden localizer)")
     for column in ("setting", "median", "p90", "occluded p90", "within 3 std", "s / tag",
                    "scan motion"):
@@ -66,10 +66,10 @@ def cmd_rfid_bench(args: argparse.Namespace) -> int:
                       "n/a" if within is None else f"{within:.2f}",
                       "n/a" if row["mean_time_per_tag_s"] is None
                       else f"{row['mean_time_per_tag_s']:.3f}",
-                      f"{row['scan_motion_s_median']:.1f} s")  # fmt: skip
+                      f"{row['scan_motion_s_median']:.1f} s")
     console.print(table)
     console.print(f"wrote {Path(args.out) / 'summary.json'}, tags.jsonl, error_cdf.png, "
-                  "error_vs_std.png")  # fmt: skip
+                  "error_vs_std.png")
     return 0
 
 
@@ -84,17 +84,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if (args.suite is None) == (args.scenarios is None):
         raise InputError("bench: give --suite or --scenarios, one of them")
     suite = (get_suite(args.suite) if args.suite is not None
-             else scenario_files_suite(args.scenarios))  # fmt: skip
+             else scenario_files_suite(args.scenarios))
     groups = parse_names(args.groups, "groups", suite.groups) if args.groups else suite.groups
     out = Path(args.out or f"out/bench/{suite.name}")
     if args.episodes > MAX_EPISODES:
         raise InputError(f"--episodes: at most {MAX_EPISODES} per group, got {args.episodes} "
-                         "(a run resumes: add episodes later with a larger count)")  # fmt: skip
+                         "(a run resumes: add episodes later with a larger count)")
     most = WORKERS_PER_CORE * (os.cpu_count() or 1)
     if args.backend == "local" and args.workers > most:
         raise InputError(f"--workers: at most {most} here ({WORKERS_PER_CORE} per core; each "
                          f"holds a world, more only queue), got {args.workers}; a Ray cluster "
-                         "takes more (--backend ray)")  # fmt: skip
+                         "takes more (--backend ray)")
     drawn = [(g, k, sc) for g, k, sc in suite.scenarios(args.episodes, args.seed) if g in groups]
     workspaces = {tuple(sc.workspace_size_m): sc.workspace for *_, sc in drawn}
     config = run_config(args, *workspaces.values())
@@ -107,7 +107,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     policies = parse_policies(args.policies) if args.policies else list(suite.policies)
     jobs = [Job(suite.name, args.seed, group, k, scenario, tuple(policies),
                 suite.configure(group, config), args.label)
-            for group, k, scenario in drawn]  # fmt: skip
+            for group, k, scenario in drawn]
     episodes = out / "episodes.jsonl"
     records, rejected = read_episodes(episodes)
     check_one_setting_per_row(jobs, records, str(out))
@@ -119,17 +119,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
     run = provenance(config) | {
         "command": "fusebot " + " ".join(sys.argv[1:]), "started": started,
         "machine": f"{machine}, {args.workers} worker(s), {args.backend}",
-        "label": args.label, "episodes_to_run": todo}  # fmt: skip
+        "label": args.label, "episodes_to_run": todo}
     out.mkdir(parents=True, exist_ok=True)
     append_record(out / "runs.jsonl", run)  # before the first episode: what ran, from what
     with _world_cache(args.world_cache), episode_progress(make_console()) as progress:
         task = progress.add_task(f"{suite.name} episodes", total=todo)
         records = run_jobs(jobs, episodes, args.workers, args.backend,
                            on_done=lambda r: progress.advance(task, len(r)),
-                           run_id=run["run_id"])  # fmt: skip
+                           run_id=run["run_id"])
     append_record(out / "runs.jsonl", {"run_id": run["run_id"], "finished": True,
                                        "wall_s": time.perf_counter() - t0,
-                                       "episodes_run": todo})  # fmt: skip
+                                       "episodes_run": todo})
     report = _write_summary_and_report(out, *read_episodes(episodes))
     groups = summarize(records).get(suite.name, {})
     for group, by_policy in groups.items():
@@ -137,9 +137,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
             continue
         for policy, st in by_policy.items():
             actions = "/".join("-" if st[f"actions_p{q}"] is None else f"{st[f'actions_p{q}']:.1f}"
-                               for q in (10, 50, 90))  # fmt: skip
+                               for q in (10, 50, 90))
             print(f"{group:12s} {policy:8s} success {st['successes']}/{st['n']}  actions "
-                  f"p10/p50/p90 {actions}")  # fmt: skip
+                  f"p10/p50/p90 {actions}")
     print(f"wrote {episodes}, {out / 'summary.json'} and {report}")
     return 0
 
@@ -178,7 +178,7 @@ def episode_progress(console):
             return Text(f"{hours}:{minutes:02d}:{seconds:02d}", style="progress.remaining")
 
     return Progress(*Progress.get_default_columns()[:2], MofNCompleteColumn(), TimeLeft(),
-                    console=console)  # fmt: skip
+                    console=console)
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -220,4 +220,4 @@ def _say_rejected(episodes: Path, rejected: list[str]) -> None:
     """One line on standard error for the lines of ``episodes`` no summary can use."""
     if rejected:
         print(f"fusebot: {len(rejected)} line(s) of {episodes} not read, first "
-              f"{one_line(rejected[0])}", file=sys.stderr)  # fmt: skip
+              f"{one_line(rejected[0])}", file=sys.stderr)

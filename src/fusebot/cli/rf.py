@@ -19,7 +19,7 @@ def cmd_rf_localize(args: argparse.Namespace) -> int:
 
     units = READER_UNITS[args.units]
     config = LocalizerConfig(table_z_m=None if args.free_space else 0.0,
-                             phase_period_rad=units.phase_period_rad)  # fmt: skip
+                             phase_period_rad=units.phase_period_rad)
     if args.volume is not None:  # checked before the logs are read
         try:
             volume = SearchVolume(tuple(args.volume[:3]), tuple(args.volume[3:]))
@@ -27,18 +27,18 @@ def cmd_rf_localize(args: argparse.Namespace) -> int:
         except ValueError as err:  # the volume's own words, named as the argument
             raise InputError(f"--volume: {str(err).removeprefix('volume: ')}") from None
     reads, dropped = load_reads(args.reads, args.poses, units, args.clock_offset,
-                                args.antenna_offset)  # fmt: skip
+                                args.antenna_offset)
     if args.volume is None:  # under the antenna's path, 0.3 m around it, from the table up
         lo, hi = reads.antenna_m.min(axis=0), reads.antenna_m.max(axis=0)
         volume = SearchVolume((lo[0] - 0.3, lo[1] - 0.3, 0.0),
-                              (hi[0] + 0.3, hi[1] + 0.3, max(lo[2] - 0.05, 0.01)))  # fmt: skip
+                              (hi[0] + 0.3, hi[1] + 0.3, max(lo[2] - 0.05, 0.01)))
         check_volume(volume, config, "volume (0.3 m around the antenna's path in the pose log)")
     loc = localize_tags(reads, volume, config=config)
     rows = [_estimate_json(est) for est in loc.estimates.values()]
     console = make_console()
     model = "free space" if args.free_space else "a table at z = 0"
     console.print(f"{len(reads)} reads of {len(rows)} tags ({dropped} outside the pose log's "
-                  f"span dropped), localized in {model}")  # fmt: skip
+                  f"span dropped), localized in {model}")
     table = Table()
     line = any(row["line"] for row in rows)
     columns = ["EPC", "x, y, z (cm)", "std (cm), largest last", "quality", "reads"]
@@ -53,20 +53,20 @@ def cmd_rf_localize(args: argparse.Namespace) -> int:
                  row["quality"] + (f": {row['reason']}" if row["reason"] else "")
                  + (f", on the volume's {' '.join(row['at_bounds'])}" if row["at_bounds"]
                     else ""),
-                 str(row["n_reads"])]  # fmt: skip
+                 str(row["n_reads"])]
         if line:
             ring = row["line"]
             cells.append("-" if ring is None else
                          f"{cm([ring['along_m'], ring['radius_m']], ', ', 1)} +- "
-                         f"{cm(ring['std_m'], ' / ', 2)}")  # fmt: skip
+                         f"{cm(ring['std_m'], ' / ', 2)}")
         table.add_row(*cells)
     console.print(table)
     if line:
         console.print("along a straight-line scan the angle around the line is unobservable: "
-                      "the tag is on the ring of that radius")  # fmt: skip
+                      "the tag is on the ring of that radius")
     if args.out:
         result = {"tags": rows, "dropped_reads": dropped, "free_space": args.free_space,
-                  "volume_m": [volume.lower_m, volume.upper_m]}  # fmt: skip
+                  "volume_m": [volume.lower_m, volume.upper_m]}
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)  # as every other --out
         Path(args.out).write_text(json.dumps(result, indent=2))
         console.print(f"wrote {args.out}")
@@ -74,7 +74,7 @@ def cmd_rf_localize(args: argparse.Namespace) -> int:
         from fusebot.viz import save_tag_figure
 
         save_tag_figure(reads.antenna_m, list(loc.estimates.values()), Path(args.plot),
-                        (volume.lower_m, volume.upper_m))  # fmt: skip
+                        (volume.lower_m, volume.upper_m))
         console.print(f"wrote {args.plot}")
     return 0
 
@@ -102,4 +102,4 @@ def _estimate_json(est) -> dict:
                 "origin_m": plain(ring.origin_m), "direction": plain(ring.direction),
                 "along_m": ring.along_m, "radius_m": ring.radius_m,
                 "std_m": plain(ring.std_m), "covariance_m2": plain(ring.covariance_m2)},
-            "at_bounds": list(est.at_bounds)}  # fmt: skip
+            "at_bounds": list(est.at_bounds)}

@@ -27,7 +27,7 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
         s = load_scenario(name)
         targets = ",".join(t.kind + ":tagged" * t.tagged for t in s.order())  # as --targets
         print(f"{name:20s} piles={s.piles} distractors={s.distractors} "
-              f"tagged={s.tagged_distractors} targets={targets}")  # fmt: skip
+              f"tagged={s.tagged_distractors} targets={targets}")
     return 0
 
 
@@ -85,7 +85,7 @@ def cmd_scene(args: argparse.Namespace) -> int:
                 o.tag.epc if o.tag else "", f"{pos[o.index, 2] * 100:.1f}",
                 "yes" if o.index in covers else "",
                 f"yes ({hidden[o.index]:.0%})" if o.index in hidden else "",
-            )  # fmt: skip
+            )
         console.print(table)
         console.print(
             f"built in {built_s:.1f} s; target visible fraction "
@@ -105,7 +105,7 @@ def cmd_scene(args: argparse.Namespace) -> int:
                                colorbar_label="depth (m); black: no return"),
             save_contact_sheet(seg, out / "scan_segmentation.png", titles),
             hidden_items_picture(gen, out / "hidden_items.png"),
-        ]  # fmt: skip
+        ]
         summary = {
             "scenario": scenario.model_dump(mode="json"),
             "attempt": gen.attempt,
@@ -120,7 +120,7 @@ def cmd_scene(args: argparse.Namespace) -> int:
                  "epc": o.tag.epc if o.tag else None, "position_m": pos[o.index].tolist()}
                 for o in world.objects
             ],
-        }  # fmt: skip
+        }
         (out / "scene.json").write_text(json.dumps(summary, indent=2))
         for p in [*written, out / "scene.json"]:
             console.print(f"wrote {p}")
@@ -155,9 +155,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     def on_step(index, view, choice, mapping):
         kind = "the target" if choice.kind == "target" else f"mask {choice.mask}"
         console.print(f"step {index + 1}: grasp {kind}, score {choice.score:.4f}, "
-                      f"quality {choice.grasp_quality:.2f}")  # fmt: skip
+                      f"quality {choice.grasp_quality:.2f}")
         save_step_figure(index, view, choice, out / STEP_PICTURE.format(index + 1),
-                         truth.get("xy"))  # fmt: skip
+                         truth.get("xy"))
         if recorder is not None:
             _record_mapping(recorder, mapping)
 
@@ -171,13 +171,13 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
         with console.status(f"{scenario.name} seed {scenario.seed}: build, scan, map, search"):
             result = run_sim_episode(scenario, policy, config, on_step=on_step,
-                                     truth_hook=remember_truth, wrap_robot=searched)  # fmt: skip
+                                     truth_hook=remember_truth, wrap_robot=searched)
     _close_recording(console, recorder, args.rrd)
     (out / "episode.json").write_text(json.dumps(result.to_json(), indent=2))
     verdict = _verdict(result)
     console.print(f"{verdict} in {result.n_actions} actions (oracle count "
                   f"{result.oracle_actions}); motion {result.motion_time_s:.0f} s, planning "
-                  f"{result.planning_time_s:.1f} s")  # fmt: skip
+                  f"{result.planning_time_s:.1f} s")
     console.print(f"wrote {out / 'episode.json'} and {result.n_actions} step pictures")
     return 0
 
@@ -220,12 +220,12 @@ def cmd_map(args: argparse.Namespace) -> int:
             scan = run_scan(robot if recorder is None else _recording_robot(robot, recorder))
         with console.status("RF-Visual mapping"):
             mapping = map_scan(scan, robot.workspace, database, target, args.voxel,
-                               config.episode.localizer)  # fmt: skip
+                               config.episode.localizer)
         elapsed = time.perf_counter() - t0
     areas = candidate_areas(mapping.occupancy)
     tags = [mapping.localization.estimates[e].position_m for e in mapping.kernel_tags]
     path = save_map_figure(mapping.occupancy, Path(args.out) / "rf_visual_map.png", tags, truth,
-                           areas)  # fmt: skip
+                           areas)
     if args.octomap:
         from fusebot.adapters.octomap import write_octomap
 
@@ -235,14 +235,14 @@ def cmd_map(args: argparse.Namespace) -> int:
     _close_recording(console, recorder, args.rrd)
     console.print(f"{len(scan.frames)} frames, {len(scan.reads)} RF reads, "
                   f"{len(mapping.localization.estimates)} tags heard, {len(tags)} kernels; "
-                  f"scan + map in {elapsed:.2f} s")  # fmt: skip
+                  f"scan + map in {elapsed:.2f} s")
     for rank, a in enumerate(areas[:5], start=1):
         x, y, z = a.center_m
         where = "" if truth is None else (
             f", {float(np.hypot(*(a.center_m[:2] - truth[:2]))):.2f} m from the target (truth)")
         console.print(f"  area {rank}: center ({x:+.3f}, {y:+.3f}, {z:.3f}) m, {a.n_voxels} "
                       f"voxels, mean p {a.mean_probability:.2e}, share "
-                      f"{a.total_probability:.2f}{where}")  # fmt: skip
+                      f"{a.total_probability:.2f}{where}")
     console.print(f"wrote {path}")
     return 0
 
@@ -263,13 +263,13 @@ def cmd_record(args: argparse.Namespace) -> int:
     with BagWriter(args.out) as writer, contextlib.ExitStack() as stack:
         def recording(robot):
             return BagRecordingRobot(_rigged(args.rig, stack, robot), writer,
-                                     robot.target_description(), robot.tag_database())  # fmt: skip
+                                     robot.target_description(), robot.tag_database())
 
         with console.status(f"{scenario.name} seed {scenario.seed}: the episode, recorded"):
             result = run_sim_episode(scenario, policy, config, wrap_robot=recording)
     verdict = _verdict(result)
     console.print(f"{verdict} in {result.n_actions} actions; wrote the bag {args.out} (replay "
-                  f"its scan: fusebot map --bag {args.out})")  # fmt: skip
+                  f"its scan: fusebot map --bag {args.out})")
     return 0
 
 

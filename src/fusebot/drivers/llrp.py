@@ -33,7 +33,7 @@ log = logging.getLogger(__name__)
 
 #: The fields each tag report must hold (sllurp's names), what the reader is asked for.
 REPORT_FIELDS = ("EPC-96", "AntennaID", "ChannelIndex", "FirstSeenTimestampUTC",
-                 "ImpinjRFPhaseAngle", "ImpinjPeakRSSI")  # fmt: skip
+                 "ImpinjRFPhaseAngle", "ImpinjPeakRSSI")
 
 
 def _not_a_split_header(record: logging.LogRecord) -> bool:
@@ -110,7 +110,7 @@ class ReaderSettings:
                                             "EnableRFDopplerFrequency": False},
             "frequencies": {"HopTableId": self.hop_table_id, "Automatic": False,
                             "Channelist": list(range(1, len(self.channels_hz) + 1))},
-        }  # fmt: skip
+        }
         if self.tx_power_dbm is None:
             config["tx_power"] = 0  # sllurp: the table's maximum
         else:
@@ -163,11 +163,11 @@ class LLRPReader:
             if quiet not in sllurp_log.filters:
                 sllurp_log.addFilter(quiet)
         self._client = _client_class()(s.host, s.port, LLRPReaderConfig(s.sllurp_config()),
-                                       timeout=s.timeout_s)  # fmt: skip
+                                       timeout=s.timeout_s)
         self._client.add_tag_report_callback(self._on_reports)
         self._client.add_state_callback(LLRPReaderState.STATE_INVENTORYING, self._on_inventorying)
         self._client.add_state_callback(LLRPReaderState.STATE_DISCONNECTED,
-                                        lambda *_: self._inventorying.clear())  # fmt: skip
+                                        lambda *_: self._inventorying.clear())
         try:
             self._client.connect()
         except OSError as err:
@@ -175,7 +175,7 @@ class LLRPReader:
         if not self._inventorying.wait(s.timeout_s):
             self.stop()
             raise RobotError(f"reader {s.host}:{s.port}: did not start inventorying within "
-                             f"{s.timeout_s:g} s")  # fmt: skip
+                             f"{s.timeout_s:g} s")
         return self
 
     def stop(self, polite: bool = True) -> None:
@@ -255,7 +255,7 @@ class LLRPReader:
         index = report["ChannelIndex"]
         if not 1 <= index <= len(channels):
             raise MalformedReport("ChannelIndex", f"{index} outside the hop table "
-                                                  f"(1-{len(channels)})")  # fmt: skip
+                                                  f"(1-{len(channels)})")
         steps = round(self._units.phase_period_rad / self._units.phase_rad)
         if not 0 <= report["ImpinjRFPhaseAngle"] < steps:
             raise MalformedReport("ImpinjRFPhaseAngle",
@@ -264,7 +264,7 @@ class LLRPReader:
         epc = epc.decode() if isinstance(epc, bytes) else str(epc)
         return (epc.upper(), report["AntennaID"], channels[index - 1],
                 report["ImpinjRFPhaseAngle"], report["ImpinjPeakRSSI"],
-                report["FirstSeenTimestampUTC"])  # fmt: skip
+                report["FirstSeenTimestampUTC"])
 
 
 def _client_class():

@@ -63,7 +63,7 @@ class LLRPEmulator:
     :meth:`stop`."""
 
     def __init__(self, host: str = "127.0.0.1", port: int = 0, n_antennas: int = 4,
-                 channels_hz: Sequence[float] = FCC_CHANNELS_HZ) -> None:  # fmt: skip
+                 channels_hz: Sequence[float] = FCC_CHANNELS_HZ) -> None:
         self._server = socket.create_server((host, port))
         self._server.settimeout(0.2)
         self.n_antennas = n_antennas
@@ -131,7 +131,7 @@ class LLRPEmulator:
                     llrp.ReaderEventNotificationData_Parameter(Parameters=[
                         llrp.UTCTimestamp_Parameter(Microseconds=0),
                         llrp.ConnectionAttemptEvent_Parameter(
-                            Status=llrp.ConnectionAttemptStatusType.Success)])]))  # fmt: skip
+                            Status=llrp.ConnectionAttemptStatusType.Success)])]))
                 self._converse(conn)
             except (OSError, RuntimeError) as err:  # the client went away
                 log.debug("llrp emulator: connection ended: %s", err)
@@ -154,7 +154,7 @@ class LLRPEmulator:
                 trigger = message.getFirstParameterByClass(llrp.ROSpecStartTrigger_Parameter)
                 immediate = trigger.ROSpecStartTriggerType == llrp.ROSpecStartTriggerType.Immediate
             starts = name == "START_ROSPEC_Message" or (name == "ENABLE_ROSPEC_Message"
-                                                       and immediate)  # fmt: skip
+                                                       and immediate)
             reply = self._reply(message)
             with self._lock:  # the reply, then any held reports: nothing emitted between
                 if reply is not None:
@@ -163,7 +163,7 @@ class LLRPEmulator:
                     self._inventorying = True
                     self._flush()
                 elif name in ("STOP_ROSPEC_Message", "DELETE_ROSPEC_Message",
-                              "DISABLE_ROSPEC_Message"):  # fmt: skip
+                              "DISABLE_ROSPEC_Message"):
                     self._inventorying = False
             if name == "CLOSE_CONNECTION_Message":
                 return
@@ -182,13 +182,13 @@ class LLRPEmulator:
         if response is None:  # a message a reader does not answer with a response
             return llrp.ERROR_MESSAGE_Message(MessageID=message.MessageID, Parameters=[
                 llrp.LLRPStatus_Parameter(StatusCode=llrp.StatusCode.M_UnsupportedMessage,
-                                          ErrorDescription=f"unsupported: {name}")])  # fmt: skip
+                                          ErrorDescription=f"unsupported: {name}")])
         return response(MessageID=message.MessageID, Parameters=[_success()])
 
     def _capabilities(self, message_id: int):
         power = [llrp.TransmitPowerLevelTableEntry_Parameter(Index=i + 1,
                                                              TransmitPowerValue=1000 + 25 * i)
-                 for i in range(81)]  # 10.00-30.00 dBm by 0.25 dB  # fmt: skip
+                 for i in range(81)]  # 10.00-30.00 dBm by 0.25 dB
         hop = llrp.FrequencyHopTable_Parameter(
             HopTableID=1, Frequency=[round(f / 1e3) for f in self.channels_hz])
         mode = llrp.C1G2UHFRFModeTableEntry_Parameter(
@@ -196,32 +196,32 @@ class LLRPEmulator:
             MValue=llrp.C1G2MValue.MV_4,
             ForwardLinkModulation=llrp.C1G2ForwardLinkModulation.PR_ASK,
             SpectralMaskIndicator=llrp.C1G2SpectralMaskIndicator.MI, BDRValue=320000,
-            PIEValue=2000, MinTariValue=20000, MaxTariValue=20000, StepTariValue=0)  # fmt: skip
+            PIEValue=2000, MinTariValue=20000, MaxTariValue=20000, StepTariValue=0)
         band = llrp.UHFBandCapabilities_Parameter(Parameters=[
             *power, llrp.FrequencyInformation_Parameter(Hopping=True, Parameters=[hop]),
-            llrp.C1G2UHFRFModeTable_Parameter(Parameters=[mode])])  # fmt: skip
+            llrp.C1G2UHFRFModeTable_Parameter(Parameters=[mode])])
         antennas = [llrp.PerAntennaAirProtocol_Parameter(AntennaID=a + 1, ProtocolID=[1])
-                    for a in range(self.n_antennas)]  # fmt: skip
+                    for a in range(self.n_antennas)]
         general = llrp.GeneralDeviceCapabilities_Parameter(
             MaxNumberOfAntennaSupported=self.n_antennas, CanSetAntennaProperties=False,
             HasUTCClockCapability=True, DeviceManufacturerName=IMPINJ_VENDOR, ModelName=2001002,
             ReaderFirmwareVersion="fusebot-emulator", Parameters=[
                 llrp.ReceiveSensitivityTableEntry_Parameter(Index=1, ReceiveSensitivityValue=0),
-                llrp.GPIOCapabilities_Parameter(NumGPIs=0, NumGPOs=0), *antennas])  # fmt: skip
+                llrp.GPIOCapabilities_Parameter(NumGPIs=0, NumGPOs=0), *antennas])
         llrp_caps = llrp.LLRPCapabilities_Parameter(
             CanDoRFSurvey=False, CanReportBufferFillWarning=False,
             SupportsClientRequestOpSpec=False, CanDoTagInventoryStateAwareSingulation=False,
             SupportsEventAndReportHolding=True, MaxNumPriorityLevelsSupported=1,
             ClientRequestOpSpecTimeout=0, MaxNumROSpecs=1, MaxNumSpecsPerROSpec=1,
             MaxNumInventoryParameterSpecsPerAISpec=1, MaxNumAccessSpecs=1,
-            MaxNumOpSpecsPerAccessSpec=1)  # fmt: skip
+            MaxNumOpSpecsPerAccessSpec=1)
         return llrp.GET_READER_CAPABILITIES_RESPONSE_Message(MessageID=message_id, Parameters=[
             _success(), general, llrp_caps,
             llrp.RegulatoryCapabilities_Parameter(CountryCode=840, CommunicationsStandard=1,
                                                   Parameters=[band]),
             llrp.C1G2LLRPCapabilities_Parameter(CanSupportBlockErase=False,
                                                 CanSupportBlockWrite=False,
-                                                MaxNumSelectFiltersPerQuery=1)])  # fmt: skip
+                                                MaxNumSelectFiltersPerQuery=1)])
 
     def _flush(self) -> None:
         """Send the held reports if a client inventories (the caller holds the lock)."""
@@ -253,13 +253,13 @@ def _access_report(report: TagReport):
         llrp.ChannelIndex_Parameter(ChannelIndex=report.channel_index),
         llrp.FirstSeenTimestampUTC_Parameter(Microseconds=report.first_seen_us),
         llrp.ImpinjRFPhaseAngle_Parameter(PhaseAngle=report.phase),
-        llrp.ImpinjPeakRSSI_Parameter(RSSI=report.rssi_centi_dbm)])  # fmt: skip
+        llrp.ImpinjPeakRSSI_Parameter(RSSI=report.rssi_centi_dbm)])
     return llrp.RO_ACCESS_REPORT_Message(Parameters=[data])
 
 
 
 def reports_of(reads: RFIDReads, channels_hz: Sequence[float] = FCC_CHANNELS_HZ,
-               epoch_us: int = 0) -> list[TagReport]:  # fmt: skip
+               epoch_us: int = 0) -> list[TagReport]:
     """``reads`` (SI units, every frequency in ``channels_hz``) as the reader reports them
     (:data:`IMPINJ` units, the driver's): phase and RSSI rounded to its steps, timestamps
     to microseconds after ``epoch_us``.
@@ -275,4 +275,4 @@ def reports_of(reads: RFIDReads, channels_hz: Sequence[float] = FCC_CHANNELS_HZ,
                       int(index[i]), int(phase[i]) % steps,
                       round(float(reads.rssi_dbm[i]) / u.rssi_db),
                       epoch_us + round(float(reads.timestamp_s[i]) / u.timestamp_s))
-            for i in range(len(reads))]  # fmt: skip
+            for i in range(len(reads))]

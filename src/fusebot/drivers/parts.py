@@ -132,7 +132,7 @@ class PartsRobot:
     """
 
     def __init__(self, arm: Arm, camera: Camera, reader: Reader, workspace: Workspace,
-                 calibration: RigCalibration) -> None:  # fmt: skip
+                 calibration: RigCalibration) -> None:
         self.arm, self.camera, self.reader = arm, camera, reader
         self._workspace = workspace
         self.calibration = calibration
@@ -158,7 +158,7 @@ class PartsRobot:
         frame = self.camera.capture()
         T_world_cam = self.arm.tool_pose() @ self.calibration.T_tool_cam
         return RGBDFrame(rgb=frame.rgb, depth_m=frame.depth_m, T_world_cam=T_world_cam,
-                         intrinsics=self.camera.intrinsics)  # fmt: skip
+                         intrinsics=self.camera.intrinsics)
 
     def read_rfid(self) -> RFIDReads:
         cal = self.calibration

@@ -59,7 +59,7 @@ class RealSenseCamera:
     def __init__(self, serial: str | None = None, width: int = 640, height: int = 480,
                  fps: int = 30, playback: Path | None = None, record_to: Path | None = None,
                  software: SoftwareRealSense | None = None,
-                 timeout_s: float = 5.0) -> None:  # fmt: skip
+                 timeout_s: float = 5.0) -> None:
         if playback is not None and (record_to is not None or software is not None):
             raise InputError("playback: a recording plays back alone (no record_to, software)")
         if record_to is not None and Path(record_to).suffix != ".db3":
@@ -96,7 +96,7 @@ class RealSenseCamera:
             log.warning("realsense: the colour stream's distortion is not modelled (pinhole "
                         "intrinsics only): %s", color.get_intrinsics().coeffs)
         same_frame = (_intrinsics(depth.get_intrinsics()) == self._intrinsics
-                      and _is_identity(depth.get_extrinsics_to(color)))  # fmt: skip
+                      and _is_identity(depth.get_extrinsics_to(color)))
         self._align = None if same_frame else rs.align(rs.stream.color)
         return self
 
@@ -175,12 +175,12 @@ class RealSenseCamera:
 def _intrinsics(i) -> CameraIntrinsics:
     """librealsense's ``rs2_intrinsics`` as ours (the same OpenCV convention)."""
     return CameraIntrinsics(int(i.width), int(i.height), float(i.fx), float(i.fy),
-                            float(i.ppx), float(i.ppy))  # fmt: skip
+                            float(i.ppx), float(i.ppy))
 
 
 def _is_identity(extrinsics) -> bool:
     return (np.allclose(np.reshape(extrinsics.rotation, (3, 3)), np.eye(3), atol=1e-9)
-            and np.allclose(extrinsics.translation, 0.0, atol=1e-9))  # fmt: skip
+            and np.allclose(extrinsics.translation, 0.0, atol=1e-9))
 
 
 class SoftwareRealSense:
@@ -196,7 +196,7 @@ class SoftwareRealSense:
     """
 
     def __init__(self, intrinsics: CameraIntrinsics, fps: int = 30,
-                 depth_scale_m: float = 0.001) -> None:  # fmt: skip
+                 depth_scale_m: float = 0.001) -> None:
         rs = sdk()
         self._rs, self.fps, self.depth_scale_m = rs, fps, depth_scale_m
         self.intrinsics = intrinsics
@@ -227,7 +227,7 @@ class SoftwareRealSense:
         recorder = None if record_to is None else rs.recorder(str(record_to), self._device)
         syncer = rs.syncer(4)
         for sensor, profile in ((self._depth, self._depth_profile),
-                                (self._color, self._color_profile)):  # fmt: skip
+                                (self._color, self._color_profile)):
             sensor.open(profile)
             sensor.start(syncer)
 
@@ -259,7 +259,7 @@ class SoftwareRealSense:
         stamp_ms = 1e3 * self._frame / self.fps
         for sensor, profile, pixels in ((self._depth, self._depth_profile, z16),
                                         (self._color, self._color_profile,
-                                         np.ascontiguousarray(rgb, dtype=np.uint8))):  # fmt: skip
+                                         np.ascontiguousarray(rgb, dtype=np.uint8))):
             frame = rs.software_video_frame()
             frame.pixels, frame.bpp = pixels, pixels.itemsize * (3 if pixels.ndim == 3 else 1)
             frame.stride = frame.bpp * pixels.shape[1]

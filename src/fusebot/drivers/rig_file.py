@@ -97,5 +97,5 @@ def load_rig(path: str | Path) -> tuple[Workspace, RigCalibration]:
     T_tool_cam[:3, :3] = Rotation.from_quat(rig.camera_in_tool.quaternion_xyzw).as_matrix()
     T_tool_cam[:3, 3] = rig.camera_in_tool.position_m
     calibration = RigCalibration(T_tool_cam, np.array(rig.antenna.position_in_tool_m),
-                                 rig.clocks.reader_to_arm_s, rig.clocks.quiet_s)  # fmt: skip
+                                 rig.clocks.reader_to_arm_s, rig.clocks.quiet_s)
     return Workspace(w.x_m[0], w.x_m[1], w.y_m[0], w.y_m[1], w.height_m), calibration

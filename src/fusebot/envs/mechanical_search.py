@@ -89,7 +89,7 @@ class MechanicalSearchEnv(gym.Env):
     def __init__(self, scenario: str | Scenario = "paper-1pile",
                  config: RunConfig | None = None, max_reads: int = 16384,
                  render_mode: str | None = None,
-                 targets: list[str | dict] | None = None) -> None:  # fmt: skip
+                 targets: list[str | dict] | None = None) -> None:
         if render_mode not in (None, "rgb_array"):
             raise InputError(f"render_mode: None or 'rgb_array', got {render_mode!r}")
         if max_reads < 1:
@@ -99,7 +99,7 @@ class MechanicalSearchEnv(gym.Env):
             specs = [{"kind": t} if isinstance(t, str) else t for t in targets]
             self.scenario = scenario_from_dict(
                 self.scenario.model_dump(exclude={"target", "target_tagged", "target_visibility"})
-                | {"targets": specs}, "targets")  # fmt: skip
+                | {"targets": specs}, "targets")
         self.n_targets = len(self.scenario.order())
         self.config = config or RunConfig()
         self.max_reads = max_reads
@@ -123,7 +123,7 @@ class MechanicalSearchEnv(gym.Env):
             "rf_phase_rad": spaces.Box(0.0, 2 * np.pi, (m,), np.float32),
             "rf_rssi_dbm": spaces.Box(-150.0, 30.0, (m,), np.float32),
             "targets_left": spaces.MultiBinary(self.n_targets),
-        })  # fmt: skip
+        })
 
     # -- Gymnasium API ---------------------------------------------------------------------
 
@@ -170,7 +170,7 @@ class MechanicalSearchEnv(gym.Env):
         info = self._info() | {"holding": feedback.holding,
                                "finger_width_m": feedback.finger_width_m,
                                "lifted": [world.objects[i].name
-                                          for i in robot.outcomes[-1].lifted]}  # fmt: skip
+                                          for i in robot.outcomes[-1].lifted]}
         return self._observation(), reward, terminated, truncated, info
 
     def render(self):
@@ -214,7 +214,7 @@ class MechanicalSearchEnv(gym.Env):
         return {
             "rgb": frame.rgb.copy(),
             "depth_m": np.clip(np.nan_to_num(frame.depth_m, nan=0.0), 0.0, MAX_RANGE_M
-                               ).astype(np.float32),  # fmt: skip
+                               ).astype(np.float32),
             "camera_pose": np.asarray(frame.T_world_cam, dtype=np.float64).copy(),
             "rf_count": np.array(n, dtype=np.int64),
             "rf_tag": np.concatenate([tags, np.full(m - n, -1, np.int64)]),
@@ -236,4 +236,4 @@ class MechanicalSearchEnv(gym.Env):
                             for kind, t in zip(kinds, order, strict=True)],
                 "success": bool(world.removed[world.target_indices].all()),
                 "scenario_seed": robot.scenario.seed,
-                "intrinsics": (k.fx, k.fy, k.cx, k.cy)}  # fmt: skip
+                "intrinsics": (k.fx, k.fy, k.cx, k.cy)}

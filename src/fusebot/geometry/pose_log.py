@@ -36,7 +36,7 @@ class PoseLog:
         inside = (t >= self.time_s[0]) & (t <= self.time_s[-1])
         tc = np.clip(t, self.time_s[0], self.time_s[-1])
         pos = np.column_stack([np.interp(tc, self.time_s, self.position_m[:, i])
-                               for i in range(3)])  # fmt: skip
+                               for i in range(3)])
         if offset_m is not None:
             from scipy.spatial.transform import Slerp
 

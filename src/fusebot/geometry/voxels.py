@@ -47,10 +47,10 @@ class VoxelGrid:
             raise InputError("lower_m, upper_m: must be finite")
         if np.any(hi <= lo):
             raise InputError(f"upper_m {tuple(hi.tolist())} must exceed lower_m "
-                             f"{tuple(lo.tolist())}")  # fmt: skip
+                             f"{tuple(lo.tolist())}")
         if voxel_size_m > float(np.min(hi - lo)):
             raise InputError(f"voxel_size_m: {voxel_size_m} m is larger than the box's "
-                             f"smallest side, {float(np.min(hi - lo)):.3g} m")  # fmt: skip
+                             f"smallest side, {float(np.min(hi - lo)):.3g} m")
         sides = np.maximum(np.ceil((hi - lo) / voxel_size_m - 1e-9), 1.0)
         _check_size(math.prod(sides.tolist()), voxel_size_m)  # before an integer overflows
         shape = sides.astype(int)
@@ -61,7 +61,7 @@ class VoxelGrid:
         slices with explicit starts and stops, as :meth:`box_around` gives)."""
         box = box or tuple(slice(0, n) for n in self.shape)
         axes = [self.origin_m[a] + (np.arange(s.start, s.stop) + 0.5) * self.voxel_size_m
-                for a, s in enumerate(box)]  # fmt: skip
+                for a, s in enumerate(box)]
         return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
 
     def box_around(self, center_m: np.ndarray, radius_m: float) -> tuple[slice, slice, slice]:

@@ -112,16 +112,16 @@ def overview_pose(workspace: Workspace) -> np.ndarray:
 
 
 def scan_view_poses(workspace: Workspace, height_m: float = SCAN_HEIGHT_M,
-                    inset_m: float = SCAN_INSET_M) -> list[np.ndarray]:  # fmt: skip
+                    inset_m: float = SCAN_INSET_M) -> list[np.ndarray]:
     """The scan's views, in order: the overview (:func:`overview_pose`), then the square's
     (:func:`square_scan_poses` at ``height_m``, ``inset_m`` in from the edges); (4, 4)
     ``T_world_cam`` poses looking down."""
     return [overview_pose(workspace),
-            *square_scan_poses(workspace, height_m=height_m, inset_m=inset_m)]  # fmt: skip
+            *square_scan_poses(workspace, height_m=height_m, inset_m=inset_m)]
 
 
 def largest_scanned_m(intrinsics: CameraIntrinsics, height_m: float = SCAN_HEIGHT_M,
-                      ) -> tuple[float, float]:  # fmt: skip
+                      ) -> tuple[float, float]:
     """(x, y) sizes, meters, of the largest workspace whose table the scan's views
     (:func:`scan_view_poses`, a camera of ``intrinsics``) see whole: along each axis the
     square's ``SCAN_PER_SIDE`` views, ``SCAN_INSET_M`` in from the edges, each as wide as
@@ -129,7 +129,7 @@ def largest_scanned_m(intrinsics: CameraIntrinsics, height_m: float = SCAN_HEIGH
     more of the middle than a view of the square would. (0, 0) if the views miss the
     edges whatever the size."""
     half = (height_m * intrinsics.width / 2 / intrinsics.fx,
-            height_m * intrinsics.height / 2 / intrinsics.fy)  # the view's half-extent  # fmt: skip
+            height_m * intrinsics.height / 2 / intrinsics.fy)  # the view's half-extent
     if min(half) < SCAN_INSET_M:
         return 0.0, 0.0
     return tuple(2 * ((SCAN_PER_SIDE - 1) * h + SCAN_INSET_M) for h in half)

@@ -73,7 +73,7 @@ def checked_tag(position_m, dims_m, name: str = "tag_m") -> tuple[np.ndarray, np
 
 
 def rf_kernel(grid: VoxelGrid, tag_m: np.ndarray, dims_m: np.ndarray,
-              covariance_m2: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+              covariance_m2: np.ndarray | None = None) -> np.ndarray:
     """The RF kernel m of one tagged item over ``grid``: (X, Y, Z) float32 in [-1, 0].
 
     Args:

@@ -101,7 +101,7 @@ def occupancy_distribution(
     room = float(np.clip((spread_unexplained / np.maximum(inside, 1e-6)).max(), 0.0, 1.0))
     if target_tag_m is not None:
         R = -rf_kernel(grid, np.asarray(target_tag_m), np.asarray(target.dims_m),
-                       target_tag_covariance_m2)  # fmt: skip
+                       target_tag_covariance_m2)
         fused = R
         spread = fftconvolve(fused, k, mode="same")
         unseen = spread * (C > 0)
@@ -115,7 +115,7 @@ def occupancy_distribution(
             if keep_pile_shares:
                 probability = pile_shares_kept(probability, unexplained)
     return OccupancyMap(grid, C, R.astype(np.float32), fused.astype(np.float32), probability,
-                        unexplained, room)  # fmt: skip
+                        unexplained, room)
 
 
 def order_distribution(maps: Sequence[OccupancyMap]) -> OccupancyMap:
@@ -137,10 +137,10 @@ def order_distribution(maps: Sequence[OccupancyMap]) -> OccupancyMap:
     unexplained = None
     if any(m.unexplained is not None for m in maps):
         unexplained = mean([m.probability if m.unexplained is None else m.unexplained
-                            for m in maps])  # fmt: skip
+                            for m in maps])
     return OccupancyMap(maps[0].grid, maps[0].visual, mean([m.rf for m in maps]),
                         mean([m.fused for m in maps]), mean([m.probability for m in maps]),
-                        unexplained, max(m.room for m in maps))  # fmt: skip
+                        unexplained, max(m.room for m in maps))
 
 
 #: :attr:`OccupancyMap.room` below which no target can be left where the map looks: not
@@ -222,7 +222,7 @@ def candidate_areas(
             int(sizes[i]),
             float(totals[i] / sizes[i]),
             float(totals[i]),
-        )  # fmt: skip
+        )
         for i in range(n)
         if sizes[i] >= min_voxels and totals[i] > 0
     ]

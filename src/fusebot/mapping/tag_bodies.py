@@ -109,7 +109,7 @@ class TagBodyKernels:
         return (1.0 - empty).astype(np.float32)
 
     def body(self, grid: VoxelGrid, state: np.ndarray, tag: TagKernel,
-             ) -> tuple[tuple[slice, slice, slice], np.ndarray]:  # fmt: skip
+             ) -> tuple[tuple[slice, slice, slice], np.ndarray]:
         """One tag's B over the box of voxels in its reach: (the box's index slices, B of
         the box's shape, in [0, weight], zero outside the unseen space)."""
         position, dims = checked_tag(tag.position_m, tag.dims_m, "position_m")

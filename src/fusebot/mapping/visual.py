@@ -78,7 +78,7 @@ class VisualMap:
         self.state[region] = UNKNOWN
 
     def local_update(self, frames: Sequence[RGBDFrame], lower_m: np.ndarray,
-                     upper_m: np.ndarray) -> np.ndarray:  # fmt: skip
+                     upper_m: np.ndarray) -> np.ndarray:
         """Re-integrate ``frames`` inside the world box [``lower_m``, ``upper_m``] (3,) of
         voxel centers, where a grasp changed the scene (paper Sec. V: a 10 cm cube around
         the grasp point; the episode uses the removed item's footprint). Returns the box's

@@ -64,7 +64,7 @@ def edge_features(
             _step(h, axis), _step(wide_h, axis, 3), _step(chroma, axis),
             _step(wide_chroma, axis, 3), _step(total[..., 0], axis) / 3.0,
             _step(color, axis), _step(slope, axis), np.minimum(lo_h, hi_h),
-        ], axis=-1)  # fmt: skip
+        ], axis=-1)
         lo_i, hi_i = _pair(item, axis)
         out.append((features, lo_i & hi_i))
     return out

@@ -42,7 +42,7 @@ class AnalyticGrasps:
 
     n_angles: int = ranged(12, 1, 180, why="closing directions over 180 deg")
     openings_m: tuple[float, ...] = ranged((0.055, MAX_OPENING_M), 0.0, MAX_OPENING_M, unit="m",
-                                           low_open=True, why="the 2F-85's stroke")  # fmt: skip
+                                           low_open=True, why="the 2F-85's stroke")
     depth_m: float = ranged(0.015, 0.0, 0.1, unit="m")
     finger_radius_m: float = ranged(0.008, 0.0, 0.05, unit="m", low_open=True)
     smooth_m: float = ranged(0.006, 0.0, 0.05, unit="m")
@@ -62,7 +62,7 @@ class AnalyticGrasps:
             return geometric
         model = load_grasp_success(self.success_weights)
         features = grasp_features(heightmap, geometric, max(self.openings_m),
-                                  self.finger_radius_m)  # fmt: skip
+                                  self.finger_radius_m)
         chance = np.where(geometric.quality > 0, model.probability(features), 0.0)
         return dataclasses.replace(geometric, quality=chance.astype(np.float32))
 
@@ -91,7 +91,7 @@ class AnalyticGrasps:
                 off = (opening / 2 + self.finger_radius_m) / cell
                 dr, dc = int(round(off * np.sin(angle))), int(round(off * np.cos(angle)))
                 room = z_grasp - np.maximum(_shift(finger_top, dr, dc),
-                                            _shift(finger_top, -dr, -dc))  # fmt: skip
+                                            _shift(finger_top, -dr, -dc))
                 ok = present & (room > 0)
                 width[ok], clearance[ok] = opening, room[ok]  # smaller openings overwrite
                 chosen |= ok
@@ -101,7 +101,7 @@ class AnalyticGrasps:
             best_clear[better] = clearance[better]
         return GraspMap(best_q.astype(np.float32), best_angle.astype(np.float32),
                         best_width.astype(np.float32), self.depth_m,
-                        best_clear.astype(np.float32))  # fmt: skip
+                        best_clear.astype(np.float32))
 
 
 def _shift(a: np.ndarray, dr: int, dc: int) -> np.ndarray:

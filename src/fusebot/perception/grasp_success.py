@@ -62,7 +62,7 @@ def _span(radius_m: float, cell_m: float) -> int:
 
 
 def grasp_features(heightmap: HeightMap, grasps: GraspMap, max_opening_m: float,
-                   finger_radius_m: float) -> np.ndarray:  # fmt: skip
+                   finger_radius_m: float) -> np.ndarray:
     """(H, W, F) :data:`FEATURES` of the grasp at every cell.
 
     Args:
@@ -78,15 +78,15 @@ def grasp_features(heightmap: HeightMap, grasps: GraspMap, max_opening_m: float,
     h = np.where(seen, heightmap.height_m, 0.0).astype(float)
     pin = _span(PIN_RADIUS_M, cell)
     unseen = ndimage.uniform_filter((~seen).astype(float), _span(UNSEEN_RADIUS_M, cell),
-                                    mode="nearest")  # fmt: skip
+                                    mode="nearest")
     r = max(1, int(round(finger_radius_m / cell)))
     yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
     finger_top = ndimage.maximum_filter(h, footprint=xx**2 + yy**2 <= r * r, mode="nearest")
     pad = grasps.width_m / 2 + finger_radius_m
     finger_step = np.abs(_along(finger_top, grasps.angle_rad, pad, cell)
-                         - _along(finger_top, grasps.angle_rad, -pad, cell))  # fmt: skip
+                         - _along(finger_top, grasps.angle_rad, -pad, cell))
     sides = (_along(h, grasps.angle_rad, CROWN_M, cell)
-             + _along(h, grasps.angle_rad, -CROWN_M, cell)) / 2  # fmt: skip
+             + _along(h, grasps.angle_rad, -CROWN_M, cell)) / 2
     dy, dx = np.gradient(ndimage.gaussian_filter(h, 1.0), cell)
     clip = CLEARANCE_CLIP_M
     return np.stack([
@@ -101,11 +101,11 @@ def grasp_features(heightmap: HeightMap, grasps: GraspMap, max_opening_m: float,
         np.minimum(np.hypot(dx, dy), TILT_CLIP),
         np.minimum(finger_step, clip),
         np.clip(h - sides, -clip, clip),
-    ], axis=-1)  # fmt: skip
+    ], axis=-1)
 
 
 def _along(a: np.ndarray, angle_rad: np.ndarray, distance_m: np.ndarray | float,
-           cell_m: float) -> np.ndarray:  # fmt: skip
+           cell_m: float) -> np.ndarray:
     """(H, W) ``a`` at the cell ``distance_m`` from each cell along its closing axis
     (angle in the world xy plane: columns are x, rows y), clipped to the grid."""
     rows, cols = np.indices(a.shape)
@@ -179,7 +179,7 @@ class GraspSuccessModel:
         np.savez(path, features=np.array(FEATURES), mean=self.mean, std=self.std,
                  weights=self.weights, bias=np.array(self.bias),
                  knots_quality=np.array(self.calibration.quality),
-                 knots_success=np.array(self.calibration.success))  # fmt: skip
+                 knots_success=np.array(self.calibration.success))
 
     @classmethod
     def load(cls, path: Path) -> GraspSuccessModel:
@@ -192,10 +192,10 @@ class GraspSuccessModel:
         """
         a = read_weights(path, "a grasp-success model", FEATURES,
                          {"mean": ("F",), "std": ("F",), "weights": ("F",), "bias": (),
-                          "knots_quality": ("K",), "knots_success": ("K",)})  # fmt: skip
+                          "knots_quality": ("K",), "knots_success": ("K",)})
         try:
             calibration = GraspSuccess(tuple(a["knots_quality"].tolist()),
-                                       tuple(a["knots_success"].tolist()))  # fmt: skip
+                                       tuple(a["knots_success"].tolist()))
         except ValueError as err:
             raise InputError(f"weights: {path}: calibration knots: {err}") from None
         return cls(a["mean"], a["std"], a["weights"], float(a["bias"]), calibration)

@@ -74,7 +74,7 @@ def heightmap_from_frame(
     K = frame.intrinsics
     if frame.depth_m.shape != (K.height, K.width):
         raise InputError(f"frame.depth_m: expected shape {(K.height, K.width)}, "
-                         f"got {frame.depth_m.shape}")  # fmt: skip
+                         f"got {frame.depth_m.shape}")
     T = check_pose(frame.T_world_cam, "frame.T_world_cam")
     lo, hi = np.asarray(lower_xy_m, float), np.asarray(upper_xy_m, float)
     cols, rows = np.maximum(np.ceil((hi - lo) / cell_m).astype(int), 1)
@@ -83,7 +83,7 @@ def heightmap_from_frame(
     colors = frame.rgb if frame.rgb.shape[:2] == frame.depth_m.shape else None
     _project_highest(np.asarray(frame.depth_m), colors if colors is not None else rgb[:0, :0],
                      np.array([K.fx, K.fy, K.cx, K.cy]), np.ascontiguousarray(T, float),
-                     float(lo[0]), float(lo[1]), float(cell_m), height, rgb)  # fmt: skip
+                     float(lo[0]), float(lo[1]), float(cell_m), height, rgb)
     height = _fill_dropouts(height, rgb)
     height[~np.isfinite(height)] = np.nan
     return HeightMap((float(lo[0]), float(lo[1])), float(cell_m), height.astype(np.float32), rgb)
@@ -147,7 +147,7 @@ def _project_highest(depth, colors, K, T, lo_x, lo_y, cell, height, rgb):  # pra
 def top_surface(
     frames: Sequence[RGBDFrame], lower_xy_m: np.ndarray, upper_xy_m: np.ndarray,
     cell_m: float = 0.01,
-) -> HeightMap:  # fmt: skip
+) -> HeightMap:
     """The pile's top surface over a grid on [lower_xy_m, upper_xy_m]: per cell, the median
     over the frames that saw it of each frame's highest point there (one frame's noise and
     the edges it dilates into its dropouts do not carry); a cell no frame saw takes its
@@ -166,7 +166,7 @@ def top_surface(
     if seen.any():
         height = np.nanmedian(np.where(seen[None], stack, 0.0), axis=0)
         nearest = ndimage.distance_transform_edt(~seen, return_distances=False,
-                                                 return_indices=True)  # fmt: skip
+                                                 return_indices=True)
         height = height[nearest[0], nearest[1]]
     rgb = np.zeros((*height.shape, 3), np.uint8)
     return HeightMap(maps[0].origin_m, maps[0].cell_m, height.astype(np.float32), rgb)

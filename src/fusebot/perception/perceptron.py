@@ -54,7 +54,7 @@ class Perceptron:
     def save(self, path: Path) -> None:
         """Write the weights as plain arrays, with the names of the features they expect."""
         np.savez(path, features=np.array(self.features), mean=self.mean, std=self.std,
-                 w1=self.w1, b1=self.b1, w2=self.w2, b2=np.array(self.b2))  # fmt: skip
+                 w1=self.w1, b1=self.b1, w2=self.w2, b2=np.array(self.b2))
 
     @classmethod
     def load(cls: type[P], path: Path) -> P:
@@ -67,13 +67,13 @@ class Perceptron:
         """
         a = read_weights(path, cls.kind, cls.features,
                          {"mean": ("F",), "std": ("F",), "w1": ("F", "K"), "b1": ("K",),
-                          "w2": ("K",), "b2": ()})  # fmt: skip
+                          "w2": ("K",), "b2": ()})
         return cls(a["mean"], a["std"], a["w1"], a["b1"], a["w2"], float(a["b2"]))
 
 
 def fit_perceptron(model: type[P], x: np.ndarray, y: np.ndarray, hidden: int, epochs: int,
                    seed: int = 0, batch: int = 4096, lr: float = 3e-3,
-                   log=print) -> P:  # fmt: skip
+                   log=print) -> P:
     """A ``model`` (a :class:`Perceptron` subclass) of ``hidden`` units fitted by Adam on the
     mean cross-entropy of (N, F) features ``x`` against (N,) targets ``y`` in [0, 1] (a
     share is a soft label); ``log`` is given each epoch's line."""
@@ -82,7 +82,7 @@ def fit_perceptron(model: type[P], x: np.ndarray, y: np.ndarray, hidden: int, ep
     z_all = (x - mean) / std
     params = [rng.normal(scale=1 / np.sqrt(x.shape[1]), size=(x.shape[1], hidden)),
               np.zeros(hidden), rng.normal(scale=1 / np.sqrt(hidden), size=hidden),
-              np.zeros(())]  # fmt: skip
+              np.zeros(())]
     m1 = [np.zeros_like(p) for p in params]
     m2 = [np.zeros_like(p) for p in params]
     t = 0

@@ -57,7 +57,7 @@ class DepthSegmenter:
     table_m: float = ranged(0.008, 0.0, 0.1, unit="m")
     edges: str = "learned"
     edge_probability: float = ranged(0.2, 0.0, 1.0, low_open=True, high_open=True,
-                                     why="a chance")  # fmt: skip
+                                     why="a chance")
     edge_weights: str | None = None
     jump_m: float = ranged(0.012, 0.0, 0.2, unit="m", low_open=True)
     crease: float | None = ranged(None, 0.0, 1.0, unit="per cell^2")
@@ -77,7 +77,7 @@ class DepthSegmenter:
         filled = np.where(seen, h, 0.0)
         foreground = seen & (filled > self.table_m)
         cut = self._learned_cuts(heightmap) if self.edges == "learned" else self._threshold_cuts(
-            filled, heightmap.rgb)  # fmt: skip
+            filled, heightmap.rgb)
         core = foreground & ~cut
         if self.edges == "thresholds" and self.crease is not None:
             core &= ndimage.laplace(ndimage.gaussian_filter(filled, 1.0)) <= self.crease

@@ -82,6 +82,6 @@ def hsv(rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     r, g, b = np.moveaxis(c, -1, 0)
     safe = np.where(spread > 0, spread, 1.0)
     sixths = np.select([value == r, value == g], [(g - b) / safe, 2.0 + (b - r) / safe],
-                       4.0 + (r - g) / safe)  # fmt: skip
+                       4.0 + (r - g) / safe)
     hue = np.where(spread > 0, (sixths / 6.0) % 1.0, 0.0) * 360.0
     return hue.astype(np.float32), saturation, value

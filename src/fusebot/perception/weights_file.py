@@ -26,7 +26,7 @@ def model_at(load: Callable[[Path], Model], path: str | None, shipped: str) -> M
 
 
 def read_weights(path: Path, kind: str, features: tuple[str, ...],
-                 shapes: dict[str, tuple[int | str, ...]]) -> dict[str, np.ndarray]:  # fmt: skip
+                 shapes: dict[str, tuple[int | str, ...]]) -> dict[str, np.ndarray]:
     """The arrays ``shapes`` names, as floats, from the weights file at ``path`` of a
     ``kind`` model (for messages) fitted on ``features``.
 
@@ -53,7 +53,7 @@ def read_weights(path: Path, kind: str, features: tuple[str, ...],
         if not _fits(arrays[name].shape, shape, sizes):
             want = tuple(sizes.get(d, d) if isinstance(d, str) else d for d in shape)
             raise InputError(f"weights: {path}: {name} has shape {arrays[name].shape}, "
-                             f"expected {want}")  # fmt: skip
+                             f"expected {want}")
         if not np.all(np.isfinite(arrays[name])):
             raise InputError(f"weights: {path}: {name} is not finite everywhere")
     if "std" in arrays and not np.all(arrays["std"] > 0):

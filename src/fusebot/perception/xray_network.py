@@ -92,7 +92,7 @@ def coarse_heights(height_m: np.ndarray, cell_m: float) -> np.ndarray:
     seen = np.isfinite(height_m)
     if seen.any():
         nearest = ndimage.distance_transform_edt(~seen, return_distances=False,
-                                                 return_indices=True)  # fmt: skip
+                                                 return_indices=True)
         height = height_m[nearest[0], nearest[1]]
     else:
         height = np.zeros(height_m.shape)
@@ -120,7 +120,7 @@ def xray_features(coarse: np.ndarray, target_dims_m) -> np.ndarray:
     offsets = np.arange(FAR) * FAR_STEP
     far = np.stack([padded[i : i + h, j : j + w] for i in offsets for j in offsets], axis=-1)
     mask = np.concatenate([target_mask_raster(target_dims_m).ravel(),
-                           np.sort(np.asarray(target_dims_m, float))])  # fmt: skip
+                           np.sort(np.asarray(target_dims_m, float))])
     return np.concatenate([near, far, np.broadcast_to(mask, (h, w, mask.size))], axis=-1)
 
 

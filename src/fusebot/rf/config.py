@@ -62,13 +62,13 @@ class LocalizerConfig:
     """
 
     coarse_step_m: float = ranged(0.04, 0.005, 0.08, unit="m", why="at most a quarter "
-                                  "wavelength at UHF")  # fmt: skip
+                                  "wavelength at UHF")
     coarse_max_reads: int = ranged(256, 8, 100_000)
     n_peaks: int = ranged(3, 1, 100)
     soft_l1_scale: float = ranged(0.3, 0.0, 10.0, low_open=True)
     table_z_m: float | None = ranged(0.0, -1.0, 1.0, unit="m")
     table_permittivity: tuple[float, float] | None = ranged((2.0, 5.0), 1.0, 100.0,
-                                                            low_open=True)  # fmt: skip
+                                                            low_open=True)
     table_reflection: float = ranged(-0.3, -1.0, 1.0, why="an amplitude coefficient")
     table_reflection_tolerance: float = ranged(0.1, 0.0, 1.0)
     lower_restarts_m: tuple[float, ...] = ranged((0.04, 0.08), 0.0, 0.5, unit="m")
@@ -88,7 +88,7 @@ class LocalizerConfig:
             raise InputError(f"table_permittivity: need (low, high), low < high, got {eps}")
         if len(self.model_error_std_m) != 2:
             raise InputError("model_error_std_m: need (horizontal, vertical), got "
-                             f"{self.model_error_std_m}")  # fmt: skip
+                             f"{self.model_error_std_m}")
 
     @property
     def harmonic(self) -> int:

@@ -90,13 +90,13 @@ class SearchVolume:
             raise InputError("volume: lower_m and upper_m must be 3 finite numbers each")
         if np.any(hi <= lo):
             raise InputError(f"volume: upper_m {tuple(hi.tolist())} must exceed lower_m "
-                             f"{tuple(lo.tolist())}")  # fmt: skip
+                             f"{tuple(lo.tolist())}")
 
     @classmethod
     def above(cls, workspace: Workspace) -> SearchVolume:
         """The box from the table (z = 0) up to the workspace's height over its footprint."""
         return cls((workspace.x_min_m, workspace.y_min_m, 0.0),
-                   (workspace.x_max_m, workspace.y_max_m, workspace.height_m))  # fmt: skip
+                   (workspace.x_max_m, workspace.y_max_m, workspace.height_m))
 
 
 @dataclass(frozen=True)

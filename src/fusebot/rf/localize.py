@@ -130,7 +130,7 @@ def localize_tag(
         InputError: malformed input (wrong shapes, NaN or inf, no reads), naming the argument.
     """
     return fit_tag(antenna_m, frequency_hz, phase_rad, volume, epc, config, overburden,
-                   offset_group).estimate  # fmt: skip
+                   offset_group).estimate
 
 
 #: The most cells the coarse hologram search may have over a search volume (a 4 x 4 x 4 m
@@ -150,16 +150,16 @@ def check_volume(volume: SearchVolume, config: LocalizerConfig, name: str = "vol
         raise InputError(f"{name}: {box} m at coarse_step_m {step:g} m is {cells:.3g} cells of "
                          f"the hologram search; at most {MAX_HOLOGRAM_CELLS:.3g} "
                          "(fusebot.rf.localize.MAX_HOLOGRAM_CELLS): a smaller volume or a "
-                         "coarser step")  # fmt: skip
+                         "coarser step")
 
 
 def fit_tag(antenna_m, frequency_hz, phase_rad, volume: SearchVolume, epc: str = "",
             config: LocalizerConfig | None = None, overburden: ExcessModel | None = None,
-            offset_group: np.ndarray | None = None) -> TagFit:  # fmt: skip
+            offset_group: np.ndarray | None = None) -> TagFit:
     """:func:`localize_tag`, with the fit's parameters (to start :func:`refit_tag`)."""
     cfg = config or LocalizerConfig()
     problem = _problem(antenna_m, frequency_hz, phase_rad, volume, epc, cfg, overburden,
-                       offset_group)  # fmt: skip
+                       offset_group)
     if isinstance(problem, TagEstimate):
         return TagFit(problem)
     a, f, phasor, channel, n_groups, table, excess, m = problem.args
@@ -179,18 +179,18 @@ def fit_tag(antenna_m, frequency_hz, phase_rad, volume: SearchVolume, epc: str =
     few = (a[sub], f[sub], phasor[sub], channel[sub], n_groups)
     hi = np.asarray(volume.upper_m)
     seeds = sorted((refine((*few, None, None, m), grid.reshape(-1, 3)[idx], lo, hi, cfg)
-                    for idx in peaks), key=lambda ft: ft.cost)[:2]  # fmt: skip
+                    for idx in peaks), key=lambda ft: ft.cost)[:2]
     starts = [ft.x for ft in seeds]
     if table is not None:
         g0 = cfg.table_bounds()[0]
         starts = [np.append(x, g0) for x in starts]
         starts += [np.r_[starts[0][:2], max(starts[0][2] - dz, lo[2]), g0]
-                   for dz in cfg.lower_restarts_m]  # fmt: skip
+                   for dz in cfg.lower_restarts_m]
     few_excess = None if overburden is None else excess_fn(overburden, a[sub])
     candidates = sorted((refine((*few, table, few_excess, m), x0, *problem.bounds, cfg)
-                         for x0 in starts), key=lambda ft: ft.cost)[:2]  # fmt: skip
+                         for x0 in starts), key=lambda ft: ft.cost)[:2]
     fits = sorted((refine(problem.args, ft.x, *problem.bounds, cfg) for ft in candidates),
-                  key=lambda ft: ft.cost)  # fmt: skip
+                  key=lambda ft: ft.cost)
     best = fits[0]
     rival = any(
         fit.cost <= RIVAL_COST_RATIO * best.cost
@@ -203,33 +203,33 @@ def fit_tag(antenna_m, frequency_hz, phase_rad, volume: SearchVolume, epc: str =
 def refit_tag(antenna_m, frequency_hz, phase_rad, volume: SearchVolume, start: TagFit,
               epc: str = "", config: LocalizerConfig | None = None,
               overburden: ExcessModel | None = None,
-              offset_group: np.ndarray | None = None) -> TagFit:  # fmt: skip
+              offset_group: np.ndarray | None = None) -> TagFit:
     """The tag's fit on (more) reads, started from an earlier fit ``start`` of the same tag:
     one robust fit on all reads, no coarse search, and its rival peaks as ``start``'s (for
     reads that grow a little at a time; :func:`fit_tag` looks afresh). Arguments as
     :func:`localize_tag`'s."""
     cfg = config or LocalizerConfig()
     problem = _problem(antenna_m, frequency_hz, phase_rad, volume, epc, cfg, overburden,
-                       offset_group)  # fmt: skip
+                       offset_group)
     if isinstance(problem, TagEstimate):
         return TagFit(problem)
     if start.x is None:
         return fit_tag(antenna_m, frequency_hz, phase_rad, volume, epc, cfg, overburden,
-                       offset_group)  # fmt: skip
+                       offset_group)
     best = refine(problem.args, start.x, *problem.bounds, cfg)
     return _tag_fit(problem, best, start.rival, volume, epc, cfg)
 
 
 def _problem(antenna_m, frequency_hz, phase_rad, volume: SearchVolume, epc: str,
              cfg: LocalizerConfig, overburden: ExcessModel | None,
-             offset_group: np.ndarray | None) -> _Problem | TagEstimate:  # fmt: skip
+             offset_group: np.ndarray | None) -> _Problem | TagEstimate:
     """The reads checked and set up for the model, or the estimate of too few of them."""
     a, f, th = check_reads(antenna_m, frequency_hz, phase_rad)
     aperture = float(np.linalg.norm(a.max(axis=0) - a.min(axis=0)))
     if len(a) < MIN_READS or aperture < MIN_APERTURE_M:
         return TagEstimate(epc, None, None, float("nan"), len(a), Quality.TOO_FEW_READS,
                            reason=f"{len(a)} reads (at least {MIN_READS}) over "
-                                  f"{aperture:.3f} m (at least {MIN_APERTURE_M} m)")  # fmt: skip
+                                  f"{aperture:.3f} m (at least {MIN_APERTURE_M} m)")
     if offset_group is None:
         offset_group = f
     elif np.shape(offset_group) != (len(a),):
@@ -253,7 +253,7 @@ def _problem(antenna_m, frequency_hz, phase_rad, volume: SearchVolume, epc: str,
 
 
 def _tag_fit(problem: _Problem, best, rival: bool, volume: SearchVolume, epc: str,
-             cfg: LocalizerConfig) -> TagFit:  # fmt: skip
+             cfg: LocalizerConfig) -> TagFit:
     """The estimate of the fit ``best``: its covariance, residual, hologram score, quality."""
     args = problem.args
     a, phasor, channel, n_groups, m = args[0], args[2], args[3], args[4], args[7]
@@ -270,7 +270,7 @@ def _tag_fit(problem: _Problem, best, rival: bool, volume: SearchVolume, epc: st
         at_bounds=_faces_touched(best.x[:3], lo, hi), unobservable=unseen,
         line=line_coordinates(a, best.x[:3], cov, unseen, C_M_S / float(np.mean(args[1])),
                               cfg.line_phase_error_rad),
-    )  # fmt: skip
+    )
     return TagFit(estimate, best.x.copy(), rival)
 
 
@@ -286,7 +286,7 @@ def _faces_touched(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> tuple
 
 
 def offset_groups(reads: RFIDReads, calibrated: bool = False, per_visit: bool = False,
-                  ) -> np.ndarray:  # fmt: skip
+                  ) -> np.ndarray:
     """(N,) int labels of the reads that share one unknown phase offset: one per antenna
     port and channel (the reader's chain and the tag's chip at that frequency); with the
     reader's offsets already removed (:func:`remove_offsets`), one per antenna port (the
@@ -318,7 +318,7 @@ def remove_offsets(reads: RFIDReads, offsets_rad: dict[tuple[int, float], float]
     if not all(np.isfinite(v) for v in known.values()):
         raise InputError("offsets_rad: every offset must be finite")
     pairs = [(int(p), float(f)) for p, f in zip(reads.antenna_port, reads.frequency_hz,
-                                                 strict=True)]  # fmt: skip
+                                                 strict=True)]
     missing = sorted(set(pairs) - set(known))
     if missing:
         raise InputError(f"offsets_rad: no offset for antenna port, frequency {missing[0]}")
@@ -350,9 +350,9 @@ def localize_tags(
             estimates[epc] = localize_tag(
                 mine.antenna_m, mine.frequency_hz, mine.phase_rad, volume, epc, config,
                 overburden, offset_groups(mine, calibrated, per_visit),
-            )  # fmt: skip
+            )
         except (ValueError, FloatingPointError, np.linalg.LinAlgError) as error:
             estimates[epc] = TagEstimate(epc, None, None, float("nan"), len(mine),
-                                         Quality.FAILED, reason=str(error))  # fmt: skip
+                                         Quality.FAILED, reason=str(error))
     unknown = tuple(e for e in estimates if database is not None and e not in database)
     return Localization(estimates, unknown)

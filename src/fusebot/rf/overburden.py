@@ -88,7 +88,7 @@ class Overburden:
         grid = s.height_m.astype(float)
         shape = np.array(grid.shape)
         coords = np.stack([(y - s.origin_m[1]) / s.cell_m - 0.5,
-                           (x - s.origin_m[0]) / s.cell_m - 0.5], axis=-1)  # fmt: skip
+                           (x - s.origin_m[0]) / s.cell_m - 0.5], axis=-1)
         inside = (coords > 0) & (coords < shape - 1)
         coords = np.clip(coords, 0, shape - 1)
         corner = np.minimum(np.floor(coords).astype(int), np.maximum(shape - 2, 0))

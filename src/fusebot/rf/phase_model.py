@@ -54,7 +54,7 @@ def check_reads(antenna_m, frequency_hz, phase_rad):
 def hologram(
     points_m: np.ndarray, antenna_m: np.ndarray, wavenumber: np.ndarray, phasor: np.ndarray,
     channel: np.ndarray, n_channels: int,
-) -> np.ndarray:  # fmt: skip
+) -> np.ndarray:
     """Normalised hologram ``H`` (see module doc) at (G, 3) ``points_m``.
 
     Args:
@@ -71,7 +71,7 @@ def hologram(
     # Per-channel weights [Re | Im] (N, 2K); steering exp(-j phase) = cos - j sin, with the
     # phase in float32 (its sin and cos are vectorised; 1e-5 rad of rounding at 50 rad).
     weights = np.concatenate([phasor.real[:, None] * onehot, phasor.imag[:, None] * onehot],
-                             axis=1).astype(np.float32)  # fmt: skip
+                             axis=1).astype(np.float32)
     antenna_sq = (antenna_m**2).sum(axis=1)
     out = np.zeros(len(points_m))
     chunk = max(1, 2**21 // len(antenna_m))  # points per block: ~2M phases, ~50 MB
@@ -144,12 +144,12 @@ def model_phasor(x, antenna_m, frequency_hz, table, excess=None, with_jacobian=F
         ((-1j * k1 - 1 / d) * direct)[:, None] * grad_d + gamma[:, None] * d_mirrored
         + d_gamma_dp * mirrored[:, None],
         (d_gamma_d_eps * mirrored)[:, None],
-    ], axis=1)  # fmt: skip
+    ], axis=1)
     return model, -2j * model[:, None] * (d_one_way / one_way[:, None]).imag
 
 
 def _projected(x, antenna_m, frequency_hz, phasor, channel, n_channels, table,
-               excess=None, harmonic=1, with_jacobian=False):  # fmt: skip
+               excess=None, harmonic=1, with_jacobian=False):
     """Complex residuals ``phasor - model * exp(j o_k)`` with the offsets ``o_k`` solved in
     closed form, o_k = angle(c_k), c_k = sum_{n in k} phasor_n conj(model_n), and, when asked,
     their (N, len(x)) derivatives (the offsets' dependence on ``x`` included). With
@@ -201,4 +201,4 @@ def refine(args, x0, lower, upper, cfg):
     scale[3:] = 0.05 * (np.asarray(upper)[3:] - np.asarray(lower)[3:])
     return least_squares(residuals, x0, jac=jacobian, args=args, bounds=(lower, upper),
                          loss="soft_l1", f_scale=cfg.soft_l1_scale, x_scale=scale,
-                         ftol=cfg.tolerance, xtol=cfg.tolerance, gtol=cfg.tolerance)  # fmt: skip
+                         ftol=cfg.tolerance, xtol=cfg.tolerance, gtol=cfg.tolerance)

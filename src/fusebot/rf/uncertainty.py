@@ -27,7 +27,7 @@ MIN_APERTURE_M = 0.05
 
 def line_coordinates(antenna_m: np.ndarray, position_m: np.ndarray, cov: np.ndarray,
                      unseen: np.ndarray, wavelength_m: float,
-                     phase_error_rad: float) -> LineCoordinates | None:  # fmt: skip
+                     phase_error_rad: float) -> LineCoordinates | None:
     """``position_m`` (3,) with covariance ``cov`` (3, 3) in the coordinates of the line
     the (N, 3) ``antenna_m`` lie on (None when they are not on one, :data:`LINE_SPREAD_M`).
     Of the (K, 3) ``unseen`` directions, those around the line are left out of the
@@ -61,7 +61,7 @@ def curvature_gain_m(wavelength_m: float, radius_m: float, aperture_m: float) ->
 
 
 def position_covariance(fit, r, args, cfg: LocalizerConfig, span_m: float,
-                         ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+                         ) -> tuple[np.ndarray, np.ndarray]:
     """The (3, 3) covariance, m^2, of the position of ``fit`` (a least-squares result whose
     residuals are (2N,) ``r``; ``args`` as :func:`residuals`'s), and the (K, 3) unit
     directions the reads cannot see (:data:`UNOBSERVABLE_STD_M`).
@@ -106,7 +106,7 @@ def independent_reads(antenna_m: np.ndarray, group: np.ndarray, wavelength_m: fl
     joined = (group[order][1:] == group[order][:-1]) & (steps < wavelength_m / 4)
     stretch = np.concatenate([[0], np.cumsum(~joined)])
     length = np.bincount(stretch[1:], weights=np.where(joined, steps, 0.0),
-                         minlength=stretch[-1] + 1)  # fmt: skip
+                         minlength=stretch[-1] + 1)
     return float(np.maximum(length / (wavelength_m / 2), 1.0).sum())
 
 
@@ -127,7 +127,7 @@ def _excess_model_covariance(x, args, cfg: LocalizerConfig) -> np.ndarray:
     cov = np.zeros((3, 3))
     for delta in patterns:
         up, down = (residuals(x, *args[:6], _fixed(at_x + sign * step * delta), *args[7:])
-                    for sign in (1, -1))  # fmt: skip
+                    for sign in (1, -1))
         move = np.linalg.lstsq(jac, (up - down) / (2 * step), rcond=None)[0][:3]
         cov += np.outer(move, move)
     return cov

@@ -47,15 +47,15 @@ class SearchBelief:
     def from_scan(cls, scan: Scan, workspace: Workspace, database: TagDatabase,
                   targets: Sequence[TargetDescription], voxel_size_m: float,
                   localizer: LocalizerConfig, bodies: TagBodyModel | None,
-                  uses_rf: bool) -> SearchBelief:  # fmt: skip
+                  uses_rf: bool) -> SearchBelief:
         """The belief after the scan (:func:`~fusebot.search.scan.map_scan`); without
         ``uses_rf`` the scan's reads are left out, as if none had been heard."""
         if not uses_rf:
             scan = Scan(scan.frames, RFIDReads.empty())
         mapping = map_scan(scan, workspace, database, list(targets), voxel_size_m, localizer,
-                           bodies)  # fmt: skip
+                           bodies)
         tracker = (TagTracker(mapping.localization, grid_volume(mapping.occupancy.grid),
-                              localizer) if uses_rf else None)  # fmt: skip
+                              localizer) if uses_rf else None)
         return cls(mapping, database, list(targets), tracker)
 
     @property
@@ -88,7 +88,7 @@ class SearchBelief:
         return True
 
     def after_grasp(self, frame: RGBDFrame, lower_m: np.ndarray, upper_m: np.ndarray,
-                    reads: RFIDReads, held: bool) -> None:  # fmt: skip
+                    reads: RFIDReads, held: bool) -> None:
         """A grasp changed the box ``lower_m``..``upper_m`` (3,), world meters: ``frame``,
         taken over it after the grasp, replaces the visual map there and reaches the
         surface, and then the ``reads`` heard since update the tags against the pile as it

@@ -79,7 +79,7 @@ class EpisodeConfig:
     voxel_size_m: float = ranged(0.025, 0.002, 0.1, unit="m")
     view_height_m: float = ranged(SCAN_HEIGHT_M, 0.3, 3.0, unit="m", why="a D415's depth range")
     heightmap_cell_m: float = ranged(0.004, 0.001, 0.05, unit="m", why="a view's pixels are "
-                                     "about 1 mm on the table")  # fmt: skip
+                                     "about 1 mm on the table")
     local_update_half_m: float = ranged(0.05, 0.005, 0.5, unit="m")
     touch_m: float = ranged(0.01, 0.0, 0.1, unit="m")
     min_target_grasp_quality: float = ranged(0.3, 0.0, 1.0, why="a chance")
@@ -122,12 +122,12 @@ def run_episode(
             scan = run_scan(robot, rf_loop=policy.uses_rf and getattr(policy, "rf_loop", False))
         belief = SearchBelief.from_scan(scan, robot.workspace, database, order, cfg.voxel_size_m,
                                         cfg.localizer, getattr(policy, "tag_bodies", None),
-                                        policy.uses_rf)  # fmt: skip
+                                        policy.uses_rf)
         state = _Search(order, {k: perception.detector.for_target(t) for k, t in enumerate(order)})
         state.spotted = target_in_frames(scan.frames, robot.workspace, cfg.heightmap_cell_m,
-                                         state.detectors)  # fmt: skip
+                                         state.detectors)
         result.failure_reason = _search(robot, belief, state, policy, result, rng, cfg,
-                                        perception, on_step)  # fmt: skip
+                                        perception, on_step)
     except EpisodeAborted as abort:  # the robot failed a call twice: the episode ends
         result.failure_reason = str(abort)
     result.motion_time_s = robot.motion_time_s
@@ -165,7 +165,7 @@ class _Search:
 
 def _search(robot: TimedRobot, belief: SearchBelief, state: _Search, policy: Policy,
             result: EpisodeResult, rng: np.random.Generator, cfg: EpisodeConfig,
-            perception: Perception, on_step: StepHook | None) -> str | None:  # fmt: skip
+            perception: Perception, on_step: StepHook | None) -> str | None:
     """Alg. 1's loop after the scan, filling ``result``: choose, grasp, look again. Returns
     why it stopped short of every target, or None when every one was struck off."""
     max_actions = cfg.max_actions * len(state.order)
@@ -187,9 +187,9 @@ def _search(robot: TimedRobot, belief: SearchBelief, state: _Search, policy: Pol
         aimed = in_view if choice.kind == "target" else None
         with robot.moving_for("views_after_grasps"):
             seen = _look_after(robot, belief, state, view, choice, aimed, feedback.holding,
-                               cfg, perception, result)  # fmt: skip
+                               cfg, perception, result)
         result.actions.append(_action(result.n_actions - 1, choice, feedback, bool(seen),
-                                      step_s + after_s(), aimed))  # fmt: skip
+                                      step_s + after_s(), aimed))
         state.failures = 0 if feedback.holding else state.failures + 1
         if not feedback.holding:
             state.failed.append(np.asarray(choice.command.position_m[:2]))
@@ -204,7 +204,7 @@ def _search(robot: TimedRobot, belief: SearchBelief, state: _Search, policy: Pol
 
 def _choose(robot: TimedRobot, belief: SearchBelief, state: _Search, policy: Policy,
             rng: np.random.Generator, cfg: EpisodeConfig, perception: Perception,
-            ) -> tuple[WorkAreaView, Choice | None, int | None]:  # fmt: skip
+            ) -> tuple[WorkAreaView, Choice | None, int | None]:
     """The next grasp: on the target the view after the last grasp showed, else the
     choice in the first of the policy's look points (the spotted target's first, then the
     workspace's center last) whose view has one; chosen again if the reads heard along
@@ -227,7 +227,7 @@ def _choose(robot: TimedRobot, belief: SearchBelief, state: _Search, policy: Pol
             sighting = spot(hm, state.detectors)
             in_view = None if sighting is None else sighting[0]
             view = avoid_failed(perceive(hm, belief.mapping, perception, sighting), state.failed,
-                                cfg.failed_grasp_radius_m)  # fmt: skip
+                                cfg.failed_grasp_radius_m)
             choice = _decide(view, policy, rng, cfg)
             if choice is not None:
                 break
@@ -239,7 +239,7 @@ def _choose(robot: TimedRobot, belief: SearchBelief, state: _Search, policy: Pol
 
 def _look_after(robot: TimedRobot, belief: SearchBelief, state: _Search, view: WorkAreaView,
                 choice: Choice, aimed: int | None, held: bool, cfg: EpisodeConfig,
-                perception: Perception, result: EpisodeResult) -> dict:  # fmt: skip
+                perception: Perception, result: EpisodeResult) -> dict:
     """Over the grasp point again: the frame and the reads since the grasp update the
     belief where the grasp changed the scene. A grasp of target ``aimed`` that ``held``
     and left it out of view strikes it off; one that left it out of view holding nothing
@@ -259,7 +259,7 @@ def _look_after(robot: TimedRobot, belief: SearchBelief, state: _Search, view: W
         wide = robot.capture()
         belief.add_overview(wide)
         state.spotted = target_in_frames([wide], robot.workspace, cfg.heightmap_cell_m,
-                                         state.detectors)  # fmt: skip
+                                         state.detectors)
     shown = largest({k: m for k, m in seen.items() if k in state.detectors})
     if state.detectors:
         belief.retarget(state.left())
@@ -269,7 +269,7 @@ def _look_after(robot: TimedRobot, belief: SearchBelief, state: _Search, view: W
 
 
 def _action(index: int, choice: Choice, feedback: GraspFeedback, seen: bool, planning_s: float,
-            aimed: int | None) -> ActionRecord:  # fmt: skip
+            aimed: int | None) -> ActionRecord:
     """The record of grasp ``index``: the choice, what the gripper read, whether the view
     after it showed a target, the searcher's time on the step."""
     c = choice.command
@@ -278,7 +278,7 @@ def _action(index: int, choice: Choice, feedback: GraspFeedback, seen: bool, pla
         score=choice.score, grasp_quality=choice.grasp_quality, position_m=list(c.position_m),
         yaw_rad=c.yaw_rad, opening_m=c.opening_m, holding=feedback.holding,
         finger_width_m=feedback.finger_width_m, target_visible_after=seen,
-        planning_time_s=planning_s, fallback=choice.fallback, target=aimed)  # fmt: skip
+        planning_time_s=planning_s, fallback=choice.fallback, target=aimed)
 
 
 #: Why a search stops that its map says cannot find what is left (:data:`NO_ROOM`).
@@ -308,7 +308,7 @@ def _decide(view: WorkAreaView, policy: Policy, rng, cfg: EpisodeConfig) -> Choi
 
 
 def changed_box(view: WorkAreaView, choice: Choice, cfg: EpisodeConfig,
-                ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+                ) -> tuple[np.ndarray, np.ndarray]:
     """(3,) lower and upper world corners of what a grasp may have changed, meters: the
     paper's cube around the grasp point, grown to the footprint of the grasped mask (the
     target's, for a target grasp) plus one voxel, from the table to a voxel above its top."""

@@ -52,7 +52,7 @@ RF_LOOP_INSET_M = 0.0
 
 
 def run_scan(robot: Robot, height_m: float = SCAN_HEIGHT_M, rf_loop: bool = False,
-             inset_m: float = SCAN_INSET_M) -> Scan:  # fmt: skip
+             inset_m: float = SCAN_INSET_M) -> Scan:
     """Look down from above the workspace center, then move the wrist around the square path
     ``inset_m`` in from the workspace's edges, capturing an RGB-D frame at each stop; the
     reader reads all along, while the camera scans (paper Sec. IV-A: the distances are
@@ -139,14 +139,14 @@ def map_scan(
     visual.integrate(scan.frames)
     surface = scan_surface(scan, workspace)
     localization = localize_tags(scan.reads, grid_volume(grid), database, localizer,
-                                 overburden=Overburden(surface))  # fmt: skip
+                                 overburden=Overburden(surface))
     bodies = bodies or TagBodyKernels()
     occupancy, used = _distribution(grid, visual, localization, database, target, bodies)
     return RFVisualMapping(visual, localization, occupancy, used, surface, bodies)
 
 
 def kernel_inputs(localization: Localization, database: TagDatabase, target: TargetDescription,
-                  ) -> tuple[list[TagKernel], tuple[str, ...], TagKernel | None]:  # fmt: skip
+                  ) -> tuple[list[TagKernel], tuple[str, ...], TagKernel | None]:
     """(the kernels of the other tagged items, their EPCs, the target's own tag's or None):
     every tag with a position whose EPC the database knows, with its covariance, weighted
     down when ambiguous."""
@@ -159,7 +159,7 @@ def kernel_inputs(localization: Localization, database: TagDatabase, target: Tar
             target_tag = TagKernel(est.position_m, np.asarray(target.dims_m), est.covariance_m2)
         elif (item := database.get(epc)) is not None:
             tags.append(TagKernel(est.position_m, np.asarray(item.dims_m), est.covariance_m2,
-                                  weight))  # fmt: skip
+                                  weight))
             used.append(epc)
     return tags, tuple(used), target_tag
 
@@ -187,7 +187,7 @@ def _distribution(
         if used_here not in filled:
             filled[used_here] = bodies.filled(grid, visual.state, tags)
         maps.append(occupancy_distribution(grid, C, filled[used_here], target, at, cov,
-                                           bodies.keep_pile_shares))  # fmt: skip
+                                           bodies.keep_pile_shares))
         used = tuple(dict.fromkeys([*used, *used_here]))
     return order_distribution(maps), used
 
@@ -195,14 +195,14 @@ def _distribution(
 def remap(mapping: RFVisualMapping, database: TagDatabase,
           target: TargetDescription | Sequence[TargetDescription],
           frame: RGBDFrame | None = None,
-          localization: Localization | None = None) -> RFVisualMapping:  # fmt: skip
+          localization: Localization | None = None) -> RFVisualMapping:
     """After the scene or what is known of it changed: the surface updated with ``frame``
     (if given), the tag estimates replaced by ``localization`` (if given), and the
     distribution of ``target`` (or of an order's targets still to find) rebuilt from the
     (updated) visual map."""
     localization = localization or mapping.localization
     occupancy, used = _distribution(mapping.occupancy.grid, mapping.visual, localization,
-                                    database, target, mapping.bodies)  # fmt: skip
+                                    database, target, mapping.bodies)
     surface = mapping.surface if frame is None else update_surface(mapping.surface, frame)
     return RFVisualMapping(mapping.visual, localization, occupancy, used, surface,
-                           mapping.bodies)  # fmt: skip
+                           mapping.bodies)

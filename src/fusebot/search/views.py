@@ -40,11 +40,11 @@ def largest(seen: dict[int, np.ndarray]) -> Sighting | None:
 
 
 def perceive(hm: HeightMap, mapping: RFVisualMapping, perception: Perception,
-             sighting: Sighting | None) -> WorkAreaView:  # fmt: skip
+             sighting: Sighting | None) -> WorkAreaView:
     """Masks, grasps and the target in view (``sighting``, from :func:`spot`) on a
     work-area height map."""
     return WorkAreaView(hm, perception.segmenter.segment(hm), perception.grasps.predict(hm),
-                        None if sighting is None else sighting[1], mapping.occupancy)  # fmt: skip
+                        None if sighting is None else sighting[1], mapping.occupancy)
 
 
 def avoid_failed(view: WorkAreaView, failed: list[np.ndarray], radius_m: float) -> WorkAreaView:
@@ -80,7 +80,7 @@ def focus_on_target(view: WorkAreaView, touch_m: float) -> WorkAreaView:
     P /= max(P.sum(), 1.0)
     labels = view.labels.copy()
     near = ndimage.binary_dilation(view.target_mask,
-                                   iterations=max(1, round(touch_m / hm.cell_m)))  # fmt: skip
+                                   iterations=max(1, round(touch_m / hm.cell_m)))
     for label in np.unique(labels):
         own = np.mean(view.target_mask[labels == label]) > 0.5
         if label and (own or not near[labels == label].any()):
@@ -90,7 +90,7 @@ def focus_on_target(view: WorkAreaView, touch_m: float) -> WorkAreaView:
 
 
 def target_in_frames(frames: Sequence[RGBDFrame], workspace: Workspace, cell_m: float,
-                     detectors: Detectors) -> np.ndarray | None:  # fmt: skip
+                     detectors: Detectors) -> np.ndarray | None:
     """(2,) world xy of the largest blob of any target that any of ``frames`` shows (on
     height maps of ``cell_m`` cells), or None."""
     best: tuple[int, np.ndarray] | None = None

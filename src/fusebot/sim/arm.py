@@ -21,7 +21,7 @@ from fusebot.sim.robot import ANTENNA_IN_CAMERA_M, SimRobot
 #: Where the world mounts the wrist camera on the tool flange: 8 cm along the tool's z,
 #: its optical axis along the tool's.
 T_TOOL_CAM = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.08],
-                       [0.0, 0.0, 0.0, 1.0]])  # fmt: skip
+                       [0.0, 0.0, 0.0, 1.0]])
 #: The wrist antenna's phase center in the tool frame, meters.
 ANTENNA_IN_TOOL_M = T_TOOL_CAM[:3, :3] @ ANTENNA_IN_CAMERA_M + T_TOOL_CAM[:3, 3]
 
@@ -62,7 +62,7 @@ class SimArm:
 
     def pose_log(self) -> PoseLog:
         return PoseLog(np.array(self._times), np.array(self._positions),
-                       Rotation.from_matrix(np.array(self._rotations)))  # fmt: skip
+                       Rotation.from_matrix(np.array(self._rotations)))
 
     def grasp(self, command: GraspCommand) -> GraspFeedback:
         return self._robot.grasp(command)

@@ -50,7 +50,7 @@ class DepthNoise:
         check_ranges(self)
         if not self.min_range_m < self.max_range_m:
             raise InputError(f"min_range_m: must be below max_range_m ({self.max_range_m} m), "
-                             f"got {self.min_range_m}")  # fmt: skip
+                             f"got {self.min_range_m}")
 
     def apply(self, depth_m: np.ndarray, fx: float, rng: np.random.Generator) -> np.ndarray:
         """Noisy copy of a perfect (H, W) depth image; NaN where there is no return."""

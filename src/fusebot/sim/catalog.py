@@ -153,7 +153,7 @@ def _wedge(hx: float, hy: float, hz: float) -> tuple[tuple[float, float, float],
     return (
         (-hx, -hy, -hz), (hx, -hy, -hz), (-hx, hy, -hz), (hx, hy, -hz),
         (-hx, -hy, hz), (-hx, hy, hz),
-    )  # fmt: skip
+    )
 
 
 _KINDS = (
@@ -199,7 +199,7 @@ _KINDS = (
     ItemKind("pencil_holder", (Part("mesh", vertices_m=_hex_prism(0.035, 0.045)),), 0.09, 0.6),
     ItemKind("lotion_bottle", (Part("capsule", (0.025, 0.04), axis="y"),), 0.13, 0.6,
              RFMaterial.LIQUID),
-)  # fmt: skip
+)
 
 #: name -> kind, for every item in the catalog.
 CATALOG: dict[str, ItemKind] = {k.name: k for k in _KINDS}
@@ -209,7 +209,7 @@ CATALOG: dict[str, ItemKind] = {k.name: k for k in _KINDS}
 UNBURIABLE_KINDS = ("beanie", "glove", "pencil_case", "stuffed_animal")
 #: The kinds an item hidden in a pile is drawn from: the target kinds our piles can hide.
 HIDEABLE_KINDS = tuple(sorted(k.name for k in _KINDS
-                              if k.can_be_target and k.name not in UNBURIABLE_KINDS))  # fmt: skip
+                              if k.can_be_target and k.name not in UNBURIABLE_KINDS))
 
 _SOFT_KINDS = (
     # Palm, two finger segments, thumb and cuff: it folds across the palm's edges.
@@ -258,7 +258,7 @@ _SOFT_KINDS = (
                                   for x in (-0.035, 0.035) for s in (-1.0, 1.0))),
              0.12, 1.1, can_be_target=True, bend_stiffness_nm_rad=0.01,
              bend_damping_nms_rad=1e-3, max_bend_rad=1.2),
-)  # fmt: skip
+)
 
 #: name -> the articulated model of the catalog's soft items (same names as in CATALOG).
 SOFT_CATALOG: dict[str, ItemKind] = {k.name: k for k in _SOFT_KINDS}
@@ -274,7 +274,7 @@ TARGET_RGBA = (0.85, 0.06, 0.05, 1.0)
 #: saturated green (hue 120 deg) and blue (hue 225 deg). The searcher is told each
 #: target's color by name, as a person placing the order would say it.
 TARGET_COLORS = (("red", TARGET_RGBA), ("green", (0.1, 0.75, 0.1, 1.0)),
-                 ("blue", (0.1, 0.3, 0.9, 1.0)))  # fmt: skip
+                 ("blue", (0.1, 0.3, 0.9, 1.0)))
 
 #: Hues (degrees) a distractor may take: everything at least 40 degrees from red.
 DISTRACTOR_HUE_RANGE_DEG = (40.0, 320.0)
@@ -291,12 +291,12 @@ def distractor_hue_bands(n_targets: int) -> list[tuple[float, float]]:
         hue = colorsys.rgb_to_hsv(*rgba[:3])[0] * 360.0
         lo, hi = hue - TARGET_HUE_CLEARANCE_DEG, hue + TARGET_HUE_CLEARANCE_DEG
         bands = [part for a, b in bands for part in ((a, min(b, lo)), (max(a, hi), b))
-                 if part[1] > part[0]]  # fmt: skip
+                 if part[1] > part[0]]
     return bands
 
 
 def distractor_rgba(rng: np.random.Generator, n_targets: int = 1,
-                    ) -> tuple[float, float, float, float]:  # fmt: skip
+                    ) -> tuple[float, float, float, float]:
     """A random color (muted to vivid) for a distractor, of a hue no target of an order of
     ``n_targets`` has (:func:`distractor_hue_bands`; hue 40-320 deg for one target)."""
     bands = distractor_hue_bands(n_targets)
@@ -316,11 +316,11 @@ def catalog_table() -> str:
     bounding box (cm, largest face down), mass (g), RF material, whether it may be the
     target (and whether the suites draw it), and whether it has a soft model."""
     rows = ["| kind | size (cm, largest side first) | mass (g) | RF | target | soft model |",
-            "|---|---|---|---|---|---|"]  # fmt: skip
+            "|---|---|---|---|---|---|"]
     for kind in CATALOG.values():
         size = " x ".join(f"{d * 100:.1f}".removesuffix(".0") for d in sorted(kind.dims_m)[::-1])
         target = ("yes" + ", never drawn by the suites" * (kind.name in UNBURIABLE_KINDS)
-                  if kind.can_be_target else "no")  # fmt: skip
+                  if kind.can_be_target else "no")
         soft = "yes" if kind.name in SOFT_CATALOG else "no"
         rows.append(f"| `{kind.name}` | {size} | {kind.mass_kg * 1000:.0f} | "
                     f"{kind.rf_material.value} | {target} | {soft} |")

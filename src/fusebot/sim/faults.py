@@ -67,7 +67,7 @@ class Faults:
 
 def faulty_reads(reads: RFIDReads, faults: Faults, silent: set[str],
                  ghost: tuple[str, np.ndarray] | None, rng: np.random.Generator,
-                 ) -> RFIDReads:  # fmt: skip
+                 ) -> RFIDReads:
     """``reads`` with the RF faults applied: the ``silent`` EPCs' reads and a share
     ``faults.rf_drop`` of the rest removed; the ``ghost`` (EPC, true (3,) tag position)'s
     phases moved to those of a tag GHOST_OFFSET_M away (free-space round trip)."""
@@ -81,7 +81,7 @@ def faulty_reads(reads: RFIDReads, faults: Faults, silent: set[str],
         if mine.any():
             a = reads.antenna_m[mine]
             extra = (np.linalg.norm(a - (truth + GHOST_OFFSET_M), axis=1)
-                     - np.linalg.norm(a - truth, axis=1))  # fmt: skip
+                     - np.linalg.norm(a - truth, axis=1))
             phase = reads.phase_rad.copy()
             phase[mine] += 4 * np.pi * reads.frequency_hz[mine] * extra / C_M_S
             reads = dataclasses.replace(reads, phase_rad=np.mod(phase, 2 * np.pi))
@@ -120,7 +120,7 @@ def lay_metal_beside_target(
     pos = world.positions_m()
     on = world.on_table()
     metal = [i for i in range(1, len(world.objects))
-             if on[i] and world.objects[i].kind.rf_material is RFMaterial.METAL]  # fmt: skip
+             if on[i] and world.objects[i].kind.rf_material is RFMaterial.METAL]
     if not metal:
         return None
     item = min(metal, key=lambda i: float(np.linalg.norm(pos[i, :2] - pos[0, :2])))

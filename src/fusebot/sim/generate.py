@@ -132,7 +132,7 @@ def generate_world(
         wrong_view += 1
         seen.append("/".join(f"{f:.2f}" for f in fractions))
         log.debug("attempt %d: targets %s (fractions %s)", attempt,
-                  [v.value for v in views], seen[-1])  # fmt: skip
+                  [v.value for v in views], seen[-1])
     if wrong_view >= unsettled:
         if scenario.targets is None:
             field, asked, what = "target_visibility", wanted[0].value, "the target was"
@@ -174,7 +174,7 @@ def _hide_more(
     for _ in range(COVER_ROUNDS):
         fractions = visible_fractions(camera, poses, hidden)
         showing = [h for h, f in zip(hidden, fractions, strict=True)
-                   if target_view(f) is not Visibility.OCCLUDED]  # fmt: skip
+                   if target_view(f) is not Visibility.OCCLUDED]
         if not showing:
             break
         for item in rng.permutation(showing):
@@ -184,7 +184,7 @@ def _hide_more(
 
 
 def _cover_more(world: World, camera: WristCamera, poses: list[np.ndarray], item: int,
-                hidden: list[int], tol: SettleTolerance) -> None:  # fmt: skip
+                hidden: list[int], tol: SettleTolerance) -> None:
     """Lay more items over the hidden ``item`` while it still shows, as a person finishing
     the burial would: each time the largest item that shows from above a pile, lies on
     no hidden item, is no hidden item itself and lies too far from ``item`` to shield it
@@ -197,7 +197,7 @@ def _cover_more(world: World, camera: WristCamera, poses: list[np.ndarray], item
     pile = world.objects[item].pile
     reach_m = float(np.max(world.objects[item].kind.dims_m)) + SHIELD_M
     above_piles = [pose_look_down(np.array([*c, OVERVIEW_HEIGHT_M]))
-                   for c in world.layout.centers_m]  # fmt: skip
+                   for c in world.layout.centers_m]
     alone = alone_pixels(camera, poses, item)  # its pose barely moves as covers land
     above = pose_look_down(np.array([*world.positions_m()[item, :2], OVERVIEW_HEIGHT_M]))
     for _ in range(MAX_EXTRA_COVERS):
@@ -212,11 +212,11 @@ def _cover_more(world: World, camera: WristCamera, poses: list[np.ndarray], item
         on_table = world.on_table()
         covering = set().union(*(objects_above(world, h) for h in hidden))
         free = [i for i in on_top - covering - set(hidden) - {-1}
-                if on_table[i] and far[i]]  # fmt: skip
+                if on_table[i] and far[i]]
         if aim is None or not free:
             break
         cover = max(free, key=lambda i: (world.objects[i].pile == pile,
-                                         world.objects[i].kind.footprint_area_m2))  # fmt: skip
+                                         world.objects[i].kind.footprint_area_m2))
         world.drop_over(cover, aim)
         world.wait_at_rest(cover, dataclasses.replace(tol, max_time_s=COVER_SETTLE_S))
         log.debug("extra cover over hidden item %d", item)

@@ -142,7 +142,7 @@ def execute_grasp(world: World, command: GraspCommand, tol: SettleTolerance) -> 
     finger = (MAX_OPENING_M - command.opening_m) / 2
     # Teleport above the grasp point, open to the requested width.
     setpoints = {"x": x - px, "y": y - py, "z": start_z - pz, "yaw": command.yaw_rad,
-                 "l": finger, "r": finger}  # fmt: skip
+                 "l": finger, "r": finger}
     for (joint, adr), value in zip(q.items(), setpoints.values(), strict=True):
         world.data.qpos[adr] = value
         world.data.qvel[world.gripper_joint_dof[joint]] = 0.0
@@ -154,14 +154,14 @@ def execute_grasp(world: World, command: GraspCommand, tol: SettleTolerance) -> 
 
     landed: set[int] = set()
     _ramp(world, ("z",), start_z - pz, z - pz, TOOL_SPEED_M_S,
-          lambda: landed.update(_pad_contacts(world)))  # fmt: skip
+          lambda: landed.update(_pad_contacts(world)))
     stall_m = float(world.data.qpos[q["grip_z"]] + pz - z)
     # Close: drive both fingers past the middle; the force limit sets the squeeze.
     _ramp(world, ("l", "r"), finger, MAX_OPENING_M / 2 + 0.005, FINGER_SPEED_M_S)
     squeezed, closed_gap_m = _pad_contacts(world), float(_finger_gap_m(world))
     top = before.copy()
     _ramp(world, ("z",), z - pz, LIFT_HEIGHT_M - pz, TOOL_SPEED_M_S,
-          lambda: np.maximum(top, world.positions_m()[:, 2], out=top))  # fmt: skip
+          lambda: np.maximum(top, world.positions_m()[:, 2], out=top))
 
     rose = (top - before) > LIFTED_RISE_M
     now_up = (world.positions_m()[:, 2] - before) > LIFTED_RISE_M

@@ -150,7 +150,7 @@ def _resting_quat(
     thin = int(np.argmin(kind.dims_m))
     to_z = {0: Rotation.from_euler("y", 90, degrees=True),
             1: Rotation.from_euler("x", 90, degrees=True),
-            2: Rotation.identity()}[thin]  # fmt: skip
+            2: Rotation.identity()}[thin]
     if rng is None:
         x, y, z, w = to_z.as_quat()
         return (float(w), float(x), float(y), float(z))
@@ -192,7 +192,7 @@ def plan_layout(scenario: Scenario, rng: np.random.Generator) -> PileLayout:
     n = len(pile)  # each pile's hidden items first
     names = sorted(CATALOG)
     drawn = [HIDEABLE_KINDS[rng.integers(len(HIDEABLE_KINDS))] if h else
-             names[rng.integers(len(names))] for h in hidden]  # fmt: skip
+             names[rng.integers(len(names))] for h in hidden]
     slots = _target_slots(order, hidden, np.random.default_rng(rng.integers(2**63)))
     for spec, slot in zip(order, slots, strict=True):
         drawn[slot] = spec.kind
@@ -214,7 +214,7 @@ def plan_layout(scenario: Scenario, rng: np.random.Generator) -> PileLayout:
         for j, item in enumerate(buried):
             offsets[item] = reach * np.array([np.cos(turn[j]), np.sin(turn[j])])
             covers = _bury(kinds, item, others[j :: len(buried)].tolist(), radii[p], offsets,
-                           ranks, rng)  # fmt: skip
+                           ranks, rng)
             cover_of[covers] = item
     drop_rank = np.empty(n)
     drop_rank[np.lexsort((np.arange(n), ranks))] = np.arange(n)  # ties broken by the plan
@@ -235,7 +235,7 @@ def plan_layout(scenario: Scenario, rng: np.random.Generator) -> PileLayout:
                 cover_of=index_of[cover_of[slot]] if cover_of[slot] >= 0 else None,
                 order_index=i if target else None, hidden=bool(hidden[slot]),
             )
-        )  # fmt: skip
+        )
     return PileLayout(centers, radii, tuple(objects))
 
 
@@ -310,6 +310,6 @@ def handmade_layout(
                 pile=0, tag=tag, drop_xy_m=(float(xy[0]), float(xy[1])), drop_rank=float(i),
                 drop_quat=_resting_quat(kind, None), order_index=0 if i == 0 else None,
             )
-        )  # fmt: skip
+        )
     centers = np.mean([xy for _, xy in items], axis=0, keepdims=True)
     return PileLayout(centers, np.array([0.1]), tuple(objects))

@@ -93,7 +93,7 @@ def _object_xml(obj: ObjectSpec) -> tuple[str, str]:
         children = "".join(
             body(c) for c, p in enumerate(kind.parts) if c > 0 and p.joint_m and
             body_of[p.parent] == j
-        )  # fmt: skip
+        )
         if j == 0:
             return (
                 f'<body name="{obj.name}" pos="{_fmt(staging_pos_m(obj.index))}" gravcomp="1" '

@@ -29,11 +29,11 @@ class MotionModel:
 
     tool_speed_m_s: float = ranged(0.25, 0.01, 2.0, unit="m/s", why="an arm's tool: a UR5e's "
                                    "moves at up to 1 m/s; below 1 cm/s the scan alone takes "
-                                   "over ten minutes")  # fmt: skip
+                                   "over ten minutes")
     move_overhead_s: float = ranged(0.5, 0.0, 60.0, unit="s")
     gripper_stroke_s: float = ranged(0.6, 0.0, 60.0, unit="s")
     bin_position_m: tuple[float, float, float] = ranged((0.0, -0.75, 0.4), -5.0, 5.0, unit="m",
-                                                        why="beside the table")  # fmt: skip
+                                                        why="beside the table")
     approach_clearance_m: float = ranged(0.15, 0.0, 1.0, unit="m")
 
     def __post_init__(self) -> None:

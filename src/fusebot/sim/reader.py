@@ -63,11 +63,11 @@ class ReaderModel:
     dwell_s: float | None = ranged(REQUIRED, 0.001, 10.0, unit="s", why="FCC allows 0.4 s")
     reads_per_s: float = ranged(REQUIRED, 0.0, 2000.0, unit="/s", low_open=True,
                                 why="decoded replies; a commercial reader's most is about "
-                                "1000")  # fmt: skip
+                                "1000")
     read_rate: float = ranged(REQUIRED, 0.0, 1.0, low_open=True, why="a chance")
     sample_spacing_m: float = ranged(0.02, 0.001, 0.08, unit="m", why="finer makes millions "
                                      "of samples a scan; coarser than a quarter wavelength "
-                                     "aliases the phase")  # fmt: skip
+                                     "aliases the phase")
     noise_floor_dbm: float = ranged(-70.0, -120.0, 0.0, unit="dBm")
     phase_noise_floor_rad: float = ranged(0.01, 0.0, np.pi, unit="rad")
     phase_quantization_rad: float = ranged(0.0, 0.0, np.pi, unit="rad")
@@ -98,7 +98,7 @@ class ReaderModel:
 
 
 def _commercial(name: str, first_hz: float, step_hz: float, n: int, dwell_s: float,
-                ) -> ReaderModel:  # fmt: skip
+                ) -> ReaderModel:
     """An Impinj-class reader hopping ``n`` channels from ``first_hz``, ``step_hz`` apart:
     300 decoded replies a second (dense reader mode), -80 dBm effective noise floor (its
     data sheet's sensitivity is -84 dBm), 0.015 rad phase noise at high SNR (public logs),
@@ -107,7 +107,7 @@ def _commercial(name: str, first_hz: float, step_hz: float, n: int, dwell_s: flo
                        dwell_s=dwell_s, reads_per_s=300.0, read_rate=0.9,
                        noise_floor_dbm=-80.0, phase_noise_floor_rad=0.015,
                        phase_quantization_rad=2 * np.pi / 4096, antenna_position_error_m=0.001,
-                       antenna_rotation_error_rad=float(np.deg2rad(0.1)))  # fmt: skip
+                       antenna_rotation_error_rad=float(np.deg2rad(0.1)))
 
 
 #: The world's reader unless a run says otherwise.
@@ -115,7 +115,7 @@ DEFAULT_READER = "fcc"
 #: The reader models by name; the world's default is :data:`DEFAULT_READER`.
 READERS: dict[str, ReaderModel] = {
     "idealized": ReaderModel("idealized", tuple(float(f) for f in np.linspace(860e6, 960e6, 16)),
-                             dwell_s=None, reads_per_s=1.0, read_rate=0.9),  # fmt: skip
+                             dwell_s=None, reads_per_s=1.0, read_rate=0.9),
     "fcc": _commercial("fcc", 902.75e6, 0.5e6, 50, dwell_s=0.4),
     "etsi": _commercial("etsi", 865.7e6, 0.6e6, 4, dwell_s=4.0),
 }
@@ -145,7 +145,7 @@ class ReadSlots:
 
 
 def slots_along(reader: ReaderModel, start_m: np.ndarray, end_m: np.ndarray, t0_s: float,
-                travel_s: float, pause_s: float) -> ReadSlots:  # fmt: skip
+                travel_s: float, pause_s: float) -> ReadSlots:
     """The slots of a straight antenna move from ``start_m`` to ``end_m`` (3,) that starts
     at ``t0_s`` and takes ``pause_s`` / 2 still at each end and ``travel_s`` in between.
 
@@ -162,11 +162,11 @@ def slots_along(reader: ReaderModel, start_m: np.ndarray, end_m: np.ndarray, t0_
         time = t0_s + pause_s / 2 + step * travel_s
         return ReadSlots(np.repeat(along, k, axis=0), np.tile(np.arange(k), len(along)),
                          np.zeros(len(along) * k, int), np.repeat(time, k),
-                         np.repeat(step, k), one_tag=False)  # fmt: skip
+                         np.repeat(step, k), one_tag=False)
     first = np.ceil(t0_s * reader.reads_per_s)
     time = np.arange(first, (t0_s + duration) * reader.reads_per_s) / reader.reads_per_s
     moving = np.clip((time - t0_s - pause_s / 2) / travel_s, 0.0, 1.0) if travel_s > 0 else (
-        np.zeros(len(time)))  # fmt: skip
+        np.zeros(len(time)))
     hop = np.floor(time / reader.dwell_s).astype(int)
     channel = reader.hop_order()[hop % len(reader.frequencies_hz)]
     antenna = start_m + moving[:, None] * (end_m - start_m)

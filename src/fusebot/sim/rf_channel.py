@@ -52,7 +52,7 @@ INDEX_BY_KIND: dict[str, float] = {
     "stapler": 1.55, "marker": 1.3, "eraser": 1.6, "door_wedge": 1.6, "tape_roll": 1.4,
     "toy_block": 1.45, "toy_ball": 1.2, "toy_car": 1.4, "rubber_duck": 1.1, "sponge": 1.05,
     "pencil_case": 1.15, "pencil_holder": 1.25,
-}  # fmt: skip
+}
 #: The index of a transparent kind missing from :data:`INDEX_BY_KIND`.
 DEFAULT_ITEM_INDEX = 1.2
 #: Tags nearer than this couple (``ChannelConfig.tag_coupling_m``), meters.
@@ -99,7 +99,7 @@ class ChannelConfig:
     """
 
     tx_power_dbm: float = ranged(20.0, -10.0, 36.0, unit="dBm", why="conducted; 36 dBm EIRP "
-                                 "is the most any region allows")  # fmt: skip
+                                 "is the most any region allows")
     antenna_gain_dbi: float = ranged(6.0, -10.0, 20.0, unit="dBi")
     tag_gain_dbi: float = ranged(2.0, -10.0, 10.0, unit="dBi")
     cable_loss_db: float = ranged(2.0, 0.0, 20.0, unit="dB")
@@ -107,10 +107,10 @@ class ChannelConfig:
     tag_sensitivity_dbm: float = ranged(-20.0, -40.0, 0.0, unit="dBm")
     chip_phase_slope_std_rad: float = ranged(0.5, 0.0, 10.0, unit="rad")
     table_permittivity: float | None = ranged(3.0, 1.0, 100.0, why="relative: 1 is air, water "
-                                              "about 80")  # fmt: skip
+                                              "about 80")
     table_reflection: float = ranged(-0.3, -1.0, 1.0, why="an amplitude coefficient")
     ricean_k_db_at_0m: float = ranged(30.0, -30.0, 300.0, unit="dB", why="a large K: no "
-                                      "diffuse multipath")  # fmt: skip
+                                      "diffuse multipath")
     ricean_k_db_per_m: float = ranged(-2.4, -20.0, 20.0, unit="dB/m")
     n_scatterers: int = ranged(12, 0, 1000)
     occluder_index: float | None = ranged(1.15, 1.0, 4.0, why="a refractive index")
@@ -160,7 +160,7 @@ class RFChannel:
     """Simulates what the reader reports for every tag in a world."""
 
     def __init__(self, world: World, config: ChannelConfig, rng: np.random.Generator,
-                 reader: ReaderModel | None = None) -> None:  # fmt: skip
+                 reader: ReaderModel | None = None) -> None:
         self.world = world
         self.config = config
         self.reader = reader or READERS[DEFAULT_READER]
@@ -173,7 +173,7 @@ class RFChannel:
             i: reader_offsets + rng.uniform(0, 2 * np.pi)
             + rng.normal(scale=config.chip_phase_slope_std_rad) * span
             for i in tagged
-        }  # fmt: skip
+        }
         self._hop_offsets: dict[int, float] = {}
         center = world.workspace.center_m
         self._scatterers = center + rng.normal(size=(config.n_scatterers, 3)) * [1.5, 1.5, 0.7]
@@ -186,7 +186,7 @@ class RFChannel:
         return [i for i in self._offsets if not self.world.removed[i]]
 
     def crossings(self, start: np.ndarray, end: np.ndarray, ignore: int | None = None,
-                  ) -> dict[int, float]:  # fmt: skip
+                  ) -> dict[int, float]:
         """Object index -> length (m) of the segment from ``start`` to ``end`` inside it,
         object ``ignore`` (an index) left out.
 
@@ -233,7 +233,7 @@ class RFChannel:
     def _blocked(self, through: dict[int, float]) -> bool:
         """Whether a metal or liquid item lies on a path (:meth:`crossings`'s answer)."""
         return any(t > 0 and self.world.objects[o].kind.rf_material is not RFMaterial.TRANSPARENT
-                   for o, t in through.items())  # fmt: skip
+                   for o, t in through.items())
 
     def _excess(self, through: dict[int, float]) -> float:
         """Extra electrical length, m, of a path (:meth:`crossings`'s answer): sum of
@@ -248,12 +248,12 @@ class RFChannel:
         return INDEX_BY_KIND.get(self.world.objects[obj].kind.name, DEFAULT_ITEM_INDEX)
 
     def path_excess_m(self, start: np.ndarray, end: np.ndarray, ignore: int | None = None,
-                      ) -> float:  # fmt: skip
+                      ) -> float:
         """Extra electrical length, m, the items on the segment add (:meth:`_excess`)."""
         return self._excess(self.crossings(start, end, ignore))
 
     def reads(self, slots: ReadSlots, polarization_axis: np.ndarray,
-              reported_antenna_m: np.ndarray | None = None) -> RFIDReads:  # fmt: skip
+              reported_antenna_m: np.ndarray | None = None) -> RFIDReads:
         """What the reader reports over ``slots`` (:func:`~fusebot.sim.reader.slots_along`).
 
         Args:
@@ -296,7 +296,7 @@ class RFChannel:
                 phase_rad=np.mod(theta[mine], reader.phase_period_rad),
                 rssi_dbm=np.round(rssi[mine] / reader.rssi_step_db) * reader.rssi_step_db,
                 timestamp_s=slots.time_s[mine].copy(),
-            ))  # fmt: skip
+            ))
         reads = RFIDReads.concatenate(batches)
         return reads.select(np.argsort(reads.timestamp_s, kind="stable"))
 
@@ -311,7 +311,7 @@ class RFChannel:
         return np.array([self._hop_offsets[int(h)] for h in hop])
 
     def _response(self, index: int, slots: ReadSlots, polarization_axis: np.ndarray,
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """For tag ``index`` at each of the M slots: (powered (M,) bool, the channel's
         phase -angle(h) with noise (M,) rad, RSSI (M,) dBm before the reader's step)."""
         cfg, reader, rng = self.config, self.reader, self._rng
@@ -340,7 +340,7 @@ class RFChannel:
         scale = np.sqrt(1.0 / los**2 / (10 ** (k_db / 10)) / diffuse_power)
         h1 = (np.exp(-1j * k1 * (los + excess)) / los
               + self._table_reflection(p, antenna_m, img) * np.exp(-1j * k1 * (img + excess_img))
-              / img + scale * diffuse + self._reradiated(index, p, antenna_m, k1))  # fmt: skip
+              / img + scale * diffuse + self._reradiated(index, p, antenna_m, k1))
         occ_loss_db = cfg.occluder_loss_db_per_cm * thick * 100
         gain_db = cfg.antenna_gain_dbi + cfg.tag_gain_dbi - cfg.cable_loss_db - occ_loss_db
         lam = C_M_S / self._freqs[slots.channel]
@@ -359,14 +359,14 @@ class RFChannel:
         return powered, phase, rssi
 
     def _materials(self, index: int, tag_m: np.ndarray, antenna_m: np.ndarray,
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(M,) each: the RF-transparent thickness, the direct path's excess length, the
         table-bounced path's excess length (0 unless ``reflected_path_delay``) and
         blocked, from the tag of object ``index`` at ``tag_m`` to each antenna position;
         ray cast once per distinct 1 cm cell of the antenna's path (the items along the
         path change over centimetres, not over the slots' millimetres)."""
         cells, inverse = np.unique(np.round(antenna_m / MATERIAL_CELL_M), axis=0,
-                                   return_inverse=True)  # fmt: skip
+                                   return_inverse=True)
         rows = []
         for cell in cells * MATERIAL_CELL_M:
             through = self.crossings(tag_m, cell)
@@ -376,13 +376,13 @@ class RFChannel:
                 bounce = image + (cell - image) * (tag_m[2] / max(tag_m[2] + cell[2], 1e-9))
                 bounced = self.path_excess_m(tag_m, bounce) + self.path_excess_m(bounce, cell)
             rows.append((sum(through.values()), self._excess(through), bounced,
-                         self._blocked(through)))  # fmt: skip
+                         self._blocked(through)))
         thick, excess, bounced, blocked = (np.array(col) for col in zip(*rows, strict=True))
         inverse = inverse.ravel()
         return thick[inverse], excess[inverse], bounced[inverse], blocked[inverse]
 
     def _table_reflection(self, tag_m: np.ndarray, antenna_m: np.ndarray, img: np.ndarray,
-                          ) -> np.ndarray | float:  # fmt: skip
+                          ) -> np.ndarray | float:
         """The table's one-way reflection coefficient for each (M,) image path of length
         ``img``: Fresnel's TE coefficient at its angle of incidence, or the constant."""
         eps = self.config.table_permittivity
@@ -393,7 +393,7 @@ class RFChannel:
         return (cos_i - root) / (cos_i + root)
 
     def _reradiated(self, index: int, tag_m: np.ndarray, antenna_m: np.ndarray,
-                    k1: np.ndarray) -> np.ndarray | float:  # fmt: skip
+                    k1: np.ndarray) -> np.ndarray | float:
         """(M,) one-way field re-radiated toward the antenna by the tags near this one
         (``tag_coupling_m``) and by every other item (``item_scatter_m``,
         ``metal_scatter_m``): point scatterers with those effective lengths."""

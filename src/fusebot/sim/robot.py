@@ -103,7 +103,7 @@ class SimRobot:
         """The EPCs the faults silence and the ghost tag with its true position."""
         world = self.generated.world
         answering = [i for i in self.channel.tagged_objects()
-                     if world.objects[i].kind.rf_material is RFMaterial.TRANSPARENT]  # fmt: skip
+                     if world.objects[i].kind.rf_material is RFMaterial.TRANSPARENT]
         silent = {world.objects[i].tag.epc for i in answering[: self.faults.silent_tags]}
         rest = answering[self.faults.silent_tags :]
         ghost = None
@@ -178,7 +178,7 @@ class SimRobot:
         reads, self._reads = RFIDReads.concatenate(self._reads), []
         if self.faults.any:
             reads = faulty_reads(reads, self.faults, self._silent, self._ghost,
-                                 self._fault_rng)  # fmt: skip
+                                 self._fault_rng)
         return reads
 
     @staticmethod
@@ -196,7 +196,7 @@ class SimRobot:
         world = self.generated.world
         return [TargetDescription(tuple(float(v) for v in o.kind.dims_m),
                                   o.tag.epc if o.tag else None, TARGET_COLORS[o.order_index][0])
-                for o in (world.objects[i] for i in world.target_indices)]  # fmt: skip
+                for o in (world.objects[i] for i in world.target_indices)]
 
     def tag_database(self) -> TagDatabase:
         """The manufacturer's records of every tagged item in the scenario (EPC, kind,
@@ -240,7 +240,7 @@ class SimRobot:
             world.removed[i] = False
             xy = (grasp_xy + rng.normal(scale=0.02, size=2) if slip else
                   rng.uniform([ws.x_min_m + 0.1, ws.y_min_m + 0.1],
-                              [ws.x_max_m - 0.1, ws.y_max_m - 0.1]))  # fmt: skip
+                              [ws.x_max_m - 0.1, ws.y_max_m - 0.1]))
             world.drop_over(i, xy)
         world.settle(self._tol)
         feedback = GraspFeedback(0.0, False) if slip else outcome.feedback

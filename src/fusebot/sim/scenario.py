@@ -153,7 +153,7 @@ class Scenario(BaseModel):
         if self.targets is not None:
             return list(self.targets)
         return [TargetSpec(kind=self.target, tagged=self.target_tagged,
-                           visibility=self.target_visibility)]  # fmt: skip
+                           visibility=self.target_visibility)]
 
     def pile_sizes(self) -> list[int]:
         """Items per pile, the order's targets included, largest first: every item dealt
@@ -189,7 +189,7 @@ def bundled_scenario_names() -> list[str]:
 
 
 def load_scenario(name_or_path: str | Path, seed: int | None = None,
-                  targets: list[dict] | None = None) -> Scenario:  # fmt: skip
+                  targets: list[dict] | None = None) -> Scenario:
     """Load a bundled scenario by name or a TOML file by path; ``seed`` overrides its seed
     and ``targets`` (a list of :class:`TargetSpec` fields) its target or targets."""
     path = Path(name_or_path)

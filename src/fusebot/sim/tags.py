@@ -76,7 +76,7 @@ def attach_tags(world: World, scenario: Scenario) -> None:
         dataclasses.replace(o, tag=Tag(epcs[o.index], _mount(o.kind.tag_mounts_m[faces[o.index]]))
                             if o.index in tagged else None)  # any tag it had is taken off
         for o in world.objects
-    )  # fmt: skip
+    )
 
 
 def _mount(point: np.ndarray) -> tuple[float, float, float]:
@@ -116,7 +116,7 @@ def surface_gap_m(world: World, a: int, b: int, max_m: float = 0.5) -> float:
         (float(mujoco.mj_geomDistance(m, d, int(ga), int(gb), max_m, None))
          for ga in geoms_a for gb in geoms_b),
         default=max_m,
-    )  # fmt: skip
+    )
 
 
 def touching(world: World, index: int) -> bool:

@@ -56,7 +56,7 @@ def top_at(world: World, x: float, y: float) -> tuple[int, float]:
     groups[[GROUP_DISTRACTOR, GROUP_TARGET]] = 1
     geom = np.zeros(1, dtype=np.int32)
     dist = mujoco.mj_ray(m, d, np.array([x, y, 2.0]), np.array([0.0, 0.0, -1.0]), groups, 0,
-                         -1, geom)  # fmt: skip
+                         -1, geom)
     if dist < 0 or world.object_of_geom[geom[0]] < 0:
         return -1, 0.0
     return int(world.object_of_geom[geom[0]]), 2.0 - float(dist)
@@ -113,22 +113,22 @@ def visible_fraction(camera: WristCamera, poses: Sequence[np.ndarray], index: in
 
 
 def visible_fractions(camera: WristCamera, poses: Sequence[np.ndarray],
-                      indices: Sequence[int]) -> np.ndarray:  # fmt: skip
+                      indices: Sequence[int]) -> np.ndarray:
     """(len(indices),) :func:`visible_fraction` of each object of ``indices``, from one
     view of the whole scene per pose (an object no pose sees is not rendered alone)."""
     seen = np.zeros(len(indices), dtype=int)
     for T in poses:
         counts = np.bincount(camera.segmentation(T).ravel() + 1,
-                             minlength=len(camera.world.objects) + 1)  # fmt: skip
+                             minlength=len(camera.world.objects) + 1)
         seen = np.maximum(seen, counts[np.asarray(indices, dtype=int) + 1])
     return np.array([seen[k] / alone if seen[k] and (alone := alone_pixels(camera, poses, i))
-                     else 0.0 for k, i in enumerate(indices)])  # fmt: skip
+                     else 0.0 for k, i in enumerate(indices)])
 
 
 def alone_pixels(camera: WristCamera, poses: Sequence[np.ndarray], index: int) -> int:
     """The most pixels object ``index`` fills in any of ``poses`` rendered alone."""
     return max(int(np.count_nonzero(camera.segmentation(T, alone=index) == index))
-               for T in poses)  # fmt: skip
+               for T in poses)
 
 
 def visible_target_xy(
@@ -144,7 +144,7 @@ def visible_target_xy(
 
 
 def shown_xy(camera: WristCamera, views: Sequence[tuple[np.ndarray, np.ndarray]],
-             index: int) -> np.ndarray | None:  # fmt: skip
+             index: int) -> np.ndarray | None:
     """(2,) world xy centroid of object ``index``'s pixels in the view of ``views`` (pose,
     its :meth:`~WristCamera.segmentation`) that shows the most of it; None if none does."""
     shown = [np.count_nonzero(seg == index) for _, seg in views]

@@ -77,7 +77,7 @@ class World:
         self._bend_dofs = [
             np.arange(a + 6, a + int(m.body_dofnum[bodies].sum())) for a, bodies in
             zip(self._dof_adr, self._bodies, strict=True)
-        ]  # fmt: skip
+        ]
         #: geom id -> object index, -1 for table, floor and gripper.
         self.object_of_geom = np.full(m.ngeom, -1, dtype=int)
         for i, bodies in enumerate(self._bodies):
@@ -144,7 +144,7 @@ class World:
         def speeds(a: int, bend: np.ndarray) -> tuple[float, float]:
             ang = max(np.linalg.norm(qvel[a + 3 : a + 6]),
                       np.max(np.linalg.norm(qvel[bend].reshape(-1, 3), axis=1), initial=0.0))
-            return float(np.linalg.norm(qvel[a : a + 3])), float(ang)  # fmt: skip
+            return float(np.linalg.norm(qvel[a : a + 3])), float(ang)
 
         if index is not None:
             return speeds(self._dof_adr[index], self._bend_dofs[index])

@@ -67,7 +67,7 @@ class WorldCache:
         return cls(Path(folder)) if folder else None
 
     def path(self, scenario: Scenario, intrinsics: CameraIntrinsics,
-             tol: SettleTolerance) -> Path:  # fmt: skip
+             tol: SettleTolerance) -> Path:
         """The entry of ``scenario``'s world built with ``intrinsics`` and ``tol``."""
         what = f"{world_version()} {scenario.model_dump_json()} {intrinsics!r} {tol!r}"
         return self.folder / f"{hashlib.sha256(what.encode()).hexdigest()[:32]}.pickle"
@@ -96,7 +96,7 @@ class WorldCache:
                 raise
             self._write(path, {"world": built.world, "attempt": built.attempt,
                                "visible_fractions": built.visible_fractions,
-                               "hidden_fractions": built.hidden_fractions})  # fmt: skip
+                               "hidden_fractions": built.hidden_fractions})
             return built
         if "error" in kept:
             raise ScenarioError(kept["error"])
