@@ -10,7 +10,8 @@ import pytest
 
 from fusebot.geometry import pose_look_down
 from fusebot.perception import update_surface
-from fusebot.rf import LocalizerConfig, Overburden, Quality, SearchVolume, localize_tags
+from fusebot.rf import LocalizerConfig, Overburden, Quality, SearchVolume, localize_tags, streaming
+from fusebot.rf.localize import TagFit
 from fusebot.search import map_scan, rf_tracking, run_scan
 from fusebot.search.belief import SearchBelief
 from fusebot.search.rf_tracking import TagTracker
@@ -26,12 +27,12 @@ def _scanned_world():
     from fusebot.sim.scenario import Scenario
 
     scenario = Scenario(workspace_size_m=(0.6, 0.6), piles=1, distractors=12,
-                        tagged_distractors=4, target="toy_block", seed=4)  # fmt: skip
+                        tagged_distractors=4, target="toy_block", seed=4)
     built = generate_world(scenario)
     with SimRobot(scenario, built=built) as robot:
         scan = run_scan(robot)
         mapping = map_scan(scan, robot.workspace, robot.tag_database(),
-                           robot.target_description())  # fmt: skip
+                           robot.target_description())
     yield scenario, built, mapping, scan
     built.camera.close()
 
@@ -63,7 +64,7 @@ def test_the_search_scan_with_the_default_fcc_reader_localizes_the_tags(scanned)
     errors = [np.linalg.norm(loc.estimates[world.objects[i].tag.epc].position_m
                              - tag_pose_m(world, i)[0])
               for i in robot.channel.tagged_objects()
-              if world.objects[i].tag.epc in loc.estimates]  # fmt: skip
+              if world.objects[i].tag.epc in loc.estimates]
     assert len(errors) >= 3 and np.median(errors) < 0.025 and max(errors) < 0.05
     dwell = np.floor(scan.reads.timestamp_s / 0.4)  # the 0.4 s dwell each read fell in
     hops = np.unique(dwell)
@@ -83,7 +84,7 @@ def _reads_after_a_move(robot, xy):
 def test_a_lifted_tag_loses_its_kernel_and_the_others_keep_theirs(scanned):
     robot, mapping, index, _ = scanned
     located = {e: est for e, est in mapping.localization.estimates.items()
-               if est.position_m is not None}  # fmt: skip
+               if est.position_m is not None}
     assert len(located) >= 3
     taken, kept = sorted(located)[:2]
     tracker = TagTracker(mapping.localization, grid_volume(mapping.occupancy.grid))
@@ -95,7 +96,7 @@ def test_a_lifted_tag_loses_its_kernel_and_the_others_keep_theirs(scanned):
     assert taken not in tracker.localization.estimates and tracker.dropped[taken] == "silent"
     assert kept in tracker.localization.estimates  # still answering, elsewhere: unchanged
     np.testing.assert_array_equal(tracker.localization.estimates[kept].position_m,
-                                  located[kept].position_m)  # fmt: skip
+                                  located[kept].position_m)
 
 
 def test_a_tag_where_the_grasp_changed_the_scene_is_localized_again(scanned):
@@ -128,7 +129,7 @@ def test_a_silence_drops_a_tag_heard_every_time_sooner_than_one_heard_now_and_th
     the second stays; the first answers again and comes back, to be localized again."""
     robot, mapping, index, _ = scanned
     located = sorted(e for e, est in mapping.localization.estimates.items()
-                     if est.position_m is not None)  # fmt: skip
+                     if est.position_m is not None)
     always, rarely = located[:2]
     reads = _reads_after_a_move(robot, np.zeros(2))
     assert {always, rarely} <= set(reads.epc.tolist())
@@ -137,7 +138,7 @@ def test_a_silence_drops_a_tag_heard_every_time_sooner_than_one_heard_now_and_th
 
     def grasp(*silent):
         tracker.after_grasp(reads.select(~np.isin(reads.epc, silent)), *far, held=True,
-                            overburden=None)  # fmt: skip
+                            overburden=None)
         return set(tracker.localization.estimates)
 
     for k in range(10):
@@ -156,40 +157,41 @@ def test_a_tag_the_reads_cannot_fix_is_refitted_only_as_its_reads_double(scanned
     that replaces it (both weighted down); either way it is refitted as its reads double,
     not on every look."""
     robot, mapping, index, _ = scanned
-    epc, est = next(
+    chosen, est = next(
         (e, x)
         for e, x in sorted(mapping.localization.estimates.items())
         if x.position_m is not None and not robot.generated.world.removed[index[e]]
     )
     tracker = TagTracker(mapping.localization, grid_volume(mapping.occupancy.grid))
     reads = _reads_after_a_move(robot, est.position_m[:2])
-    mine = reads.select(reads.epc == epc)
+    mine = reads.select(reads.epc == chosen)
     assert len(mine) >= 8
     fits = []
 
-    localize = rf_tracking.localize_tag
+    fit = streaming.fit_tag
 
-    def unfixable(antenna_m, frequency_hz, phase_rad, volume, fitted_epc, *args, **kwargs):
-        if fitted_epc != epc:  # another tag in the grasp's box: refitted as it would be
-            return localize(antenna_m, frequency_hz, phase_rad, volume, fitted_epc, *args,
-                            **kwargs)  # fmt: skip
+    def unfixable(antenna_m, frequency_hz, phase_rad, volume, epc=None, **kwargs):
+        fitted = fit(antenna_m, frequency_hz, phase_rad, volume, epc=epc, **kwargs)
+        if epc != chosen:  # another tag in the grasp's box: refitted as it would be
+            return fitted
         fits.append(len(antenna_m))
         if quality is Quality.FAILED:
-            return dataclasses.replace(est, position_m=None, covariance_m2=None, quality=quality)
-        return dataclasses.replace(est, quality=quality)
+            return TagFit(dataclasses.replace(est, position_m=None, covariance_m2=None,
+                                              quality=quality))
+        return dataclasses.replace(fitted, estimate=dataclasses.replace(est, quality=quality))
 
-    monkeypatch.setattr(rf_tracking, "localize_tag", unfixable)
+    monkeypatch.setattr(streaming, "fit_tag", unfixable)
     box = est.position_m - 0.05, est.position_m + 0.05
     tracker.after_grasp(reads, *box, held=True, overburden=None)
     step = mine.select(np.arange(len(mine)) < 8)  # 8 reads of the tag per look
     for _ in range(60):
         tracker.observe(step, None)
-    back = tracker.localization.estimates[epc]
-    assert back.quality is Quality.AMBIGUOUS and epc in tracker.moved
+    back = tracker.localization.estimates[chosen]
+    assert back.quality is Quality.AMBIGUOUS and chosen in tracker.moved
     widened = quality is Quality.FAILED  # the widened one, not the fit's
     assert bool(np.trace(back.covariance_m2) > np.trace(est.covariance_m2)) == widened
     assert fits[0] >= rf_tracking.MIN_RELOCALIZE_READS
-    assert all(b >= rf_tracking.REFIT_GROWTH * a for a, b in zip(fits[:-1], fits[1:], strict=True))
+    assert all(b >= streaming.FRESH_GROWTH * a for a, b in zip(fits[:-1], fits[1:], strict=True))
     assert 2 <= len(fits) <= 5  # not one fit per look
 
 
@@ -201,7 +203,7 @@ def test_tags_after_a_grasp_are_refitted_against_the_pile_as_the_view_after_it_s
     robot, _, _, scan = scanned
     belief = SearchBelief.from_scan(scan, robot.workspace, robot.tag_database(),
                                     [robot.target_description()], 0.025, LocalizerConfig(),
-                                    None, uses_rf=True)  # fmt: skip
+                                    None, uses_rf=True)
     before = belief.mapping.surface
     robot.move_camera(pose_look_down(np.array([0.05, -0.05, 0.45])))
     frame = robot.capture()

@@ -12,7 +12,8 @@ carried off: its last estimate returns, and it is localized again.
 A tag that still answers but lay where the grasp changed the scene may have moved: its
 estimate stays in the map widened by that box (it is somewhere in it, most likely near
 where it was) and weighted down as ambiguous, and it is localized again from the reads
-heard since that grasp. A fit with a position (ok or ambiguous) replaces the widened one
+heard since that grasp (:class:`~fusebot.rf.streaming.StreamingLocalizer`, fitting afresh
+as its reads double). A fit with a position (ok or ambiguous) replaces the widened one
 and is refitted as its reads grow until it is ok: a hopping reader hears a few channels
 per move, so a tag's new fit firms up over several moves. Kept in the map meanwhile, a
 buried target's tag still draws the search: it may be heard in one batch of five, and
@@ -33,9 +34,8 @@ from fusebot.rf import (
     Quality,
     SearchVolume,
     TagEstimate,
-    localize_tag,
-    offset_groups,
 )
+from fusebot.rf.streaming import StreamingLocalizer
 from fusebot.robot import RFIDReads
 
 #: Reads a batch must hold (of any tag) before a tag's silence in it counts: a reader that
@@ -46,12 +46,11 @@ MIN_BATCH_READS = 20
 #: once): its chance to be heard in a batch is the rule of succession's over the batches
 #: up to its silence (the scan counts as one it was heard in).
 SILENCE_CHANCE = 0.05
-#: Reads of a possibly moved tag needed before it is localized again.
+#: Reads of a possibly moved tag needed before it is localized again; a fit that did not
+#: fix it is tried again once its reads have doubled
+#: (:data:`~fusebot.rf.streaming.FRESH_GROWTH`: a few more reads from a look rarely settle
+#: what many could not, and refitting on every move cost ~50 ms each).
 MIN_RELOCALIZE_READS = 64
-#: A fit that did not fix a moved tag is tried again once its reads have grown by this
-#: factor (a few more reads from a look rarely settle what many could not: without it
-#: the same tag was refitted on every move, ~50 ms each).
-REFIT_GROWTH = 2.0
 
 
 @dataclass
@@ -69,9 +68,12 @@ class TagTracker:
     config: LocalizerConfig = field(default_factory=LocalizerConfig)
     _silent: dict[str, int] = field(default_factory=dict)
     _hearing: dict[str, tuple[int, int]] = field(default_factory=dict)  # (heard in, batches)
-    _moved: dict[str, list[RFIDReads]] = field(default_factory=dict)
-    _tried_reads: dict[str, int] = field(default_factory=dict)
     _silenced: dict[str, TagEstimate] = field(default_factory=dict)  # last estimates
+    _moved: StreamingLocalizer = field(init=False)  # the tags a grasp may have moved
+
+    def __post_init__(self) -> None:
+        self._moved = StreamingLocalizer(self.volume, config=self.config,
+                                         min_reads=MIN_RELOCALIZE_READS, refit_between=False)
 
     def observe(self, reads: RFIDReads, overburden: ExcessModel | None) -> bool:
         """Reads from moves that changed nothing in the pile (the looks): kept for the tags
@@ -80,7 +82,7 @@ class TagTracker:
         return self._relocalize(reads, overburden)
 
     def after_grasp(self, reads: RFIDReads, lower_m: np.ndarray, upper_m: np.ndarray,
-                    held: bool, overburden: ExcessModel | None) -> bool:  # fmt: skip
+                    held: bool, overburden: ExcessModel | None) -> bool:
         """Update after a grasp from the ``reads`` heard since it; ``lower_m``, ``upper_m``
         (3,): the world box the grasp may have changed; ``held``: the gripper held
         something. Returns whether the estimates changed."""
@@ -92,7 +94,7 @@ class TagTracker:
         updated = False
         for epc in heard & set(self._silenced):  # it answers: it was not carried off
             estimates[epc], updated = self._silenced.pop(epc), True
-            self._refit_from(epc, reads)
+            self._moved.restart(epc, reads)
         for epc, est in list(estimates.items()):
             if est.position_m is None:
                 continue
@@ -103,14 +105,13 @@ class TagTracker:
                 self._silent[epc] = self._silent.get(epc, 0) + 1
                 if (inside and held) or self._silence_chance(epc) <= SILENCE_CHANCE:
                     self._silenced[epc] = estimates.pop(epc)
-                    self._moved.pop(epc, None)
-                    self._tried_reads.pop(epc, None)
+                    self._moved.forget(epc)
                     updated = True
                 continue
             self._silent[epc] = 0
             if inside:
                 estimates[epc], updated = widened(est, lower_m, upper_m), True
-                self._refit_from(epc, reads)
+                self._moved.restart(epc, reads)
         if updated:
             self.localization = dataclasses.replace(self.localization, estimates=estimates)
             return True
@@ -124,12 +125,7 @@ class TagTracker:
     @property
     def moved(self) -> frozenset[str]:
         """The EPCs a grasp may have moved whose refit is not yet ok."""
-        return frozenset(self._moved)
-
-    def _refit_from(self, epc: str, reads: RFIDReads) -> None:
-        """Localize ``epc`` again from its reads in ``reads`` and those after them."""
-        self._moved[epc] = [reads.select(reads.epc == epc)]
-        self._tried_reads.pop(epc, None)
+        return self._moved.tags
 
     def _silence_chance(self, epc: str) -> float:
         """The chance that a tag still in the pile stays as silent as ``epc`` has since it
@@ -140,24 +136,19 @@ class TagTracker:
 
     def _relocalize(self, reads: RFIDReads, overburden: ExcessModel | None) -> bool:
         """Add ``reads`` to each possibly moved tag's and localize those that have enough
-        (at least :data:`MIN_RELOCALIZE_READS`, and :data:`REFIT_GROWTH` times as many as
-        at the last try); a fit with a position (ok or ambiguous) replaces its widened
-        estimate, and an ok one ends its refits."""
+        (:data:`MIN_RELOCALIZE_READS`, and twice as many as at the last try); a fit with a
+        position (ok or ambiguous) replaces its widened estimate, and an ok one ends its
+        refits."""
+        if not self._moved.tags:
+            return False
+        self._moved.overburden = overburden
         fixed = {}
-        for epc, batches in list(self._moved.items()):
-            batches.append(reads.select(reads.epc == epc))
-            mine = RFIDReads.concatenate(batches)
-            needed = max(MIN_RELOCALIZE_READS, REFIT_GROWTH * self._tried_reads.get(epc, 0))
-            if len(mine) < needed:
-                continue
-            self._tried_reads[epc] = len(mine)
-            est = localize_tag(mine.antenna_m, mine.frequency_hz, mine.phase_rad, self.volume,
-                               epc, self.config, overburden=overburden,
-                               offset_group=offset_groups(mine))  # fmt: skip
+        for epc in self._moved.add(reads.select(np.isin(reads.epc, sorted(self._moved.tags)))):
+            est = self._moved.fit(epc).estimate
             if est.quality in (Quality.OK, Quality.AMBIGUOUS):
                 fixed[epc] = est
             if est.quality is Quality.OK:
-                del self._moved[epc], self._tried_reads[epc]
+                self._moved.forget(epc)
         if fixed:
             estimates = self.localization.estimates | fixed
             self.localization = dataclasses.replace(self.localization, estimates=estimates)
@@ -170,4 +161,4 @@ def widened(estimate: TagEstimate, lower_m: np.ndarray, upper_m: np.ndarray) -> 
     width^2 / 12 per axis), and ambiguous."""
     box_m2 = np.diag((np.asarray(upper_m) - np.asarray(lower_m)) ** 2 / 12.0)
     return dataclasses.replace(estimate, covariance_m2=estimate.covariance_m2 + box_m2,
-                               quality=Quality.AMBIGUOUS)  # fmt: skip
+                               quality=Quality.AMBIGUOUS)
