@@ -11,10 +11,10 @@ BOOK = 'epc = "E2801160600002054CC2A2F1"\nname = "book"\ndims_m = [0.2, 0.15, 0.
 
 def test_an_items_file_reads_as_the_database_it_lists(tmp_path):
     path = tmp_path / "items.toml"
-    path.write_text(f"[[item]]\n{BOOK}[[item]]\nepc = \"AB12\"\nname = \"mug\"\n"
+    path.write_text(f"[[item]]\n{BOOK}[[item]]\nepc = \"ab12\"\nname = \"mug\"\n"
                     "dims_m = [0.08, 0.08, 0.1]\n")
     database = read_tag_database(path)
-    assert len(database) == 2 and "AB12" in database
+    assert len(database) == 2 and "AB12" in database  # as the reader reports it
     assert database.get("E2801160600002054CC2A2F1") == TaggedItem(
         "E2801160600002054CC2A2F1", "book", (0.2, 0.15, 0.03))
 

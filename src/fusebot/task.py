@@ -102,6 +102,9 @@ def read_tag_database(path: str | Path) -> TagDatabase:
         name = "book"
         dims_m = [0.2, 0.15, 0.03]
 
+    EPCs are kept in upper case, as the LLRP driver reports them (a file's case does not
+    matter).
+
     Raises:
         InputError: no such file, not TOML, an unknown or missing field, an EPC that is not
             hex digits or is given twice, or sizes that are not 3 positive numbers; the
@@ -136,4 +139,5 @@ def read_tag_database(path: str | Path) -> TagDatabase:
     for k, epc in enumerate(epcs):
         if epc in epcs[:k]:
             raise InputError(f"{path}: item[{k}].epc: {epc} is item[{epcs.index(epc)}]'s too")
-    return TagDatabase(TaggedItem(i.epc, i.name, i.dims_m) for i in items)
+    return TagDatabase(TaggedItem(epc, i.name, i.dims_m)
+                       for epc, i in zip(epcs, items, strict=True))
