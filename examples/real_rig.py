@@ -44,24 +44,30 @@ def main() -> None:
     from fusebot.drivers.rig_file import load_rig
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--rig", type=Path, required=True)
+    p.add_argument("--rig", type=Path, required=True, help="the rig file (TOML)")
     p.add_argument("--reader", required=True, help="the reader's host name or address")
     p.add_argument("--arm", required=True, help="module:Class of your Arm")
-    p.add_argument("--items", type=Path, required=True)
+    p.add_argument("--items", type=Path, required=True,
+                   help="the tagged items the search may meet (TOML, [[item]] tables)")
     p.add_argument("--target-dims", required=True, help="x,y,z in meters")
-    p.add_argument("--target-epc", default=None)
+    p.add_argument("--target-epc", default=None, help="the target's EPC, if it is tagged")
     p.add_argument("--camera", default=None, help="the camera's serial (default: the first)")
-    p.add_argument("--out", type=Path, default=Path("out/real"))
+    p.add_argument("--out", type=Path, default=Path("out/real"),
+                   help="folder for episode.json (default: out/real)")
     args = p.parse_args()
-    workspace, calibration = load_rig(args.rig)
+    try:  # every file and argument checked before any hardware is touched
+        workspace, calibration = load_rig(args.rig)
+        database = read_tag_database(args.items)
+        dims = tuple(float(v) for v in args.target_dims.split(","))
+        target = TargetDescription(dims, args.target_epc)
+    except ValueError as err:  # an InputError, or --target-dims not numbers
+        p.error(str(err))
     module, _, name = args.arm.partition(":")
     arm = getattr(importlib.import_module(module), name)()
-    dims = tuple(float(v) for v in args.target_dims.split(","))
-    target = TargetDescription(dims, args.target_epc)
     with LLRPReader(ReaderSettings(args.reader)) as reader, \
             RealSenseCamera(args.camera) as camera:
         robot = PartsRobot(arm, camera, reader, workspace, calibration)
-        result = search(robot, target, read_tag_database(args.items))
+        result = search(robot, target, database)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "episode.json").write_text(json.dumps(result.to_json(), indent=2))
     done = f"believed retrieved: {result.believed_success} in {result.n_actions} grasps"

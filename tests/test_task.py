@@ -20,12 +20,12 @@ def test_an_items_file_reads_as_the_database_it_lists(tmp_path):
 
 
 @pytest.mark.parametrize(("text", "field"), [
-    (BOOK.replace("[0.2, 0.15, 0.03]", "[0.2, 0.15]"), "item.0.dims_m"),
-    (BOOK.replace("0.03]", "-0.03]"), "item.0.dims_m: expected 3 positive sizes"),
-    (BOOK.replace("0.03]", "nan]"), "item.0.dims_m"),
-    (BOOK.replace("E280", "G280"), "item.0.epc"),
-    (BOOK.replace('name = "book"\n', ""), "item.0.name"),
-    (BOOK + "colour = \"red\"\n", "item.0.colour: unknown field"),
+    (BOOK.replace("[0.2, 0.15, 0.03]", "[0.2, 0.15]"), "item[0].dims_m[2]: Field required"),
+    (BOOK.replace("0.03]", "-0.03]"), "item[0].dims_m: expected 3 positive sizes"),
+    (BOOK.replace("0.03]", "nan]"), "item[0].dims_m[2]"),
+    (BOOK.replace("E280", "G280"), "item[0].epc: not hex digits"),
+    (BOOK.replace('name = "book"\n', ""), "item[0].name: Field required"),
+    (BOOK + "colour = \"red\"\n", "item[0].colour: unknown field"),
     (BOOK + "[[item]]\n" + BOOK.lower(), "item[1].epc: E2801160600002054CC2A2F1 is item[0]'s"),
 ])
 def test_a_bad_items_file_is_one_line_naming_the_item_and_field(tmp_path, text, field):
@@ -35,6 +35,13 @@ def test_a_bad_items_file_is_one_line_naming_the_item_and_field(tmp_path, text, 
         read_tag_database(path)
     message = str(refused.value)
     assert "\n" not in message and field in message, message
+
+
+def test_an_epc_is_hex_digits_kept_in_upper_case_as_the_reader_reports_it():
+    assert TargetDescription((0.1,) * 3, "e2ab").epc == "E2AB"
+    assert TaggedItem("e2ab", "mug", (0.1,) * 3).epc == "E2AB"
+    with pytest.raises(InputError, match="epc: not hex digits"):
+        TargetDescription((0.1,) * 3, "E28G")
 
 
 def test_sizes_that_are_not_three_positive_numbers_are_refused_by_name():

@@ -21,13 +21,22 @@ def _check_dims(dims_m, field: str = "dims_m") -> None:
         raise InputError(f"{field}: expected 3 positive sizes, got {dims_m}")
 
 
+def checked_epc(epc: str, field: str = "epc") -> str:
+    """``epc`` in upper case, as the LLRP driver reports EPCs (a file's or an argument's
+    case does not matter); InputError naming ``field`` unless it is hex digits."""
+    if not isinstance(epc, str) or not epc or any(c not in "0123456789abcdefABCDEF" for c in epc):
+        raise InputError(f"{field}: not hex digits: {epc!r}")
+    return epc.upper()
+
+
 @dataclass(frozen=True)
 class TargetDescription:
     """The target item.
 
     Attributes:
         dims_m: (3,) bounding-box edge lengths, meters (any order).
-        epc: its RFID tag's EPC when the target is tagged, else None.
+        epc: its RFID tag's EPC when the target is tagged (hex digits, kept in upper
+            case), else None.
         color: how to recognise it in RGB ("red", as in the paper; an order's targets
             differ in color).
     """
@@ -38,6 +47,8 @@ class TargetDescription:
 
     def __post_init__(self) -> None:
         _check_dims(self.dims_m)
+        if self.epc is not None:
+            object.__setattr__(self, "epc", checked_epc(self.epc))
 
 
 def as_order(targets: TargetDescription | Sequence[TargetDescription],
@@ -62,7 +73,7 @@ class TaggedItem:
     """A tagged item's record.
 
     Attributes:
-        epc: its tag's EPC (hex digits).
+        epc: its tag's EPC (hex digits, kept in upper case).
         name: what the item is.
         dims_m: (3,) bounding-box edge lengths, meters (any order; kernels use min and max).
     """
@@ -72,6 +83,7 @@ class TaggedItem:
     dims_m: tuple[float, float, float]
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "epc", checked_epc(self.epc))
         _check_dims(self.dims_m, f"dims_m of {self.epc}")
 
 
@@ -95,7 +107,8 @@ class TagDatabase:
 
 
 def read_tag_database(path: str | Path) -> TagDatabase:
-    """The tagged items of an items file (TOML), one table each::
+    """The tagged items of an items file (TOML), one table each; a file without one is an
+    empty database (a pile with no tagged items)::
 
         [[item]]
         epc = "E2801160600002054CC2A2F1"
@@ -110,22 +123,13 @@ def read_tag_database(path: str | Path) -> TagDatabase:
             hex digits or is given twice, or sizes that are not 3 positive numbers; the
             message names the item (``item[K].field``, K from 0).
     """
-    from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
-
-    from fusebot.validation import first_error
+    from pydantic import BaseModel, ConfigDict, ValidationError
 
     class _Item(BaseModel):
         model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-        epc: str = Field(pattern=r"^[0-9A-Fa-f]+$")
+        epc: str
         name: str
         dims_m: tuple[float, float, float]
-
-        @field_validator("dims_m")
-        @classmethod
-        def _positive(cls, dims: tuple[float, float, float]) -> tuple[float, float, float]:
-            if min(dims) <= 0:
-                raise ValueError("expected 3 positive sizes")
-            return dims
 
     class _ItemsFile(BaseModel):
         model_config = ConfigDict(extra="forbid")
@@ -134,10 +138,16 @@ def read_tag_database(path: str | Path) -> TagDatabase:
     try:
         items = _ItemsFile.model_validate(read_toml(path, "items")).item
     except ValidationError as err:
-        raise InputError(f"{path}: {first_error(err)}") from None
-    epcs = [i.epc.upper() for i in items]
-    for k, epc in enumerate(epcs):
-        if epc in epcs[:k]:
-            raise InputError(f"{path}: item[{k}].epc: {epc} is item[{epcs.index(epc)}]'s too")
-    return TagDatabase(TaggedItem(epc, i.name, i.dims_m)
-                       for epc, i in zip(epcs, items, strict=True))
+        e = err.errors()[0]
+        where = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in e["loc"])[1:]
+        why = "unknown field" if e["type"] == "extra_forbidden" else e["msg"]
+        raise InputError(f"{path}: {where}: {why}") from None
+    database: dict[str, TaggedItem] = {}
+    for k, i in enumerate(items):
+        epc = checked_epc(i.epc, f"{path}: item[{k}].epc")
+        if epc in database:
+            first = list(database).index(epc)
+            raise InputError(f"{path}: item[{k}].epc: {epc} is item[{first}]'s too")
+        _check_dims(i.dims_m, f"{path}: item[{k}].dims_m")
+        database[epc] = TaggedItem(epc, i.name, i.dims_m)
+    return TagDatabase(database.values())

@@ -4,9 +4,10 @@ Two CSV files, each with a header row:
 
 - **reads**: ``timestamp, epc, antenna, channel`` *or* ``frequency``, ``phase, rssi``, one
   row per read, in the reader's own units (:data:`READER_UNITS`): for an Impinj reader
-  over LLRP, the read's ``FirstSeenTimestampUTC`` (microseconds), its EPC (hex), the
-  1-based ``AntennaID``, the 1-based ``ChannelIndex`` into the region's channel table,
-  ``ImpinjRFPhaseAngle`` (0-4095 over 2 pi) and ``ImpinjPeakRSSI`` (centi-dBm); for a
+  over LLRP, the read's ``FirstSeenTimestampUTC`` (microseconds), its EPC (hex, kept in
+  upper case), the 1-based ``AntennaID``, the 1-based ``ChannelIndex`` into the region's
+  channel table, ``ImpinjRFPhaseAngle`` (0-4095 over 2 pi) and ``ImpinjPeakRSSI``
+  (centi-dBm); for a
   ThingMagic reader (Mercury API), ``getTime()`` (milliseconds), the 1-based antenna,
   ``getFrequency()`` (kHz), ``getPhase()`` (degrees, 0-180: the pi ambiguity) and
   ``getRssi()`` (dBm); ``si`` is seconds, Hz, radians and dBm.
@@ -34,6 +35,7 @@ from scipy.spatial.transform import Rotation
 
 from fusebot.geometry import PoseLog
 from fusebot.robot import RFIDReads
+from fusebot.task import checked_epc
 from fusebot.validation import InputError, read_text
 
 #: The FCC channel table (ChannelIndex 1 ... 50), Hz.
@@ -120,9 +122,7 @@ def read_reader_log(path: str | Path, units: ReaderUnits) -> RFIDReads:
                          "(impinj, impinj-etsi)")
     columns: dict[str, list] = {k: [] for k in ("epc", "t", "port", "f", "phase", "rssi")}
     for line, row in rows:
-        epc = row["epc"].strip()
-        if not epc:
-            raise InputError(f"{path} line {line}: epc: empty")
+        epc = checked_epc(row["epc"].strip(), f"{path} line {line}: epc")
         antenna = _number(path, line, row, "antenna")
         if antenna != int(antenna) or not units.first_antenna <= antenna <= MAX_ANTENNA_ID:
             raise InputError(f"{path} line {line}: antenna: not a port number "
