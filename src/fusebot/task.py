@@ -5,6 +5,7 @@ RFID-tagged items", e.g. from the manufacturer)."""
 
 from __future__ import annotations
 
+import string
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +25,7 @@ def _check_dims(dims_m, field: str = "dims_m") -> None:
 def checked_epc(epc: str, field: str = "epc") -> str:
     """``epc`` in upper case, as the LLRP driver reports EPCs (a file's or an argument's
     case does not matter); InputError naming ``field`` unless it is hex digits."""
-    if not isinstance(epc, str) or not epc or any(c not in "0123456789abcdefABCDEF" for c in epc):
+    if not isinstance(epc, str) or not epc or not set(epc) <= set(string.hexdigits):
         raise InputError(f"{field}: not hex digits: {epc!r}")
     return epc.upper()
 
