@@ -150,12 +150,14 @@ def test_a_silence_drops_a_tag_heard_every_time_sooner_than_one_heard_now_and_th
     assert always in grasp() and always not in tracker.dropped and always in tracker.moved
 
 
-@pytest.mark.parametrize("quality", [Quality.FAILED, Quality.AMBIGUOUS])
-def test_a_tag_the_reads_cannot_fix_is_refitted_only_as_its_reads_double(scanned, quality,
+@pytest.mark.parametrize("fit_as", ["failed", "ambiguous", "ambiguous and wide"])
+def test_a_tag_the_reads_cannot_fix_is_refitted_only_as_its_reads_double(scanned, fit_as,
                                                                          monkeypatch):
-    """Without a position its widened estimate stays in the map; with an ambiguous one
-    that replaces it (both weighted down); either way it is refitted as its reads double,
-    not on every look."""
+    """Without a position its widened estimate stays in the map; an ambiguous fit tighter
+    than it replaces it (both weighted down), and one wider does not (in k3/12 of seed
+    514234019 a buried target's tag was refitted from a few channels 36 cm off with a
+    spread of 0.9 m, and the search dug elsewhere for 15 grasps); either way it is refitted
+    as its reads double, not on every look."""
     robot, mapping, index, _ = scanned
     chosen, est = next(
         (e, x)
@@ -175,10 +177,13 @@ def test_a_tag_the_reads_cannot_fix_is_refitted_only_as_its_reads_double(scanned
         if epc != chosen:  # another tag in the grasp's box: refitted as it would be
             return fitted
         fits.append(len(antenna_m))
-        if quality is Quality.FAILED:
+        if fit_as == "failed":
             return TagFit(dataclasses.replace(est, position_m=None, covariance_m2=None,
-                                              quality=quality))
-        return dataclasses.replace(fitted, estimate=dataclasses.replace(est, quality=quality))
+                                              quality=Quality.FAILED))
+        spread_m2 = est.covariance_m2 + (np.eye(3) if fit_as == "ambiguous and wide" else 0.0)
+        return dataclasses.replace(fitted, estimate=dataclasses.replace(
+            est, position_m=est.position_m + 0.3, covariance_m2=spread_m2,
+            quality=Quality.AMBIGUOUS))
 
     monkeypatch.setattr(streaming, "fit_tag", unfixable)
     box = est.position_m - 0.05, est.position_m + 0.05
@@ -188,8 +193,12 @@ def test_a_tag_the_reads_cannot_fix_is_refitted_only_as_its_reads_double(scanned
         tracker.observe(step, None)
     back = tracker.localization.estimates[chosen]
     assert back.quality is Quality.AMBIGUOUS and chosen in tracker.moved
-    widened = quality is Quality.FAILED  # the widened one, not the fit's
-    assert bool(np.trace(back.covariance_m2) > np.trace(est.covariance_m2)) == widened
+    if fit_as == "ambiguous":  # the fit's
+        np.testing.assert_array_equal(back.position_m, est.position_m + 0.3)
+        np.testing.assert_array_equal(back.covariance_m2, est.covariance_m2)
+    else:  # the widened one: where the tag was, grown by the grasp's box
+        np.testing.assert_array_equal(back.position_m, est.position_m)
+        np.testing.assert_allclose(back.covariance_m2, est.covariance_m2 + np.eye(3) * 0.1**2 / 12)
     assert fits[0] >= rf_tracking.MIN_RELOCALIZE_READS
     assert all(b >= streaming.FRESH_GROWTH * a for a, b in zip(fits[:-1], fits[1:], strict=True))
     assert 2 <= len(fits) <= 5  # not one fit per look

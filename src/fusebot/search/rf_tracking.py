@@ -13,11 +13,12 @@ A tag that still answers but lay where the grasp changed the scene may have move
 estimate stays in the map widened by that box (it is somewhere in it, most likely near
 where it was) and weighted down as ambiguous, and it is localized again from the reads
 heard since that grasp (:class:`~fusebot.rf.streaming.StreamingLocalizer`, fitting afresh
-as its reads double). A fit with a position (ok or ambiguous) replaces the widened one
-and is refitted as its reads grow until it is ok: a hopping reader hears a few channels
-per move, so a tag's new fit firms up over several moves. Kept in the map meanwhile, a
-buried target's tag still draws the search: it may be heard in one batch of five, and
-its refit may wait most of an order.
+as its reads double). An ok fit replaces the widened one; an ambiguous fit does only
+where it is the tighter of the two (one from a few channels may spread a metre, far from
+where the tag lies), and the tag is refitted as its reads grow until it is ok: a hopping
+reader hears a few channels per move, so a tag's new fit firms up over several moves.
+Kept in the map meanwhile, a buried target's tag still draws the search: it may be heard
+in one batch of five, and its refit may wait most of an order.
 """
 
 from __future__ import annotations
@@ -136,16 +137,19 @@ class TagTracker:
 
     def _relocalize(self, reads: RFIDReads, overburden: ExcessModel | None) -> bool:
         """Add ``reads`` to each possibly moved tag's and localize those that have enough
-        (:data:`MIN_RELOCALIZE_READS`, and twice as many as at the last try); a fit with a
-        position (ok or ambiguous) replaces its widened estimate, and an ok one ends its
-        refits."""
+        (:data:`MIN_RELOCALIZE_READS`, and twice as many as at the last try); an ok fit
+        replaces its widened estimate and ends its refits, an ambiguous one replaces it only
+        where it is the tighter of the two (:func:`_spread_m2`): a fit from a few channels
+        can spread a metre and lie far off, and would erase what the map knew."""
         if not self._moved.tags:
             return False
         self._moved.overburden = overburden
         fixed = {}
         for epc in self._moved.add(reads.select(np.isin(reads.epc, sorted(self._moved.tags)))):
             est = self._moved.fit(epc).estimate
-            if est.quality in (Quality.OK, Quality.AMBIGUOUS):
+            if est.quality is Quality.OK or (
+                    est.quality is Quality.AMBIGUOUS
+                    and _spread_m2(est) < _spread_m2(self.localization.estimates.get(epc))):
                 fixed[epc] = est
             if est.quality is Quality.OK:
                 self._moved.forget(epc)
@@ -153,6 +157,14 @@ class TagTracker:
             estimates = self.localization.estimates | fixed
             self.localization = dataclasses.replace(self.localization, estimates=estimates)
         return bool(fixed)
+
+
+def _spread_m2(estimate: TagEstimate | None) -> float:
+    """The total variance of ``estimate``'s position, m^2 (the covariance's trace); infinite
+    for none, or one without a position."""
+    if estimate is None or estimate.position_m is None:
+        return np.inf
+    return float(np.trace(estimate.covariance_m2))
 
 
 def widened(estimate: TagEstimate, lower_m: np.ndarray, upper_m: np.ndarray) -> TagEstimate:
