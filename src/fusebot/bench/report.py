@@ -56,7 +56,8 @@ def _vs(row: str, s: dict, other: str) -> str:
 
 
 def _pair_text(pair: dict | None) -> str:
-    """A paired comparison (:func:`fusebot.bench.summary._paired`'s) as the tables show it."""
+    """A paired comparison (:func:`fusebot.bench.summary.paired_comparison`'s) as the
+    tables show it."""
     if pair is None or pair["n"] == 0:
         return "–"
     return (f"{ratio_text(pair)}; {pair['only_this']} / {pair['only_other']}, "

@@ -64,8 +64,8 @@ def _order_row(group: str, policy: str, s: dict) -> str:
 
 
 def ratio_text(pair: dict | None, what: str = "actions") -> str:
-    """A paired ratio of ``what`` (actions or time; :func:`fusebot.bench.summary._paired`'s)
-    with its interval and the worlds it is over; a dash without."""
+    """A paired ratio of ``what`` (actions or time) with its interval and the worlds it is
+    over, as :func:`fusebot.bench.summary.paired_comparison` gives it; a dash without."""
     if pair is None or pair.get(f"{what}_ratio") is None:
         return "–"
     lo, hi = pair[f"{what}_ratio_ci95"]

@@ -107,7 +107,7 @@ def summarize(records: list[dict]) -> dict:
                    for p, rows in by_policy.items()}
         out[suite][group] = {
             policy: _policy_stats(rows) | {"skipped": len(skipped[suite, group]),
-                                           "paired": _paired(results, policy)}
+                                           "paired": paired_comparison(results, policy)}
             for policy, rows in sorted(by_policy.items())
         }
     for suite, groups in out.items():
@@ -164,7 +164,7 @@ def _pair_with_first_group(suite: str, groups: dict, cells: dict) -> None:
             reference = cells[suite, first].get(policy, [])
             results = {"this": {_world_key(r): r["result"] for r in cells[suite, group][policy]},
                        "first": {_world_key(r): r["result"] for r in reference}}
-            stats["vs_first_group"] = _paired(results, "this")["first"]
+            stats["vs_first_group"] = paired_comparison(results, "this")["first"]
 
 
 def _world_key(record: dict) -> tuple:
@@ -220,7 +220,7 @@ def _policy_stats(rows: list[dict]) -> dict:
     return stats
 
 
-def _paired(results: dict[str, dict[tuple, dict]], policy: str) -> dict[str, dict]:
+def paired_comparison(results: dict[str, dict[tuple, dict]], policy: str) -> dict[str, dict]:
     """``policy`` against every other policy of the cell, on the scenarios both ran: how
     many each solved alone, McNemar's exact p, and ``policy``'s actions (and its search
     and retrieval time) over the other's on the scenarios both solved, each with its
