@@ -23,6 +23,8 @@ from fusebot.bench.summary import paired_comparison
 def results_by_row(folder: Path) -> dict[tuple[str, str, str], dict[tuple, dict]]:
     """{(suite, group, row): {(seed, index): result}} of ``folder``'s episodes that ran."""
     path = folder / "episodes.jsonl"
+    if not folder.is_dir():
+        raise SystemExit(f"{folder}: no such folder")
     if not path.is_file():
         raise SystemExit(f"{folder}: no episodes.jsonl (not a benchmark folder)")
     records, _ = read_episodes(path)
@@ -39,8 +41,9 @@ def _interval(ratio: float | None, ci: list[float] | None) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("before", type=Path)
-    parser.add_argument("after", type=Path)
+    parser.add_argument("before", type=Path, help="the benchmark folder of the run before")
+    parser.add_argument("after", type=Path,
+                        help="the benchmark folder of the run after, on the same worlds")
     args = parser.parse_args(argv)
     before, after = results_by_row(args.before), results_by_row(args.after)
     if not before.keys() & after.keys():

@@ -36,7 +36,9 @@ def test_two_commits_on_the_same_worlds_pair_order_by_order(capsys):
     assert rows["fusebot"][5].endswith("(20)") and rows["fusebot-in-turn"][5].endswith("(16)")
 
 
-def test_a_folder_without_episodes_is_refused_in_one_line(tmp_path):
+@pytest.mark.parametrize(("folder", "says"), [("", "no episodes.jsonl"),
+                                             ("nowhere", "no such folder")])
+def test_a_folder_without_episodes_is_refused_in_one_line(tmp_path, folder, says):
     with pytest.raises(SystemExit) as stop:
-        compare["main"]([str(tmp_path), str(STUDY / "k3-514234019")])
-    assert "no episodes.jsonl" in str(stop.value) and "\n" not in str(stop.value)
+        compare["main"]([str(tmp_path / folder), str(STUDY / "k3-514234019")])
+    assert says in str(stop.value) and "\n" not in str(stop.value)
